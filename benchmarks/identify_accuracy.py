@@ -255,7 +255,8 @@ def run_method(method: str, crossings) -> dict:
             r = identify(crossings, method=method)
             out = {"frequency_hz": r.frequency_hz, "uncertainty_hz": r.uncertainty_hz, "reason": r.reason,
                    "n_evidence": r.n_evidence, "n_consistent": r.n_consistent,
-                   "run_peaks_hz": [run.peak_hz for run in r.runs], "search_band_hz": list(r.band_hz)}
+                   "run_peaks_hz": [run.peak_hz for run in r.runs], "search_band_hz": list(r.band_hz),
+                   "candidate_hz": r.candidate_hz, "candidate_uncertainty_hz": r.candidate_uncertainty_hz}
         except ParameterError as exc:   # a refusal of the input counts as a null (other errors are bugs: raise)
             out = {"frequency_hz": None, "uncertainty_hz": None, "reason": f"ParameterError: {exc}"}
     out["time_s"] = time.perf_counter() - t0
@@ -290,6 +291,34 @@ def summarise(campaigns: list, methods: list) -> dict:
         ]
         table[m] = row
     return table
+
+
+def candidate_rows(campaigns: list, methods: list) -> list:
+    """Per method with candidates: the estimate it answered *or refused for too large an uncertainty*.
+
+    Shows how far the refused estimates are from n1 and whether the stated
+    uncertainty covers the error (|error| ≤ 2·uncertainty, against the
+    unloaded n1): the calibration of the uncertainty behind the refusals.
+    """
+    lines = []
+    bridges = [c for c in campaigns if c["kind"] == "bridge"]
+    for m in methods:
+        cands = []
+        for c in bridges:
+            r = c["methods"][m]
+            f = r.get("frequency_hz") if r.get("frequency_hz") is not None else r.get("candidate_hz")
+            u = r.get("uncertainty_hz") if r.get("frequency_hz") is not None else r.get("candidate_uncertainty_hz")
+            if f is not None and u is not None:
+                cands.append((abs(f - c["n1_hz"]) / c["n1_hz"], u / f, abs(f - c["n1_hz"]) <= 2 * u))
+        if not cands:
+            continue
+        e = np.array([x[0] for x in cands])
+        lines.append(f"{m}: estimates (answered or refused) in {len(cands)} of {len(bridges)} bridge campaigns: "
+                     f"median |error| {100 * np.median(e):.2f} %, within 2 % {100 * np.mean(e <= 0.02):.0f} %, "
+                     f"within 5 % {100 * np.mean(e <= 0.05):.0f} %; median stated uncertainty "
+                     f"{100 * np.median([x[1] for x in cands]):.1f} %; |error| ≤ 2·uncertainty in "
+                     f"{100 * np.mean([x[2] for x in cands]):.0f} %")
+    return lines
 
 
 def format_table(table: dict) -> str:
@@ -385,6 +414,8 @@ def main(argv=None):
     total = time.perf_counter() - t_start
     print()
     print(format_table(table))
+    for line in candidate_rows(campaigns, list(METHODS)):
+        print(line)
     for m in METHODS:
         tally = reason_tally(campaigns, m)
         if tally:

@@ -225,11 +225,14 @@ def _read_inputs(args):
 def _cmd_identify(args) -> int:
     from ishm.identify import identify
 
+    if not (args.max_uncertainty > 0):
+        raise IshmError(f"--max-uncertainty {args.max_uncertainty!r} must be a positive fraction (0.05 = 5 %)")
     crossings = _read_inputs(args)
     band = None
     if args.band is not None:
         band = args.band
-    result = identify(crossings, band_hz=band, files=[Path(f).name for f in args.files], method=args.method)
+    result = identify(crossings, band_hz=band, files=[Path(f).name for f in args.files], method=args.method,
+                      max_rel_uncertainty=args.max_uncertainty)
     if args.plot:
         from ishm.plotting import write_identification_figures
 
@@ -273,6 +276,8 @@ def _cmd_demo(args) -> int:
 
 # ----------------------------------------------------------------------- parser
 def _parser() -> argparse.ArgumentParser:
+    from ishm.identify import DEFAULT_METHOD, METHODS
+
     p = _Parser(prog="ishm", description="Drive-by structural health monitoring of railway bridges.")
     p.add_argument("-v", "--verbose", action="store_true", help="log progress details")
     sub = p.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
@@ -298,8 +303,11 @@ def _parser() -> argparse.ArgumentParser:
     _add_input_options(s)
     s.add_argument("--band", type=_float_pair, default=None,
                    help="search band, Hz, as LOW,HIGH (default: EN 1991-2 band for the span, widened x1.25)")
-    s.add_argument("--method", default="aligned-residual", choices=("aligned-residual", "spectral-consensus"),
-                   help="identification method (default aligned-residual)")
+    s.add_argument("--method", default=DEFAULT_METHOD, choices=METHODS,
+                   help=f"identification method (default {DEFAULT_METHOD})")
+    s.add_argument("--max-uncertainty", type=float, default=0.05, metavar="FRACTION",
+                   help="cross-run: refuse an estimate whose uncertainty exceeds this fraction of it "
+                        "(default 0.05); a refused estimate is still shown as the candidate")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.add_argument("--plot", metavar="DIR", default=None, help="write figures to DIR")
     s.set_defaults(func=_cmd_identify)

@@ -70,7 +70,10 @@ __all__ = ["identify", "Identification", "en1991_frequency_band", "METHODS"]
 FORMAT_VERSION = 1
 #: Level of the test that a run shows bridge-induced power at all (aligned-residual).
 SIGNIFICANCE = 0.01
-METHODS = ("spectral-consensus", "aligned-residual")
+#: Level of the per-run test that the cross-run residual on the bridge exceeds its control floor.
+CROSS_RUN_LEVEL = 1e-3
+METHODS = ("cross-run", "aligned-residual", "spectral-consensus")
+DEFAULT_METHOD = "cross-run"
 
 
 def en1991_frequency_band(span_m: float) -> tuple:
@@ -115,12 +118,16 @@ class RunEvidence:
     bogies: tuple
     speed_flags: dict
     note: str | None = None
+    details: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
-        return {"file": self.file, "speed_kmh": self.speed_kmh, "peak_hz": self.peak_hz,
-                "peak_to_median": self.peak_ratio, "consistent": self.consistent,
-                "near_excitation_line": self.near_excitation, "speed_flags": self.speed_flags,
-                "note": self.note, "bogies": [b.to_dict() for b in self.bogies]}
+        out = {"file": self.file, "speed_kmh": self.speed_kmh, "peak_hz": self.peak_hz,
+               "peak_to_median": self.peak_ratio, "consistent": self.consistent,
+               "near_excitation_line": self.near_excitation, "speed_flags": self.speed_flags,
+               "note": self.note, "bogies": [b.to_dict() for b in self.bogies]}
+        if self.details:
+            out["details"] = self.details
+        return out
 
 
 @dataclass(frozen=True)
@@ -138,6 +145,8 @@ class Identification:
     spectrum_f_hz: np.ndarray = field(repr=False, default=None)
     spectrum: np.ndarray = field(repr=False, default=None)
     refers_to: str = "loaded bridge frequency seen by the bogies while the train is on the span"
+    candidate_hz: float | None = None
+    candidate_uncertainty_hz: float | None = None
 
     def to_dict(self) -> dict:
         return {
@@ -150,6 +159,8 @@ class Identification:
             "method": self.method,
             "search_band_hz": list(self.band_hz),
             "evidence": {"independent": self.n_evidence, "consistent": self.n_consistent},
+            "candidate": (None if self.candidate_hz is None or self.frequency_hz is not None else
+                          {"frequency_hz": self.candidate_hz, "uncertainty_hz": self.candidate_uncertainty_hz}),
             "runs": [r.to_dict() for r in self.runs],
         }
 
@@ -157,6 +168,9 @@ class Identification:
         lines = []
         if self.frequency_hz is None:
             lines.append(f"bridge frequency: not identified — {self.reason}")
+            if self.candidate_hz is not None:
+                lines.append(f"  (refused candidate: {self.candidate_hz:.3f} ± {self.candidate_uncertainty_hz:.3f} Hz, "
+                             f"{self.refers_to})")
         else:
             lines.append(f"bridge frequency: {self.frequency_hz:.3f} ± {self.uncertainty_hz:.3f} Hz "
                          f"({self.refers_to}; method {self.method}, {self.n_consistent} of "
@@ -170,6 +184,8 @@ class Identification:
                 extra.append("on an excitation line")
             if r.note:
                 extra.append(r.note)
+            elif "on_to_control_power" in r.details:
+                extra.append(f"bridge/control residual power {r.details['on_to_control_power']:.0f}")
             lines.append(f"  {r.speed_kmh:6.1f} km/h  peak {pk:>9}  {', '.join(flags + extra)}  [{r.file}]")
         return "\n".join(lines)
 
@@ -191,8 +207,9 @@ def _summed_power(segments, fs: float, nfft: int, f_grid: np.ndarray) -> np.ndar
     return total
 
 
-def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: str = "aligned-residual",
-             files=None, max_chance: float = 0.05, max_spread: float = 0.5) -> Identification:
+def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: str = DEFAULT_METHOD,
+             files=None, max_chance: float = 0.05, max_spread: float = 0.5,
+             max_rel_uncertainty: float = 0.05) -> Identification:
     """Identify the bridge frequency from bogie channels of crossings of one bridge.
 
     Parameters
@@ -212,7 +229,11 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
         Refusal thresholds: the largest accepted probability that the
         agreement of the estimates is chance (:func:`_chance_agreement`), and
         the largest standard deviation of the agreeing estimates as a fraction
-        of the window resolution 1/T.
+        of the window resolution 1/T (aligned-residual, spectral-consensus).
+    max_rel_uncertainty : float
+        cross-run: the largest accepted uncertainty as a fraction of the
+        frequency; a larger one is reported as a refusal with the estimate in
+        the reason.
     """
     if method not in METHODS:
         raise ParameterError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
@@ -230,6 +251,8 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
         missing = [k for k in ("speed_kmh", "entry_time_s", "train") if getattr(c, k) is None]
         if missing:
             raise ParameterError(f"{name}: missing {', '.join(missing)}; the bogie windows need them")
+        if not _bogie_channels(c):
+            raise ParameterError(f"{name}: no bogie acceleration channel (a channel with body 'bogie' and an index)")
     if band_hz is None:
         lo, hi = en1991_frequency_band(span)
         band = (lo / 1.25, hi * 1.25)
@@ -246,12 +269,12 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
     f_grid = np.arange(0.0, band[1] * 1.2, resolution_hz)
     in_band = (f_grid >= band[0]) & (f_grid <= band[1])
 
+    if method == "cross-run":
+        return _identify_cross_run(crossings, files, span, band, resolution_hz, max_rel_uncertainty)
     run_curve_of = {"spectral-consensus": _run_curve_spectral, "aligned-residual": _run_curve_aligned}[method]
     run_spectra, runs_info, contrast = [], [], []
     for c, name in zip(crossings, files):
         groups = _bogie_channels(c)
-        if not groups:
-            raise ParameterError(f"{name}: no bogie acceleration channel (a channel with body 'bogie' and an index)")
         run_curve, evidence, notes, raw = run_curve_of(c, name, groups, f_grid, in_band, band,
                                                        max(nfft_for[c.fs_hz], 1))
         if run_curve is not None:
@@ -589,4 +612,151 @@ def _runs(runs_info, f_hat, span, band, f_grid) -> tuple:
         consistent = f_hat is not None and abs(pk.frequency_hz - f_hat) <= res
         out.append(RunEvidence(name, c.speed_kmh, float(pk.frequency_hz), ratio, bool(consistent), near_exc,
                                evidence, flags, note))
+    return tuple(out)
+
+
+def _identify_cross_run(crossings, files, span, band, resolution_hz, max_rel_uncertainty,
+                        min_runs: int = 3) -> Identification:
+    """cross-run: the bridge's dynamic response left after cancelling the shared track across runs.
+
+    :func:`ishm.crossrun.cancel_track` predicts each run's train-mean bogie
+    response from the other runs' by a filter in position fitted off the
+    bridge; the residual on the bridge is what the bridge added at that
+    run's speed.  Per run, the residual's power spectrum on the bridge window
+    is compared with that in a held-out control window of the same length off
+    the bridge: the run is evidence if the band power ratio exceeds the F
+    distribution's 1 − :data:`CROSS_RUN_LEVEL` point with B·T degrees of
+    freedom (half the 2·B·T of a rectangular window: Hann and coloured
+    residuals).  The campaign spectrum is the sum of the evidence runs'
+    on-bridge spectra, each weighted by its excess over the floor; its peak is
+    the estimate and the jackknife over runs (leave one run out, find the
+    peak again) its uncertainty.
+    """
+    from scipy.stats import f as f_dist
+
+    from ishm.crossrun import cancel_track
+
+    method = "cross-run"
+    empty = Identification(None, None, None, method, band, (), 0, 0, None, None)
+    if len(crossings) < min_runs:
+        runs = []
+        for c, name in zip(crossings, files):
+            bogies = []
+            for b, names in sorted(_bogie_channels(c).items()):
+                try:
+                    w = bogie_window(c, b)
+                except ParameterError:
+                    continue
+                bogies.append(BogieEvidence(name, c.speed_kmh, b, tuple(names), (w.start_s, w.end_s), None,
+                                            float("nan"), 1.0 / w.duration_s))
+            runs.append(RunEvidence(name, c.speed_kmh, None, None, False, False, tuple(bogies), {},
+                                    "not used: too few crossings for the cross-run method"))
+        return _with(empty, runs=tuple(runs),
+                     reason=f"{len(crossings)} crossing(s): the cross-run method needs at least {min_runs} "
+                            "crossings of the bridge over the same track (or choose another --method)")
+    cc = cancel_track(crossings)
+    x, dx = cc.x_m, float(cc.x_m[1] - cc.x_m[0])
+    on_mask = (x >= cc.bridge_m[0]) & (x <= cc.bridge_m[1])
+    f_grid = np.arange(0.0, band[1] * 1.2, resolution_hz)
+    in_band = (f_grid >= band[0]) & (f_grid <= band[1])
+    width = band[1] - band[0]
+    runs, spectra = [], []
+    for k, (c, name) in enumerate(zip(crossings, files)):
+        v = float(cc.speed_m_s[k])
+        details = {"speed_correction": float(cc.speed_correction[k]), "position_offset_m": float(cc.offset_m[k]),
+                   "track_match": None if not np.isfinite(cc.match[k]) else float(cc.match[k])}
+        bogies = _cross_run_bogies(c, name, cc, k)
+        if not cc.used[k]:
+            runs.append(RunEvidence(name, c.speed_kmh, None, None, False, False, bogies, {},
+                                    "left out: it shares no track with the other runs", details))
+            continue
+        fs_x = v / dx
+        nfft = int(2 ** np.ceil(np.log2(fs_x / resolution_hz)))
+        p_on = _summed_power([cc.residual[k][on_mask]], fs_x, nfft, f_grid)
+        duration = on_mask.sum() * dx / v
+        if cc.control_m is None:
+            runs.append(RunEvidence(name, c.speed_kmh, None, None, False, False, bogies, {},
+                                    "no control window off the bridge", details))
+            continue
+        ctl = (x >= cc.control_m[0]) & (x <= cc.control_m[1])
+        p_ctl = _summed_power([cc.residual[k][ctl]], fs_x, nfft, f_grid)
+        ratio = float(p_on[in_band].sum() / p_ctl[in_band].sum()) if p_ctl[in_band].sum() > 0 else float("inf")
+        dof = max(2.0, width * duration)
+        p_value = float(f_dist.sf(ratio, dof, dof))
+        details.update({"on_to_control_power": ratio, "p_value": p_value,
+                        "window_m": [float(cc.bridge_m[0]), float(cc.bridge_m[1])],
+                        "control_window_m": [float(cc.control_m[0]), float(cc.control_m[1])]})
+        pk = _interior_peak(f_grid, p_on, band)
+        peak = None if pk is None else float(pk.frequency_hz)
+        if p_value > CROSS_RUN_LEVEL:
+            runs.append(RunEvidence(name, c.speed_kmh, peak, None, False, False, bogies, {},
+                                    f"no significant bridge-induced residual (power ratio {ratio:.1f} to the "
+                                    f"control window, p = {p_value:.2g})", details))
+            continue
+        area = float(p_on[in_band].sum())
+        spectra.append(p_on / area)
+        runs.append(RunEvidence(name, c.speed_kmh, peak, None, True, False, bogies, {}, None, details))
+    n_ev = len(spectra)
+    result = _with(empty, runs=tuple(runs), n_evidence=n_ev)
+    notes = "; ".join(cc.notes)
+    if n_ev < min_runs:
+        return _with(result, reason=f"only {n_ev} of {len(crossings)} runs show bridge-induced response above the "
+                                    f"track floor (at least {min_runs} needed)" + (f"; {notes}" if notes else ""))
+    spectra = np.array(spectra)
+
+    def peak_of(sel):
+        s = np.sum(spectra[sel], axis=0)
+        pk = _interior_peak(f_grid, s, band)
+        return None if pk is None else float(pk.frequency_hz), s
+
+    f_hat, campaign = peak_of(np.ones(n_ev, bool))
+    result = _with(result, spectrum_f_hz=f_grid, spectrum=campaign)
+    if f_hat is None:
+        return _with(result, reason="the campaign's residual spectrum has no peak inside the search band "
+                                    f"{band[0]:.2f}-{band[1]:.2f} Hz")
+    loo = []
+    for k in range(n_ev):
+        sel = np.ones(n_ev, bool)
+        sel[k] = False
+        fk, _ = peak_of(sel)
+        loo.append(np.nan if fk is None else fk)
+    loo = np.array(loo)
+    if np.isnan(loo).any():
+        return _with(result, reason="without one of the runs the residual spectrum has no peak in the band")
+    unc = float(np.sqrt((n_ev - 1) / n_ev * np.sum((loo - loo.mean()) ** 2)))
+    unc = max(unc, resolution_hz / np.sqrt(12.0))
+    runs = tuple(dataclasses.replace(r, speed_flags=_speed_flags(r, f_hat, span, crossings[i].train))
+                 for i, r in enumerate(runs))
+    result = _with(result, runs=runs, n_consistent=n_ev)
+    result = _with(result, candidate_hz=f_hat, candidate_uncertainty_hz=unc)
+    if unc > max_rel_uncertainty * f_hat:
+        return _with(result, reason=f"the runs disagree: the estimate {f_hat:.2f} Hz has a jackknife uncertainty of "
+                                    f"{unc:.2f} Hz ({100 * unc / f_hat:.1f} %, more than {100 * max_rel_uncertainty:g} "
+                                    "%)")
+    return _with(result, frequency_hz=f_hat, uncertainty_hz=unc)
+
+
+def _speed_flags(run: RunEvidence, f_hat: float, span: float, train) -> dict:
+    spacing = train.bogie_spacing_m if train is not None else None
+    if not spacing:
+        return {}
+    rep = speed_report(f_hat, span, spacing, run_speeds_kmh=(run.speed_kmh,),
+                       max_speed_kmh=max(420.0, 1.2 * run.speed_kmh))
+    return rep.runs[0].to_dict() if rep.runs else {}
+
+
+def _cross_run_bogies(c, name, cc, k) -> tuple:
+    """Per bogie: the time window in which its first axle is inside the campaign's on-bridge window."""
+    out = []
+    v = float(cc.speed_m_s[k])
+    entry = c.entry_time_s + float(cc.offset_m[k]) / v
+    groups = _bogie_channels(c)
+    for b, names in sorted(groups.items()):
+        axles = c.train.axles_of_bogie(b)
+        if not axles.size:
+            continue
+        a = float(c.train.axle_distances_m[axles[0]])
+        t0, t1 = (entry + (a + cc.bridge_m[0]) / v, entry + (a + cc.bridge_m[1]) / v)
+        out.append(BogieEvidence(name, c.speed_kmh, b, tuple(names), (t0, t1), None, float("nan"),
+                                 v / (cc.bridge_m[1] - cc.bridge_m[0])))
     return tuple(out)

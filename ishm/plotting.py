@@ -201,10 +201,15 @@ def plot_identification(result, *, ax=None):
                    label=f"{result.frequency_hz:.3f} ± {result.uncertainty_hz:.3f} Hz")
         title = f"identified {result.frequency_hz:.3f} Hz ({result.method})"
     else:
-        title = f"not identified: {result.reason}"
+        if result.candidate_hz is not None and result.candidate_uncertainty_hz is not None:
+            ax.axvspan(result.candidate_hz - result.candidate_uncertainty_hz,
+                       result.candidate_hz + result.candidate_uncertainty_hz, color="tab:grey", alpha=0.25,
+                       label=f"refused candidate {result.candidate_hz:.2f} ± {result.candidate_uncertainty_hz:.2f} Hz")
+        reason = result.reason if len(result.reason) <= 110 else result.reason[:107] + "…"
+        title = f"not identified: {reason}"
     ax.set_xlim(0, hi * 1.15)
     ax.set_xlabel("frequency [Hz]")
-    ax.set_ylabel("excess power on the bridge (normalised)")
+    ax.set_ylabel("bridge evidence power (normalised)")
     ax.set_title(title, fontsize=9)
     ax.legend(fontsize=7)
     return fig

@@ -1,0 +1,356 @@
+"""Cross-run track cancellation: what the bridge adds to the bogies, with the track taken out.
+
+Every run of a campaign rides the same track over the same bridge, and every
+bogie of a run meets the same piece of track at the same place.  Written as a
+function of position x along the track, the bogies' response to the track is
+the same from run to run up to a *linear filter in x* (the vehicle responds in
+time, and the time-to-position map changes with speed): with the vehicle's
+frequency response H(f) and the profile's spectrum R(κ), run k's response is
+H(v_k·κ)·R(κ) and run l's H(v_l·κ)·R(κ), so run k's follows from run l's by the
+filter H(v_k·κ)/H(v_l·κ), whatever H and R are.  That filter can be learnt off
+the bridge, where the track is all there is, and applied on the bridge: what
+it cannot predict there is what differs between the runs on the bridge — the
+bridge's speed-dependent dynamic response.  Whatever is fixed in position
+(track profile, a rail joint, the static deflection bump of the train's
+weight) cancels like the track.
+
+The steps, per campaign (:func:`cancel_track`):
+
+1. **Per-run speed** (:func:`refine_speed`): the bogies of one run meet the
+   same track one after another, delayed by their axle distances divided by
+   the speed; the speed that best superposes them (largest coherent share of
+   the bogies' position-aligned responses) replaces the reported one, whose
+   error (0.5 % is 1 m over a 200 m train) would blur the superposition.
+2. **Train mean** (:func:`train_mean`): the mean over all bogie channels,
+   each aligned by its bogie's first axle: the shared response of the train
+   to the track and the bridge, with wheel-specific roughness and sensor
+   noise averaged down.
+3. **Cross-run offsets** (:func:`relative_offsets`): the runs' position
+   frames come from reported entry times (GPS: metres of error); the
+   correlation of each run's train mean with a reference run's, off the
+   bridge, gives the relative offsets, which are applied with their mean
+   removed (the bridge's place in the common frame is the mean of the
+   reported places).
+4. **Cancellation** (:func:`_cancel`): each run's train mean is predicted from
+   the other runs' by a ridge least-squares FIR filter in position (taps
+   every ``tap_m`` over ±``half_span_m``) fitted off the bridge, away from a
+   held-out control window; the residual is the evidence.  The control
+   window, never seen by the fit, measures the residual floor with the same
+   fit that is applied on the bridge.
+
+All lengths are in m, speeds in m/s, times in s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ishm.crossing import Crossing
+from ishm.errors import ParameterError
+
+__all__ = ["CancelledCampaign", "cancel_track", "refine_speed", "train_mean", "relative_offsets"]
+
+
+@dataclass(frozen=True)
+class CancelledCampaign:
+    """Result of :func:`cancel_track`.
+
+    Attributes
+    ----------
+    x_m : ndarray
+        Common position grid: position of each bogie's first axle relative to
+        the bridge's first support in the campaign frame, m.
+    residual : ndarray, shape (n_runs, n_x)
+        Each run's train mean minus its prediction from the other runs, m/s².
+    mean : ndarray, shape (n_runs, n_x)
+        Each run's train mean, m/s².
+    speed_m_s : ndarray
+        Speeds used (refined), m/s.
+    speed_correction : ndarray
+        Relative correction of each reported speed (refined/reported − 1).
+    offset_m : ndarray
+        Position correction of each run's frame (added to its reported positions), m.
+    match : ndarray
+        Correlation of each run's train mean with the reference run's off the bridge.
+    bridge_m, control_m : (float, float)
+        The on-bridge window (where any axle of a bogie can be on the span,
+        widened by the position margin) and the held-out control window, m.
+    fit_mask : ndarray of bool
+        Where the cancelling filter was fitted.
+    used : ndarray of bool
+        Runs that took part (a run that shares no track with the others is left out).
+    notes : tuple of str
+    """
+
+    x_m: np.ndarray
+    residual: np.ndarray
+    mean: np.ndarray
+    speed_m_s: np.ndarray
+    speed_correction: np.ndarray
+    offset_m: np.ndarray
+    match: np.ndarray
+    bridge_m: tuple
+    control_m: tuple | None
+    fit_mask: np.ndarray = field(repr=False)
+    used: np.ndarray = field(repr=False)
+    notes: tuple = ()
+
+
+def _bogie_channels(c: Crossing) -> list:
+    """(channel name, distance of its bogie's first axle behind the leading axle in m)."""
+    geo = c.train
+    out = []
+    for ch in c.channels:
+        if ch.body == "bogie" and ch.quantity == "acceleration" and ch.index is not None:
+            axles = geo.axles_of_bogie(int(ch.index))
+            if axles.size:
+                out.append((ch.name, float(geo.axle_distances_m[axles[0]])))
+    return out
+
+
+def _stack(c: Crossing, speed_m_s: float, entry_s: float, x_m: np.ndarray, channels=None) -> np.ndarray:
+    """Bogie channels as functions of their bogie's first-axle position ``x_m`` (NaN outside the record)."""
+    t = c.times_s
+    rows = []
+    for name, a in channels if channels is not None else _bogie_channels(c):
+        tx = entry_s + (a + x_m) / speed_m_s
+        rows.append(np.interp(tx, t, c.samples(name), left=np.nan, right=np.nan))
+    return np.array(rows)
+
+
+def _coherent_share(stack: np.ndarray) -> float:
+    """Power of the mean over rows as a share of the mean power of the rows (1 = identical rows)."""
+    ok = ~np.isnan(stack).any(axis=0)
+    if ok.sum() < 16:
+        return 0.0
+    s = stack[:, ok]
+    s = s - s.mean(axis=1, keepdims=True)
+    den = float(np.mean(s ** 2))
+    return float(np.mean(s.mean(axis=0) ** 2) / den) if den > 0 else 0.0
+
+
+def refine_speed(c: Crossing, x_m: np.ndarray, *, rel_range: float = 0.02, rel_tol: float = 2e-5) -> tuple:
+    """The speed (m/s) that best superposes the bogies of one crossing, and its coherent share.
+
+    Searches ``speed_m_s·(1 ± rel_range)``: a grid of steps of 0.1 % and a
+    golden-section refinement to ``rel_tol``.  ``x_m`` is the position grid
+    used for the comparison (first-axle positions relative to the bridge, m).
+    """
+    v0 = float(c.speed_m_s)
+    chans = _bogie_channels(c)
+    if len(chans) < 2 or len({a for _, a in chans}) < 2:
+        return v0, float("nan")
+
+    def score(rel):
+        v = v0 * (1.0 + rel)
+        # the entry time is held at the leading axle: only the spacing between bogies changes with v
+        return _coherent_share(_stack(c, v, c.entry_time_s, x_m, chans))
+
+    grid = np.arange(-rel_range, rel_range + 1e-12, 1e-3)
+    scores = np.array([score(r) for r in grid])
+    i = int(np.argmax(scores))
+    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
+    g = (np.sqrt(5.0) - 1.0) / 2.0
+    a, b = lo, hi
+    x1, x2 = b - g * (b - a), a + g * (b - a)
+    f1, f2 = score(x1), score(x2)
+    while b - a > rel_tol:
+        if f1 >= f2:
+            b, x2, f2 = x2, x1, f1
+            x1 = b - g * (b - a)
+            f1 = score(x1)
+        else:
+            a, x1, f1 = x1, x2, f2
+            x2 = a + g * (b - a)
+            f2 = score(x2)
+    rel = 0.5 * (a + b)
+    return v0 * (1.0 + rel), max(f1, f2)
+
+
+def train_mean(c: Crossing, speed_m_s: float, entry_s: float, x_m: np.ndarray) -> np.ndarray:
+    """Mean over the bogie acceleration channels aligned by first-axle position (NaN where < half exist)."""
+    s = _stack(c, speed_m_s, entry_s, x_m)
+    n_ok = np.sum(~np.isnan(s), axis=0)
+    with np.errstate(invalid="ignore"):
+        m = np.nanmean(np.where(np.isnan(s), np.nan, s), axis=0) if s.size else np.full(x_m.size, np.nan)
+    m[n_ok < max(1, (s.shape[0] + 1) // 2)] = np.nan
+    return m
+
+
+def relative_offsets(means: np.ndarray, x_m: np.ndarray, mask: np.ndarray, max_lag_m: float,
+                     reference: int) -> tuple:
+    """Offsets (m) that best superpose each row of ``means`` on the reference row, and the correlations.
+
+    The signals are differenced (which whitens the steep spectra of track
+    responses and sharpens the correlation peak) and correlated over ``mask``
+    for lags within ±``max_lag_m``; the peak is refined by a parabola.
+    Returns (offsets_m, correlation at the peak); offset d means that row k
+    at x + d matches the reference at x.
+    """
+    dx = float(x_m[1] - x_m[0])
+    n_lag = int(np.ceil(max_lag_m / dx))
+    d = np.diff(means, axis=1, prepend=np.nan)
+    ref = np.where(mask, d[reference], np.nan)
+    offsets, corr = np.zeros(len(means)), np.zeros(len(means))
+    for k in range(len(means)):
+        if k == reference:
+            offsets[k], corr[k] = 0.0, 1.0
+            continue
+        lags = np.arange(-n_lag, n_lag + 1)
+        r = np.full(lags.size, -np.inf)
+        for j, L in enumerate(lags):
+            a = ref[max(0, -L):ref.size - max(0, L)]
+            b = d[k][max(0, L):d[k].size - max(0, -L)]
+            ok = ~(np.isnan(a) | np.isnan(b))
+            if ok.sum() < 64:
+                continue
+            a0, b0 = a[ok] - a[ok].mean(), b[ok] - b[ok].mean()
+            den = np.sqrt(np.sum(a0 ** 2) * np.sum(b0 ** 2))
+            r[j] = np.sum(a0 * b0) / den if den > 0 else -np.inf
+        j = int(np.argmax(r))
+        corr[k] = r[j]
+        shift = float(lags[j])
+        if 0 < j < lags.size - 1 and np.isfinite(r[j - 1]) and np.isfinite(r[j + 1]):
+            den = r[j - 1] - 2 * r[j] + r[j + 1]
+            if den < 0:
+                shift += 0.5 * (r[j - 1] - r[j + 1]) / den
+        offsets[k] = shift * dx
+    return offsets, corr
+
+
+def _shifted(x: np.ndarray, n: int) -> np.ndarray:
+    """x[i + n] at i (NaN beyond the ends)."""
+    out = np.full_like(x, np.nan)
+    if n >= 0:
+        out[:x.size - n] = x[n:]
+    else:
+        out[-n:] = x[:x.size + n]
+    return out
+
+
+def _cancel(means: np.ndarray, fit: np.ndarray, taps: np.ndarray, ridge: float) -> np.ndarray:
+    """Each row minus its ridge least-squares FIR prediction from the other rows (fitted where ``fit``)."""
+    n = len(means)
+    shifted = [np.array([_shifted(means[k], int(t)) for t in taps]) for k in range(n)]
+    out = np.full_like(means, np.nan)
+    for k in range(n):
+        X = np.vstack([shifted[j] for j in range(n) if j != k]).T          # (n_x, n_regressors)
+        y = means[k]
+        ok = fit & ~np.isnan(y) & ~np.isnan(X).any(axis=1)
+        A, b = X[ok], y[ok]
+        G = A.T @ A
+        G[np.diag_indices_from(G)] += ridge * np.trace(G) / G.shape[0]
+        coef = np.linalg.solve(G, A.T @ b)
+        pred = np.where(np.isnan(X).any(axis=1), np.nan, np.nan_to_num(X) @ coef)
+        out[k] = y - pred
+    return out
+
+
+def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, ridge: float = 1e-3,
+                 margin_m: float = 2.0, max_offset_m: float = 12.0, refine: bool = True,
+                 min_match: float = 0.3) -> CancelledCampaign:
+    """Cancel the shared track (and all else fixed in position) across crossings of one bridge.
+
+    Parameters
+    ----------
+    crossings : sequence of Crossing
+        At least two crossings of the same bridge and track, each with speed,
+        entry time, span, train geometry and bogie acceleration channels.
+    half_span_m, tap_m : float
+        The cancelling filter's half length and tap spacing, m.
+    ridge : float
+        Ridge regularisation, relative to the mean diagonal of the normal matrix.
+    margin_m : float
+        Widening of the on-bridge window on both sides for the uncertainty of
+        the bridge's place, m.
+    max_offset_m : float
+        Largest correction of a run's position frame searched, m.
+    refine : bool
+        Refine speeds and offsets from the data (else use the metadata as given).
+    min_match : float
+        A run whose train mean correlates less than this with the reference
+        run's off the bridge (another track, another direction) is left out.
+    """
+    crossings = list(crossings)
+    if len(crossings) < 2:
+        raise ParameterError("cross-run cancellation needs at least 2 crossings of the same bridge and track")
+    span = float(crossings[0].span_m)
+    notes = []
+    geo_lengths = []
+    for c in crossings:
+        chans = _bogie_channels(c)
+        if not chans:
+            raise ParameterError("a crossing has no bogie acceleration channel with a bogie of the train geometry")
+        geo = c.train
+        for b in geo.bogies:
+            ax = geo.axles_of_bogie(b)
+            geo_lengths.append(float(geo.axle_distances_m[ax[-1]] - geo.axle_distances_m[ax[0]]))
+    wheelbase = max(geo_lengths) if geo_lengths else 0.0
+    v_rep = np.array([float(c.speed_m_s) for c in crossings])
+    fs = np.array([c.fs_hz for c in crossings])
+    dx_native = float(np.min(v_rep / fs))
+    step = int(np.ceil(tap_m / dx_native))
+    dx = tap_m / step
+    # the x range every run covers with at least half its channels
+    lo, hi = -np.inf, np.inf
+    for c, v in zip(crossings, v_rep):
+        chans = _bogie_channels(c)
+        a = np.array([d for _, d in chans])
+        x_first = (c.t0_s - c.entry_time_s) * v - a           # first-axle position at the record's start
+        x_last = (c.t0_s + (c.n_samples - 1) / c.fs_hz - c.entry_time_s) * v - a
+        lo = max(lo, float(np.median(x_first)))
+        hi = min(hi, float(np.median(x_last)))
+    lo += max_offset_m + half_span_m
+    hi -= max_offset_m + half_span_m
+    bridge = (-margin_m, span + wheelbase + margin_m)
+    if not (lo < bridge[0] and hi > bridge[1]):
+        raise ParameterError("the crossings' records do not reach far enough before and after the bridge "
+                             "(they need track on both sides for the cancellation)")
+    x = np.arange(np.floor(lo / dx) * dx, hi, dx)
+    guard = half_span_m + dx
+    off_bridge = (x < bridge[0] - guard) | (x > bridge[1] + guard)
+
+    speeds = v_rep.copy()
+    if refine:
+        for k, c in enumerate(crossings):
+            speeds[k], _ = refine_speed(c, x[off_bridge])
+    means = np.array([train_mean(c, v, c.entry_time_s, x) for c, v in zip(crossings, speeds)])
+    ref = int(np.argsort(speeds)[len(speeds) // 2])
+    if refine:
+        offsets, match = relative_offsets(means, x, off_bridge, max_offset_m, ref)
+    else:
+        offsets, match = np.zeros(len(crossings)), np.full(len(crossings), np.nan)
+    used = ~(match < min_match)
+    for k in np.flatnonzero(~used):
+        notes.append(f"run {k + 1} left out: its response off the bridge correlates only {match[k]:.2f} with "
+                     f"run {ref + 1}'s (another track or direction?)")
+    if refine and used.sum() >= 1:
+        offsets = np.where(used, offsets - np.mean(offsets[used]), 0.0)
+        c_entry = [c.entry_time_s + o / v for c, o, v in zip(crossings, offsets, speeds)]
+        means = np.array([train_mean(c, v, e, x) for c, v, e in zip(crossings, speeds, c_entry)])
+
+    # the control window: as long as the bridge window, held out of the fit, in the approach if it fits
+    length = bridge[1] - bridge[0]
+    control = None
+    if bridge[0] - 2 * guard - length - 4 * half_span_m > x[0]:
+        control = (bridge[0] - guard - length, bridge[0] - guard)
+    elif bridge[1] + 2 * guard + length + 4 * half_span_m < x[-1]:
+        control = (bridge[1] + guard, bridge[1] + guard + length)
+    else:
+        notes.append("no room for a control window: the residual floor is not measured")
+    fit = off_bridge.copy()
+    if control is not None:
+        fit &= (x < control[0] - guard) | (x > control[1] + guard)
+    taps = np.arange(-int(round(half_span_m / tap_m)), int(round(half_span_m / tap_m)) + 1) * step
+    residual = np.full_like(means, np.nan)
+    idx = np.flatnonzero(used)
+    if idx.size >= 2:
+        n_param = (idx.size - 1) * taps.size
+        if np.count_nonzero(fit) < 3 * n_param:
+            raise ParameterError(f"too little track off the bridge to fit the cancellation ({fit.sum() * dx:.0f} m "
+                                 f"for {n_param} filter taps): give longer records before and after the bridge")
+        residual[idx] = _cancel(means[idx], fit, taps, ridge)
+    return CancelledCampaign(x, residual, means, speeds, speeds / v_rep - 1.0, offsets, match, bridge, control,
+                             fit, used, tuple(notes))

@@ -1,0 +1,104 @@
+"""Cross-run track cancellation and the cross-run identification, on small seeded campaigns.
+
+Six runs of the articulated train (3 % bogie scatter, wheel roughness, noise)
+over the same irregular track, with GPS-level errors put into the metadata
+after simulation; once over a 17 m bridge and once over the same track with
+a bridge so stiff that nothing of it reaches the bogies (plain track).
+"""
+
+import numpy as np
+import pytest
+
+import sim
+from ishm.crossrun import cancel_track
+from ishm.identify import identify
+from sim.simulate import Irregularity, SimulationSettings, simulate
+
+SPEEDS_KMH = [90.0, 110.0, 130.0, 150.0, 170.0, 190.0]
+ENTRY_ERRORS_M = np.array([3.0, -2.0, 1.0, -4.0, 2.0, 0.0])
+SPEED_ERRORS = np.array([0.005, -0.004, 0.003, -0.002, 0.0, 0.006])
+N1_HZ = 7.3
+
+
+def _campaign(bridge):
+    st = SimulationSettings(fs_hz=400.0, channels=("bogies",), noise_rms_m_s2=0.0049, seed=11,
+                            irregularity=Irregularity("german-low", (1.0, 80.0), wheel_roughness=0.1, seed=5))
+    train = sim.train_preset("articulated-004").with_scatter(0.03, seed=3)
+    runs = simulate(bridge, train, SPEEDS_KMH, st, workers=2)
+    out = []
+    for c, e, r in zip(runs, ENTRY_ERRORS_M, SPEED_ERRORS):
+        out.append(c.replace(entry_time_s=c.entry_time_s + e / c.speed_m_s, speed_kmh=c.speed_kmh * (1 + r)))
+    return out
+
+
+@pytest.fixture(scope="module")
+def bridge_campaign():
+    return _campaign(sim.Bridge.from_frequency(17.0, N1_HZ, 10000.0, 0.015))
+
+
+@pytest.fixture(scope="module")
+def plain_campaign():
+    return _campaign(sim.Bridge.from_frequency(17.0, 200.0, 1.0e6, 0.015, n_modes=1))
+
+
+def _band_power_ratio(cc, k, band=(3.0, 15.0)):
+    x, dx = cc.x_m, cc.x_m[1] - cc.x_m[0]
+    v = cc.speed_m_s[k]
+
+    def power(lo, hi):
+        seg = cc.residual[k][(x >= lo) & (x <= hi)]
+        f = np.fft.rfftfreq(seg.size, dx / v)
+        p = np.abs(np.fft.rfft((seg - seg.mean()) * np.hanning(seg.size))) ** 2
+        return p[(f >= band[0]) & (f <= band[1])].sum()
+
+    return power(*cc.bridge_m) / power(*cc.control_m)
+
+
+def test_speed_and_position_errors_are_recovered_from_the_data(plain_campaign):
+    cc = cancel_track(plain_campaign)
+    # the refined speed undoes the reported error: (1 + r)(1 + correction) = 1, to 0.05 %
+    np.testing.assert_allclose((1 + SPEED_ERRORS) * (1 + cc.speed_correction), 1.0, atol=5e-4)
+    # the position frames are re-aligned relative to each other (the common offset cannot be known) to 0.3 m
+    expected = -(ENTRY_ERRORS_M - ENTRY_ERRORS_M.mean())
+    np.testing.assert_allclose(cc.offset_m, expected, atol=0.3)
+    assert np.all(cc.match > 0.8) and cc.used.all()
+
+
+def test_track_cancels_off_the_bridge_and_on_plain_track(plain_campaign):
+    cc = cancel_track(plain_campaign)
+    x = cc.x_m
+    for k in range(len(plain_campaign)):
+        raw = np.nanstd(cc.mean[k][(x >= cc.bridge_m[0]) & (x <= cc.bridge_m[1])])
+        res = np.nanstd(cc.residual[k][(x >= cc.bridge_m[0]) & (x <= cc.bridge_m[1])])
+        assert res < 0.15 * raw                      # ≥ 85 % of the track response predicted on the "bridge"
+        assert _band_power_ratio(cc, k) < 5.0        # and no more residual there than in the control window
+
+
+def test_the_bridge_stands_out_of_the_residual(bridge_campaign):
+    cc = cancel_track(bridge_campaign)
+    ratios = [_band_power_ratio(cc, k) for k in range(len(bridge_campaign))]
+    assert min(ratios) > 20.0, ratios
+
+
+def test_plain_track_is_refused(plain_campaign):
+    r = identify(plain_campaign, band_hz=(3.0, 15.0))
+    assert r.method == "cross-run" and r.frequency_hz is None
+    assert "only 0 of 6 runs" in r.reason and r.candidate_hz is None
+
+
+def test_bridge_estimate(bridge_campaign):
+    r = identify(bridge_campaign, band_hz=(3.0, 15.0))
+    assert r.n_evidence == 6
+    f = r.frequency_hz if r.frequency_hz is not None else r.candidate_hz
+    u = r.uncertainty_hz if r.frequency_hz is not None else r.candidate_uncertainty_hz
+    # the loaded frequency lies a few per cent below n1; the stated uncertainty must cover the error
+    assert abs(f - N1_HZ) / N1_HZ < 0.05
+    assert abs(f - N1_HZ) < 3.0 * u + 0.02 * N1_HZ
+    d = r.to_dict()
+    assert d["method"] == "cross-run" and len(d["runs"]) == 6
+    assert all("speed_correction" in run["details"] for run in d["runs"])
+
+
+def test_too_few_crossings(bridge_campaign):
+    r = identify(bridge_campaign[:2], band_hz=(3.0, 15.0))
+    assert r.frequency_hz is None and "at least 3 crossings" in r.reason
