@@ -82,6 +82,10 @@ class CancelledCampaign:
     used : ndarray of bool
         Runs that took part (a run that shares no track with the others is left out).
     notes : tuple of str
+    filters : ndarray, shape (n_runs, n_runs, n_taps)
+        The cancelling filters: run k's prediction is Σ_l Σ_t filters[k, l, t]·mean_l(x + taps[t]·dx).
+    taps : ndarray of int
+        Tap offsets in grid samples.
     """
 
     x_m: np.ndarray
@@ -96,6 +100,8 @@ class CancelledCampaign:
     fit_mask: np.ndarray = field(repr=False)
     used: np.ndarray = field(repr=False)
     notes: tuple = ()
+    filters: np.ndarray = field(repr=False, default=None)
+    taps: np.ndarray = field(repr=False, default=None)
 
 
 def _bogie_channels(c: Crossing) -> list:
@@ -134,7 +140,7 @@ def _coherent_share(stack: np.ndarray) -> float:
 def refine_speed(c: Crossing, x_m: np.ndarray, *, rel_range: float = 0.02, rel_tol: float = 2e-5) -> tuple:
     """The speed (m/s) that best superposes the bogies of one crossing, and its coherent share.
 
-    Searches ``speed_m_s·(1 ± rel_range)``: a grid of steps of 0.1 % and a
+    Searches ``speed_m_s·(1 ± rel_range)``: a grid of steps of 0.25 % and a
     golden-section refinement to ``rel_tol``.  ``x_m`` is the position grid
     used for the comparison (first-axle positions relative to the bridge, m).
     """
@@ -148,7 +154,7 @@ def refine_speed(c: Crossing, x_m: np.ndarray, *, rel_range: float = 0.02, rel_t
         # the entry time is held at the leading axle: only the spacing between bogies changes with v
         return _coherent_share(_stack(c, v, c.entry_time_s, x_m, chans))
 
-    grid = np.arange(-rel_range, rel_range + 1e-12, 1e-3)
+    grid = np.arange(-rel_range, rel_range + 1e-12, 2.5e-3)
     scores = np.array([score(r) for r in grid])
     i = int(np.argmax(scores))
     lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
@@ -185,30 +191,40 @@ def relative_offsets(means: np.ndarray, x_m: np.ndarray, mask: np.ndarray, max_l
 
     The signals are differenced (which whitens the steep spectra of track
     responses and sharpens the correlation peak) and correlated over ``mask``
-    for lags within ±``max_lag_m``; the peak is refined by a parabola.
-    Returns (offsets_m, correlation at the peak); offset d means that row k
-    at x + d matches the reference at x.
+    for lags within ±``max_lag_m`` (by FFT, normalised by the energies in the
+    overlap of each lag); the peak is refined by a parabola.  Returns
+    (offsets_m, correlation at the peak); offset d means that row k at x + d
+    matches the reference at x.
     """
+    from scipy.signal import fftconvolve
+
     dx = float(x_m[1] - x_m[0])
     n_lag = int(np.ceil(max_lag_m / dx))
     d = np.diff(means, axis=1, prepend=np.nan)
     ref = np.where(mask, d[reference], np.nan)
+    ma = (~np.isnan(ref)).astype(float)
+    a = np.nan_to_num(ref)
+    n = a.size
     offsets, corr = np.zeros(len(means)), np.zeros(len(means))
+
+    def xcorr(u, w):
+        # c[L] = sum_i u[i] * w[i + L] for L in -n_lag..n_lag
+        full = fftconvolve(w, u[::-1], mode="full")          # index n-1 is lag 0
+        return full[n - 1 - n_lag:n + n_lag]
+
+    lags = np.arange(-n_lag, n_lag + 1)
     for k in range(len(means)):
         if k == reference:
             offsets[k], corr[k] = 0.0, 1.0
             continue
-        lags = np.arange(-n_lag, n_lag + 1)
-        r = np.full(lags.size, -np.inf)
-        for j, L in enumerate(lags):
-            a = ref[max(0, -L):ref.size - max(0, L)]
-            b = d[k][max(0, L):d[k].size - max(0, -L)]
-            ok = ~(np.isnan(a) | np.isnan(b))
-            if ok.sum() < 64:
-                continue
-            a0, b0 = a[ok] - a[ok].mean(), b[ok] - b[ok].mean()
-            den = np.sqrt(np.sum(a0 ** 2) * np.sum(b0 ** 2))
-            r[j] = np.sum(a0 * b0) / den if den > 0 else -np.inf
+        mb = (~np.isnan(d[k])).astype(float)
+        b = np.nan_to_num(d[k])
+        num = xcorr(a, b)
+        ea = xcorr(a * a, mb)
+        eb = xcorr(ma, b * b)
+        count = xcorr(ma, mb)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            r = np.where((count >= 64) & (ea > 0) & (eb > 0), num / np.sqrt(ea * eb), -np.inf)
         j = int(np.argmax(r))
         corr[k] = r[j]
         shift = float(lags[j])
@@ -230,22 +246,52 @@ def _shifted(x: np.ndarray, n: int) -> np.ndarray:
     return out
 
 
-def _cancel(means: np.ndarray, fit: np.ndarray, taps: np.ndarray, ridge: float) -> np.ndarray:
-    """Each row minus its ridge least-squares FIR prediction from the other rows (fitted where ``fit``)."""
+def _cancel(means: np.ndarray, fit: np.ndarray, taps: np.ndarray, ridge: float) -> tuple:
+    """Each row minus its ridge least-squares FIR prediction from the other rows (fitted where ``fit``).
+
+    Returns (residuals, filters): ``filters[k, l, t]`` weighs row l shifted by
+    ``taps[t]`` samples (``_shifted``) in the prediction of row k (zero for l = k).
+    """
     n = len(means)
     shifted = [np.array([_shifted(means[k], int(t)) for t in taps]) for k in range(n)]
     out = np.full_like(means, np.nan)
+    filters = np.zeros((n, n, taps.size))
     for k in range(n):
-        X = np.vstack([shifted[j] for j in range(n) if j != k]).T          # (n_x, n_regressors)
+        others = [j for j in range(n) if j != k]
+        X = np.vstack([shifted[j] for j in others]).T          # (n_x, n_regressors)
         y = means[k]
         ok = fit & ~np.isnan(y) & ~np.isnan(X).any(axis=1)
         A, b = X[ok], y[ok]
         G = A.T @ A
         G[np.diag_indices_from(G)] += ridge * np.trace(G) / G.shape[0]
         coef = np.linalg.solve(G, A.T @ b)
+        filters[k, others] = coef.reshape(len(others), taps.size)
         pred = np.where(np.isnan(X).any(axis=1), np.nan, np.nan_to_num(X) @ coef)
         out[k] = y - pred
-    return out
+    return out, filters
+
+
+def _control_window(x, bridge, guard, half_span_m):
+    length = bridge[1] - bridge[0]
+    if bridge[0] - 2 * guard - length - 4 * half_span_m > x[0]:
+        return (bridge[0] - guard - length, bridge[0] - guard)
+    if bridge[1] + 2 * guard + length + 4 * half_span_m < x[-1]:
+        return (bridge[1] + guard, bridge[1] + guard + length)
+    return None
+
+
+def _smooth_campaign(x, means, speeds, span, wheelbase, margin_m, half_span_m, tap_m, step, dx, notes):
+    """The campaign as it is when there is no shared track response to cancel (residual = train mean)."""
+    bridge = (-margin_m, span + wheelbase + margin_m)
+    guard = half_span_m + dx
+    control = _control_window(x, bridge, guard, half_span_m)
+    if control is None:
+        notes = notes + ("no room for a control window: the residual floor is not measured",)
+    n = len(means)
+    taps = np.arange(-int(round(half_span_m / tap_m)), int(round(half_span_m / tap_m)) + 1) * step
+    off = (x < bridge[0] - guard) | (x > bridge[1] + guard)
+    return CancelledCampaign(x, means.copy(), means, speeds.copy(), np.zeros(n), np.zeros(n), np.full(n, np.nan),
+                             bridge, control, off, np.ones(n, bool), notes, np.zeros((n, n, taps.size)), taps)
 
 
 def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, ridge: float = 1e-3,
@@ -272,6 +318,10 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
     min_match : float
         A run whose train mean correlates less than this with the reference
         run's off the bridge (another track, another direction) is left out.
+        If fewer than half the runs match, there is no shared track response
+        to cancel (smooth rails, noise only, or runs over different track):
+        nothing is cancelled or refined, the residual is the train mean
+        itself, and a note says so.
     """
     crossings = list(crossings)
     if len(crossings) < 2:
@@ -315,7 +365,7 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
     speeds = v_rep.copy()
     if refine:
         for k, c in enumerate(crossings):
-            speeds[k], _ = refine_speed(c, x[off_bridge])
+            speeds[k], _ = refine_speed(c, x[off_bridge][::2])
     means = np.array([train_mean(c, v, c.entry_time_s, x) for c, v in zip(crossings, speeds)])
     ref = int(np.argsort(speeds)[len(speeds) // 2])
     if refine:
@@ -323,6 +373,14 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
     else:
         offsets, match = np.zeros(len(crossings)), np.full(len(crossings), np.nan)
     used = ~(match < min_match)
+    if refine and used.sum() < max(2, int(np.ceil(0.5 * len(crossings)))):
+        notes.append(f"only {int(used.sum())} of {len(crossings)} runs share a response off the bridge (correlation "
+                     f">= {min_match:g} with run {ref + 1}'s): no shared track to cancel (smooth rails, or runs "
+                     "over different track); the reported speeds and entry times are used as given and nothing "
+                     "is cancelled")
+        means = np.array([train_mean(c, v, c.entry_time_s, x) for c, v in zip(crossings, v_rep)])
+        return _smooth_campaign(x, means, v_rep, span, wheelbase, margin_m, half_span_m, tap_m, step, dx,
+                                tuple(notes))
     for k in np.flatnonzero(~used):
         notes.append(f"run {k + 1} left out: its response off the bridge correlates only {match[k]:.2f} with "
                      f"run {ref + 1}'s (another track or direction?)")
@@ -332,25 +390,22 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
         means = np.array([train_mean(c, v, e, x) for c, v, e in zip(crossings, speeds, c_entry)])
 
     # the control window: as long as the bridge window, held out of the fit, in the approach if it fits
-    length = bridge[1] - bridge[0]
-    control = None
-    if bridge[0] - 2 * guard - length - 4 * half_span_m > x[0]:
-        control = (bridge[0] - guard - length, bridge[0] - guard)
-    elif bridge[1] + 2 * guard + length + 4 * half_span_m < x[-1]:
-        control = (bridge[1] + guard, bridge[1] + guard + length)
-    else:
+    control = _control_window(x, bridge, guard, half_span_m)
+    if control is None:
         notes.append("no room for a control window: the residual floor is not measured")
     fit = off_bridge.copy()
     if control is not None:
         fit &= (x < control[0] - guard) | (x > control[1] + guard)
     taps = np.arange(-int(round(half_span_m / tap_m)), int(round(half_span_m / tap_m)) + 1) * step
     residual = np.full_like(means, np.nan)
+    filters = np.zeros((len(crossings), len(crossings), taps.size))
     idx = np.flatnonzero(used)
     if idx.size >= 2:
         n_param = (idx.size - 1) * taps.size
         if np.count_nonzero(fit) < 3 * n_param:
             raise ParameterError(f"too little track off the bridge to fit the cancellation ({fit.sum() * dx:.0f} m "
                                  f"for {n_param} filter taps): give longer records before and after the bridge")
-        residual[idx] = _cancel(means[idx], fit, taps, ridge)
+        residual[idx], f_used = _cancel(means[idx], fit, taps, ridge)
+        filters[np.ix_(idx, idx)] = f_used
     return CancelledCampaign(x, residual, means, speeds, speeds / v_rep - 1.0, offsets, match, bridge, control,
-                             fit, used, tuple(notes))
+                             fit, used, tuple(notes), filters, taps)

@@ -2,50 +2,46 @@
 
 Methods
 -------
-``aligned-residual`` (default) and ``spectral-consensus`` differ in how one
-run's evidence spectrum is formed and share how runs are combined.
+``cross-run-model`` (default) and ``cross-run-spectrum`` use what a campaign
+holds beyond one crossing: every run rides the same track over the same
+bridge.  :func:`ishm.crossrun.cancel_track` refines each run's speed and
+position frame from the data (GPS metadata are metres off), forms the train
+mean of all bogie channels aligned by axle position, and predicts each run's
+train mean from the other runs' by a filter in position fitted off the
+bridge.  The residual is what differs between runs — on the bridge, the
+bridge's speed-dependent response; off it, the floor (wheel roughness,
+noise), measured in a held-out control window.  A run is evidence if its
+residual power on the bridge exceeds the control window's (F test at
+:data:`CROSS_RUN_LEVEL`); at least three evidence runs are needed.
 
-``spectral-consensus``: for every crossing and every instrumented bogie:
+* ``cross-run-model``: :func:`ishm.bridgefit.fit_bridge` fits a bridge
+  (first mode under the train's axles as moving forces, seen through a
+  smooth vehicle transmissibility fitted alongside and through the same
+  cancellation) to all runs' residuals; the frequency with the least misfit
+  is the estimate.  It must explain the residuals distinctly better than
+  any candidate more than 10 % away (F test at :data:`DISTINCT_LEVEL`); the
+  uncertainty is the jackknife over runs.
+* ``cross-run-spectrum``: the peak of the sum of the evidence runs'
+  residual power spectra on the bridge; jackknife over runs.
 
-1. cut the bogie's on-bridge window (its axles and the next bogie's first axle
-   on the span, :func:`ishm.windows.bogie_window`) and, for contrast, the
-   same bogie's approach window of equal length;
-2. take power spectra of both (Hann window, zero padded to a common grid) and
-   keep the *excess* of the on-bridge power over the approach power
-   (negative excess set to zero): lines present on plain track — the bogie's
-   response to the track, its own resonances — cancel, bridge-induced power
-   remains;
-3. normalise each bogie's excess to unit area in the search band, so every
-   bogie weighs the same.
+Either refuses when the uncertainty exceeds ``max_rel_uncertainty`` of the
+estimate; the refused estimate stays in the result as the *candidate*.
 
-Bogies are averaged into a run spectrum (runs into a campaign spectrum, for
-the figure).  Each run's peak is one independent piece of evidence (with a
-single crossing, its bogies play the role of runs); runs at different speeds
-move the excitation lines v·i/s but not the bridge.  The estimate is the mean
-of the largest cluster of peaks lying within one window resolution 1/T of each
-other; the uncertainty is the standard error of the cluster, never less than
-a tenth of the resolution divided by √n.
+``aligned-residual`` and ``spectral-consensus`` work run by run (kept for
+comparison; see :func:`_run_curve_aligned`, :func:`_run_curve_spectral`):
+the first removes what all bogies of a run meet at the same place, the
+second contrasts each bogie's on-bridge power with its approach power;
+both combine per-run peaks by consensus (the largest cluster within one
+window resolution, with tests for chance agreement, lines moving with
+speed, scatter and presence off the bridge).
 
-The answer is ``None`` (with the reason) when no bogie window can be cut,
-when fewer than two or fewer than half of the estimates agree, when peaks
-scattered at random over the band would agree as well with probability above
-``max_chance`` (:func:`_chance_agreement`), when the agreeing peaks could be a
-line moving with speed (:func:`_moving_line`), when they scatter by more than
-``max_spread`` of the resolution, or when the line is not significantly
-stronger on the bridge than on the approach (:func:`_present_off_bridge`).
-
-``aligned-residual`` forms each run's evidence differently (see
-:func:`_run_curve_aligned`): it removes what all bogies meet at the same
-place (the shared track profile, the quasi-static bridge bump) before looking
-for what the bridge adds, and uses a run only if its residual power on the
-bridge significantly exceeds that on the approach.
-
-Measured accuracy: ``benchmarks/identify_accuracy.py`` (both methods refuse
-nearly always on realistic campaigns; see the README).
+Measured accuracy: ``benchmarks/identify_accuracy.py`` (see the README).
 
 The frequency refers to the **loaded** bridge as the bogies see it while the
 train is on the span (the train's mass lowers it by a few per cent; reference
-004 identified 4.38 Hz against 4.52 Hz measured unloaded).
+004 identified 4.38 Hz against 4.52 Hz measured unloaded).  An unloaded
+estimate needs the ratio of the train's to the bridge's modal mass, which
+the bogie data do not give; it is not reported.
 
 Search band: by default the EN 1991-2 (Fig. 6.10) band of first bending
 frequencies for the span, widened by a factor 1.25 on both sides; a
@@ -72,8 +68,10 @@ FORMAT_VERSION = 1
 SIGNIFICANCE = 0.01
 #: Level of the per-run test that the cross-run residual on the bridge exceeds its control floor.
 CROSS_RUN_LEVEL = 1e-3
-METHODS = ("cross-run", "aligned-residual", "spectral-consensus")
-DEFAULT_METHOD = "cross-run"
+METHODS = ("cross-run-model", "cross-run-spectrum", "aligned-residual", "spectral-consensus")
+DEFAULT_METHOD = "cross-run-model"
+#: Level of the test that the best bridge model explains the residuals better than any other >10 % away.
+DISTINCT_LEVEL = 0.01
 
 
 def en1991_frequency_band(span_m: float) -> tuple:
@@ -269,8 +267,9 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
     f_grid = np.arange(0.0, band[1] * 1.2, resolution_hz)
     in_band = (f_grid >= band[0]) & (f_grid <= band[1])
 
-    if method == "cross-run":
-        return _identify_cross_run(crossings, files, span, band, resolution_hz, max_rel_uncertainty)
+    if method.startswith("cross-run"):
+        return _identify_cross_run(crossings, files, span, band, resolution_hz, max_rel_uncertainty,
+                                   estimator=method.split("-")[-1])
     run_curve_of = {"spectral-consensus": _run_curve_spectral, "aligned-residual": _run_curve_aligned}[method]
     run_spectra, runs_info, contrast = [], [], []
     for c, name in zip(crossings, files):
@@ -616,7 +615,7 @@ def _runs(runs_info, f_hat, span, band, f_grid) -> tuple:
 
 
 def _identify_cross_run(crossings, files, span, band, resolution_hz, max_rel_uncertainty,
-                        min_runs: int = 3) -> Identification:
+                        min_runs: int = 3, estimator: str = "model") -> Identification:
     """cross-run: the bridge's dynamic response left after cancelling the shared track across runs.
 
     :func:`ishm.crossrun.cancel_track` predicts each run's train-mean bogie
@@ -636,7 +635,7 @@ def _identify_cross_run(crossings, files, span, band, resolution_hz, max_rel_unc
 
     from ishm.crossrun import cancel_track
 
-    method = "cross-run"
+    method = f"cross-run-{estimator}"
     empty = Identification(None, None, None, method, band, (), 0, 0, None, None)
     if len(crossings) < min_runs:
         runs = []
@@ -655,6 +654,9 @@ def _identify_cross_run(crossings, files, span, band, resolution_hz, max_rel_unc
                      reason=f"{len(crossings)} crossing(s): the cross-run method needs at least {min_runs} "
                             "crossings of the bridge over the same track (or choose another --method)")
     cc = cancel_track(crossings)
+    if np.count_nonzero(cc.used) < min_runs:
+        return _with(empty, reason=f"only {np.count_nonzero(cc.used)} of {len(crossings)} runs share the track "
+                                   f"(at least {min_runs} needed): " + "; ".join(cc.notes))
     x, dx = cc.x_m, float(cc.x_m[1] - cc.x_m[0])
     on_mask = (x >= cc.bridge_m[0]) & (x <= cc.bridge_m[1])
     f_grid = np.arange(0.0, band[1] * 1.2, resolution_hz)
@@ -702,6 +704,8 @@ def _identify_cross_run(crossings, files, span, band, resolution_hz, max_rel_unc
     if n_ev < min_runs:
         return _with(result, reason=f"only {n_ev} of {len(crossings)} runs show bridge-induced response above the "
                                     f"track floor (at least {min_runs} needed)" + (f"; {notes}" if notes else ""))
+    if estimator == "model":
+        return _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertainty)
     spectra = np.array(spectra)
 
     def peak_of(sel):
@@ -729,6 +733,55 @@ def _identify_cross_run(crossings, files, span, band, resolution_hz, max_rel_unc
                  for i, r in enumerate(runs))
     result = _with(result, runs=runs, n_consistent=n_ev)
     result = _with(result, candidate_hz=f_hat, candidate_uncertainty_hz=unc)
+    if unc > max_rel_uncertainty * f_hat:
+        return _with(result, reason=f"the runs disagree: the estimate {f_hat:.2f} Hz has a jackknife uncertainty of "
+                                    f"{unc:.2f} Hz ({100 * unc / f_hat:.1f} %, more than {100 * max_rel_uncertainty:g} "
+                                    "%)")
+    return _with(result, frequency_hz=f_hat, uncertainty_hz=unc)
+
+
+def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertainty) -> Identification:
+    """cross-run-model: the bridge frequency whose moving-load response best explains the residuals.
+
+    :func:`ishm.bridgefit.fit_bridge` fits, for every candidate frequency,
+    the first mode's response to the train's axles, seen through a vehicle
+    transmissibility fitted alongside and through the same cancellation as
+    the data.  The answer must be *distinct*: the explained share of the
+    residual power must exceed that of the best candidate more than 10 %
+    away by more than the noise allows (F test at :data:`DISTINCT_LEVEL`,
+    with the residuals' effective number of independent samples as the
+    degrees of freedom), and its jackknife
+    uncertainty over runs must stay within ``max_rel_uncertainty``.
+    """
+    from scipy.stats import f as f_dist
+
+    from ishm.bridgefit import fit_bridge
+
+    bf = fit_bridge(cc, crossings, span, band)
+    f_hat = bf.frequency_hz
+    jk = bf.jackknife_hz
+    n = jk.size
+    unc = float(np.sqrt((n - 1) / n * np.sum((jk - jk.mean()) ** 2))) if n > 1 else float("inf")
+    unc = max(unc, 2e-4 * f_hat)
+    dof = bf.dof
+    p = bf.n_parameters
+    explained, other = 1.0 - bf.unexplained, 1.0 - bf.second_unexplained
+    runs = tuple(dataclasses.replace(r, speed_flags=_speed_flags(r, f_hat, span, crossings[i].train))
+                 for i, r in enumerate(runs))
+    result = _with(result, runs=runs, n_consistent=result.n_evidence, spectrum_f_hz=bf.frequencies_hz,
+                   spectrum=1.0 - bf.profile, candidate_hz=f_hat, candidate_uncertainty_hz=unc)
+    if dof - p < 2:
+        return _with(result, reason=f"too little fitted track ({dof:.0f} degrees of freedom for {p} model "
+                                    "parameters): add runs or longer records")
+    if not np.isfinite(other):
+        p_value = 0.0
+    else:
+        F = ((explained - other) / p) / (bf.unexplained / (dof - p)) if bf.unexplained > 0 else np.inf
+        p_value = float(f_dist.sf(F, p, dof - p))
+    if p_value > DISTINCT_LEVEL:
+        return _with(result, reason=f"no distinct bridge frequency: a bridge at {f_hat:.2f} Hz explains "
+                                    f"{100 * explained:.0f} % of the residual on the bridge, the best one more than "
+                                    f"10 % away {100 * other:.0f} % (p = {p_value:.2f})")
     if unc > max_rel_uncertainty * f_hat:
         return _with(result, reason=f"the runs disagree: the estimate {f_hat:.2f} Hz has a jackknife uncertainty of "
                                     f"{unc:.2f} Hz ({100 * unc / f_hat:.1f} %, more than {100 * max_rel_uncertainty:g} "

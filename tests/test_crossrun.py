@@ -82,7 +82,7 @@ def test_the_bridge_stands_out_of_the_residual(bridge_campaign):
 
 def test_plain_track_is_refused(plain_campaign):
     r = identify(plain_campaign, band_hz=(3.0, 15.0))
-    assert r.method == "cross-run" and r.frequency_hz is None
+    assert r.method == "cross-run-model" and r.frequency_hz is None
     assert "only 0 of 6 runs" in r.reason and r.candidate_hz is None
 
 
@@ -95,7 +95,7 @@ def test_bridge_estimate(bridge_campaign):
     assert abs(f - N1_HZ) / N1_HZ < 0.05
     assert abs(f - N1_HZ) < 3.0 * u + 0.02 * N1_HZ
     d = r.to_dict()
-    assert d["method"] == "cross-run" and len(d["runs"]) == 6
+    assert d["method"] == "cross-run-model" and len(d["runs"]) == 6
     assert all("speed_correction" in run["details"] for run in d["runs"])
 
 

@@ -1,0 +1,49 @@
+"""Pieces of the bridge model fit against independent truths."""
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from ishm.bridgefit import _effective_samples, _hats
+
+
+def test_hats_are_a_partition_of_unity():
+    knots = np.log(np.array([1.0, 2.0, 4.0, 8.0]))
+    f = np.array([0.5, 1.0, 1.5, 3.0, 7.9, 20.0])
+    B = _hats(knots, f)
+    np.testing.assert_allclose(B.sum(axis=0), 1.0, atol=1e-12)
+    assert B[0, 0] == 1.0 and B[-1, -1] == 1.0                      # constant beyond the end knots
+    np.testing.assert_allclose(B[:, 1], [1, 0, 0, 0], atol=1e-12)    # exactly 1 at a knot
+
+
+def test_effective_samples():
+    rng = np.random.default_rng(0)
+    white = rng.standard_normal(4000)
+    assert _effective_samples(white) == pytest.approx(4000, rel=0.1)
+    # AR(1) with coefficient a: n·(1 − a²)/(1 + a²) for the variance of the sum of squares
+    a = 0.9
+    x = np.zeros(4000)
+    e = rng.standard_normal(4000)
+    for i in range(1, x.size):
+        x[i] = a * x[i - 1] + e[i]
+    assert _effective_samples(x) == pytest.approx(4000 * (1 - a * a) / (1 + a * a), rel=0.25)
+
+
+def test_modal_recursion_matches_the_ode():
+    # the model's impulse-invariant step of q'' + 2ζωq' + ω²q = p(t) against an accurate ODE solution
+    from ishm.bridgefit import _Model
+
+    f, zeta, dt = 7.0, 0.02, 1.0e-3
+    t = np.arange(0.0, 3.0, dt)
+    p = np.where(t < 1.0, np.sin(np.pi * t), 0.0)                  # one axle crossing in 1 s
+    model = _Model.__new__(_Model)
+    model.n_x = t.size - 1
+    model.runs = [(dt, p, [(0, 0.0, np.ones(t.size - 1))])]
+    q = model.contact(f, zeta)[0]
+    w = 2 * np.pi * f
+
+    def rhs(tt, y):
+        return [y[1], np.interp(tt, t, p) - 2 * zeta * w * y[1] - w * w * y[0]]
+
+    ref = solve_ivp(rhs, (0, t[-2]), [0.0, 0.0], t_eval=t[:-1], rtol=1e-10, atol=1e-14, max_step=dt).y[0]
+    assert np.max(np.abs(q - ref)) < 0.01 * np.max(np.abs(ref))
