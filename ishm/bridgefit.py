@@ -180,7 +180,10 @@ class _Model:
                 phi = np.where((xb >= 0) & (xb <= span_m),
                                np.sin(np.pi * np.clip(xb, 0, span_m) / span_m), 0.0).mean(axis=0)
                 samplers.append((j, a, phi))
-            self.runs.append((dt, p, samplers))
+            idx = np.array([j for j, _, _ in samplers])[:, None] + np.arange(self.n_x)[None, :]
+            w0 = np.array([(1 - a) * phi for _, a, phi in samplers]) / len(samplers)
+            w1 = np.array([a * phi for _, a, phi in samplers]) / len(samplers)
+            self.runs.append((dt, p, (idx, w0, w1)))
 
     def contact(self, f_hz: float, zeta: float) -> np.ndarray:
         """Train-mean contact displacement per run for a unit modal mass, on ``xs``.
@@ -198,10 +201,8 @@ class _Model:
             b = [0.0, dt * r * np.sin(wd * dt) / wd]
             a = [1.0, -2.0 * r * np.cos(wd * dt), r * r]
             q = lfilter(b, a, p)
-            acc = 0.0
-            for j, fr, phi in samplers:
-                acc = acc + phi * ((1 - fr) * q[j:j + self.n_x] + fr * q[j + 1:j + 1 + self.n_x])
-            out[i] = acc / len(samplers)
+            idx, w0, w1 = samplers
+            out[i] = np.sum(w0 * q[idx] + w1 * q[idx + 1], axis=0)
         return out
 
     def misfits(self, f_hz: float, zeta: float) -> np.ndarray:
@@ -240,7 +241,7 @@ def _golden(fun, a: float, b: float, tol: float) -> tuple:
     return (x1, f1) if f1 <= f2 else (x2, f2)
 
 
-def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6, step: float = 0.01,
+def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6, step: float = 0.015,
                damping=DAMPING_GRID, rel_tol: float = 2e-4) -> BridgeFit:
     """Fit the first bending mode's frequency to the cross-run residuals of :func:`cancel_track`.
 
@@ -257,7 +258,7 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
         Knots of the vehicle transmissibility T(f) (log-spaced from half the
         band's lower limit to 1.5× its upper limit).
     step : float
-        Relative step of the coarse frequency grid (0.01 = 1 %).
+        Relative step of the coarse frequency grid (0.015 = 1.5 %).
     damping : sequence of float
         Damping ratios tried at the coarse optimum.
     rel_tol : float
@@ -269,6 +270,8 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     if model.power <= 0:
         raise ParameterError("the cross-run residual is zero on the bridge: nothing to fit")
     grid = np.exp(np.arange(np.log(band_hz[0]), np.log(band_hz[1]) + 1e-12, np.log1p(step)))
+    # the profile over frequency at a middle damping ratio; the damping is chosen at its optimum and
+    # the profile (which the jackknife and the distinctness test use) redone with it
     zeta0 = float(np.median(damping))
     prof = np.array([model.misfits(f, zeta0) for f in grid])          # (n_grid, 1 + n_run)
     i = int(np.argmin(prof[:, 0]))

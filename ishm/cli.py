@@ -305,9 +305,10 @@ def _parser() -> argparse.ArgumentParser:
                    help="search band, Hz, as LOW,HIGH (default: EN 1991-2 band for the span, widened x1.25)")
     s.add_argument("--method", default=DEFAULT_METHOD, choices=METHODS,
                    help=f"identification method (default {DEFAULT_METHOD})")
-    s.add_argument("--max-uncertainty", type=float, default=0.05, metavar="FRACTION",
+    s.add_argument("--max-uncertainty", type=float, default=0.025, metavar="FRACTION",
                    help="cross-run: refuse an estimate whose uncertainty exceeds this fraction of it "
-                        "(default 0.05); a refused estimate is still shown as the candidate")
+                        "(default 0.025: the 2σ interval within ±5 %%); a refused estimate is still shown as "
+                        "the candidate")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.add_argument("--plot", metavar="DIR", default=None, help="write figures to DIR")
     s.set_defaults(func=_cmd_identify)

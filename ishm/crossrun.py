@@ -137,7 +137,7 @@ def _coherent_share(stack: np.ndarray) -> float:
     return float(np.mean(s.mean(axis=0) ** 2) / den) if den > 0 else 0.0
 
 
-def refine_speed(c: Crossing, x_m: np.ndarray, *, rel_range: float = 0.02, rel_tol: float = 2e-5) -> tuple:
+def refine_speed(c: Crossing, x_m: np.ndarray, *, rel_range: float = 0.02, rel_tol: float = 5e-5) -> tuple:
     """The speed (m/s) that best superposes the bogies of one crossing, and its coherent share.
 
     Searches ``speed_m_s·(1 ± rel_range)``: a grid of steps of 0.25 % and a
@@ -288,15 +288,29 @@ def _smooth_campaign(x, means, speeds, span, wheelbase, margin_m, half_span_m, t
     if control is None:
         notes = notes + ("no room for a control window: the residual floor is not measured",)
     n = len(means)
-    taps = np.arange(-int(round(half_span_m / tap_m)), int(round(half_span_m / tap_m)) + 1) * step
+    n_half = max(1, int(round(half_span_m / (step * dx))))
+    taps = np.arange(-n_half, n_half + 1) * step
     off = (x < bridge[0] - guard) | (x > bridge[1] + guard)
     return CancelledCampaign(x, means.copy(), means, speeds.copy(), np.zeros(n), np.zeros(n), np.full(n, np.nan),
                              bridge, control, off, np.ones(n, bool), notes, np.zeros((n, n, taps.size)), taps)
 
 
+def _bogie_only(c: Crossing, max_frequency_hz: float | None) -> Crossing:
+    """The crossing's bogie acceleration channels, low-passed below ``max_frequency_hz`` (zero phase)."""
+    names = [name for name, _ in _bogie_channels(c)]
+    sub = c.select(names) if len(names) < len(c.channels) else c
+    if max_frequency_hz is None or max_frequency_hz >= 0.4 * c.fs_hz:
+        return sub
+    from scipy.signal import butter, sosfiltfilt
+
+    sos = butter(6, max_frequency_hz, fs=c.fs_hz, output="sos")
+    return sub.replace(data=sosfiltfilt(sos, sub.data, axis=0), note=f"low-passed at {max_frequency_hz:g} Hz")
+
+
 def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, ridge: float = 1e-3,
                  margin_m: float = 2.0, max_offset_m: float = 12.0, refine: bool = True,
-                 min_match: float = 0.3) -> CancelledCampaign:
+                 min_match: float = 0.3, max_frequency_hz: float | None = None,
+                 smooth_ratio: float = 10.0) -> CancelledCampaign:
     """Cancel the shared track (and all else fixed in position) across crossings of one bridge.
 
     Parameters
@@ -322,6 +336,17 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
         to cancel (smooth rails, noise only, or runs over different track):
         nothing is cancelled or refined, the residual is the train mean
         itself, and a note says so.
+    smooth_ratio : float
+        If the train mean's power on the bridge exceeds its power on the
+        approach by more than this (median over runs), the rails are taken
+        as smooth: nothing to cancel (the residual is the train mean), with a
+        note.
+    max_frequency_hz : float or None
+        Highest frequency of interest, Hz: the bogie channels are low-passed
+        there (zero-phase Butterworth, order 6) and the position grid is
+        made just fine enough for it (three points per period at the slowest
+        speed; taps every grid point if that is coarser than ``tap_m``).
+        ``None``: no filter, the grid follows the sampling rate.
     """
     crossings = list(crossings)
     if len(crossings) < 2:
@@ -338,11 +363,17 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
             ax = geo.axles_of_bogie(b)
             geo_lengths.append(float(geo.axle_distances_m[ax[-1]] - geo.axle_distances_m[ax[0]]))
     wheelbase = max(geo_lengths) if geo_lengths else 0.0
+    crossings = [_bogie_only(c, max_frequency_hz) for c in crossings]
     v_rep = np.array([float(c.speed_m_s) for c in crossings])
     fs = np.array([c.fs_hz for c in crossings])
     dx_native = float(np.min(v_rep / fs))
-    step = int(np.ceil(tap_m / dx_native))
-    dx = tap_m / step
+    if max_frequency_hz is not None:
+        dx_native = max(dx_native, float(np.min(v_rep)) / (3.0 * max_frequency_hz))
+    if dx_native >= tap_m:
+        step, dx = 1, dx_native
+    else:
+        step = int(np.ceil(tap_m / dx_native))
+        dx = tap_m / step
     # the x range every run covers with at least half its channels
     lo, hi = -np.inf, np.inf
     for c, v in zip(crossings, v_rep):
@@ -362,14 +393,30 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
     guard = half_span_m + dx
     off_bridge = (x < bridge[0] - guard) | (x > bridge[1] + guard)
 
+    # speeds and offsets are read from the approach only: behind the bridge the bogies still ring from
+    # it, alike in every run, which would align runs on the bridge's doing rather than the track's
+    approach = x < bridge[0] - guard
+    if approach.sum() * dx < 20.0:
+        approach = off_bridge
     speeds = v_rep.copy()
     if refine:
+        # is there a track response to cancel?  On smooth rails the bogies' response on the bridge
+        # dwarfs what they show on the approach (noise, and the bridge felt through the car bodies)
+        raw = np.array([train_mean(c, v, c.entry_time_s, x) for c, v in zip(crossings, v_rep)])
+        on = (x >= bridge[0]) & (x <= bridge[1])
+        ratio = np.nanmean(raw[:, on] ** 2, axis=1) / np.nanmean(raw[:, approach] ** 2, axis=1)
+        if np.nanmedian(ratio) > smooth_ratio:
+            notes.append(f"the bogies' response on the bridge is {np.nanmedian(ratio):.0f}× their response on the "
+                         f"approach (median power ratio > {smooth_ratio:g}): smooth rails, no track response to "
+                         "cancel; the reported speeds and entry times are used as given and nothing is cancelled")
+            return _smooth_campaign(x, raw, v_rep, span, wheelbase, margin_m, half_span_m, tap_m, step, dx,
+                                    tuple(notes))
         for k, c in enumerate(crossings):
-            speeds[k], _ = refine_speed(c, x[off_bridge][::2])
+            speeds[k], _ = refine_speed(c, x[approach][::2])
     means = np.array([train_mean(c, v, c.entry_time_s, x) for c, v in zip(crossings, speeds)])
     ref = int(np.argsort(speeds)[len(speeds) // 2])
     if refine:
-        offsets, match = relative_offsets(means, x, off_bridge, max_offset_m, ref)
+        offsets, match = relative_offsets(means, x, approach, max_offset_m, ref)
     else:
         offsets, match = np.zeros(len(crossings)), np.full(len(crossings), np.nan)
     used = ~(match < min_match)
@@ -396,7 +443,8 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
     fit = off_bridge.copy()
     if control is not None:
         fit &= (x < control[0] - guard) | (x > control[1] + guard)
-    taps = np.arange(-int(round(half_span_m / tap_m)), int(round(half_span_m / tap_m)) + 1) * step
+    n_half = max(1, int(round(half_span_m / (step * dx))))
+    taps = np.arange(-n_half, n_half + 1) * step
     residual = np.full_like(means, np.nan)
     filters = np.zeros((len(crossings), len(crossings), taps.size))
     idx = np.flatnonzero(used)

@@ -54,6 +54,7 @@ import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.special import fdtrc          # F distribution's survival function (scipy.stats is slow to import)
 
 from ishm.crossing import Crossing
 from ishm.errors import ParameterError
@@ -207,7 +208,7 @@ def _summed_power(segments, fs: float, nfft: int, f_grid: np.ndarray) -> np.ndar
 
 def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: str = DEFAULT_METHOD,
              files=None, max_chance: float = 0.05, max_spread: float = 0.5,
-             max_rel_uncertainty: float = 0.05) -> Identification:
+             max_rel_uncertainty: float = 0.025) -> Identification:
     """Identify the bridge frequency from bogie channels of crossings of one bridge.
 
     Parameters
@@ -354,7 +355,6 @@ def _present_off_bridge(contrast: list, f_grid: np.ndarray, f_hz: float, resolut
     track and are not independent), so their ratio is tested against F(2n, 2n)
     at the 1 % level.
     """
-    from scipy.stats import f as f_dist
 
     if not contrast:
         return "no approach window to tell the bridge from the vehicle's own lines"
@@ -365,7 +365,7 @@ def _present_off_bridge(contrast: list, f_grid: np.ndarray, f_hz: float, resolut
         return None
     ratio = on / off
     dof = 2 * len(contrast)
-    p = float(f_dist.sf(ratio, dof, dof))
+    p = float(fdtrc(dof, dof, ratio))
     if p > 0.01:
         return (f"the line near {f_hz:.2f} Hz is about as strong on the approach as on the bridge "
                 f"(power ratio {ratio:.2f}, p = {p:.2f} over {len(contrast)} runs): it may be the vehicle's "
@@ -470,7 +470,6 @@ def _excess_significance(p_on, p_off, in_band, n_windows: int, duration_s: float
     ratio is F(2n, 2n); about width·T independent bins are searched
     (Bonferroni).
     """
-    from scipy.stats import f as f_dist
 
     on, off = np.asarray(p_on)[in_band], np.asarray(p_off)[in_band]
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -479,7 +478,7 @@ def _excess_significance(p_on, p_off, in_band, n_windows: int, duration_s: float
     if not np.isfinite(r_max):
         return 0.0
     dof = 2 * max(1, n_windows)
-    return float(min(1.0, max(1.0, width_hz * duration_s) * f_dist.sf(r_max, dof, dof)))
+    return float(min(1.0, max(1.0, width_hz * duration_s) * fdtrc(dof, dof, r_max)))
 
 
 def _run_curve_aligned(c, name, groups, f_grid, in_band, band, nfft):
@@ -631,7 +630,6 @@ def _identify_cross_run(crossings, files, span, band, resolution_hz, max_rel_unc
     the estimate and the jackknife over runs (leave one run out, find the
     peak again) its uncertainty.
     """
-    from scipy.stats import f as f_dist
 
     from ishm.crossrun import cancel_track
 
@@ -653,7 +651,8 @@ def _identify_cross_run(crossings, files, span, band, resolution_hz, max_rel_unc
         return _with(empty, runs=tuple(runs),
                      reason=f"{len(crossings)} crossing(s): the cross-run method needs at least {min_runs} "
                             "crossings of the bridge over the same track (or choose another --method)")
-    cc = cancel_track(crossings)
+    # the model's transmissibility reaches 1.5× the band's top: keep up to twice it
+    cc = cancel_track(crossings, max_frequency_hz=2.0 * band[1])
     if np.count_nonzero(cc.used) < min_runs:
         return _with(empty, reason=f"only {np.count_nonzero(cc.used)} of {len(crossings)} runs share the track "
                                    f"(at least {min_runs} needed): " + "; ".join(cc.notes))
@@ -684,7 +683,7 @@ def _identify_cross_run(crossings, files, span, band, resolution_hz, max_rel_unc
         p_ctl = _summed_power([cc.residual[k][ctl]], fs_x, nfft, f_grid)
         ratio = float(p_on[in_band].sum() / p_ctl[in_band].sum()) if p_ctl[in_band].sum() > 0 else float("inf")
         dof = max(2.0, width * duration)
-        p_value = float(f_dist.sf(ratio, dof, dof))
+        p_value = float(fdtrc(dof, dof, ratio))
         details.update({"on_to_control_power": ratio, "p_value": p_value,
                         "window_m": [float(cc.bridge_m[0]), float(cc.bridge_m[1])],
                         "control_window_m": [float(cc.control_m[0]), float(cc.control_m[1])]})
@@ -753,7 +752,6 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     degrees of freedom), and its jackknife
     uncertainty over runs must stay within ``max_rel_uncertainty``.
     """
-    from scipy.stats import f as f_dist
 
     from ishm.bridgefit import fit_bridge
 
@@ -777,7 +775,7 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
         p_value = 0.0
     else:
         F = ((explained - other) / p) / (bf.unexplained / (dof - p)) if bf.unexplained > 0 else np.inf
-        p_value = float(f_dist.sf(F, p, dof - p))
+        p_value = float(fdtrc(p, dof - p, F))
     if p_value > DISTINCT_LEVEL:
         return _with(result, reason=f"no distinct bridge frequency: a bridge at {f_hat:.2f} Hz explains "
                                     f"{100 * explained:.0f} % of the residual on the bridge, the best one more than "

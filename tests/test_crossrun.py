@@ -88,15 +88,27 @@ def test_plain_track_is_refused(plain_campaign):
 
 def test_bridge_estimate(bridge_campaign):
     r = identify(bridge_campaign, band_hz=(3.0, 15.0))
-    assert r.n_evidence == 6
-    f = r.frequency_hz if r.frequency_hz is not None else r.candidate_hz
-    u = r.uncertainty_hz if r.frequency_hz is not None else r.candidate_uncertainty_hz
-    # the loaded frequency lies a few per cent below n1; the stated uncertainty must cover the error
-    assert abs(f - N1_HZ) / N1_HZ < 0.05
-    assert abs(f - N1_HZ) < 3.0 * u + 0.02 * N1_HZ
+    assert r.n_evidence == 6 and r.frequency_hz is not None, r.reason
+    # the loaded frequency the bogies see lies up to a few per cent below the unloaded n1
+    assert abs(r.frequency_hz - N1_HZ) / N1_HZ < 0.02
+    assert 0 < r.uncertainty_hz < 0.025 * r.frequency_hz
+    # the spectral-peak estimator: its candidate within 5 %, its uncertainty covering the error
+    s = identify(bridge_campaign, band_hz=(3.0, 15.0), method="cross-run-spectrum")
+    f = s.frequency_hz if s.frequency_hz is not None else s.candidate_hz
+    u = s.uncertainty_hz if s.frequency_hz is not None else s.candidate_uncertainty_hz
+    assert abs(f - N1_HZ) / N1_HZ < 0.05 and abs(f - N1_HZ) < 3.0 * u + 0.02 * N1_HZ
     d = r.to_dict()
     assert d["method"] == "cross-run-model" and len(d["runs"]) == 6
     assert all("speed_correction" in run["details"] for run in d["runs"])
+
+
+@pytest.mark.parametrize("n1_hz, span_m", [(5.0, 25.0), (4.8, 30.0)])
+def test_bridge_next_to_the_bogie_frequency(n1_hz, span_m):
+    # the articulated train's bogies: 4.73-4.80 Hz (Eq. 9), 5.1-5.4 Hz bounce on rigid track; the
+    # transmissibility peaks there, and a spectral peak would be pulled to it — the model fit is not
+    r = identify(_campaign(sim.Bridge.from_frequency(span_m, n1_hz, 12000.0, 0.015)))
+    assert r.frequency_hz is not None, r.reason
+    assert abs(r.frequency_hz - n1_hz) / n1_hz < 0.02
 
 
 def test_too_few_crossings(bridge_campaign):
