@@ -144,7 +144,10 @@ class _Model:
         self.speeds = cc.speed_m_s[runs]
         # G[k, j, l, q]: residual of run k at wavenumber q from knot j of T acting on run l's contact input
         basis = np.array([-(2 * np.pi * v * kap) ** 2 * _hats(log_knots, v * kap) for v in self.speeds])
-        self.G = np.einsum("klq,ljq->kjlq", mix, basis)
+        G = np.einsum("klq,ljq->kjlq", mix, basis)
+        # as (q, k·j, l): one batched product per wavenumber with the runs' contact spectra
+        self.G_t = np.ascontiguousarray(G.transpose(3, 0, 1, 2).reshape(kap.size, n * log_knots.size, n))
+        self.n_knots = log_knots.size
         self.data2 = np.nan_to_num(cc.residual[runs][:, lo:hi][:, self.fit])     # (n_run, n_fit)
         self.run_power = np.sum(self.data2 ** 2, axis=1)
         self.n_fit = self.data2.shape[1]
@@ -207,22 +210,22 @@ class _Model:
 
     def misfits(self, f_hz: float, zeta: float) -> np.ndarray:
         """Unexplained share of the residual power for the candidate: [all runs, run 1 left out, …]."""
-        om = np.fft.rfft(self.contact(f_hz, zeta), self.nfft, axis=1)
-        E = np.einsum("kjlq,lq->jkq", self.G, om, optimize=True)
+        om = np.fft.rfft(self.contact(f_hz, zeta), self.nfft, axis=1)           # (run l, q)
+        n_run = om.shape[0]
+        E = np.matmul(self.G_t, om.T[:, :, None])[..., 0]                      # (q, k·j)
+        E = E.reshape(-1, n_run, self.n_knots).transpose(2, 1, 0)              # (j, k, q)
         cols = np.fft.irfft(np.concatenate([E, 1j * E]), self.nfft, axis=2)[:, :, :self.n_x][:, :, self.fit]
         # per-run normal equations: the fit with a run left out is the total minus that run's share
-        gram = np.einsum("pki,qki->kpq", cols, cols, optimize=True)         # (n_run, n_col, n_col)
-        rhs = np.einsum("pki,ki->kp", cols, self.data2, optimize=True)
-        out = []
-        for drop in [None] + list(range(len(self.runs))):
-            if drop is None:
-                A, b, yy = gram.sum(0), rhs.sum(0), self.power
-            else:
-                A, b, yy = gram.sum(0) - gram[drop], rhs.sum(0) - rhs[drop], self.power - self.run_power[drop]
-            A = A + 1e-10 * np.trace(A) / A.shape[0] * np.eye(A.shape[0])
-            coef = np.linalg.solve(A, b)
-            out.append(max(yy - float(coef @ b), 0.0) / yy)
-        return np.array(out)
+        per_run = np.ascontiguousarray(cols.transpose(1, 0, 2))                # (run, col, sample)
+        gram = np.matmul(per_run, per_run.transpose(0, 2, 1))                  # (run, col, col)
+        rhs = np.matmul(per_run, self.data2[:, :, None])[..., 0]               # (run, col)
+        A = gram.sum(0)[None] - np.concatenate([np.zeros_like(gram[:1]), gram])
+        b = rhs.sum(0)[None] - np.concatenate([np.zeros_like(rhs[:1]), rhs])
+        yy = self.power - np.concatenate([[0.0], self.run_power])
+        A = A + (1e-10 * np.trace(A, axis1=1, axis2=2) / A.shape[1])[:, None, None] * np.eye(A.shape[1])[None]
+        coef = np.linalg.solve(A, b[..., None])[..., 0]
+        explained = np.sum(coef * b, axis=1)
+        return np.maximum(yy - explained, 0.0) / yy
 
 
 def _golden(fun, a: float, b: float, tol: float) -> tuple:

@@ -117,13 +117,24 @@ def _bogie_channels(c: Crossing) -> list:
 
 
 def _stack(c: Crossing, speed_m_s: float, entry_s: float, x_m: np.ndarray, channels=None) -> np.ndarray:
-    """Bogie channels as functions of their bogie's first-axle position ``x_m`` (NaN outside the record)."""
-    t = c.times_s
-    rows = []
-    for name, a in channels if channels is not None else _bogie_channels(c):
-        tx = entry_s + (a + x_m) / speed_m_s
-        rows.append(np.interp(tx, t, c.samples(name), left=np.nan, right=np.nan))
-    return np.array(rows)
+    """Bogie channels as functions of their bogie's first-axle position ``x_m`` (NaN outside the record).
+
+    Linear interpolation between samples, all channels in one gather.
+    """
+    chans = channels if channels is not None else _bogie_channels(c)
+    if not chans:
+        return np.empty((0, x_m.size))
+    index = {ch.name: i for i, ch in enumerate(c.channels)}
+    cols = np.array([index[name] for name, _ in chans])
+    a = np.array([d for _, d in chans])
+    pos = (entry_s + (a[:, None] + x_m[None, :]) / speed_m_s - c.t0_s) * c.fs_hz     # fractional sample index
+    inside = (pos >= 0) & (pos <= c.n_samples - 1)
+    i0 = np.clip(np.floor(pos).astype(int), 0, c.n_samples - 2)
+    w = pos - i0
+    data = c.data
+    out = data[i0, cols[:, None]] * (1.0 - w) + data[i0 + 1, cols[:, None]] * w
+    out[~inside] = np.nan
+    return out
 
 
 def _coherent_share(stack: np.ndarray) -> float:
@@ -307,7 +318,7 @@ def _bogie_only(c: Crossing, max_frequency_hz: float | None) -> Crossing:
     return sub.replace(data=sosfiltfilt(sos, sub.data, axis=0), note=f"low-passed at {max_frequency_hz:g} Hz")
 
 
-def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, ridge: float = 1e-3,
+def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, ridge: float = 1e-5,
                  margin_m: float = 2.0, max_offset_m: float = 12.0, refine: bool = True,
                  min_match: float = 0.3, max_frequency_hz: float | None = None,
                  smooth_ratio: float = 10.0) -> CancelledCampaign:

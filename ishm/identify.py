@@ -171,12 +171,13 @@ class Identification:
                 lines.append(f"  (refused candidate: {self.candidate_hz:.3f} ± {self.candidate_uncertainty_hz:.3f} Hz, "
                              f"{self.refers_to})")
         else:
+            support = (f"{self.n_evidence} runs with bridge-induced residual" if self.method.startswith("cross-run")
+                       else f"{self.n_consistent} of {self.n_evidence} pieces of evidence agree")
             lines.append(f"bridge frequency: {self.frequency_hz:.3f} ± {self.uncertainty_hz:.3f} Hz "
-                         f"({self.refers_to}; method {self.method}, {self.n_consistent} of "
-                         f"{self.n_evidence} pieces of evidence agree)")
+                         f"({self.refers_to}; method {self.method}, {support})")
         lines.append(f"search band {self.band_hz[0]:.2f}-{self.band_hz[1]:.2f} Hz")
         for r in self.runs:
-            pk = "—" if r.peak_hz is None else f"{r.peak_hz:.2f} Hz"
+            pk = "—" if r.peak_hz is None else f"{r.peak_hz:.2f} Hz"      # cross-run: the residual's own peak
             flags = [k.replace("_", " ") for k in ("near_resonance", "near_cancellation") if r.speed_flags.get(k)]
             extra = [] if r.consistent else ["not consistent"]
             if r.near_excitation:
@@ -185,7 +186,8 @@ class Identification:
                 extra.append(r.note)
             elif "on_to_control_power" in r.details:
                 extra.append(f"bridge/control residual power {r.details['on_to_control_power']:.0f}")
-            lines.append(f"  {r.speed_kmh:6.1f} km/h  peak {pk:>9}  {', '.join(flags + extra)}  [{r.file}]")
+            label = "residual peak" if self.method.startswith("cross-run") else "peak"
+            lines.append(f"  {r.speed_kmh:6.1f} km/h  {label} {pk:>9}  {', '.join(flags + extra)}  [{r.file}]")
         return "\n".join(lines)
 
 
@@ -651,8 +653,11 @@ def _identify_cross_run(crossings, files, span, band, resolution_hz, max_rel_unc
         return _with(empty, runs=tuple(runs),
                      reason=f"{len(crossings)} crossing(s): the cross-run method needs at least {min_runs} "
                             "crossings of the bridge over the same track (or choose another --method)")
-    # the model's transmissibility reaches 1.5× the band's top: keep up to twice it
-    cc = cancel_track(crossings, max_frequency_hz=2.0 * band[1])
+    # the model's transmissibility reaches 1.5× the band's top: keep up to three times it
+    try:
+        cc = cancel_track(crossings, max_frequency_hz=3.0 * band[1])
+    except ParameterError as exc:          # records too short for the cancellation: the data cannot tell
+        return _with(empty, reason=f"no cross-run cancellation: {exc}")
     if np.count_nonzero(cc.used) < min_runs:
         return _with(empty, reason=f"only {np.count_nonzero(cc.used)} of {len(crossings)} runs share the track "
                                    f"(at least {min_runs} needed): " + "; ".join(cc.notes))

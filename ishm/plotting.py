@@ -188,13 +188,16 @@ def plot_identification(result, *, ax=None):
     """The campaign evidence spectrum of an :class:`ishm.identify.Identification`, with the estimate."""
     fig, ax = _axes(ax)
     f, y = result.spectrum_f_hz, result.spectrum
+    model = result.method == "cross-run-model"
     if y is not None:
-        ax.plot(f, y, color="k", lw=1.2, label="campaign evidence (mean of runs)")
+        ax.plot(f, y, color="k", lw=1.2,
+                label="bridge model fitted to all runs" if model else "campaign evidence (sum of runs)")
     lo, hi = result.band_hz
     ax.axvspan(lo, hi, color="tab:blue", alpha=0.06, label="search band")
-    for r in result.runs:
-        if r.peak_hz is not None:
-            ax.axvline(r.peak_hz, color="tab:green" if r.consistent else "tab:grey", lw=0.8, ls=":")
+    if not model:      # (the model's evidence is the fit over all runs, not per-run peaks)
+        for r in result.runs:
+            if r.peak_hz is not None:
+                ax.axvline(r.peak_hz, color="tab:green" if r.consistent else "tab:grey", lw=0.8, ls=":")
     if result.frequency_hz is not None:
         ax.axvspan(result.frequency_hz - result.uncertainty_hz, result.frequency_hz + result.uncertainty_hz,
                    color="tab:red", alpha=0.3,
@@ -209,7 +212,7 @@ def plot_identification(result, *, ax=None):
         title = f"not identified: {reason}"
     ax.set_xlim(0, hi * 1.15)
     ax.set_xlabel("frequency [Hz]")
-    ax.set_ylabel("bridge evidence power (normalised)")
+    ax.set_ylabel("share of the cross-run residual explained" if model else "bridge evidence power (normalised)")
     ax.set_title(title, fontsize=9)
     ax.legend(fontsize=7)
     return fig
