@@ -44,12 +44,12 @@ Modes (wall times measured on 2 cores with 500 Hz; 1 kHz costs more):
 
 * ``--quick``: spans 5, 17, 50 m × 3 levels, one damping class per bridge
   (Latin square), trains alternating → 9 bridge campaigns + 2 plain-track
-  (50 s);
+  (about 1½ minutes);
 * default: 7 spans × 3 levels, one damping class per bridge (Latin square:
   every span and every level meets every class), both trains → 42 bridge
-  campaigns + 4 plain-track (3.2 minutes);
+  campaigns + 4 plain-track (about 4½ minutes);
 * ``--full``: 7 spans × 3 levels × 3 damping classes × 2 trains → 126 bridge
-  campaigns + 6 plain-track (about 10 minutes, estimated from the default run).
+  campaigns + 6 plain-track (about 14 minutes, estimated from the default run).
 
 A campaign's random draws depend only on ``--seed`` and the campaign's place in
 the full grid, so a campaign of ``--quick`` is the same campaign in the default
