@@ -71,8 +71,15 @@ class BridgeFit:
     n_parameters : int
         Real parameters fitted per candidate (the transmissibility's knots).
     dof : float
-        Effective number of independent samples in the fitted residuals
+        Effective number of independent samples in what the best fit leaves
         (:func:`_effective_samples`, summed over runs).
+    shift_m : float
+        Fitted place of the bridge's first support in the campaign frame, m.
+    at_edge : bool
+        The least misfit (with all runs, or with one left out) lies at the
+        first or last frequency searched: no minimum inside the band.
+    grid_step : float
+        Step of the frequency grid in log f.
     speeds_m_s : ndarray
         Speeds of the runs fitted, m/s.
     """
@@ -88,6 +95,9 @@ class BridgeFit:
     n_parameters: int = 0
     dof: float = 0.0
     speeds_m_s: np.ndarray = field(repr=False, default=None)
+    shift_m: float = 0.0
+    at_edge: bool = False
+    grid_step: float = 0.0
 
 
 def _effective_samples(y: np.ndarray) -> float:
@@ -121,13 +131,14 @@ def _hats(log_knots: np.ndarray, f: np.ndarray) -> np.ndarray:
 
 
 class _Model:
-    def __init__(self, cc, crossings, span_m: float, band_hz: tuple, n_knots: int):
+    def __init__(self, cc, crossings, span_m: float, band_hz: tuple, n_knots: int, max_shift_m: float = 0.0):
         x = cc.x_m
         dx = float(x[1] - x[0])
         runs = np.flatnonzero(cc.used)
         n = runs.size
         h = int(np.abs(cc.taps).max())
-        region = (x >= cc.bridge_m[0] - h * dx - 2.0) & (x <= cc.bridge_m[1] + h * dx + 2.0)
+        edge = h * dx + 2.0 + max_shift_m
+        region = (x >= cc.bridge_m[0] - edge) & (x <= cc.bridge_m[1] + edge)
         i0, i1 = np.flatnonzero(region)[[0, -1]]
         pad = h + int(np.ceil(5.0 / dx))
         lo, hi = max(0, i0 - pad), min(x.size, i1 + pad + 1)
@@ -151,50 +162,63 @@ class _Model:
         self.data2 = np.nan_to_num(cc.residual[runs][:, lo:hi][:, self.fit])     # (n_run, n_fit)
         self.run_power = np.sum(self.data2 ** 2, axis=1)
         self.n_fit = self.data2.shape[1]
-        self.dof = float(sum(_effective_samples(y) for y in self.data2))
         self.power = float(self.run_power.sum())
-        # per run: the modal load of unit axle forces on a time grid of step dx/v, and how each
-        # instrumented bogie samples the contact displacement
-        self.runs = []
+        # per run, fixed: the axles' positions on a time grid of step dx/v (for the modal load) and
+        # where each instrumented bogie's axles are when its first axle is at each x of xs
+        self.geometry = []
         for k in runs:
             c = crossings[k]
             v = float(cc.speed_m_s[k])
             entry = c.entry_time_s + float(cc.offset_m[k]) / v
             d = c.train.axle_distances_m
+            bogie_axles = [c.train.axles_of_bogie(int(ch.index)) for ch in c.channels
+                           if ch.body == "bogie" and ch.quantity == "acceleration" and ch.index is not None]
+            bogie_axles = [a for a in bogie_axles if a.size]
             dt = dx / v
             t0 = entry + (self.xs[0] - 5.0) / v
             nt = int(np.ceil((d[-1] + span_m + self.xs[-1] - self.xs[0] + 10.0) / dx)) + 2
-            t = t0 + dt * np.arange(nt)
-            xa = v * (t[:, None] - entry) - d[None, :]
-            on = (xa >= 0) & (xa <= span_m)
-            p = np.sum(np.where(on, np.sin(np.pi * np.clip(xa, 0, span_m) / span_m), 0.0), axis=1)
-            samplers = []
-            for ch in c.channels:
-                if ch.body != "bogie" or ch.quantity != "acceleration" or ch.index is None:
-                    continue
-                axles = c.train.axles_of_bogie(int(ch.index))
-                if not axles.size:
-                    continue
-                db = d[axles[0]]
-                pos = (entry + (db + self.xs[0]) / v - t0) / dt      # fractional index of xs[0]'s time
-                j = int(np.floor(pos))
-                a = pos - j
-                xb = self.xs[None, :] - (d[axles] - db)[:, None]
-                phi = np.where((xb >= 0) & (xb <= span_m),
-                               np.sin(np.pi * np.clip(xb, 0, span_m) / span_m), 0.0).mean(axis=0)
-                samplers.append((j, a, phi))
-            idx = np.array([j for j, _, _ in samplers])[:, None] + np.arange(self.n_x)[None, :]
-            w0 = np.array([(1 - a) * phi for _, a, phi in samplers]) / len(samplers)
-            w1 = np.array([a * phi for _, a, phi in samplers]) / len(samplers)
-            self.runs.append((dt, p, (idx, w0, w1)))
+            xa = v * (t0 + dt * np.arange(nt) - entry)[:, None] - d[None, :]      # (nt, n_axles)
+            m = max(a.size for a in bogie_axles)
+            rel = np.full((len(bogie_axles), m), np.nan)                           # axle offsets in bogie
+            first = np.zeros(len(bogie_axles))
+            for b, axles in enumerate(bogie_axles):
+                rel[b, :axles.size] = d[axles] - d[axles[0]]
+                first[b] = d[axles[0]]
+            pos = (entry + (first + self.xs[0]) / v - t0) / dt                     # fractional time index
+            j0 = np.floor(pos).astype(int)
+            idx = j0[:, None] + np.arange(self.n_x)[None, :]
+            xb = self.xs[None, None, :] - rel[:, :, None]                            # (n_bogie, m, n_x)
+            self.geometry.append((dt, xa, idx, pos - j0, xb, np.sum(~np.isnan(rel), axis=1)))
+        self.set_shift(0.0)
+
+    def set_shift(self, shift_m: float) -> None:
+        """Put the model's bridge at [shift_m, shift_m + span] in the campaign frame (m).
+
+        The frame's origin is the mean of the runs' reported bridge positions; its error, common
+        to all runs, is not seen by the cross-run alignment and is fitted here instead.
+        """
+        self.shift_m = float(shift_m)
+        L = self.span
+
+        def shape(x):
+            with np.errstate(invalid="ignore"):
+                return np.where((x >= 0) & (x <= L), np.sin(np.pi * np.nan_to_num(x) / L), 0.0)
+
+        self.runs = []
+        for dt, xa, idx, frac, xb, n_axles in self.geometry:
+            p = shape(xa - shift_m).sum(axis=1)                                      # modal load, unit forces
+            phi = shape(xb - shift_m).sum(axis=1) / n_axles[:, None]                  # mean over each bogie's axles
+            n_b = phi.shape[0]
+            self.runs.append((dt, p, (idx, (1 - frac)[:, None] * phi / n_b, frac[:, None] * phi / n_b)))
 
     def contact(self, f_hz: float, zeta: float) -> np.ndarray:
         """Train-mean contact displacement per run for a unit modal mass, on ``xs``.
 
         The modal equation q'' + 2ζωq' + ω²q = p(t) is stepped by its exact
-        impulse-invariant recursion (poles exp(s·dt); dt ≤ 1/20 of the period
-        in the band, so the equivalent input delay is a smooth phase that
-        the fitted T(f) absorbs).
+        impulse-invariant recursion (poles exp(s·dt), so the frequency and
+        damping are exact; the grid gives at least nine steps per period at
+        the band's top, and the recursion's small input delay is a smooth
+        phase that the fitted T(f) absorbs).
         """
         w = 2 * np.pi * f_hz
         wd = w * np.sqrt(1.0 - zeta * zeta)
@@ -208,8 +232,11 @@ class _Model:
             out[i] = np.sum(w0 * q[idx] + w1 * q[idx + 1], axis=0)
         return out
 
-    def misfits(self, f_hz: float, zeta: float) -> np.ndarray:
-        """Unexplained share of the residual power for the candidate: [all runs, run 1 left out, …]."""
+    def misfits(self, f_hz: float, zeta: float, residual: bool = False) -> np.ndarray:
+        """Unexplained share of the residual power for the candidate: [all runs, run 1 left out, …].
+
+        With ``residual``: what the candidate fitted to all runs leaves of each run's data instead.
+        """
         om = np.fft.rfft(self.contact(f_hz, zeta), self.nfft, axis=1)           # (run l, q)
         n_run = om.shape[0]
         E = np.matmul(self.G_t, om.T[:, :, None])[..., 0]                      # (q, k·j)
@@ -224,6 +251,8 @@ class _Model:
         yy = self.power - np.concatenate([[0.0], self.run_power])
         A = A + (1e-10 * np.trace(A, axis1=1, axis2=2) / A.shape[1])[:, None, None] * np.eye(A.shape[1])[None]
         coef = np.linalg.solve(A, b[..., None])[..., 0]
+        if residual:
+            return self.data2 - np.einsum("c,kci->ki", coef[0], per_run)
         explained = np.sum(coef * b, axis=1)
         return np.maximum(yy - explained, 0.0) / yy
 
@@ -245,7 +274,8 @@ def _golden(fun, a: float, b: float, tol: float) -> tuple:
 
 
 def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6, step: float = 0.015,
-               damping=DAMPING_GRID, rel_tol: float = 2e-4) -> BridgeFit:
+               damping=DAMPING_GRID, rel_tol: float = 2e-4, max_shift_m: float = 4.0,
+               shift_step_m: float = 1.0) -> BridgeFit:
     """Fit the first bending mode's frequency to the cross-run residuals of :func:`cancel_track`.
 
     Parameters
@@ -266,31 +296,57 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
         Damping ratios tried at the coarse optimum.
     rel_tol : float
         Relative tolerance of the refined frequency.
+    max_shift_m, shift_step_m : float
+        The bridge's place in the campaign frame is searched within
+        ±``max_shift_m`` in steps of ``shift_step_m`` (then refined): the
+        frame's origin is the mean of the reported entry positions, whose
+        common error the cross-run alignment cannot see (3 m of GPS error per
+        run leaves about 1.2 m over 6 runs; 2 m moves a 17 m bridge's
+        estimate by 7 %).
     """
     if cc.filters is None or np.count_nonzero(cc.used) < 2:
         raise ParameterError("the bridge fit needs a cross-run cancellation of at least 2 runs")
-    model = _Model(cc, crossings, span_m, band_hz, n_knots)
+    model = _Model(cc, crossings, span_m, band_hz, n_knots, max_shift_m)
     if model.power <= 0:
         raise ParameterError("the cross-run residual is zero on the bridge: nothing to fit")
     grid = np.exp(np.arange(np.log(band_hz[0]), np.log(band_hz[1]) + 1e-12, np.log1p(step)))
-    # the profile over frequency at a middle damping ratio; the damping is chosen at its optimum and
-    # the profile (which the jackknife and the distinctness test use) redone with it
-    zeta0 = float(np.median(damping))
-    prof = np.array([model.misfits(f, zeta0) for f in grid])          # (n_grid, 1 + n_run)
-    i = int(np.argmin(prof[:, 0]))
-    trial = {z: model.misfits(grid[i], z)[0] for z in damping}
+    zeta = float(np.median(damping))
+
+    def profile(z, g=grid):
+        return np.array([model.misfits(f, z) for f in g])              # (n_grid, 1 + n_run)
+
+    # a coarse look (every third frequency) finds the neighbourhood; at its optimum the bridge's
+    # place in the campaign frame (the error all runs share) and the damping are fitted; then
+    # the full profile, which the jackknife and the distinctness test use
+    coarse = grid[::3]
+    f0 = coarse[int(np.argmin(profile(zeta, coarse)[:, 0]))]
+    shifts = np.arange(-max_shift_m, max_shift_m + 1e-9, shift_step_m) if max_shift_m > 0 else np.zeros(1)
+    if shifts.size > 1:
+        def at_shift(sh):
+            model.set_shift(sh)
+            return model.misfits(f0, zeta)[0]
+
+        j = int(np.argmin([at_shift(sh) for sh in shifts]))
+        sh, _ = _golden(at_shift, shifts[max(j - 1, 0)], shifts[min(j + 1, shifts.size - 1)], 0.05)
+        model.set_shift(sh)
+        f0 = coarse[int(np.argmin(profile(zeta, coarse)[:, 0]))]
+    trial = {z: model.misfits(f0, z)[0] for z in damping}
     zeta = min(trial, key=trial.get)
-    if zeta != zeta0:
-        prof = np.array([model.misfits(f, zeta) for f in grid])
-        i = int(np.argmin(prof[:, 0]))
+    prof = profile(zeta)
+    i = int(np.argmin(prof[:, 0]))
     f_hat, best = _golden(lambda f: model.misfits(f, zeta)[0], grid[max(i - 1, 0)],
                           grid[min(i + 1, grid.size - 1)], rel_tol * grid[i])
     far = np.abs(np.log(grid / f_hat)) > np.log(1.1)
     second = float(prof[far, 0].min()) if far.any() else float("nan")
     # jackknife: the global best of the misfit with each run left out, refined by a parabola in log f
     jack = np.array([_parabolic_min(grid, prof[:, 1 + k]) for k in range(len(model.runs))])
+    ends = {0, grid.size - 1}
+    at_edge = i in ends or any(int(np.argmin(prof[:, 1 + k])) in ends for k in range(len(model.runs)))
+    # the noise's degrees of freedom: the effective sample count of what the best fit leaves
+    dof = float(sum(_effective_samples(r) for r in model.misfits(f_hat, zeta, residual=True)))
     return BridgeFit(float(f_hat), float(zeta), float(best), second, grid, prof[:, 0], jack,
-                     model.n_fit * model.dx, 2 * n_knots, model.dof, model.speeds.copy())
+                     model.n_fit * model.dx, 2 * n_knots, dof, model.speeds.copy(), model.shift_m,
+                     bool(at_edge), float(np.log1p(step)))
 
 
 def _parabolic_min(grid: np.ndarray, y: np.ndarray) -> float:

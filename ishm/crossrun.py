@@ -210,7 +210,7 @@ def relative_offsets(means: np.ndarray, x_m: np.ndarray, mask: np.ndarray, max_l
     from scipy.signal import fftconvolve
 
     dx = float(x_m[1] - x_m[0])
-    n_lag = int(np.ceil(max_lag_m / dx))
+    n_lag = min(int(np.ceil(max_lag_m / dx)), means.shape[1] - 1)
     d = np.diff(means, axis=1, prepend=np.nan)
     ref = np.where(mask, d[reference], np.nan)
     ma = (~np.isnan(ref)).astype(float)
@@ -374,6 +374,14 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
             ax = geo.axles_of_bogie(b)
             geo_lengths.append(float(geo.axle_distances_m[ax[-1]] - geo.axle_distances_m[ax[0]]))
     wheelbase = max(geo_lengths) if geo_lengths else 0.0
+    if max_frequency_hz is not None and not (np.isfinite(max_frequency_hz) and max_frequency_hz > 0):
+        raise ParameterError(f"max_frequency_hz={max_frequency_hz!r} must be a positive frequency in Hz or None")
+    spans = {float(c.span_m) for c in crossings}
+    if max(spans) - min(spans) > 1e-6 * max(spans):
+        raise ParameterError(f"crossings of different spans {sorted(spans)} m: cancel one bridge at a time")
+    if max_frequency_hz is not None and any(max_frequency_hz >= 0.4 * c.fs_hz for c in crossings):
+        notes.append(f"runs sampled below {max_frequency_hz / 0.4:g} Hz are not low-passed at "
+                     f"{max_frequency_hz:g} Hz (their own sampling rate limits them)")
     crossings = [_bogie_only(c, max_frequency_hz) for c in crossings]
     v_rep = np.array([float(c.speed_m_s) for c in crossings])
     fs = np.array([c.fs_hz for c in crossings])
@@ -386,17 +394,31 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
         step = int(np.ceil(tap_m / dx_native))
         dx = tap_m / step
     # the x range every run covers with at least half its channels
-    lo, hi = -np.inf, np.inf
+    # the x range (around the bridge) that every run covers with at least half its channels: each
+    # channel covers its own interval of first-axle positions (its bogie's place in the train shifts it)
+    bridge = (-margin_m, span + wheelbase + margin_m)
+    probe = np.arange(-2000.0, 2000.0 + span, 0.5)
+    enough = np.ones(probe.size, bool)
     for c, v in zip(crossings, v_rep):
-        chans = _bogie_channels(c)
-        a = np.array([d for _, d in chans])
+        a = np.array([d for _, d in _bogie_channels(c)])
         x_first = (c.t0_s - c.entry_time_s) * v - a           # first-axle position at the record's start
         x_last = (c.t0_s + (c.n_samples - 1) / c.fs_hz - c.entry_time_s) * v - a
-        lo = max(lo, float(np.median(x_first)))
-        hi = min(hi, float(np.median(x_last)))
-    lo += max_offset_m + half_span_m
-    hi -= max_offset_m + half_span_m
-    bridge = (-margin_m, span + wheelbase + margin_m)
+        count = np.sum((probe[None, :] >= x_first[:, None]) & (probe[None, :] <= x_last[:, None]), axis=0)
+        enough &= count >= max(1, (a.size + 1) // 2)
+    mid = np.flatnonzero(enough & (probe >= bridge[0]) & (probe <= bridge[1]))
+    covered = mid.size > 0 and np.all(enough[mid[0]:mid[-1] + 1]) and probe[mid[0]] <= bridge[0] + 0.5 \
+        and probe[mid[-1]] >= bridge[1] - 0.5
+    if not covered:
+        raise ParameterError("the records do not cover the bridge with at least half the bogie channels of every "
+                             "run (a record shorter than the train's passage, or an entry time that is off): "
+                             "record the whole passage")
+    run_lo, run_hi = mid[0], mid[-1]
+    while run_lo > 0 and enough[run_lo - 1]:
+        run_lo -= 1
+    while run_hi < probe.size - 1 and enough[run_hi + 1]:
+        run_hi += 1
+    lo = float(probe[run_lo]) + max_offset_m + half_span_m
+    hi = float(probe[run_hi]) - max_offset_m - half_span_m
     if not (lo < bridge[0] and hi > bridge[1]):
         raise ParameterError("the crossings' records do not reach far enough before and after the bridge "
                              "(they need track on both sides for the cancellation)")
@@ -423,11 +445,30 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
             return _smooth_campaign(x, raw, v_rep, span, wheelbase, margin_m, half_span_m, tap_m, step, dx,
                                     tuple(notes))
         for k, c in enumerate(crossings):
-            speeds[k], _ = refine_speed(c, x[approach][::2])
+            speeds[k], share = refine_speed(c, x[approach][::2])
+            if not np.isfinite(share):
+                notes.append(f"run {k + 1}: fewer than two instrumented bogies, its speed is not refined")
+            elif abs(speeds[k] / v_rep[k] - 1.0) > 0.02 - 1e-3:
+                notes.append(f"run {k + 1}: the refined speed lies at the ±2 % limit of the search "
+                             "(check the reported speed)")
     means = np.array([train_mean(c, v, c.entry_time_s, x) for c, v in zip(crossings, speeds)])
     ref = int(np.argsort(speeds)[len(speeds) // 2])
+    if refine and np.count_nonzero(approach) < 64:
+        notes.append(f"the approach holds only {np.count_nonzero(approach)} grid points ({dx:.2f} m apart): "
+                     "too few to align the runs on the track")
     if refine:
         offsets, match = relative_offsets(means, x, approach, max_offset_m, ref)
+        if np.sum(match >= min_match) < len(crossings):
+            # the reference itself may be the odd one out: take the run that most others match
+            for cand in range(len(crossings)):
+                if cand == ref:
+                    continue
+                o2, m2 = relative_offsets(means, x, approach, max_offset_m, cand)
+                if (np.sum(m2 >= min_match), np.nanmean(m2)) > (np.sum(match >= min_match), np.nanmean(match)):
+                    ref, offsets, match = cand, o2, m2
+        edge = np.abs(offsets) > max_offset_m - 2 * dx
+        for k in np.flatnonzero(edge & (match >= min_match)):
+            notes.append(f"run {k + 1}: its best alignment lies at the {max_offset_m:g} m limit of the search")
     else:
         offsets, match = np.zeros(len(crossings)), np.full(len(crossings), np.nan)
     used = ~(match < min_match)

@@ -72,7 +72,7 @@ CROSS_RUN_LEVEL = 1e-3
 METHODS = ("cross-run-model", "cross-run-spectrum", "aligned-residual", "spectral-consensus")
 DEFAULT_METHOD = "cross-run-model"
 #: Level of the test that the best bridge model explains the residuals better than any other >10 % away.
-DISTINCT_LEVEL = 0.01
+DISTINCT_LEVEL = 0.05
 
 
 def en1991_frequency_band(span_m: float) -> tuple:
@@ -171,7 +171,8 @@ class Identification:
                 lines.append(f"  (refused candidate: {self.candidate_hz:.3f} ± {self.candidate_uncertainty_hz:.3f} Hz, "
                              f"{self.refers_to})")
         else:
-            support = (f"{self.n_evidence} runs with bridge-induced residual" if self.method.startswith("cross-run")
+            support = (f"{self.n_evidence} of {len(self.runs)} runs with a significant bridge-induced residual"
+                       if self.method.startswith("cross-run")
                        else f"{self.n_consistent} of {self.n_evidence} pieces of evidence agree")
             lines.append(f"bridge frequency: {self.frequency_hz:.3f} ± {self.uncertainty_hz:.3f} Hz "
                          f"({self.refers_to}; method {self.method}, {support})")
@@ -238,6 +239,8 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
     """
     if method not in METHODS:
         raise ParameterError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    if not (np.isfinite(max_rel_uncertainty) and max_rel_uncertainty > 0):
+        raise ParameterError(f"max_rel_uncertainty={max_rel_uncertainty!r} must be a positive fraction (0.025 = 2.5 %)")
     crossings = list(crossings)
     if not crossings:
         raise ParameterError("no crossing given: give at least one crossing file")
@@ -627,10 +630,13 @@ def _identify_cross_run(crossings, files, span, band, resolution_hz, max_rel_unc
     the bridge: the run is evidence if the band power ratio exceeds the F
     distribution's 1 − :data:`CROSS_RUN_LEVEL` point with B·T degrees of
     freedom (half the 2·B·T of a rectangular window: Hann and coloured
-    residuals).  The campaign spectrum is the sum of the evidence runs'
-    on-bridge spectra, each weighted by its excess over the floor; its peak is
-    the estimate and the jackknife over runs (leave one run out, find the
-    peak again) its uncertainty.
+    residuals).  ``estimator="model"`` then fits the bridge model
+    (:func:`_cross_run_model`); ``"spectrum"`` sums the evidence runs'
+    on-bridge spectra, each scaled to unit power in the band (one run, one
+    vote), and takes the peak as the estimate and the jackknife over runs
+    (leave one run out, find the peak again) as its uncertainty.  An
+    estimate whose uncertainty exceeds ``max_rel_uncertainty`` is not the
+    answer; it is kept as the candidate and named in the reason.
     """
 
     from ishm.crossrun import cancel_track
@@ -747,6 +753,9 @@ def _identify_cross_run(crossings, files, span, band, resolution_hz, max_rel_unc
 def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertainty) -> Identification:
     """cross-run-model: the bridge frequency whose moving-load response best explains the residuals.
 
+    The model is fitted to the residuals of every run that shares the track
+    (the evidence test only decides whether there is enough to go on).
+
     :func:`ishm.bridgefit.fit_bridge` fits, for every candidate frequency,
     the first mode's response to the train's axles, seen through a vehicle
     transmissibility fitted alongside and through the same cancellation as
@@ -760,27 +769,35 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
 
     from ishm.bridgefit import fit_bridge
 
-    bf = fit_bridge(cc, crossings, span, band)
+    try:
+        bf = fit_bridge(cc, crossings, span, band)
+    except ParameterError as exc:
+        return _with(result, reason=f"no bridge fit: {exc}")
     f_hat = bf.frequency_hz
     jk = bf.jackknife_hz
     n = jk.size
     unc = float(np.sqrt((n - 1) / n * np.sum((jk - jk.mean()) ** 2))) if n > 1 else float("inf")
-    unc = max(unc, 2e-4 * f_hat)
+    unc = max(unc, 0.1 * bf.grid_step * f_hat)           # a tenth of the searched grid's step at least
     dof = bf.dof
-    p = bf.n_parameters
+    p = bf.n_parameters + 2                              # the transmissibility's knots, f and ζ
     explained, other = 1.0 - bf.unexplained, 1.0 - bf.second_unexplained
-    runs = tuple(dataclasses.replace(r, speed_flags=_speed_flags(r, f_hat, span, crossings[i].train))
+    runs = tuple(dataclasses.replace(r, speed_flags=_speed_flags(r, f_hat, span, crossings[i].train),
+                                     details={**r.details, "bridge_shift_m": bf.shift_m})
                  for i, r in enumerate(runs))
     result = _with(result, runs=runs, n_consistent=result.n_evidence, spectrum_f_hz=bf.frequencies_hz,
                    spectrum=1.0 - bf.profile, candidate_hz=f_hat, candidate_uncertainty_hz=unc)
+    if bf.at_edge:
+        return _with(result, reason=f"the best-fitting bridge frequency ({f_hat:.2f} Hz, or one with a run left "
+                                    f"out) lies at an edge of the search band {band[0]:.2f}-{band[1]:.2f} Hz: no "
+                                    "minimum inside it (widen the band with --band if the bridge may lie outside)")
+    if not np.isfinite(other):
+        return _with(result, reason=f"the search band {band[0]:.2f}-{band[1]:.2f} Hz is too narrow to test that "
+                                    "the estimate is distinct (no candidate more than 10 % away): widen it")
     if dof - p < 2:
         return _with(result, reason=f"too little fitted track ({dof:.0f} degrees of freedom for {p} model "
                                     "parameters): add runs or longer records")
-    if not np.isfinite(other):
-        p_value = 0.0
-    else:
-        F = ((explained - other) / p) / (bf.unexplained / (dof - p)) if bf.unexplained > 0 else np.inf
-        p_value = float(fdtrc(p, dof - p, F))
+    F = ((explained - other) / p) / (bf.unexplained / (dof - p)) if bf.unexplained > 0 else np.inf
+    p_value = float(fdtrc(p, dof - p, F))
     if p_value > DISTINCT_LEVEL:
         return _with(result, reason=f"no distinct bridge frequency: a bridge at {f_hat:.2f} Hz explains "
                                     f"{100 * explained:.0f} % of the residual on the bridge, the best one more than "

@@ -114,3 +114,36 @@ def test_bridge_next_to_the_bogie_frequency(n1_hz, span_m):
 def test_too_few_crossings(bridge_campaign):
     r = identify(bridge_campaign[:2], band_hz=(3.0, 15.0))
     assert r.frequency_hz is None and "at least 3 crossings" in r.reason
+
+
+def test_an_error_shared_by_all_runs_is_fitted(bridge_campaign):
+    # the runs' frames are aligned to each other; where the bridge lies in them is fitted by the model
+    shifted = [c.replace(entry_time_s=c.entry_time_s + 3.0 / c.speed_m_s) for c in bridge_campaign]
+    r = identify(shifted, band_hz=(3.0, 15.0))
+    assert r.frequency_hz is not None, r.reason
+    assert abs(r.frequency_hz - N1_HZ) / N1_HZ < 0.02
+    assert r.runs[0].details["bridge_shift_m"] == pytest.approx(-3.0, abs=1.0)
+
+
+@pytest.mark.parametrize("band, words", [((7.6, 15.0), "edge of the search band"),
+                                         ((7.0, 7.5), "too narrow")])
+def test_no_answer_without_an_interior_distinct_minimum(bridge_campaign, band, words):
+    r = identify(bridge_campaign, band_hz=band)
+    assert r.frequency_hz is None and words in r.reason
+
+
+def test_records_shorter_than_the_passage_are_refused(bridge_campaign):
+    cut = []
+    for c in bridge_campaign:
+        t = c.times_s
+        keep = (t > c.entry_time_s - 40.0 / c.speed_m_s) & (t < c.entry_time_s + 52.0 / c.speed_m_s)
+        cut.append(c.replace(data=c.data[keep], t0_s=float(t[keep][0])))
+    r = identify(cut, band_hz=(3.0, 15.0))
+    assert r.frequency_hz is None and "record the whole passage" in r.reason
+
+
+def test_bad_uncertainty_limit(bridge_campaign):
+    from ishm.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="max_rel_uncertainty"):
+        identify(bridge_campaign, max_rel_uncertainty=float("nan"))

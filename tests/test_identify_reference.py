@@ -1,6 +1,6 @@
 """End to end on the three reference bridges with smooth rails: identify n1 within 2 %.
 
-Six crossings (90-190 km/h) of the articulated train, bogie channels with
+Eight crossings (80-200 km/h) of the articulated train, bogie channels with
 sensor noise, no track irregularity.  The default method must answer, within
 2 % of the unloaded n1 and not above it by more than 0.2 %: the train's mass
 on the span lowers the frequency the bogies see.
@@ -12,7 +12,7 @@ import sim
 from ishm.identify import identify
 from sim.simulate import SimulationSettings, simulate
 
-SPEEDS_KMH = [90.0, 110.0, 130.0, 150.0, 170.0, 190.0]
+SPEEDS_KMH = [80.0, 100.0, 115.0, 130.0, 145.0, 160.0, 180.0, 200.0]
 
 
 @pytest.mark.parametrize("bridge", ["steel-33", "fictitious-11", "fictitious-5"])
@@ -26,4 +26,4 @@ def test_reference_bridge_smooth_rails(bridge):
     assert abs(r.frequency_hz - n1) / n1 < 0.02
     assert r.frequency_hz < 1.002 * n1                      # loaded: not above the unloaded frequency
     assert 0 < r.uncertainty_hz < 0.02 * n1
-    assert r.method == "cross-run-model" and r.n_evidence == 6
+    assert r.method == "cross-run-model" and r.n_evidence == len(SPEEDS_KMH)
