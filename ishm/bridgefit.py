@@ -204,12 +204,20 @@ class _Model:
             with np.errstate(invalid="ignore"):
                 return np.where((x >= 0) & (x <= L), np.sin(np.pi * np.nan_to_num(x) / L), 0.0)
 
+        from scipy.sparse import csr_matrix
+
         self.runs = []
+        rows = np.arange(self.n_x)
         for dt, xa, idx, frac, xb, n_axles in self.geometry:
             p = shape(xa - shift_m).sum(axis=1)                                      # modal load, unit forces
             phi = shape(xb - shift_m).sum(axis=1) / n_axles[:, None]                  # mean over each bogie's axles
             n_b = phi.shape[0]
-            self.runs.append((dt, p, (idx, (1 - frac)[:, None] * phi / n_b, frac[:, None] * phi / n_b)))
+            w0, w1 = (1 - frac)[:, None] * phi / n_b, frac[:, None] * phi / n_b
+            # the train mean of the contact displacement as one sparse map from q on the time grid
+            sampler = csr_matrix((np.concatenate([w0.ravel(), w1.ravel()]),
+                                  (np.tile(rows, 2 * n_b), np.concatenate([idx.ravel(), (idx + 1).ravel()]))),
+                                 shape=(self.n_x, p.size))
+            self.runs.append((dt, p, sampler))
 
     def contact(self, f_hz: float, zeta: float) -> np.ndarray:
         """Train-mean contact displacement per run for a unit modal mass, on ``xs``.
@@ -223,13 +231,11 @@ class _Model:
         w = 2 * np.pi * f_hz
         wd = w * np.sqrt(1.0 - zeta * zeta)
         out = np.zeros((len(self.runs), self.n_x))
-        for i, (dt, p, samplers) in enumerate(self.runs):
+        for i, (dt, p, sampler) in enumerate(self.runs):
             r = np.exp(-zeta * w * dt)
             b = [0.0, dt * r * np.sin(wd * dt) / wd]
             a = [1.0, -2.0 * r * np.cos(wd * dt), r * r]
-            q = lfilter(b, a, p)
-            idx, w0, w1 = samplers
-            out[i] = np.sum(w0 * q[idx] + w1 * q[idx + 1], axis=0)
+            out[i] = sampler @ lfilter(b, a, p)
         return out
 
     def misfits(self, f_hz: float, zeta: float, residual: bool = False) -> np.ndarray:
@@ -315,25 +321,29 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     def profile(z, g=grid):
         return np.array([model.misfits(f, z) for f in g])              # (n_grid, 1 + n_run)
 
-    # a coarse look (every third frequency) finds the neighbourhood; at its optimum the bridge's
-    # place in the campaign frame (the error all runs share) and the damping are fitted; then
-    # the full profile, which the jackknife and the distinctness test use
-    coarse = grid[::3]
-    f0 = coarse[int(np.argmin(profile(zeta, coarse)[:, 0]))]
+    # the profile at a middle damping ratio; at its optimum the bridge's place in the campaign frame
+    # (the error all runs share) is fitted and the profile redone there; then the damping at the
+    # optimum, and the profile (which the jackknife and the distinctness test use) once more if it
+    # changed
+    prof = profile(zeta)
+    i = int(np.argmin(prof[:, 0]))
     shifts = np.arange(-max_shift_m, max_shift_m + 1e-9, shift_step_m) if max_shift_m > 0 else np.zeros(1)
     if shifts.size > 1:
         def at_shift(sh):
             model.set_shift(sh)
-            return model.misfits(f0, zeta)[0]
+            return model.misfits(grid[i], zeta)[0]
 
         j = int(np.argmin([at_shift(sh) for sh in shifts]))
         sh, _ = _golden(at_shift, shifts[max(j - 1, 0)], shifts[min(j + 1, shifts.size - 1)], 0.05)
         model.set_shift(sh)
-        f0 = coarse[int(np.argmin(profile(zeta, coarse)[:, 0]))]
-    trial = {z: model.misfits(f0, z)[0] for z in damping}
-    zeta = min(trial, key=trial.get)
-    prof = profile(zeta)
-    i = int(np.argmin(prof[:, 0]))
+        prof = profile(zeta)
+        i = int(np.argmin(prof[:, 0]))
+    trial = {z: model.misfits(grid[i], z)[0] for z in damping}
+    best_zeta = min(trial, key=trial.get)
+    if best_zeta != zeta:
+        zeta = best_zeta
+        prof = profile(zeta)
+        i = int(np.argmin(prof[:, 0]))
     f_hat, best = _golden(lambda f: model.misfits(f, zeta)[0], grid[max(i - 1, 0)],
                           grid[min(i + 1, grid.size - 1)], rel_tol * grid[i])
     far = np.abs(np.log(grid / f_hat)) > np.log(1.1)

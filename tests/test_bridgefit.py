@@ -38,8 +38,10 @@ def test_modal_recursion_matches_the_ode():
     p = np.where(t < 1.0, np.sin(np.pi * t), 0.0)                  # one axle crossing in 1 s
     model = _Model.__new__(_Model)
     model.n_x = t.size - 1
+    from scipy.sparse import eye
+
     n = t.size - 1
-    model.runs = [(dt, p, (np.arange(n)[None, :], np.ones((1, n)), np.zeros((1, n))))]   # sample q itself
+    model.runs = [(dt, p, eye(n, t.size, format="csr"))]                  # sample q itself
     q = model.contact(f, zeta)[0]
     w = 2 * np.pi * f
 

@@ -289,13 +289,17 @@ def _parse_table(rows: list, n_columns: int, source: str, first_line: int) -> np
     """Parse comma-separated numeric rows; every error names its line."""
     import pandas as pd
 
-    rows = [r for r in rows if r.strip()]
-    if len(rows) < 2:
-        raise CrossingFormatError(f"{source}: {len(rows)} data row(s); a crossing needs at least 2 samples")
+    def too_few(n):
+        return CrossingFormatError(f"{source}: {n} data row(s); a crossing needs at least 2 samples")
+
     try:
+        # blank lines are skipped by the parser itself (filtering 10⁵ rows in Python costs more)
         frame = pd.read_csv(io.StringIO("\n".join(rows)), header=None, engine="c", dtype=float,
                             na_filter=True, skip_blank_lines=True)
+    except pd.errors.EmptyDataError:
+        raise too_few(0) from None
     except (ValueError, pd.errors.ParserError) as exc:
+        rows = [r for r in rows if r.strip()]
         # Find the offending line ourselves for a precise message.
         for k, r in enumerate(rows):
             cells = r.split(",")
@@ -311,6 +315,8 @@ def _parse_table(rows: list, n_columns: int, source: str, first_line: int) -> np
                         f"{source}, line {first_line + k}: {c.strip()!r} is not a number"
                     ) from None
         raise CrossingFormatError(f"{source}: cannot parse the data rows ({exc})") from None
+    if frame.shape[0] < 2:
+        raise too_few(frame.shape[0])
     if frame.shape[1] != n_columns:
         raise CrossingFormatError(f"{source}: data rows have {frame.shape[1]} fields where the header has {n_columns}")
     table = frame.to_numpy(dtype=float)
