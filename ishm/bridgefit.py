@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.signal import lfilter
 
+from ishm.crossrun import golden_min
 from ishm.errors import ParameterError
 
 __all__ = ["BridgeFit", "fit_bridge"]
@@ -263,22 +264,6 @@ class _Model:
         return np.maximum(yy - explained, 0.0) / yy
 
 
-def _golden(fun, a: float, b: float, tol: float) -> tuple:
-    g = (np.sqrt(5.0) - 1.0) / 2.0
-    x1, x2 = b - g * (b - a), a + g * (b - a)
-    f1, f2 = fun(x1), fun(x2)
-    while b - a > tol:
-        if f1 <= f2:
-            b, x2, f2 = x2, x1, f1
-            x1 = b - g * (b - a)
-            f1 = fun(x1)
-        else:
-            a, x1, f1 = x1, x2, f2
-            x2 = a + g * (b - a)
-            f2 = fun(x2)
-    return (x1, f1) if f1 <= f2 else (x2, f2)
-
-
 def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6, step: float = 0.015,
                damping=DAMPING_GRID, rel_tol: float = 2e-4, max_shift_m: float = 4.0,
                shift_step_m: float = 1.0) -> BridgeFit:
@@ -334,7 +319,7 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
             return model.misfits(grid[i], zeta)[0]
 
         j = int(np.argmin([at_shift(sh) for sh in shifts]))
-        sh, _ = _golden(at_shift, shifts[max(j - 1, 0)], shifts[min(j + 1, shifts.size - 1)], 0.05)
+        sh, _ = golden_min(at_shift, shifts[max(j - 1, 0)], shifts[min(j + 1, shifts.size - 1)], 0.05)
         model.set_shift(sh)
         prof = profile(zeta)
         i = int(np.argmin(prof[:, 0]))
@@ -344,7 +329,7 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
         zeta = best_zeta
         prof = profile(zeta)
         i = int(np.argmin(prof[:, 0]))
-    f_hat, best = _golden(lambda f: model.misfits(f, zeta)[0], grid[max(i - 1, 0)],
+    f_hat, best = golden_min(lambda f: model.misfits(f, zeta)[0], grid[max(i - 1, 0)],
                           grid[min(i + 1, grid.size - 1)], rel_tol * grid[i])
     far = np.abs(np.log(grid / f_hat)) > np.log(1.1)
     second = float(prof[far, 0].min()) if far.any() else float("nan")

@@ -137,6 +137,23 @@ def _stack(c: Crossing, speed_m_s: float, entry_s: float, x_m: np.ndarray, chann
     return out
 
 
+def golden_min(fun, a: float, b: float, tol: float) -> tuple:
+    """Golden-section search for the least value of ``fun`` on [a, b] to ``tol``: (x, fun(x))."""
+    g = (np.sqrt(5.0) - 1.0) / 2.0
+    x1, x2 = b - g * (b - a), a + g * (b - a)
+    f1, f2 = fun(x1), fun(x2)
+    while b - a > tol:
+        if f1 <= f2:
+            b, x2, f2 = x2, x1, f1
+            x1 = b - g * (b - a)
+            f1 = fun(x1)
+        else:
+            a, x1, f1 = x1, x2, f2
+            x2 = a + g * (b - a)
+            f2 = fun(x2)
+    return (x1, f1) if f1 <= f2 else (x2, f2)
+
+
 def _coherent_share(stack: np.ndarray) -> float:
     """Power of the mean over rows as a share of the mean power of the rows (1 = identical rows)."""
     ok = ~np.isnan(stack).any(axis=0)
@@ -169,21 +186,8 @@ def refine_speed(c: Crossing, x_m: np.ndarray, *, rel_range: float = 0.02, rel_t
     scores = np.array([score(r) for r in grid])
     i = int(np.argmax(scores))
     lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
-    g = (np.sqrt(5.0) - 1.0) / 2.0
-    a, b = lo, hi
-    x1, x2 = b - g * (b - a), a + g * (b - a)
-    f1, f2 = score(x1), score(x2)
-    while b - a > rel_tol:
-        if f1 >= f2:
-            b, x2, f2 = x2, x1, f1
-            x1 = b - g * (b - a)
-            f1 = score(x1)
-        else:
-            a, x1, f1 = x1, x2, f2
-            x2 = a + g * (b - a)
-            f2 = score(x2)
-    rel = 0.5 * (a + b)
-    return v0 * (1.0 + rel), max(f1, f2)
+    rel, best = golden_min(lambda r: -score(r), lo, hi, rel_tol)
+    return v0 * (1.0 + rel), -best
 
 
 def train_mean(c: Crossing, speed_m_s: float, entry_s: float, x_m: np.ndarray) -> np.ndarray:

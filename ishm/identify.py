@@ -168,8 +168,8 @@ class Identification:
         if self.frequency_hz is None:
             lines.append(f"bridge frequency: not identified — {self.reason}")
             if self.candidate_hz is not None:
-                lines.append(f"  (refused candidate: {self.candidate_hz:.3f} ± {self.candidate_uncertainty_hz:.3f} Hz, "
-                             f"{self.refers_to})")
+                lines.append(f"  (refused candidate: {self.candidate_hz:.3f} ± "
+                             f"{self.candidate_uncertainty_hz:.3f} Hz, {self.refers_to})")
         else:
             support = (f"{self.n_evidence} of {len(self.runs)} runs with a significant bridge-induced residual"
                        if self.method.startswith("cross-run")
@@ -590,11 +590,7 @@ def _runs(runs_info, f_hat, span, band, f_grid) -> tuple:
     out = []
     for c, name, curve, evidence, note in runs_info:
         spacing = c.train.bogie_spacing_m if c.train is not None else None
-        flags = {}
-        if spacing and f_hat:
-            rep = speed_report(f_hat, span, spacing, run_speeds_kmh=(c.speed_kmh,), max_speed_kmh=max(
-                420.0, 1.2 * c.speed_kmh))
-            flags = rep.runs[0].to_dict() if rep.runs else {}
+        flags = _speed_flags(c.speed_kmh, f_hat, span, c.train)
         if curve is None:
             out.append(RunEvidence(name, c.speed_kmh, None, None, False, False, evidence, flags, note))
             continue
@@ -739,7 +735,7 @@ def _identify_cross_run(crossings, files, span, band, resolution_hz, max_rel_unc
         return _with(result, reason="without one of the runs the residual spectrum has no peak in the band")
     unc = float(np.sqrt((n_ev - 1) / n_ev * np.sum((loo - loo.mean()) ** 2)))
     unc = max(unc, resolution_hz / np.sqrt(12.0))
-    runs = tuple(dataclasses.replace(r, speed_flags=_speed_flags(r, f_hat, span, crossings[i].train))
+    runs = tuple(dataclasses.replace(r, speed_flags=_speed_flags(r.speed_kmh, f_hat, span, crossings[i].train))
                  for i, r in enumerate(runs))
     result = _with(result, runs=runs, n_consistent=n_ev)
     result = _with(result, candidate_hz=f_hat, candidate_uncertainty_hz=unc)
@@ -781,7 +777,7 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     dof = bf.dof
     p = bf.n_parameters + 2                              # the transmissibility's knots, f and ζ
     explained, other = 1.0 - bf.unexplained, 1.0 - bf.second_unexplained
-    runs = tuple(dataclasses.replace(r, speed_flags=_speed_flags(r, f_hat, span, crossings[i].train),
+    runs = tuple(dataclasses.replace(r, speed_flags=_speed_flags(r.speed_kmh, f_hat, span, crossings[i].train),
                                      details={**r.details, "bridge_shift_m": bf.shift_m})
                  for i, r in enumerate(runs))
     result = _with(result, runs=runs, n_consistent=result.n_evidence, spectrum_f_hz=bf.frequencies_hz,
@@ -809,12 +805,13 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     return _with(result, frequency_hz=f_hat, uncertainty_hz=unc)
 
 
-def _speed_flags(run: RunEvidence, f_hat: float, span: float, train) -> dict:
+def _speed_flags(speed_kmh: float, f_hat: float | None, span: float, train) -> dict:
+    """A run's resonance/cancellation flags for the estimate ``f_hat`` (none without one or a spacing)."""
     spacing = train.bogie_spacing_m if train is not None else None
-    if not spacing:
+    if not spacing or not f_hat:
         return {}
-    rep = speed_report(f_hat, span, spacing, run_speeds_kmh=(run.speed_kmh,),
-                       max_speed_kmh=max(420.0, 1.2 * run.speed_kmh))
+    rep = speed_report(f_hat, span, spacing, run_speeds_kmh=(speed_kmh,),
+                       max_speed_kmh=max(420.0, 1.2 * speed_kmh))
     return rep.runs[0].to_dict() if rep.runs else {}
 
 
