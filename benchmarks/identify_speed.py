@@ -4,12 +4,18 @@
 
 Simulates 16 crossings of the 33.3 m reference bridge (80-200 km/h, 1 kHz,
 all bogie sensors, track irregularity and noise), writes them as crossing
-CSVs, then times reading + identification through the command line's entry
-point, as a user would run it.
+CSVs, then times `ishm identify` on them two ways:
+
+* as a user runs it: a fresh Python process running the command line (the
+  interpreter's start, the imports, reading and identification), best of 3;
+* in this process, through the command line's entry point (reading and
+  identification only; the modules are already imported), best of 3.
 """
 
 import contextlib
 import io
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -20,6 +26,8 @@ import sim
 from ishm.cli import main as ishm_main
 from sim.simulate import Irregularity, SimulationSettings, simulate_to_folder
 
+REPEATS = 3
+
 
 def main():
     speeds = np.linspace(80, 200, 16)
@@ -29,13 +37,22 @@ def main():
         simulate_to_folder(sim.bridge_preset("steel-33"), sim.train_preset("articulated-004"), speeds, tmp, st)
         files = sorted(str(p) for p in Path(tmp).glob("crossing_*.csv"))
         size = sum(Path(f).stat().st_size for f in files) / 1e6
-        out = io.StringIO()
-        t0 = time.perf_counter()
-        with contextlib.redirect_stdout(out):
-            code = ishm_main(["identify", *files, "--json"])
-        elapsed = time.perf_counter() - t0
-    print(f"ishm identify on {len(files)} crossings ({size:.0f} MB of CSV, 24 bogie channels each): "
-          f"{elapsed:.2f} s (exit {code})")
+        fresh = []
+        for _ in range(REPEATS):
+            t0 = time.perf_counter()
+            done = subprocess.run([sys.executable, "-c", "import sys; from ishm.cli import main; sys.exit(main())",
+                                   "identify", *files, "--json"], capture_output=True, text=True)
+            fresh.append(time.perf_counter() - t0)
+        inside = []
+        for _ in range(REPEATS):
+            out = io.StringIO()
+            t0 = time.perf_counter()
+            with contextlib.redirect_stdout(out):
+                code = ishm_main(["identify", *files, "--json"])
+            inside.append(time.perf_counter() - t0)
+    print(f"ishm identify on {len(files)} crossings ({size:.0f} MB of CSV, 24 bogie channels each), best of {REPEATS}:")
+    print(f"  fresh process (as a user runs it): {min(fresh):.2f} s (exit {done.returncode})")
+    print(f"  in process, modules imported:      {min(inside):.2f} s (exit {code})")
 
 
 if __name__ == "__main__":

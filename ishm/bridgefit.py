@@ -40,8 +40,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.signal import lfilter
 
+from ishm._threads import thread_map
 from ishm.crossrun import golden_min
 from ishm.errors import ParameterError
 
@@ -166,30 +166,60 @@ class _Model:
         self.power = float(self.run_power.sum())
         # per run, fixed: the axles' positions on a time grid of step dx/v (for the modal load) and
         # where each instrumented bogie's axles are when its first axle is at each x of xs
-        self.geometry = []
+        xa_runs, steps, gathers = [], [], []
         for k in runs:
             c = crossings[k]
             v = float(cc.speed_m_s[k])
             entry = c.entry_time_s + float(cc.offset_m[k]) / v
             d = c.train.axle_distances_m
-            bogie_axles = [c.train.axles_of_bogie(int(ch.index)) for ch in c.channels
-                           if ch.body == "bogie" and ch.quantity == "acceleration" and ch.index is not None]
-            bogie_axles = [a for a in bogie_axles if a.size]
+            bogies = [int(ch.index) for ch in c.channels
+                      if ch.body == "bogie" and ch.quantity == "acceleration" and ch.index is not None]
+            bogies = [b for b in bogies if c.train.axles_of_bogie(b).size]
+            # several channels on one bogie ride on the same contact: one term, weighted by their share
+            ids, counts = np.unique(bogies, return_counts=True)
+            bogie_axles = [c.train.axles_of_bogie(int(b)) for b in ids]
             dt = dx / v
             t0 = entry + (self.xs[0] - 5.0) / v
             nt = int(np.ceil((d[-1] + span_m + self.xs[-1] - self.xs[0] + 10.0) / dx)) + 2
-            xa = v * (t0 + dt * np.arange(nt) - entry)[:, None] - d[None, :]      # (nt, n_axles)
+            xa_runs.append(v * (t0 + dt * np.arange(nt) - entry)[:, None] - d[None, :])   # (nt, n_axles)
+            steps.append(dt)
             m = max(a.size for a in bogie_axles)
-            rel = np.full((len(bogie_axles), m), np.nan)                           # axle offsets in bogie
+            # axle offsets in each bogie; a bogie with fewer axles is padded with an offset that
+            # puts the axle far off the bridge (weight 0 in the mode shape)
+            rel = np.full((len(bogie_axles), m), -1e9)
             first = np.zeros(len(bogie_axles))
             for b, axles in enumerate(bogie_axles):
                 rel[b, :axles.size] = d[axles] - d[axles[0]]
                 first[b] = d[axles[0]]
             pos = (entry + (first + self.xs[0]) / v - t0) / dt                     # fractional time index
             j0 = np.floor(pos).astype(int)
-            idx = j0[:, None] + np.arange(self.n_x)[None, :]
             xb = self.xs[None, None, :] - rel[:, :, None]                            # (n_bogie, m, n_x)
-            self.geometry.append((dt, xa, idx, pos - j0, xb, np.sum(~np.isnan(rel), axis=1)))
+            n_axles = np.array([a.size for a in bogie_axles], dtype=float)
+            gathers.append((j0, pos - j0, xb, n_axles, counts / counts.sum()))
+        # the modal load of all runs on one padded time grid (zeros after a run's end change nothing
+        # before it: the response is causal); runs with fewer axles or bogies are padded with axles
+        # far off the bridge and bogies of zero weight
+        n_b = max(g[0].size for g in gathers)
+        n_m = max(g[2].shape[1] for g in gathers)
+        n_a = max(xa.shape[1] for xa in xa_runs)
+        self.nt = max(xa.shape[0] for xa in xa_runs)
+        self.steps = np.array(steps)
+        self.n_steps = np.array([xa.shape[0] for xa in xa_runs])
+        self.x_first = np.full((n, n_a), -1e9)                  # each axle's position at the first step, m
+        j0 = np.zeros((n, n_b), dtype=int)
+        self.frac = np.zeros((n, n_b))
+        self.xb = np.full((n, n_b, n_m, self.n_x), -1e9)
+        self.bogie_weight = np.zeros((n, n_b))
+        for i, (xa, (j, frac, xb, n_axles, share)) in enumerate(zip(xa_runs, gathers)):
+            self.x_first[i, :xa.shape[1]] = xa[0]
+            j0[i, :j.size], self.frac[i, :j.size] = j, frac
+            self.xb[i, :j.size, :xb.shape[1]] = xb
+            self.bogie_weight[i, :j.size] = share / n_axles
+        # the sampler's pattern: row (run, x) takes each bogie's q at two neighbouring steps
+        x = np.arange(self.n_x)
+        cols = (np.arange(n) * self.nt)[:, None, None] + j0[:, None, :] + x[None, :, None]   # (run, x, bogie)
+        self.sampler_cols = np.stack([cols, cols + 1], axis=-1).ravel()
+        self.sampler_ptr = np.arange(0, self.sampler_cols.size + 1, 2 * n_b)
         self.set_shift(0.0)
 
     def set_shift(self, shift_m: float) -> None:
@@ -198,70 +228,111 @@ class _Model:
         The frame's origin is the mean of the runs' reported bridge positions; its error, common
         to all runs, is not seen by the cross-run alignment and is fitted here instead.
         """
-        self.shift_m = float(shift_m)
-        L = self.span
-
-        def shape(x):
-            with np.errstate(invalid="ignore"):
-                return np.where((x >= 0) & (x <= L), np.sin(np.pi * np.nan_to_num(x) / L), 0.0)
-
         from scipy.sparse import csr_matrix
 
-        self.runs = []
-        rows = np.arange(self.n_x)
-        for dt, xa, idx, frac, xb, n_axles in self.geometry:
-            p = shape(xa - shift_m).sum(axis=1)                                      # modal load, unit forces
-            phi = shape(xb - shift_m).sum(axis=1) / n_axles[:, None]                  # mean over each bogie's axles
-            n_b = phi.shape[0]
-            w0, w1 = (1 - frac)[:, None] * phi / n_b, frac[:, None] * phi / n_b
-            # the train mean of the contact displacement as one sparse map from q on the time grid
-            sampler = csr_matrix((np.concatenate([w0.ravel(), w1.ravel()]),
-                                  (np.tile(rows, 2 * n_b), np.concatenate([idx.ravel(), (idx + 1).ravel()]))),
-                                 shape=(self.n_x, p.size))
-            self.runs.append((dt, p, sampler))
+        self.shift_m = s = float(shift_m)
+        L, dx, n_run, nt = self.span, self.dx, self.steps.size, self.nt
 
-    def contact(self, f_hz: float, zeta: float) -> np.ndarray:
+        def shape(x):
+            return np.where((x >= 0) & (x <= L), np.sin(np.pi / L * x), 0.0)
+
+        # modal load of unit forces: each axle is on the bridge for about L/dx steps (it advances dx a step)
+        step = np.ceil((s - self.x_first) / dx)[..., None] + np.arange(int(L / dx) + 2)        # (run, axle, k)
+        on = (step >= 0) & (step < self.n_steps[:, None, None])
+        where = (step + (np.arange(n_run) * nt)[:, None, None])[on].astype(int)
+        value = shape((self.x_first[..., None] + step * dx - s)[on])
+        self.loads = np.bincount(where, value, minlength=n_run * nt).reshape(n_run, nt)
+        # the mode shape under each bogie's axles, averaged over its axles and weighted by its channels
+        phi = shape(self.xb - s).sum(axis=2) * self.bogie_weight[..., None]                # (run, bogie, x)
+        phi = phi.transpose(0, 2, 1)                                                        # (run, x, bogie)
+        w1 = self.frac[:, None, :] * phi                # linear interpolation between the two steps
+        data = np.stack([phi - w1, w1], axis=-1).ravel()
+        # the train mean of every run's contact displacement as one sparse map of the flattened q
+        self.sampler = csr_matrix((data, self.sampler_cols, self.sampler_ptr), shape=(n_run * self.n_x, n_run * nt))
+
+    def contact(self, f_hz, zeta: float) -> np.ndarray:
         """Train-mean contact displacement per run for a unit modal mass, on ``xs``.
 
-        The modal equation q'' + 2ζωq' + ω²q = p(t) is stepped by its exact
-        impulse-invariant recursion (poles exp(s·dt), so the frequency and
-        damping are exact; the grid gives at least nine steps per period at
-        the band's top, and the recursion's small input delay is a smooth
-        phase that the fitted T(f) absorbs).
+        Shape (run, x) for one frequency, (frequency, run, x) for an array of them.
         """
-        w = 2 * np.pi * f_hz
-        wd = w * np.sqrt(1.0 - zeta * zeta)
-        out = np.zeros((len(self.runs), self.n_x))
-        for i, (dt, p, sampler) in enumerate(self.runs):
-            r = np.exp(-zeta * w * dt)
-            b = [0.0, dt * r * np.sin(wd * dt) / wd]
-            a = [1.0, -2.0 * r * np.cos(wd * dt), r * r]
-            out[i] = sampler @ lfilter(b, a, p)
-        return out
+        freqs = np.atleast_1d(np.asarray(f_hz, dtype=float))
+        q = _modal_response(self.loads, self.steps, freqs, zeta)                   # (f, run, t)
+        out = (self.sampler @ q.reshape(freqs.size, -1).T).T.reshape(freqs.size, self.steps.size, self.n_x)
+        return out if np.ndim(f_hz) else out[0]
 
-    def misfits(self, f_hz: float, zeta: float, residual: bool = False) -> np.ndarray:
+    def misfits(self, f_hz, zeta: float, residual: bool = False) -> np.ndarray:
         """Unexplained share of the residual power for the candidate: [all runs, run 1 left out, …].
 
-        With ``residual``: what the candidate fitted to all runs leaves of each run's data instead.
+        For an array of frequencies, one row per frequency, computed in batches.  With
+        ``residual`` (one frequency): what the candidate fitted to all runs leaves of each run's
+        data instead.
         """
-        om = np.fft.rfft(self.contact(f_hz, zeta), self.nfft, axis=1)           # (run l, q)
-        n_run = om.shape[0]
-        E = np.matmul(self.G_t, om.T[:, :, None])[..., 0]                      # (q, k·j)
-        E = E.reshape(-1, n_run, self.n_knots).transpose(2, 1, 0)              # (j, k, q)
-        cols = np.fft.irfft(np.concatenate([E, 1j * E]), self.nfft, axis=2)[:, :, :self.n_x][:, :, self.fit]
+        if np.ndim(f_hz):
+            freqs = np.asarray(f_hz, dtype=float)
+            if not freqs.size:
+                return np.zeros((0, 1 + self.steps.size))
+            # in batches of four candidates, spread over the cores
+            return np.concatenate(thread_map(lambda s: self._misfits(freqs[s:s + 4], zeta), range(0, freqs.size, 4)))
+        return self._misfits(np.array([f_hz], dtype=float), zeta, residual)[0]
+
+    def _misfits(self, freqs: np.ndarray, zeta: float, residual: bool = False) -> np.ndarray:
+        om = np.fft.rfft(self.contact(freqs, zeta), self.nfft, axis=2)         # (f, run l, q)
+        n_f, n_run = om.shape[:2]
+        E = np.matmul(self.G_t, om.transpose(2, 1, 0))                         # (q, k·j, f)
+        E = E.reshape(-1, n_run, self.n_knots, n_f).transpose(3, 2, 1, 0)      # (f, j, k, q)
+        cols = np.fft.irfft(np.concatenate([E, 1j * E], axis=1), self.nfft, axis=3)[..., :self.n_x][..., self.fit]
         # per-run normal equations: the fit with a run left out is the total minus that run's share
-        per_run = np.ascontiguousarray(cols.transpose(1, 0, 2))                # (run, col, sample)
-        gram = np.matmul(per_run, per_run.transpose(0, 2, 1))                  # (run, col, col)
-        rhs = np.matmul(per_run, self.data2[:, :, None])[..., 0]               # (run, col)
-        A = gram.sum(0)[None] - np.concatenate([np.zeros_like(gram[:1]), gram])
-        b = rhs.sum(0)[None] - np.concatenate([np.zeros_like(rhs[:1]), rhs])
+        per_run = np.ascontiguousarray(cols.transpose(0, 2, 1, 3))             # (f, run, col, sample)
+        gram = np.matmul(per_run, per_run.transpose(0, 1, 3, 2))               # (f, run, col, col)
+        rhs = np.matmul(per_run, self.data2[None, :, :, None])[..., 0]         # (f, run, col)
+        A = gram.sum(1)[:, None] - np.concatenate([np.zeros_like(gram[:, :1]), gram], axis=1)
+        b = rhs.sum(1)[:, None] - np.concatenate([np.zeros_like(rhs[:, :1]), rhs], axis=1)
         yy = self.power - np.concatenate([[0.0], self.run_power])
-        A = A + (1e-10 * np.trace(A, axis1=1, axis2=2) / A.shape[1])[:, None, None] * np.eye(A.shape[1])[None]
-        coef = np.linalg.solve(A, b[..., None])[..., 0]
+        ridge = 1e-10 * np.trace(A, axis1=2, axis2=3) / A.shape[2]
+        A = A + ridge[..., None, None] * np.eye(A.shape[2])
+        coef = np.linalg.solve(A, b[..., None])[..., 0]                        # (f, 1 + run, col)
         if residual:
-            return self.data2 - np.einsum("c,kci->ki", coef[0], per_run)
-        explained = np.sum(coef * b, axis=1)
-        return np.maximum(yy - explained, 0.0) / yy
+            return (self.data2[None] - np.einsum("fc,fkci->fki", coef[:, 0], per_run))
+        explained = np.sum(coef * b, axis=2)
+        return np.maximum(yy[None] - explained, 0.0) / yy[None]
+
+
+def _modal_response(loads: np.ndarray, steps_s: np.ndarray, freqs_hz: np.ndarray, zeta: float) -> np.ndarray:
+    """Response of q'' + 2ζωq' + ω²q = p(t) from rest, for every run and frequency.
+
+    ``loads`` (run, t) is p sampled at each run's step ``steps_s`` (s); the
+    result is (frequency, run, t).  The impulse-invariant discretisation:
+    q[n] = Σ_{m<n} dt·h((n−m)·dt)·p[m] with h(t) = exp(−ζωt)·sin(ω_d t)/ω_d
+    the exact impulse response (poles exp(s·dt), so the frequency and damping
+    are exact; the bridge fit's grid gives at least nine steps per period at
+    the band's top, and the discretisation's small input delay is a smooth
+    phase that the fitted T(f) absorbs).  The convolution is the complex
+    first-order recursion s[n] = z·s[n−1] + p[n], z = exp((−ζω + iω_d)·dt),
+    q = dt·Im(s)/ω_d, evaluated blockwise: a cumulative sum of p·z^(−i)
+    within each block (short enough that |z|^(−i) stays below e²) and the
+    carries between blocks by the recursion itself.
+    """
+    w = 2 * np.pi * np.asarray(freqs_hz, dtype=float)[:, None]
+    wd = w * np.sqrt(1.0 - zeta * zeta)
+    dt = np.asarray(steps_s, dtype=float)[None, :]
+    log_z = (-zeta * w + 1j * wd) * dt                                          # (f, run)
+    n_t = loads.shape[1]
+    block = int(np.clip(2.0 / max(float(np.max(zeta * w * dt)), 1e-12), 8, 256))
+    n_blocks = -(-n_t // block)
+    p = np.zeros((loads.shape[0], n_blocks * block))
+    p[:, :n_t] = loads
+    p = p.reshape(loads.shape[0], n_blocks, block)
+    i = np.arange(block)
+    zi = np.exp(log_z[..., None] * i)                                           # z^i, (f, run, i)
+    local = np.cumsum(p[None] * np.exp(-log_z[..., None] * i)[:, :, None, :], axis=3)
+    local *= zi[:, :, None, :]                                                  # (f, run, block, i)
+    zi1 = zi * np.exp(log_z)[..., None]
+    carry = np.zeros(log_z.shape, dtype=complex)
+    for j in range(n_blocks):                   # s in block j = local + z^(i+1)·(s at the end of block j−1)
+        local[:, :, j] += zi1 * carry[..., None]
+        carry = local[:, :, j, -1]
+    s = local.reshape(log_z.shape + (n_blocks * block,))[..., :n_t]
+    return s.imag * (dt / wd)[..., None]
 
 
 def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6, step: float = 0.015,
@@ -304,7 +375,7 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     zeta = float(np.median(damping))
 
     def profile(z, g=grid):
-        return np.array([model.misfits(f, z) for f in g])              # (n_grid, 1 + n_run)
+        return model.misfits(g, z)                                       # (n_grid, 1 + n_run)
 
     # the profile at a middle damping ratio; at its optimum the bridge's place in the campaign frame
     # (the error all runs share) is fitted and the profile redone there; then the damping at the
@@ -334,9 +405,9 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     far = np.abs(np.log(grid / f_hat)) > np.log(1.1)
     second = float(prof[far, 0].min()) if far.any() else float("nan")
     # jackknife: the global best of the misfit with each run left out, refined by a parabola in log f
-    jack = np.array([_parabolic_min(grid, prof[:, 1 + k]) for k in range(len(model.runs))])
+    jack = np.array([_parabolic_min(grid, prof[:, 1 + k]) for k in range(model.steps.size)])
     ends = {0, grid.size - 1}
-    at_edge = i in ends or any(int(np.argmin(prof[:, 1 + k])) in ends for k in range(len(model.runs)))
+    at_edge = i in ends or any(int(np.argmin(prof[:, 1 + k])) in ends for k in range(model.steps.size))
     # the noise's degrees of freedom: the effective sample count of what the best fit leaves
     dof = float(sum(_effective_samples(r) for r in model.misfits(f_hat, zeta, residual=True)))
     return BridgeFit(float(f_hat), float(zeta), float(best), second, grid, prof[:, 0], jack,

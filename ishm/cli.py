@@ -209,17 +209,14 @@ def _add_input_options(p: argparse.ArgumentParser):
 
 
 def _read_inputs(args):
-    from ishm.io.logger import ColumnMap, read_any
+    from ishm.io.logger import ColumnMap, read_many
 
     options = dict(map_file=args.map_file, time_column=args.time_column, time_index=args.time_index,
                    fs_hz=args.fs_hz, channel=args.channel, speed=args.speed, entry_time=args.entry_time,
                    units=args.units, span_m=args.span_m, train=args.train, direction=args.direction)
     given = {k: v for k, v in options.items() if v not in (None, [], ())}
     column_map = ColumnMap.from_options(**given) if given else None
-    crossings = []
-    for f in args.files:
-        crossings.append(read_any(f, column_map))
-    return crossings
+    return read_many(args.files, column_map)
 
 
 def _cmd_identify(args) -> int:

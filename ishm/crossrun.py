@@ -47,6 +47,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ishm._threads import thread_map
 from ishm.crossing import Crossing
 from ishm.errors import ParameterError
 
@@ -116,25 +117,35 @@ def _bogie_channels(c: Crossing) -> list:
     return out
 
 
-def _stack(c: Crossing, speed_m_s: float, entry_s: float, x_m: np.ndarray, channels=None) -> np.ndarray:
+def _stack(c: Crossing, speed_m_s: float, entry_s: float, x_m: np.ndarray, channels=None,
+           rows: np.ndarray | None = None) -> np.ndarray:
     """Bogie channels as functions of their bogie's first-axle position ``x_m`` (NaN outside the record).
 
-    Linear interpolation between samples, all channels in one gather.
+    Linear interpolation between samples, all channels in one gather.  ``rows``
+    (optional) are the channels' samples already taken out as contiguous rows,
+    in the order of ``channels``, for repeated calls.
     """
     chans = channels if channels is not None else _bogie_channels(c)
     if not chans:
         return np.empty((0, x_m.size))
-    index = {ch.name: i for i, ch in enumerate(c.channels)}
-    cols = np.array([index[name] for name, _ in chans])
+    if rows is None:
+        rows = _channel_rows(c, chans)
     a = np.array([d for _, d in chans])
     pos = (entry_s + (a[:, None] + x_m[None, :]) / speed_m_s - c.t0_s) * c.fs_hz     # fractional sample index
     inside = (pos >= 0) & (pos <= c.n_samples - 1)
     i0 = np.clip(np.floor(pos).astype(int), 0, c.n_samples - 2)
     w = pos - i0
-    data = c.data
-    out = data[i0, cols[:, None]] * (1.0 - w) + data[i0 + 1, cols[:, None]] * w
+    flat = rows.ravel()
+    i0 += (np.arange(len(chans)) * c.n_samples)[:, None]
+    out = flat[i0] * (1.0 - w) + flat[i0 + 1] * w
     out[~inside] = np.nan
     return out
+
+
+def _channel_rows(c: Crossing, chans) -> np.ndarray:
+    """The samples of ``chans`` as contiguous rows (channel, sample)."""
+    index = {ch.name: i for i, ch in enumerate(c.channels)}
+    return np.ascontiguousarray(c.data[:, [index[name] for name, _ in chans]].T)
 
 
 def golden_min(fun, a: float, b: float, tol: float) -> tuple:
@@ -177,10 +188,12 @@ def refine_speed(c: Crossing, x_m: np.ndarray, *, rel_range: float = 0.02, rel_t
     if len(chans) < 2 or len({a for _, a in chans}) < 2:
         return v0, float("nan")
 
+    rows = _channel_rows(c, chans)
+
     def score(rel):
         v = v0 * (1.0 + rel)
         # the entry time is held at the leading axle: only the spacing between bogies changes with v
-        return _coherent_share(_stack(c, v, c.entry_time_s, x_m, chans))
+        return _coherent_share(_stack(c, v, c.entry_time_s, x_m, chans, rows))
 
     grid = np.arange(-rel_range, rel_range + 1e-12, 2.5e-3)
     scores = np.array([score(r) for r in grid])
@@ -211,8 +224,6 @@ def relative_offsets(means: np.ndarray, x_m: np.ndarray, mask: np.ndarray, max_l
     (offsets_m, correlation at the peak); offset d means that row k at x + d
     matches the reference at x.
     """
-    from scipy.signal import fftconvolve
-
     dx = float(x_m[1] - x_m[0])
     n_lag = min(int(np.ceil(max_lag_m / dx)), means.shape[1] - 1)
     d = np.diff(means, axis=1, prepend=np.nan)
@@ -224,7 +235,9 @@ def relative_offsets(means: np.ndarray, x_m: np.ndarray, mask: np.ndarray, max_l
 
     def xcorr(u, w):
         # c[L] = sum_i u[i] * w[i + L] for L in -n_lag..n_lag
-        full = fftconvolve(w, u[::-1], mode="full")          # index n-1 is lag 0
+        m = 2 * n - 1
+        size = 1 << (m - 1).bit_length()
+        full = np.fft.irfft(np.fft.rfft(w, size) * np.fft.rfft(u[::-1], size), size)[:m]   # index n-1 is lag 0
         return full[n - 1 - n_lag:n + n_lag]
 
     lags = np.arange(-n_lag, n_lag + 1)
@@ -316,10 +329,52 @@ def _bogie_only(c: Crossing, max_frequency_hz: float | None) -> Crossing:
     sub = c.select(names) if len(names) < len(c.channels) else c
     if max_frequency_hz is None or max_frequency_hz >= 0.4 * c.fs_hz:
         return sub
-    from scipy.signal import butter, sosfiltfilt
+    return sub.replace(data=lowpass_zero_phase(sub.data, c.fs_hz, max_frequency_hz),
+                       note=f"low-passed at {max_frequency_hz:g} Hz")
 
-    sos = butter(6, max_frequency_hz, fs=c.fs_hz, output="sos")
-    return sub.replace(data=sosfiltfilt(sos, sub.data, axis=0), note=f"low-passed at {max_frequency_hz:g} Hz")
+
+def _fast_length(n: int) -> int:
+    """The least 5-smooth number (2^a·3^b·5^c) ≥ n: an FFT length the FFT handles fast."""
+    best = 1 << (n - 1).bit_length()
+    p5 = 1
+    while p5 < best:
+        p35 = p5
+        while p35 < best:
+            m = p35 * (1 << max(0, (-(-n // p35) - 1).bit_length()))    # times the least power of 2 that reaches n
+            best = min(best, m)
+            p35 *= 3
+        p5 *= 5
+    return best
+
+
+def lowpass_zero_phase(data: np.ndarray, fs_hz: float, cutoff_hz: float, order: int = 6) -> np.ndarray:
+    """Zero-phase low-pass of ``data`` (time along axis 0): a Butterworth filter run forwards and back.
+
+    The gain is the squared magnitude of the digital (bilinear) Butterworth
+    filter of ``order``, 1/(1 + (tan(πf/fs)/tan(πf_c/fs))^(2·order)), i.e.
+    what ``scipy.signal.sosfiltfilt`` applies, here in the frequency domain
+    after an odd extension of each end by three periods of the cutoff (so a
+    trend passes without end effects), with the straight line through the
+    extension's ends taken out and put back, and zero padding against
+    wrap-around.
+    """
+    x = np.asarray(data, dtype=float)
+    n = x.shape[0]
+    pad = int(min(n - 1, np.ceil(3.0 * fs_hz / cutoff_hz)))
+    head = 2.0 * x[:1] - x[pad:0:-1]
+    tail = 2.0 * x[-1:] - x[-2:-pad - 2:-1]
+    ext = np.concatenate([head, x, tail])
+    # the straight line through the extension's ends passes unchanged; filtering the rest, which is
+    # zero at both ends, the zero padding adds no step
+    ramp = np.linspace(0.0, 1.0, ext.shape[0]).reshape((-1,) + (1,) * (x.ndim - 1))
+    line = ext[:1] + (ext[-1:] - ext[:1]) * ramp
+    ext = ext - line
+    size = _fast_length(ext.shape[0] + pad)
+    f = np.fft.rfftfreq(size, 1.0 / fs_hz)
+    ratio = np.tan(np.pi * np.minimum(f, 0.4999 * fs_hz) / fs_hz) / np.tan(np.pi * cutoff_hz / fs_hz)
+    gain = 1.0 / (1.0 + ratio ** (2 * order))
+    y = np.fft.irfft(np.fft.rfft(ext, size, axis=0) * gain.reshape((-1,) + (1,) * (x.ndim - 1)), size, axis=0)
+    return (y[:ext.shape[0]] + line)[pad:pad + n]
 
 
 def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, ridge: float = 1e-5,
@@ -386,7 +441,7 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
     if max_frequency_hz is not None and any(max_frequency_hz >= 0.4 * c.fs_hz for c in crossings):
         notes.append(f"runs sampled below {max_frequency_hz / 0.4:g} Hz are not low-passed at "
                      f"{max_frequency_hz:g} Hz (their own sampling rate limits them)")
-    crossings = [_bogie_only(c, max_frequency_hz) for c in crossings]
+    crossings = thread_map(lambda c: _bogie_only(c, max_frequency_hz), crossings)
     v_rep = np.array([float(c.speed_m_s) for c in crossings])
     fs = np.array([c.fs_hz for c in crossings])
     dx_native = float(np.min(v_rep / fs))
@@ -448,8 +503,8 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
                          "cancel; the reported speeds and entry times are used as given and nothing is cancelled")
             return _smooth_campaign(x, raw, v_rep, span, wheelbase, margin_m, half_span_m, tap_m, step, dx,
                                     tuple(notes))
-        for k, c in enumerate(crossings):
-            speeds[k], share = refine_speed(c, x[approach][::2])
+        refined = thread_map(lambda c: refine_speed(c, x[approach][::2]), crossings)
+        for k, (speeds[k], share) in enumerate(refined):
             if not np.isfinite(share):
                 notes.append(f"run {k + 1}: fewer than two instrumented bogies, its speed is not refined")
             elif abs(speeds[k] / v_rep[k] - 1.0) > 0.02 - 1e-3:

@@ -41,9 +41,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import pywt
-import scipy.integrate
-import scipy.signal
 
 from ishm.errors import ParameterError
 
@@ -127,12 +124,20 @@ def _apply_detrend(x: np.ndarray, detrend: str | None) -> np.ndarray:
     """Detrend along the last axis (``x`` already validated)."""
     if detrend is None:
         return x
+    if detrend == "constant":
+        return x - x.mean(axis=-1, keepdims=True)
+    import scipy.signal  # imported when used: scipy.signal costs most of a second to import
+
     return scipy.signal.detrend(x, axis=-1, type=detrend)
 
 
 def _get_window(window: Any, n: int) -> np.ndarray:
     """Return a DFT-even window of length ``n`` as float64."""
+    if isinstance(window, str) and window == "hann":    # the common case, without importing scipy.signal
+        return np.ones(1) if n == 1 else 0.5 - 0.5 * np.cos(2.0 * np.pi * np.arange(n) / n)
     if isinstance(window, (str, tuple)):
+        import scipy.signal
+
         try:
             w = scipy.signal.get_window(window, n, fftbins=True)
         except (ValueError, TypeError):
@@ -641,9 +646,11 @@ class Scalogram:
         }
 
 
-def _wavelet_gain(wav: pywt.ContinuousWavelet, fc: float, precision: int = 12) -> float:
+def _wavelet_gain(wav, fc: float, precision: int = 12) -> float:
     """``|Psi_hat(2 pi fc)|``: magnitude of the mother wavelet's Fourier transform
     at its (PyWavelets) centre frequency, larger of the two sign conventions."""
+    import scipy.integrate
+
     psi, u = wav.wavefun(level=precision)
     psi = np.asarray(psi)
     g = [abs(scipy.integrate.trapezoid(psi * np.exp(s * 2j * np.pi * fc * u), u)) for s in (1.0, -1.0)]
@@ -726,6 +733,8 @@ def scalogram(
         )
     if not isinstance(wavelet, str):
         raise ParameterError(f"wavelet={wavelet!r} must be a PyWavelets continuous wavelet name")
+    import pywt
+
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("error", FutureWarning)

@@ -30,19 +30,13 @@ def test_effective_samples():
 
 
 def test_modal_recursion_matches_the_ode():
-    # the model's impulse-invariant step of q'' + 2ζωq' + ω²q = p(t) against an accurate ODE solution
-    from ishm.bridgefit import _Model
+    # the model's impulse-invariant solution of q'' + 2ζωq' + ω²q = p(t) against an accurate ODE solution
+    from ishm.bridgefit import _modal_response
 
     f, zeta, dt = 7.0, 0.02, 1.0e-3
     t = np.arange(0.0, 3.0, dt)
     p = np.where(t < 1.0, np.sin(np.pi * t), 0.0)                  # one axle crossing in 1 s
-    model = _Model.__new__(_Model)
-    model.n_x = t.size - 1
-    from scipy.sparse import eye
-
-    n = t.size - 1
-    model.runs = [(dt, p, eye(n, t.size, format="csr"))]                  # sample q itself
-    q = model.contact(f, zeta)[0]
+    q = _modal_response(p[None, :], np.array([dt]), np.array([f]), zeta)[0, 0, :-1]
     w = 2 * np.pi * f
 
     def rhs(tt, y):
@@ -50,3 +44,24 @@ def test_modal_recursion_matches_the_ode():
 
     ref = solve_ivp(rhs, (0, t[-2]), [0.0, 0.0], t_eval=t[:-1], rtol=1e-10, atol=1e-14, max_step=dt).y[0]
     assert np.max(np.abs(q - ref)) < 0.01 * np.max(np.abs(ref))
+
+
+@pytest.mark.parametrize("zeta", [0.005, 0.04])
+def test_blocked_recursion_equals_the_direct_recursion(zeta):
+    # the blockwise complex recursion against the second-order recursion run sample by sample
+    from scipy.signal import lfilter
+
+    from ishm.bridgefit import _modal_response
+
+    rng = np.random.default_rng(3)
+    loads = rng.standard_normal((3, 1500))
+    steps = np.array([2e-3, 5e-3, 1.1e-2])
+    freqs = np.array([2.0, 9.0, 30.0])
+    q = _modal_response(loads, steps, freqs, zeta)
+    for a, f in enumerate(freqs):
+        w = 2 * np.pi * f
+        wd = w * np.sqrt(1 - zeta ** 2)
+        for k, dt in enumerate(steps):
+            r = np.exp(-zeta * w * dt)
+            ref = lfilter([0.0, dt * r * np.sin(wd * dt) / wd], [1.0, -2 * r * np.cos(wd * dt), r * r], loads[k])
+            assert np.max(np.abs(q[a, k] - ref)) < 1e-10 * np.max(np.abs(ref))

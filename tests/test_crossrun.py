@@ -147,3 +147,35 @@ def test_bad_uncertainty_limit(bridge_campaign):
 
     with pytest.raises(ParameterError, match="max_rel_uncertainty"):
         identify(bridge_campaign, max_rel_uncertainty=float("nan"))
+
+
+def test_zero_phase_lowpass_has_the_butterworth_gain():
+    # the frequency-domain filter applies |H|² of the digital 6th-order Butterworth: a sine below the
+    # cutoff passes unchanged in phase, one at the cutoff is halved (|H|² = 1/2), one far above is gone
+    from ishm.crossrun import lowpass_zero_phase
+
+    fs, fc = 1000.0, 30.0
+    t = np.arange(8000) / fs
+    inner = slice(500, -500)
+    for f, gain in ((5.0, 1.0 / (1.0 + (np.tan(np.pi * 5 / fs) / np.tan(np.pi * fc / fs)) ** 12)), (fc, 0.5)):
+        y = lowpass_zero_phase(np.sin(2 * np.pi * f * t + 0.3), fs, fc)
+        assert np.max(np.abs(y - gain * np.sin(2 * np.pi * f * t + 0.3))[inner]) < 1e-3
+    y = lowpass_zero_phase(np.sin(2 * np.pi * 120.0 * t), fs, fc)
+    assert np.max(np.abs(y[inner])) < 1e-3
+    # a straight line passes (the odd extension at the ends), several channels at once
+    line = np.stack([1.0 + 2.0 * t, -t], axis=1)
+    assert np.max(np.abs(lowpass_zero_phase(line, fs, fc) - line)) < 1e-9
+
+
+def test_fast_fft_length_is_the_least_5_smooth_number():
+    from ishm.crossrun import _fast_length
+
+    def smooth(m):
+        for p in (2, 3, 5):
+            while m % p == 0:
+                m //= p
+        return m == 1
+
+    for n in (1, 2, 7, 97, 1000, 16610, 40001):
+        m = _fast_length(n)
+        assert m >= n and smooth(m) and not any(smooth(k) for k in range(n, m))

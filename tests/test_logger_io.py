@@ -22,6 +22,7 @@ from ishm.io.logger import (
     load_column_map,
     read_any,
     read_export,
+    read_many,
     split_header,
     unit_factor,
 )
@@ -160,6 +161,17 @@ def test_basic_export_reads_exactly(tmp_path):
     assert c.fs_hz == FS and c.n_samples == N and c.t0_s == 0.0
     assert np.array_equal(c.samples("b2_front"), A) and np.array_equal(c.samples("b2_rear"), B)
     assert c.channel("b2_front").offset_m == 1.25 and c.train is GEOMETRY
+
+
+def test_read_many_keeps_order_and_raises_the_first_bad_file(tmp_path):
+    good = [_basic(tmp_path, name=f"run{k}.csv", fmt="%.17g") for k in range(3)]
+    many = read_many(good, _map())
+    assert [c.equals(read_export(p, _map())) for c, p in zip(many, good)] == [True] * 3
+    bad1, bad2 = tmp_path / "bad1.csv", tmp_path / "bad2.csv"
+    bad1.write_text("")
+    bad2.write_bytes(b"\x00\x01")
+    with pytest.raises(CrossingFormatError, match="bad1.csv is empty"):
+        read_many([good[0], bad1, bad2], _map())
 
 
 @pytest.mark.parametrize("delimiter, decimal", [(",", "."), (";", "."), (";", ","), ("\t", "."), ("\t", ",")])

@@ -6,6 +6,8 @@
 """
 
 from ishm.io.native import read_crossing, write_crossing, write_crossing_npz
-from ishm.io.logger import ChannelSpec, ColumnMap, find_sidecar, load_column_map, read_any, read_export  # noqa: F401
+from ishm.io.logger import (  # noqa: F401
+    ChannelSpec, ColumnMap, find_sidecar, load_column_map, read_any, read_export, read_many,
+)
 
 __all__ = ["read_crossing", "write_crossing", "write_crossing_npz"]

@@ -85,7 +85,7 @@ import numpy as np
 
 from ishm.crossing import BODIES, QUANTITY_UNITS, Channel, Crossing, TrainGeometry
 from ishm.errors import CrossingFormatError, IshmError
-from ishm.io.native import MAGIC, FORMAT_VERSION, is_native, read_crossing
+from ishm.io.native import MAGIC, FORMAT_VERSION, is_native, parse_native, read_crossing
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -93,7 +93,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 __all__ = [
-    "ChannelSpec", "ColumnMap", "load_column_map", "read_export", "read_any", "find_sidecar",
+    "ChannelSpec", "ColumnMap", "load_column_map", "read_export", "read_any", "read_many", "find_sidecar",
     "STANDARD_GRAVITY_M_S2", "split_header", "unit_factor",
 ]
 
@@ -1078,6 +1078,24 @@ def read_any(path, column_map=None) -> Crossing:
     return crossing
 
 
+def read_many(paths, column_map=None) -> list:
+    """:func:`read_any` for several files, parsed in parallel; the first bad file (in order) raises."""
+    def one(path):
+        try:
+            return _read_any(Path(path), column_map)
+        except CrossingFormatError as exc:
+            raise _flattened(exc) from None
+
+    from ishm._threads import thread_map
+
+    out = []
+    for crossing, warn in thread_map(one, paths):
+        for msg in warn:
+            warnings.warn(msg, stacklevel=2)
+        out.append(crossing)
+    return out
+
+
 def _flattened(exc: CrossingFormatError) -> CrossingFormatError:
     """The same error, guaranteed on one line."""
     return exc if "\n" not in str(exc) and "\r" not in str(exc) else CrossingFormatError(_one_line(str(exc)))
@@ -1088,7 +1106,7 @@ def _read_any(path: Path, column_map) -> tuple:
         return read_crossing(path), []
     text = _read_text(path)
     if is_native(text):
-        return read_crossing(path), []
+        return parse_native(text, source=str(path)), []
     if column_map is None:
         sidecar = find_sidecar(path)
         if sidecar is None:

@@ -203,7 +203,18 @@ def read_crossing(path) -> Crossing:
 
 
 def parse_native(text: str, *, source: str = "<text>") -> Crossing:
-    lines = text.lstrip("\ufeff").splitlines()
+    text = text.lstrip("\ufeff")
+    # the metadata and column header lines; the data rows stay one string for the C parser
+    lines, offset = [], 0
+    while offset < len(text):
+        end = text.find("\n", offset)
+        end = len(text) if end < 0 else end + 1
+        line = text[offset:end].rstrip("\r\n")
+        lines.append(line)
+        offset = end
+        if not line.startswith("#"):
+            break                                           # the column header: data follow
+    data_text = text[offset:]
     version = lines[0].strip()[len(f"# {MAGIC}"):].strip()
     if version != str(FORMAT_VERSION):
         raise CrossingFormatError(
@@ -252,7 +263,7 @@ def parse_native(text: str, *, source: str = "<text>") -> Crossing:
             f"{source}, line {n_header + 1}: column names {names[1:]} do not match the channel lines "
             f"{[c.name for c in channels]}"
         )
-    table = _parse_table(lines[n_header + 1:], len(names), source, first_line=n_header + 2)
+    table = _parse_table(data_text, len(names), source, first_line=n_header + 2)
     times = table[:, 0]
     fs = meta["fs_hz"]
     if not isinstance(fs, (int, float)) or not fs > 0:
@@ -285,21 +296,21 @@ def parse_native(text: str, *, source: str = "<text>") -> Crossing:
         raise CrossingFormatError(f"{source}: {exc}") from None
 
 
-def _parse_table(rows: list, n_columns: int, source: str, first_line: int) -> np.ndarray:
-    """Parse comma-separated numeric rows; every error names its line."""
+def _parse_table(data_text: str, n_columns: int, source: str, first_line: int) -> np.ndarray:
+    """Parse comma-separated numeric rows (one string); every error names its line."""
     import pandas as pd
 
     def too_few(n):
         return CrossingFormatError(f"{source}: {n} data row(s); a crossing needs at least 2 samples")
 
     try:
-        # blank lines are skipped by the parser itself (filtering 10⁵ rows in Python costs more)
-        frame = pd.read_csv(io.StringIO("\n".join(rows)), header=None, engine="c", dtype=float,
+        # blank lines are skipped by the parser itself; bytes parse faster than text
+        frame = pd.read_csv(io.BytesIO(data_text.encode("utf-8")), header=None, engine="c", dtype=float,
                             na_filter=True, skip_blank_lines=True)
     except pd.errors.EmptyDataError:
         raise too_few(0) from None
     except (ValueError, pd.errors.ParserError) as exc:
-        rows = [r for r in rows if r.strip()]
+        rows = [r for r in data_text.splitlines() if r.strip()]
         # Find the offending line ourselves for a precise message.
         for k, r in enumerate(rows):
             cells = r.split(",")
