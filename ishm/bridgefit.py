@@ -30,8 +30,15 @@ The quasi-static deflection is in the model (the forces' static response)
 and cancels in both, like everything fixed in position.  For every
 candidate the share of the residual power on the bridge that the best T(f)
 leaves unexplained is the misfit; the frequency and damping with the least
-misfit are the estimate.  The train's mass on the bridge is not in the model
-(moving forces), so the estimate is an effective *loaded* frequency.
+misfit are the estimate.  Every run counts equally in the fit (its residual
+normalised by its own power): what the model misses (interaction with the
+vehicle, the train's mass) grows with the bridge response, so a plain least
+squares would let the runs near a resonance speed, with 10-40× the residual
+power of the others, decide alone — and they can place the "bridge" where
+the bogies bounce.  The plain least-squares estimate is computed alongside
+(the same candidates, one pass) as a check.  The train's mass on the bridge
+is not in the model (moving forces), so the estimate is an effective
+*loaded* frequency.
 Frequencies in Hz, lengths in m, speeds in m/s, times in s.
 """
 
@@ -81,6 +88,9 @@ class BridgeFit:
         first or last frequency searched: no minimum inside the band.
     grid_step : float
         Step of the frequency grid in log f.
+    power_weighted_hz, power_weighted_jackknife_hz : float, ndarray
+        The estimate and its jackknife with every run weighted by its residual power (plain
+        least squares) instead of equally: the strongest runs decide it.
     speeds_m_s : ndarray
         Speeds of the runs fitted, m/s.
     """
@@ -99,6 +109,8 @@ class BridgeFit:
     shift_m: float = 0.0
     at_edge: bool = False
     grid_step: float = 0.0
+    power_weighted_hz: float = float("nan")
+    power_weighted_jackknife_hz: np.ndarray = field(repr=False, default=None)
 
 
 def _effective_samples(y: np.ndarray) -> float:
@@ -162,8 +174,12 @@ class _Model:
         self.n_knots = log_knots.size
         self.data2 = np.nan_to_num(cc.residual[runs][:, lo:hi][:, self.fit])     # (n_run, n_fit)
         self.run_power = np.sum(self.data2 ** 2, axis=1)
+        # the runs' weights in the fit (rows of WEIGHTINGS order): every run counts equally (its residual
+        # power normalised), and every run by its residual power (the plain least squares)
+        equal = 1.0 / np.where(self.run_power > 0, self.run_power, 1.0)
+        self.weights = np.stack([equal, np.ones(n) / max(float(self.run_power.mean()), 1e-300)])
         self.n_fit = self.data2.shape[1]
-        self.power = float(self.run_power.sum())
+        self.power = self.weights @ self.run_power                                 # per weighting
         # per run, fixed: the axles' positions on a time grid of step dx/v (for the modal load) and
         # where each instrumented bogie's axles are when its first axle is at each x of xs
         xa_runs, steps, gathers = [], [], []
@@ -261,16 +277,18 @@ class _Model:
         return out if np.ndim(f_hz) else out[0]
 
     def misfits(self, f_hz, zeta: float, residual: bool = False) -> np.ndarray:
-        """Unexplained share of the residual power for the candidate: [all runs, run 1 left out, …].
+        """Unexplained share of the residual power for the candidate, per weighting of the runs.
 
-        For an array of frequencies, one row per frequency, computed in batches.  With
-        ``residual`` (one frequency): what the candidate fitted to all runs leaves of each run's
-        data instead.
+        Shape (weighting, 1 + run): [all runs, run 1 left out, …] for each row of
+        :attr:`weights` (row 0: every run counts equally; row 1: every run by its residual
+        power).  For an array of frequencies, one such block per frequency, computed in
+        batches.  With ``residual`` (one frequency): what the equal-weight fit to all runs
+        leaves of each run's data instead.
         """
         if np.ndim(f_hz):
             freqs = np.asarray(f_hz, dtype=float)
             if not freqs.size:
-                return np.zeros((0, 1 + self.steps.size))
+                return np.zeros((0,) + (self.weights.shape[0], 1 + self.steps.size))
             # in batches of four candidates, spread over the cores
             return np.concatenate(thread_map(lambda s: self._misfits(freqs[s:s + 4], zeta), range(0, freqs.size, 4)))
         return self._misfits(np.array([f_hz], dtype=float), zeta, residual)[0]
@@ -281,19 +299,24 @@ class _Model:
         E = np.matmul(self.G_t, om.transpose(2, 1, 0))                         # (q, k·j, f)
         E = E.reshape(-1, n_run, self.n_knots, n_f).transpose(3, 2, 1, 0)      # (f, j, k, q)
         cols = np.fft.irfft(np.concatenate([E, 1j * E], axis=1), self.nfft, axis=3)[..., :self.n_x][..., self.fit]
-        # per-run normal equations: the fit with a run left out is the total minus that run's share
+        # per-run normal equations: a weighted fit is the weighted sum of the runs' shares, and the
+        # fit with a run left out is that sum minus the run's share
         per_run = np.ascontiguousarray(cols.transpose(0, 2, 1, 3))             # (f, run, col, sample)
         gram = np.matmul(per_run, per_run.transpose(0, 1, 3, 2))               # (f, run, col, col)
         rhs = np.matmul(per_run, self.data2[None, :, :, None])[..., 0]         # (f, run, col)
-        A = gram.sum(1)[:, None] - np.concatenate([np.zeros_like(gram[:, :1]), gram], axis=1)
-        b = rhs.sum(1)[:, None] - np.concatenate([np.zeros_like(rhs[:, :1]), rhs], axis=1)
-        yy = self.power - np.concatenate([[0.0], self.run_power])
-        ridge = 1e-10 * np.trace(A, axis1=2, axis2=3) / A.shape[2]
-        A = A + ridge[..., None, None] * np.eye(A.shape[2])
-        coef = np.linalg.solve(A, b[..., None])[..., 0]                        # (f, 1 + run, col)
+        w = self.weights                                                       # (weighting, run)
+        leave = np.concatenate([np.zeros((w.shape[0], 1)), w], axis=1)         # what each fit leaves out
+        share_A = np.einsum("wk,fkcd->fwkcd", w, gram)                          # (f, weighting, run, col, col)
+        share_b = np.einsum("wk,fkc->fwkc", w, rhs)
+        A = share_A.sum(2, keepdims=True) - np.concatenate([np.zeros_like(share_A[:, :, :1]), share_A], axis=2)
+        b = share_b.sum(2, keepdims=True) - np.concatenate([np.zeros_like(share_b[:, :, :1]), share_b], axis=2)
+        yy = self.power[:, None] - leave * np.concatenate([[0.0], self.run_power])[None, :]   # (weighting, 1 + run)
+        ridge = 1e-10 * np.trace(A, axis1=3, axis2=4) / A.shape[3]
+        A = A + ridge[..., None, None] * np.eye(A.shape[3])
+        coef = np.linalg.solve(A, b[..., None])[..., 0]                        # (f, weighting, 1 + run, col)
         if residual:
-            return (self.data2[None] - np.einsum("fc,fkci->fki", coef[:, 0], per_run))
-        explained = np.sum(coef * b, axis=2)
+            return self.data2[None] - np.einsum("fc,fkci->fki", coef[:, 0, 0], per_run)
+        explained = np.sum(coef * b, axis=3)
         return np.maximum(yy[None] - explained, 0.0) / yy[None]
 
 
@@ -369,50 +392,60 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     if cc.filters is None or np.count_nonzero(cc.used) < 2:
         raise ParameterError("the bridge fit needs a cross-run cancellation of at least 2 runs")
     model = _Model(cc, crossings, span_m, band_hz, n_knots, max_shift_m)
-    if model.power <= 0:
+    if model.run_power.sum() <= 0:
         raise ParameterError("the cross-run residual is zero on the bridge: nothing to fit")
     grid = np.exp(np.arange(np.log(band_hz[0]), np.log(band_hz[1]) + 1e-12, np.log1p(step)))
     zeta = float(np.median(damping))
 
     def profile(z, g=grid):
-        return model.misfits(g, z)                                       # (n_grid, 1 + n_run)
+        return model.misfits(g, z)                                       # (n_grid, weighting, 1 + n_run)
 
     # the profile at a middle damping ratio; at its optimum the bridge's place in the campaign frame
     # (the error all runs share) is fitted and the profile redone there; then the damping at the
     # optimum, and the profile (which the jackknife and the distinctness test use) once more if it
     # changed
+    # everything is chosen with every run counting equally (weighting 0); the plain least-squares
+    # weighting (1) is refined at the end as a check on how much the answer depends on the runs'
+    # strength
     prof = profile(zeta)
-    i = int(np.argmin(prof[:, 0]))
+    i = int(np.argmin(prof[:, 0, 0]))
     shifts = np.arange(-max_shift_m, max_shift_m + 1e-9, shift_step_m) if max_shift_m > 0 else np.zeros(1)
     if shifts.size > 1:
         def at_shift(sh):
             model.set_shift(sh)
-            return model.misfits(grid[i], zeta)[0]
+            return model.misfits(grid[i], zeta)[0, 0]
 
         j = int(np.argmin([at_shift(sh) for sh in shifts]))
         sh, _ = golden_min(at_shift, shifts[max(j - 1, 0)], shifts[min(j + 1, shifts.size - 1)], 0.05)
         model.set_shift(sh)
         prof = profile(zeta)
-        i = int(np.argmin(prof[:, 0]))
-    trial = {z: model.misfits(grid[i], z)[0] for z in damping}
+        i = int(np.argmin(prof[:, 0, 0]))
+    trial = {z: model.misfits(grid[i], z)[0, 0] for z in damping}
     best_zeta = min(trial, key=trial.get)
     if best_zeta != zeta:
         zeta = best_zeta
         prof = profile(zeta)
-        i = int(np.argmin(prof[:, 0]))
-    f_hat, best = golden_min(lambda f: model.misfits(f, zeta)[0], grid[max(i - 1, 0)],
-                          grid[min(i + 1, grid.size - 1)], rel_tol * grid[i])
+        i = int(np.argmin(prof[:, 0, 0]))
+
+    def refine(weighting, k):
+        return golden_min(lambda f: model.misfits(f, zeta)[weighting, 0], grid[max(k - 1, 0)],
+                          grid[min(k + 1, grid.size - 1)], rel_tol * grid[k])
+
+    f_hat, best = refine(0, i)
+    f_power, _ = refine(1, int(np.argmin(prof[:, 1, 0])))
     far = np.abs(np.log(grid / f_hat)) > np.log(1.1)
-    second = float(prof[far, 0].min()) if far.any() else float("nan")
+    second = float(prof[far, 0, 0].min()) if far.any() else float("nan")
     # jackknife: the global best of the misfit with each run left out, refined by a parabola in log f
-    jack = np.array([_parabolic_min(grid, prof[:, 1 + k]) for k in range(model.steps.size)])
+    n_run = model.steps.size
+    jack = np.array([_parabolic_min(grid, prof[:, 0, 1 + k]) for k in range(n_run)])
+    jack_power = np.array([_parabolic_min(grid, prof[:, 1, 1 + k]) for k in range(n_run)])
     ends = {0, grid.size - 1}
-    at_edge = i in ends or any(int(np.argmin(prof[:, 1 + k])) in ends for k in range(model.steps.size))
+    at_edge = i in ends or any(int(np.argmin(prof[:, 0, 1 + k])) in ends for k in range(n_run))
     # the noise's degrees of freedom: the effective sample count of what the best fit leaves
     dof = float(sum(_effective_samples(r) for r in model.misfits(f_hat, zeta, residual=True)))
-    return BridgeFit(float(f_hat), float(zeta), float(best), second, grid, prof[:, 0], jack,
+    return BridgeFit(float(f_hat), float(zeta), float(best), second, grid, prof[:, 0, 0], jack,
                      model.n_fit * model.dx, 2 * n_knots, dof, model.speeds.copy(), model.shift_m,
-                     bool(at_edge), float(np.log1p(step)))
+                     bool(at_edge), float(np.log1p(step)), float(f_power), jack_power)
 
 
 def _parabolic_min(grid: np.ndarray, y: np.ndarray) -> float:

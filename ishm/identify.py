@@ -17,10 +17,13 @@ residual power on the bridge exceeds the control window's (F test at
 * ``cross-run-model``: :func:`ishm.bridgefit.fit_bridge` fits a bridge
   (first mode under the train's axles as moving forces, seen through a
   smooth vehicle transmissibility fitted alongside and through the same
-  cancellation) to all runs' residuals; the frequency with the least misfit
-  is the estimate.  It must explain the residuals distinctly better than
-  any candidate more than 10 % away (F test at :data:`DISTINCT_LEVEL`); the
-  uncertainty is the jackknife over runs.
+  cancellation) to all runs' residuals, every run counting equally; the
+  frequency with the least misfit is the estimate.  It must explain the
+  residuals distinctly better than any candidate more than 10 % away (F test
+  at :data:`DISTINCT_LEVEL`); the uncertainty combines the jackknife over
+  runs with half the difference to the plain least-squares estimate (runs
+  weighted by their residual power), which differs when the strongest runs
+  tell another story than the rest.
 * ``cross-run-spectrum``: the peak of the sum of the evidence runs'
   residual power spectra on the bridge; jackknife over runs.
 
@@ -759,8 +762,10 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     residual power must exceed that of the best candidate more than 10 %
     away by more than the noise allows (F test at :data:`DISTINCT_LEVEL`,
     with the residuals' effective number of independent samples as the
-    degrees of freedom), and its jackknife
-    uncertainty over runs must stay within ``max_rel_uncertainty``.
+    degrees of freedom), and its uncertainty must stay within
+    ``max_rel_uncertainty``: the larger of the jackknife standard errors
+    over runs (runs weighted equally, and by their residual power) combined
+    with half the difference between the two estimates.
     """
 
     from ishm.bridgefit import fit_bridge
@@ -770,15 +775,23 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     except ParameterError as exc:
         return _with(result, reason=f"no bridge fit: {exc}")
     f_hat = bf.frequency_hz
-    jk = bf.jackknife_hz
-    n = jk.size
-    unc = float(np.sqrt((n - 1) / n * np.sum((jk - jk.mean()) ** 2))) if n > 1 else float("inf")
+
+    def jackknife_std(jk):
+        n = jk.size
+        return float(np.sqrt((n - 1) / n * np.sum((jk - jk.mean()) ** 2))) if n > 1 else float("inf")
+
+    # the estimate weighs every run equally; weighted by their residual power the strongest runs decide.
+    # Where the two differ, the runs do not tell one story: half the difference joins the uncertainty
+    unc_jack = max(jackknife_std(bf.jackknife_hz), jackknife_std(bf.power_weighted_jackknife_hz))
+    spread = abs(bf.power_weighted_hz - f_hat) / 2.0
+    unc = float(np.hypot(unc_jack, spread))
     unc = max(unc, 0.1 * bf.grid_step * f_hat)           # a tenth of the searched grid's step at least
     dof = bf.dof
     p = bf.n_parameters + 2                              # the transmissibility's knots, f and ζ
     explained, other = 1.0 - bf.unexplained, 1.0 - bf.second_unexplained
     runs = tuple(dataclasses.replace(r, speed_flags=_speed_flags(r.speed_kmh, f_hat, span, crossings[i].train),
-                                     details={**r.details, "bridge_shift_m": bf.shift_m})
+                                     details={**r.details, "bridge_shift_m": bf.shift_m,
+                                              "power_weighted_estimate_hz": bf.power_weighted_hz})
                  for i, r in enumerate(runs))
     result = _with(result, runs=runs, n_consistent=result.n_evidence, spectrum_f_hz=bf.frequencies_hz,
                    spectrum=1.0 - bf.profile, candidate_hz=f_hat, candidate_uncertainty_hz=unc)
@@ -799,7 +812,8 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
                                     f"{100 * explained:.0f} % of the residual on the bridge, the best one more than "
                                     f"10 % away {100 * other:.0f} % (p = {p_value:.2f})")
     if unc > max_rel_uncertainty * f_hat:
-        return _with(result, reason=f"the runs disagree: the estimate {f_hat:.2f} Hz has a jackknife uncertainty of "
+        return _with(result, reason=f"the runs disagree: the estimate {f_hat:.2f} Hz (every run weighted equally; "
+                                    f"{bf.power_weighted_hz:.2f} Hz weighted by residual power) has an uncertainty of "
                                     f"{unc:.2f} Hz ({100 * unc / f_hat:.1f} %, more than {100 * max_rel_uncertainty:g} "
                                     "%)")
     return _with(result, frequency_hz=f_hat, uncertainty_hz=unc)

@@ -27,3 +27,24 @@ def test_reference_bridge_smooth_rails(bridge):
     assert r.frequency_hz < 1.002 * n1                      # loaded: not above the unloaded frequency
     assert 0 < r.uncertainty_hz < 0.02 * n1
     assert r.method == "cross-run-model" and r.n_evidence == len(SPEEDS_KMH)
+
+
+def test_runs_near_a_resonance_speed_do_not_decide_alone():
+    # The demo's campaign (steel-33, bogie scatter, irregularity, roughness, noise) cut to its 12 runs
+    # at 100-155 km/h: they include the second resonance speed (~141 km/h), whose runs carry 10-40x the
+    # residual power of the others.  Fitted by plain least squares those runs decided alone and the
+    # answer was 5.00 ± 0.12 Hz, where the bogies bounce (5.1-5.4 Hz), instead of the loaded bridge
+    # frequency (4.47 Hz with all 21 runs; 4.52 Hz unloaded).  Every run now counts equally, and the
+    # plain least-squares estimate enters the uncertainty: the answer must be the bridge, within 2 %.
+    from sim.demo import DEMO_SPEEDS_KMH
+    from sim.simulate import Irregularity
+
+    b = sim.bridge_preset("steel-33")
+    train = sim.train_preset("articulated-004").with_scatter(0.03, seed=1)
+    st = SimulationSettings(fs_hz=500.0, channels=("bogies", "bridge"), noise_rms_m_s2=0.0049, direction="reverse",
+                            seed=1, irregularity=Irregularity("german-low", (1.0, 80.0), wheel_roughness=0.1, seed=1))
+    runs = simulate(b, train, DEMO_SPEEDS_KMH, st, workers=2)          # the demo's noise draws need all 21
+    r = identify([c for c in runs if c.speed_kmh <= 155.0])
+    assert r.frequency_hz is not None, r.reason
+    assert abs(r.frequency_hz - b.frequency_hz) / b.frequency_hz < 0.02
+    assert r.uncertainty_hz < 0.025 * r.frequency_hz
