@@ -90,7 +90,8 @@ class BridgeFit:
         Step of the frequency grid in log f.
     power_weighted_hz, power_weighted_jackknife_hz : float, ndarray
         The estimate and its jackknife with every run weighted by its residual power (plain
-        least squares) instead of equally: the strongest runs decide it.
+        least squares) instead of equally, at the same bridge place and damping: the
+        strongest runs decide it.
     speeds_m_s : ndarray
         Speeds of the runs fitted, m/s.
     """
@@ -174,9 +175,10 @@ class _Model:
         self.n_knots = log_knots.size
         self.data2 = np.nan_to_num(cc.residual[runs][:, lo:hi][:, self.fit])     # (n_run, n_fit)
         self.run_power = np.sum(self.data2 ** 2, axis=1)
-        # the runs' weights in the fit (rows of WEIGHTINGS order): every run counts equally (its residual
-        # power normalised), and every run by its residual power (the plain least squares)
-        equal = 1.0 / np.where(self.run_power > 0, self.run_power, 1.0)
+        # the runs' weights in the fit, one row per weighting: every run counts equally (its residual
+        # power normalised; a run without residual counts for nothing), and every run by its residual
+        # power (the plain least squares)
+        equal = np.where(self.run_power > 0, 1.0 / np.where(self.run_power > 0, self.run_power, 1.0), 0.0)
         self.weights = np.stack([equal, np.ones(n) / max(float(self.run_power.mean()), 1e-300)])
         self.n_fit = self.data2.shape[1]
         self.power = self.weights @ self.run_power                                 # per weighting
@@ -282,9 +284,11 @@ class _Model:
         Shape (weighting, 1 + run): [all runs, run 1 left out, …] for each row of
         :attr:`weights` (row 0: every run counts equally; row 1: every run by its residual
         power).  For an array of frequencies, one such block per frequency, computed in
-        batches.  With ``residual`` (one frequency): what the equal-weight fit to all runs
+        batches.  With ``residual`` (one frequency only): what the equal-weight fit to all runs
         leaves of each run's data instead.
         """
+        if np.ndim(f_hz) and residual:
+            raise ValueError("residual=True takes one frequency")
         if np.ndim(f_hz):
             freqs = np.asarray(f_hz, dtype=float)
             if not freqs.size:
@@ -340,7 +344,7 @@ def _modal_response(loads: np.ndarray, steps_s: np.ndarray, freqs_hz: np.ndarray
     dt = np.asarray(steps_s, dtype=float)[None, :]
     log_z = (-zeta * w + 1j * wd) * dt                                          # (f, run)
     n_t = loads.shape[1]
-    block = int(np.clip(2.0 / max(float(np.max(zeta * w * dt)), 1e-12), 8, 256))
+    block = int(np.clip(2.0 / max(float(np.max(zeta * w * dt)), 1e-12), 1, 256))
     n_blocks = -(-n_t // block)
     p = np.zeros((loads.shape[0], n_blocks * block))
     p[:, :n_t] = loads
@@ -405,8 +409,9 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     # optimum, and the profile (which the jackknife and the distinctness test use) once more if it
     # changed
     # everything is chosen with every run counting equally (weighting 0); the plain least-squares
-    # weighting (1) is refined at the end as a check on how much the answer depends on the runs'
-    # strength
+    # weighting (1) is refined at the end, at the same bridge place and damping, as a check on how
+    # much the answer depends on the runs' strength (a conditional check: with its own place and
+    # damping the plain fit can land elsewhere)
     prof = profile(zeta)
     i = int(np.argmin(prof[:, 0, 0]))
     shifts = np.arange(-max_shift_m, max_shift_m + 1e-9, shift_step_m) if max_shift_m > 0 else np.zeros(1)
@@ -440,7 +445,8 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     jack = np.array([_parabolic_min(grid, prof[:, 0, 1 + k]) for k in range(n_run)])
     jack_power = np.array([_parabolic_min(grid, prof[:, 1, 1 + k]) for k in range(n_run)])
     ends = {0, grid.size - 1}
-    at_edge = i in ends or any(int(np.argmin(prof[:, 0, 1 + k])) in ends for k in range(n_run))
+    at_edge = (i in ends or int(np.argmin(prof[:, 1, 0])) in ends
+               or any(int(np.argmin(prof[:, 0, 1 + k])) in ends for k in range(n_run)))
     # the noise's degrees of freedom: the effective sample count of what the best fit leaves
     dof = float(sum(_effective_samples(r) for r in model.misfits(f_hat, zeta, residual=True)))
     return BridgeFit(float(f_hat), float(zeta), float(best), second, grid, prof[:, 0, 0], jack,

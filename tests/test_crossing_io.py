@@ -137,3 +137,12 @@ def test_binary_round_trip_is_exact(simulated, tmp_path):
     (tmp_path / "bad.npz").write_bytes(b"not a zip")
     with pytest.raises(CrossingFormatError, match="not an ishm binary crossing"):
         read_crossing(tmp_path / "bad.npz")
+
+
+@pytest.mark.parametrize("newline", ["\r\n", "\r"])
+def test_windows_and_old_mac_line_ends_read_the_same(simulated, tmp_path, newline):
+    path = tmp_path / "run.csv"
+    write_crossing(simulated, path, precision=17)
+    other = tmp_path / "other.csv"
+    other.write_bytes(path.read_text().replace("\n", newline).encode())
+    assert read_crossing(other).equals(read_crossing(path))

@@ -1088,8 +1088,17 @@ def read_many(paths, column_map=None) -> list:
 
     from ishm._threads import thread_map
 
+    def guarded(path):
+        try:
+            return one(path), None
+        except CrossingFormatError as exc:
+            return None, exc
+
     out = []
-    for crossing, warn in thread_map(one, paths):
+    for result, exc in thread_map(guarded, paths):
+        if exc is not None:                       # the good files before it have had their warnings
+            raise exc
+        crossing, warn = result
         for msg in warn:
             warnings.warn(msg, stacklevel=2)
         out.append(crossing)

@@ -204,6 +204,8 @@ def read_crossing(path) -> Crossing:
 
 def parse_native(text: str, *, source: str = "<text>") -> Crossing:
     text = text.lstrip("\ufeff")
+    if "\n" not in text[:65536] and "\r" in text:
+        text = text.replace("\r", "\n")                 # old Mac line ends
     # the metadata and column header lines; the data rows stay one string for the C parser
     lines, offset = [], 0
     while offset < len(text):
