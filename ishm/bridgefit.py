@@ -49,7 +49,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ishm._threads import thread_map
-from ishm.crossrun import golden_min
+from ishm.crossrun import _fast_length, golden_min
 from ishm.errors import ParameterError
 
 __all__ = ["BridgeFit", "fit_bridge"]
@@ -158,7 +158,7 @@ class _Model:
         lo, hi = max(0, i0 - pad), min(x.size, i1 + pad + 1)
         self.xs = x[lo:hi]
         self.n_x = self.xs.size
-        self.nfft = int(2 ** np.ceil(np.log2(self.n_x + 2 * h + 8)))
+        self.nfft = _fast_length(self.n_x + 2 * h + 8)
         self.fit = slice(i0 - lo, i1 - lo + 1)
         self.span = float(span_m)
         self.dx = dx
