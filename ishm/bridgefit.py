@@ -35,8 +35,9 @@ normalised by its own power): what the model misses (interaction with the
 vehicle, the train's mass) grows with the bridge response, so a plain least
 squares would let the runs near a resonance speed, with 10-40× the residual
 power of the others, decide alone — and they can place the "bridge" where
-the bogies bounce.  The plain least-squares estimate is computed alongside
-(the same candidates, one pass) as a check.  The train's mass on the bridge
+the bogies bounce.  The plain least-squares estimate is fitted alongside
+(both weightings come out of every evaluation; it gets its own bridge place
+and damping) as a check.  The train's mass on the bridge
 is not in the model (moving forces), so the estimate is an effective
 *loaded* frequency.
 Frequencies in Hz, lengths in m, speeds in m/s, times in s.
@@ -89,9 +90,10 @@ class BridgeFit:
     grid_step : float
         Step of the frequency grid in log f.
     power_weighted_hz, power_weighted_jackknife_hz : float, ndarray
-        The estimate and its jackknife with every run weighted by its residual power (plain
-        least squares) instead of equally, at the same bridge place and damping: the
-        strongest runs decide it.
+        The estimate with every run weighted by its residual power (plain least squares)
+        instead of equally, with its own bridge place and damping: the strongest runs decide
+        it.  Its jackknife is read off the final profile (at the equal-weight fit's place and
+        damping).
     speeds_m_s : ndarray
         Speeds of the runs fitted, m/s.
     """
@@ -404,25 +406,55 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     def profile(z, g=grid):
         return model.misfits(g, z)                                       # (n_grid, weighting, 1 + n_run)
 
-    # the profile at a middle damping ratio; at its optimum the bridge's place in the campaign frame
+    # The profile at a middle damping ratio; at its optimum the bridge's place in the campaign frame
     # (the error all runs share) is fitted and the profile redone there; then the damping at the
     # optimum, and the profile (which the jackknife and the distinctness test use) once more if it
-    # changed
-    # everything is chosen with every run counting equally (weighting 0); the plain least-squares
-    # weighting (1) is refined at the end, at the same bridge place and damping, as a check on how
-    # much the answer depends on the runs' strength (a conditional check: with its own place and
-    # damping the plain fit can land elsewhere)
+    # changed.  All with every run counting equally (weighting 0).  The plain least squares
+    # (weighting 1) is a check on how much the answer depends on the runs' strength: from the same
+    # first profile it gets its own place, damping and frequency (a local search from its own
+    # optimum there; its jackknife is read off the final profile).
     prof = profile(zeta)
     i = int(np.argmin(prof[:, 0, 0]))
-    shifts = np.arange(-max_shift_m, max_shift_m + 1e-9, shift_step_m) if max_shift_m > 0 else np.zeros(1)
-    if shifts.size > 1:
-        def at_shift(sh):
-            model.set_shift(sh)
-            return model.misfits(grid[i], zeta)[0, 0]
+    ip = int(np.argmin(prof[:, 1, 0]))
+    zeta_p = zeta
 
-        j = int(np.argmin([at_shift(sh) for sh in shifts]))
-        sh, _ = golden_min(at_shift, shifts[max(j - 1, 0)], shifts[min(j + 1, shifts.size - 1)], 0.05)
-        model.set_shift(sh)
+    def scan_shifts():
+        # both weightings at their own optimum frequency, one model placement per shift
+        values = []
+        for sh in shifts:
+            model.set_shift(sh)
+            m = model.misfits(np.array([grid[i], grid[ip]]), zeta)
+            values.append((m[0, 0, 0], m[1, 1, 0]))
+        return np.array(values)
+
+    def shift_search(fun, values):
+        j = int(np.argmin(values))
+        return golden_min(fun, shifts[max(j - 1, 0)], shifts[min(j + 1, shifts.size - 1)], 0.05)[0]
+
+    def at_shift(weighting, k, z):
+        def fun(sh):
+            model.set_shift(sh)
+            return model.misfits(grid[k], z)[weighting, 0]
+        return fun
+
+    def refine(weighting, k, z, half_width=1):
+        return golden_min(lambda f: model.misfits(f, z)[weighting, 0], grid[max(k - half_width, 0)],
+                          grid[min(k + half_width, grid.size - 1)], rel_tol * grid[k])
+
+    shifts = np.arange(-max_shift_m, max_shift_m + 1e-9, shift_step_m) if max_shift_m > 0 else np.zeros(1)
+    shift_p = 0.0
+    if shifts.size > 1:
+        scanned = scan_shifts()
+        shift_p = shift_search(at_shift(1, ip, zeta), scanned[:, 1])
+        model.set_shift(shift_search(at_shift(0, i, zeta), scanned[:, 0]))
+    shift_e = model.shift_m
+    # the plain fit's damping and frequency at its own place
+    model.set_shift(shift_p)
+    trial_p = {z: model.misfits(grid[ip], z)[1, 0] for z in damping}
+    zeta_p = min(trial_p, key=trial_p.get)
+    f_power, _ = refine(1, ip, zeta_p, half_width=3)
+    model.set_shift(shift_e)
+    if shifts.size > 1:
         prof = profile(zeta)
         i = int(np.argmin(prof[:, 0, 0]))
     trial = {z: model.misfits(grid[i], z)[0, 0] for z in damping}
@@ -431,13 +463,7 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
         zeta = best_zeta
         prof = profile(zeta)
         i = int(np.argmin(prof[:, 0, 0]))
-
-    def refine(weighting, k):
-        return golden_min(lambda f: model.misfits(f, zeta)[weighting, 0], grid[max(k - 1, 0)],
-                          grid[min(k + 1, grid.size - 1)], rel_tol * grid[k])
-
-    f_hat, best = refine(0, i)
-    f_power, _ = refine(1, int(np.argmin(prof[:, 1, 0])))
+    f_hat, best = refine(0, i, zeta)
     far = np.abs(np.log(grid / f_hat)) > np.log(1.1)
     second = float(prof[far, 0, 0].min()) if far.any() else float("nan")
     # jackknife: the global best of the misfit with each run left out, refined by a parabola in log f
