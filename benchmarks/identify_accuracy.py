@@ -5,7 +5,10 @@
 
 What it measures
 ----------------
-For every method in ``ishm.identify.METHODS``, plus a **naive** baseline (the
+For every method in ``ishm.identify.METHODS``, the default method's answer
+turned into an **unloaded** estimate with the masses a user would give
+(``unloaded (masses)``: the nominal wheelset mass per axle and the bridge's
+mass per length, ``identify(..., unsprung_mass_kg=, bridge_mass_kg_m=)``), plus a **naive** baseline (the
 method of reference 004: the highest peak of bogie b2's on-bridge amplitude
 spectrum inside the EN 1991-2 band widened ×1.25, spectra averaged over the
 runs; it always answers), the error of the identified frequency against the
@@ -112,6 +115,8 @@ SPEED_REL_STD = 0.005
 LEAD_OUT_S = 2.0
 
 NAIVE = "naive"
+#: The default method's answer turned into the unloaded estimate, with the masses a user would give.
+UNLOADED = "unloaded (masses)"
 TOLERANCES_PCT = (1.0, 2.0, 5.0)
 TARGETS = ("median |error| <= 1 %", ">= 90 % of bridge campaigns within 2 %",
            "no confident answer off by > 5 %", "null on plain track")
@@ -246,10 +251,21 @@ def naive_identify(crossings, resolution_hz: float = 0.01) -> dict:
             "search_band_hz": list(band)}
 
 
-def run_method(method: str, crossings) -> dict:
+def masses(spec: dict) -> dict:
+    """What a user would give for the unloaded estimate: the unsprung mass per axle (the train's
+    nominal wheelset mass, kg) and the bridge's mass per length (kg/m)."""
+    wheelsets = sim.train_preset(spec["train"]).wheelsets
+    return {"unsprung_mass_kg": float(np.mean([w.mass_kg for w in wheelsets])), "bridge_mass_kg_m": spec["mu_kg_m"]}
+
+
+def run_method(method: str, crossings, spec: dict) -> dict:
     t0 = time.perf_counter()
     if method == NAIVE:
         out = naive_identify(crossings)
+    elif method == UNLOADED:
+        r = identify(crossings, **masses(spec))
+        out = {"frequency_hz": r.unloaded_hz, "uncertainty_hz": r.unloaded_uncertainty_hz, "reason": r.reason,
+               "added_mass_ratio": r.added_mass_ratio}
     else:
         try:
             r = identify(crossings, method=method)
@@ -362,7 +378,7 @@ def main(argv=None):
     args = p.parse_args(argv)
     mode = "quick" if args.quick else "full" if args.full else "default"
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="ishm-identify-accuracy-")) / "results.json"
-    methods = list(METHODS) + [NAIVE]
+    methods = list(METHODS) + [UNLOADED, NAIVE]
     grid = campaign_grid(mode)
     n_bridge = sum(c["kind"] == "bridge" for c in grid)
 
@@ -388,7 +404,7 @@ def main(argv=None):
         t0 = time.perf_counter()
         crossings, record = simulate_campaign(spec, args.seed, args.fs, args.workers)
         t1 = time.perf_counter()
-        results = {m: run_method(m, crossings) for m in methods}
+        results = {m: run_method(m, crossings, spec) for m in methods}
         t2 = time.perf_counter()
         t_sim += t1 - t0
         t_id += t2 - t1

@@ -224,12 +224,19 @@ def _cmd_identify(args) -> int:
 
     if not (args.max_uncertainty > 0):
         raise IshmError(f"--max-uncertainty {args.max_uncertainty!r} must be a positive fraction (0.05 = 5 %)")
+    if (args.unsprung_mass is None) != (args.bridge_mass is None):
+        raise IshmError("the unloaded estimate needs both --unsprung-mass KG (per axle) and --bridge-mass KG_PER_M; "
+                        "give both or neither")
+    for flag, value in (("--unsprung-mass", args.unsprung_mass), ("--bridge-mass", args.bridge_mass)):
+        if value is not None and not (value > 0 and value < float("inf")):
+            raise IshmError(f"{flag} {value!r} must be a positive mass (kg per axle, kg/m)")
     crossings = _read_inputs(args)
     band = None
     if args.band is not None:
         band = args.band
     result = identify(crossings, band_hz=band, files=[Path(f).name for f in args.files], method=args.method,
-                      max_rel_uncertainty=args.max_uncertainty)
+                      max_rel_uncertainty=args.max_uncertainty, unsprung_mass_kg=args.unsprung_mass,
+                      bridge_mass_kg_m=args.bridge_mass)
     if args.plot:
         from ishm.plotting import write_identification_figures
 
@@ -306,6 +313,11 @@ def _parser() -> argparse.ArgumentParser:
                    help="cross-run: refuse an estimate whose uncertainty exceeds this fraction of it "
                         "(default 0.025: the 2σ interval within ±5 %%); a refused estimate is still shown as "
                         "the candidate")
+    s.add_argument("--unsprung-mass", type=float, default=None, metavar="KG",
+                   help="unsprung mass per axle (a wheelset and what moves with it), kg; with --bridge-mass the "
+                        "loaded answer is also given as an unloaded estimate")
+    s.add_argument("--bridge-mass", type=float, default=None, metavar="KG_PER_M",
+                   help="the bridge's mass per length, kg/m (with --unsprung-mass)")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.add_argument("--plot", metavar="DIR", default=None, help="write figures to DIR")
     s.set_defaults(func=_cmd_identify)

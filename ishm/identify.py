@@ -61,6 +61,7 @@ from scipy.special import fdtrc          # F distribution's survival function (s
 
 from ishm.crossing import Crossing
 from ishm.errors import ParameterError
+from ishm.loading import ASSUMES as _LOADING_ASSUMES
 from ishm.spectral import fourier, peak_frequency
 from ishm.speeds import speed_report
 from ishm.windows import approach_window, bogie_window
@@ -149,6 +150,10 @@ class Identification:
     refers_to: str = "loaded bridge frequency seen by the bogies while the train is on the span"
     candidate_hz: float | None = None
     candidate_uncertainty_hz: float | None = None
+    unloaded_hz: float | None = None
+    unloaded_uncertainty_hz: float | None = None
+    added_mass_ratio: float | None = None
+    unloaded_reason: str | None = "give the unsprung mass per axle and the bridge's mass per length for an unloaded estimate"
 
     def to_dict(self) -> dict:
         return {
@@ -163,6 +168,10 @@ class Identification:
             "evidence": {"independent": self.n_evidence, "consistent": self.n_consistent},
             "candidate": (None if self.candidate_hz is None or self.frequency_hz is not None else
                           {"frequency_hz": self.candidate_hz, "uncertainty_hz": self.candidate_uncertainty_hz}),
+            "unloaded": {"frequency_hz": self.unloaded_hz, "uncertainty_hz": self.unloaded_uncertainty_hz,
+                         "added_mass_ratio": self.added_mass_ratio,
+                         "assumes": None if self.unloaded_hz is None else _LOADING_ASSUMES,
+                         "reason": self.unloaded_reason},
             "runs": [r.to_dict() for r in self.runs],
         }
 
@@ -179,6 +188,12 @@ class Identification:
                        else f"{self.n_consistent} of {self.n_evidence} pieces of evidence agree")
             lines.append(f"bridge frequency: {self.frequency_hz:.3f} ± {self.uncertainty_hz:.3f} Hz "
                          f"({self.refers_to}; method {self.method}, {support})")
+        if self.unloaded_hz is not None:
+            lines.append(f"unloaded estimate: {self.unloaded_hz:.3f} ± {self.unloaded_uncertainty_hz:.3f} Hz "
+                         f"(the wheelsets add {100 * self.added_mass_ratio:.1f} % of the modal mass; the masses' "
+                         "own uncertainty is not included)")
+        elif self.added_mass_ratio is not None:
+            lines.append(f"unloaded estimate: none ({self.unloaded_reason})")
         lines.append(f"search band {self.band_hz[0]:.2f}-{self.band_hz[1]:.2f} Hz")
         for r in self.runs:
             pk = "—" if r.peak_hz is None else f"{r.peak_hz:.2f} Hz"      # cross-run: the residual's own peak
@@ -214,7 +229,8 @@ def _summed_power(segments, fs: float, nfft: int, f_grid: np.ndarray) -> np.ndar
 
 def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: str = DEFAULT_METHOD,
              files=None, max_chance: float = 0.05, max_spread: float = 0.5,
-             max_rel_uncertainty: float = 0.025) -> Identification:
+             max_rel_uncertainty: float = 0.025, unsprung_mass_kg: float | None = None,
+             bridge_mass_kg_m: float | None = None) -> Identification:
     """Identify the bridge frequency from bogie channels of crossings of one bridge.
 
     Parameters
@@ -239,7 +255,45 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
         cross-run: the largest accepted uncertainty as a fraction of the
         frequency; a larger one is reported as a refusal with the estimate in
         the reason.
+    unsprung_mass_kg, bridge_mass_kg_m : float or None
+        Both or neither: the unsprung mass per axle (a wheelset with what moves
+        with it, kg) and the bridge's mass per length (kg/m).  With them the
+        answer, a *loaded* frequency, is also given as an unloaded estimate
+        (:mod:`ishm.loading`).
     """
+    if (unsprung_mass_kg is None) != (bridge_mass_kg_m is None):
+        raise ParameterError("the unloaded estimate needs both the unsprung mass per axle (kg) and the bridge's "
+                             "mass per length (kg/m); give both or neither")
+    if unsprung_mass_kg is not None:
+        for name, value in (("unsprung_mass_kg", unsprung_mass_kg), ("bridge_mass_kg_m", bridge_mass_kg_m)):
+            if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+                raise ParameterError(f"{name}={value!r} must be a positive mass (kg, kg/m)")
+    result = _identify(crossings, band_hz=band_hz, resolution_hz=resolution_hz, method=method, files=files,
+                       max_chance=max_chance, max_spread=max_spread, max_rel_uncertainty=max_rel_uncertainty)
+    if unsprung_mass_kg is None:
+        return result
+    return _with_unloaded(result, list(crossings), float(unsprung_mass_kg), float(bridge_mass_kg_m))
+
+
+def _with_unloaded(result: Identification, crossings, unsprung_mass_kg: float, bridge_mass_kg_m: float):
+    """The result with the unloaded estimate of :mod:`ishm.loading` attached."""
+    from ishm.loading import added_mass_ratio, unloaded_frequency
+
+    c = crossings[0]
+    firsts = sorted({float(c.train.axle_distances_m[c.train.axles_of_bogie(b)[0]])
+                     for x in crossings for b in _bogie_channels(x) if c.train.axles_of_bogie(b).size})
+    ratio = added_mass_ratio(c.train.axle_distances_m, firsts, c.span_m, unsprung_mass_kg, bridge_mass_kg_m)
+    if result.frequency_hz is None:
+        return dataclasses.replace(result, added_mass_ratio=ratio,
+                                   unloaded_reason="no loaded frequency was identified")
+    scale = unloaded_frequency(1.0, ratio)
+    return dataclasses.replace(result, unloaded_hz=result.frequency_hz * scale,
+                               unloaded_uncertainty_hz=result.uncertainty_hz * scale, added_mass_ratio=ratio,
+                               unloaded_reason=None)
+
+
+def _identify(crossings, *, band_hz, resolution_hz, method, files, max_chance, max_spread,
+              max_rel_uncertainty) -> Identification:
     if method not in METHODS:
         raise ParameterError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
     if not (np.isfinite(max_rel_uncertainty) and max_rel_uncertainty > 0):

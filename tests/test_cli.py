@@ -117,7 +117,8 @@ def test_identify_json_contract(capsys, tmp_path):
     code, out, err = run(capsys, "identify", *files, "--json", "--plot", str(tmp_path / "fig"))
     assert code == 0, err
     doc = json.loads(out)
-    assert {"frequency_hz", "uncertainty_hz", "runs", "method"} <= set(doc)
+    assert {"frequency_hz", "uncertainty_hz", "runs", "method", "unloaded"} <= set(doc)
+    assert doc["unloaded"]["frequency_hz"] is None and doc["unloaded"]["reason"]   # no masses given: says so
     assert len(doc["runs"]) == 2 and doc["runs"][0]["bogies"]
     if doc["frequency_hz"] is None:
         assert doc["reason"]                                   # a null always says why
@@ -135,6 +136,11 @@ def test_identify_bad_inputs(capsys, tmp_path):
     assert code == 2 and err.count("\n") == 1
     code, out, err = run(capsys, "identify", str(tmp_path))
     assert code == 2 and err.count("\n") == 1
+    code, out, err = run(capsys, "identify", str(tmp_path / "plain.csv"), "--unsprung-mass", "1800")
+    assert code == 2 and err.count("\n") == 1 and "both" in err
+    code, out, err = run(capsys, "identify", str(tmp_path / "plain.csv"), "--unsprung-mass", "-1",
+                         "--bridge-mass", "9000")
+    assert code == 2 and err.count("\n") == 1 and "positive mass" in err
 
 
 def test_map_writes_image_and_data(capsys, tmp_path):

@@ -3,9 +3,11 @@
 Eight crossings (80-200 km/h) of the articulated train, bogie channels with
 sensor noise, no track irregularity.  The default method must answer, within
 2 % of the unloaded n1 and not above it by more than 0.2 %: the train's mass
-on the span lowers the frequency the bogies see.
+on the span lowers the frequency the bogies see.  Given the wheelset mass and
+the bridge's mass per length, the unloaded estimate must be within 1 %.
 """
 
+import numpy as np
 import pytest
 
 import sim
@@ -18,15 +20,21 @@ SPEEDS_KMH = [80.0, 100.0, 115.0, 130.0, 145.0, 160.0, 180.0, 200.0]
 @pytest.mark.parametrize("bridge", ["steel-33", "fictitious-11", "fictitious-5"])
 def test_reference_bridge_smooth_rails(bridge):
     b = sim.bridge_preset(bridge)
+    train = sim.train_preset("articulated-004")
     st = SimulationSettings(fs_hz=400.0, channels=("bogies",), noise_rms_m_s2=0.0049, seed=3)
-    runs = simulate(b, sim.train_preset("articulated-004"), SPEEDS_KMH, st, workers=2)
-    r = identify(runs)
+    runs = simulate(b, train, SPEEDS_KMH, st, workers=2)
+    wheelset_kg = float(np.mean([w.mass_kg for w in train.wheelsets]))
+    r = identify(runs, unsprung_mass_kg=wheelset_kg, bridge_mass_kg_m=b.mass_per_length_kg_m)
     assert r.frequency_hz is not None, r.reason
     n1 = b.frequency_hz
     assert abs(r.frequency_hz - n1) / n1 < 0.02
     assert r.frequency_hz < 1.002 * n1                      # loaded: not above the unloaded frequency
     assert 0 < r.uncertainty_hz < 0.02 * n1
     assert r.method == "cross-run-model" and r.n_evidence == len(SPEEDS_KMH)
+    # with the masses, the unloaded estimate: within 1 % (measured -0.02 %, +0.44 %, +0.27 %; loaded
+    # -1.3 %, -1.0 %, -0.6 %)
+    assert abs(r.unloaded_hz - n1) / n1 < 0.01
+    assert abs(r.unloaded_hz - n1) < abs(r.frequency_hz - n1)
 
 
 def test_runs_near_a_resonance_speed_do_not_decide_alone():
