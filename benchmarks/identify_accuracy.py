@@ -263,9 +263,12 @@ def run_method(method: str, crossings, spec: dict) -> dict:
     if method == NAIVE:
         out = naive_identify(crossings)
     elif method == UNLOADED:
-        r = identify(crossings, **masses(spec))
-        out = {"frequency_hz": r.unloaded_hz, "uncertainty_hz": r.unloaded_uncertainty_hz, "reason": r.reason,
-               "added_mass_ratio": r.added_mass_ratio}
+        try:
+            r = identify(crossings, **masses(spec))
+            out = {"frequency_hz": r.unloaded_hz, "uncertainty_hz": r.unloaded_uncertainty_hz,
+                   "reason": r.reason or r.unloaded_reason, "added_mass_ratio": r.added_mass_ratio}
+        except ParameterError as exc:   # as for the other methods: a refused input is a null
+            out = {"frequency_hz": None, "uncertainty_hz": None, "reason": f"ParameterError: {exc}"}
     else:
         try:
             r = identify(crossings, method=method)

@@ -449,11 +449,13 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
         model.set_shift(shift_search(at_shift(0, i, zeta), scanned[:, 0]))
     shift_e = model.shift_m
     # the plain fit's damping and frequency at its own place
-    model.set_shift(shift_p)
+    if shift_p != shift_e:
+        model.set_shift(shift_p)
     trial_p = {z: model.misfits(grid[ip], z)[1, 0] for z in damping}
     zeta_p = min(trial_p, key=trial_p.get)
     f_power, _ = refine(1, ip, zeta_p, half_width=3)
-    model.set_shift(shift_e)
+    if shift_p != shift_e:
+        model.set_shift(shift_e)
     if shifts.size > 1:
         prof = profile(zeta)
         i = int(np.argmin(prof[:, 0, 0]))

@@ -245,7 +245,7 @@ def _cmd_identify(args) -> int:
         except OSError as exc:
             raise IshmError(f"cannot write figures to {args.plot}: {exc.strerror}") from None
     if args.json:
-        print(json.dumps(result.to_dict(), indent=1))
+        print(json.dumps(result.to_dict(), indent=1, allow_nan=False))
     else:
         print(result.summary())
     return 0

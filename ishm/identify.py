@@ -60,7 +60,7 @@ import numpy as np
 from scipy.special import fdtrc          # F distribution's survival function (scipy.stats is slow to import)
 
 from ishm.crossing import Crossing
-from ishm.errors import ParameterError
+from ishm.errors import IshmError, ParameterError
 from ishm.loading import ASSUMES as _LOADING_ASSUMES
 from ishm.spectral import fourier, peak_frequency
 from ishm.speeds import speed_report
@@ -156,7 +156,7 @@ class Identification:
     unloaded_reason: str | None = "give the unsprung mass per axle and the bridge's mass per length for an unloaded estimate"
 
     def to_dict(self) -> dict:
-        return {
+        return _json_safe({
             "format": "ishm-identification",
             "version": FORMAT_VERSION,
             "frequency_hz": self.frequency_hz,
@@ -173,7 +173,7 @@ class Identification:
                          "assumes": None if self.unloaded_hz is None else _LOADING_ASSUMES,
                          "reason": self.unloaded_reason},
             "runs": [r.to_dict() for r in self.runs],
-        }
+        })
 
     def summary(self) -> str:
         lines = []
@@ -208,6 +208,17 @@ class Identification:
             label = "residual peak" if self.method.startswith("cross-run") else "peak"
             lines.append(f"  {r.speed_kmh:6.1f} km/h  {label} {pk:>9}  {', '.join(flags + extra)}  [{r.file}]")
         return "\n".join(lines)
+
+
+def _json_safe(obj):
+    """``obj`` with every NaN or infinite float replaced by None (JSON has no NaN)."""
+    if isinstance(obj, dict):
+        return {k: _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_safe(v) for v in obj]
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if np.isfinite(obj) else None
+    return obj
 
 
 def _bogie_channels(c: Crossing) -> dict:
@@ -265,24 +276,49 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
         raise ParameterError("the unloaded estimate needs both the unsprung mass per axle (kg) and the bridge's "
                              "mass per length (kg/m); give both or neither")
     if unsprung_mass_kg is not None:
+        masses = []
         for name, value in (("unsprung_mass_kg", unsprung_mass_kg), ("bridge_mass_kg_m", bridge_mass_kg_m)):
-            if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+            try:
+                v = float(value) if not isinstance(value, bool) else float("nan")
+            except (TypeError, ValueError):
+                v = float("nan")
+            if not (np.isfinite(v) and v > 0):
                 raise ParameterError(f"{name}={value!r} must be a positive mass (kg, kg/m)")
+            masses.append(v)
+        unsprung_mass_kg, bridge_mass_kg_m = masses
+    crossings = list(crossings)
     result = _identify(crossings, band_hz=band_hz, resolution_hz=resolution_hz, method=method, files=files,
                        max_chance=max_chance, max_spread=max_spread, max_rel_uncertainty=max_rel_uncertainty)
     if unsprung_mass_kg is None:
         return result
-    return _with_unloaded(result, list(crossings), float(unsprung_mass_kg), float(bridge_mass_kg_m))
+    return _with_unloaded(result, crossings, unsprung_mass_kg, bridge_mass_kg_m)
 
 
 def _with_unloaded(result: Identification, crossings, unsprung_mass_kg: float, bridge_mass_kg_m: float):
-    """The result with the unloaded estimate of :mod:`ishm.loading` attached."""
+    """The result with the unloaded estimate of :mod:`ishm.loading` attached.
+
+    The added-mass ratio is computed for every crossing with its own train geometry and
+    instrumented bogies, and averaged (runs of different trains or orientations each count).
+    """
     from ishm.loading import added_mass_ratio, unloaded_frequency
 
-    c = crossings[0]
-    firsts = sorted({float(c.train.axle_distances_m[c.train.axles_of_bogie(b)[0]])
-                     for x in crossings for b in _bogie_channels(x) if c.train.axles_of_bogie(b).size})
-    ratio = added_mass_ratio(c.train.axle_distances_m, firsts, c.span_m, unsprung_mass_kg, bridge_mass_kg_m)
+    ratios = []
+    for c in crossings:
+        firsts = []
+        for b in _bogie_channels(c):
+            try:
+                axles = c.train.axles_of_bogie(b)
+            except IshmError:
+                continue
+            if axles.size:
+                firsts.append(float(c.train.axle_distances_m[axles[0]]))
+        if firsts:
+            ratios.append(added_mass_ratio(c.train.axle_distances_m, firsts, c.span_m, unsprung_mass_kg,
+                                           bridge_mass_kg_m))
+    if not ratios:
+        return dataclasses.replace(result, unloaded_reason="no crossing has an instrumented bogie of its train "
+                                                           "geometry: the added mass cannot be placed")
+    ratio = float(np.mean(ratios))
     if result.frequency_hz is None:
         return dataclasses.replace(result, added_mass_ratio=ratio,
                                    unloaded_reason="no loaded frequency was identified")

@@ -116,7 +116,7 @@ def test_identify_json_contract(capsys, tmp_path):
     files = sorted(str(p) for p in tmp_path.glob("crossing_*.csv"))
     code, out, err = run(capsys, "identify", *files, "--json", "--plot", str(tmp_path / "fig"))
     assert code == 0, err
-    doc = json.loads(out)
+    doc = json.loads(out, parse_constant=lambda c: pytest.fail(f"{c} in the JSON"))   # strict JSON: no NaN
     assert {"frequency_hz", "uncertainty_hz", "runs", "method", "unloaded"} <= set(doc)
     assert doc["unloaded"]["frequency_hz"] is None and doc["unloaded"]["reason"]   # no masses given: says so
     assert len(doc["runs"]) == 2 and doc["runs"][0]["bogies"]

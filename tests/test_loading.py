@@ -9,7 +9,8 @@ from ishm.loading import added_mass_ratio, unloaded_frequency
 
 def test_evenly_spaced_axles_add_their_mass_per_length():
     # A long train of axles every a metres: on average L/a axles on the span, ⟨Σ sin²⟩ = L/(2a), so the
-    # added modal mass over μL/2 is m/(μ·a) (a tenth of a per cent from the ends of the averaging window)
+    # added modal mass over μL/2 is m/(μ·a) (the ends of the averaging window,
+    # where the train enters and leaves, take half a per cent off)
     a, L, m, mu = 1.0, 20.0, 1500.0, 9000.0
     d = np.arange(0.0, 4000.0, a)
     r = added_mass_ratio(d, [0.0, d[-1]], L, m, mu, n_positions=20000)
@@ -38,3 +39,23 @@ def test_identify_wants_both_masses_or_neither():
         identify([], unsprung_mass_kg=1500.0)
     with pytest.raises(ParameterError, match="must be a positive mass"):
         identify([], unsprung_mass_kg=-1.0, bridge_mass_kg_m=8000.0)
+
+
+def test_each_crossing_adds_its_own_trains_mass():
+    # runs of two different trains: the ratio is each run's own, averaged (not the first run's for all)
+    import sim
+    from ishm.identify import Identification, _with_unloaded
+    from sim.simulate import SimulationSettings, simulate
+
+    bridge = sim.bridge_preset("fictitious-11")
+    st = SimulationSettings(fs_hz=100.0, channels=("bogies",), lead_out_s=0.2)
+    runs = [simulate(bridge, sim.train_preset(t), [150.0], st)[0] for t in ("articulated-004", "shinkansen-8")]
+    answer = Identification(10.0, 0.1, None, "cross-run-model", (5.0, 20.0), (), 2, 2)
+    one = [_with_unloaded(answer, [c], 1800.0, 9000.0).added_mass_ratio for c in runs]
+    both = _with_unloaded(answer, runs, 1800.0, 9000.0)
+    assert one[0] != pytest.approx(one[1], rel=0.05)                  # the trains differ
+    assert both.added_mass_ratio == pytest.approx(np.mean(one), rel=1e-12)
+    assert both.unloaded_hz == pytest.approx(10.0 * np.sqrt(1.0 + np.mean(one)), rel=1e-12)
+    refused = _with_unloaded(Identification(None, None, "no", "cross-run-model", (5.0, 20.0), (), 0, 0), runs,
+                             1800.0, 9000.0)
+    assert refused.unloaded_hz is None and refused.unloaded_reason
