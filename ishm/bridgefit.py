@@ -184,9 +184,10 @@ class _Model:
         self.weights = np.stack([equal, np.ones(n) / max(float(self.run_power.mean()), 1e-300)])
         self.n_fit = self.data2.shape[1]
         self.power = self.weights @ self.run_power                                 # per weighting
-        # per run, fixed: the axles' positions on a time grid of step dx/v (for the modal load) and
-        # where each instrumented bogie's axles are when its first axle is at each x of xs
-        xa_runs, steps, gathers = [], [], []
+        # per run, fixed: the axles' positions at the first step of a time grid of step dx/v (the
+        # modal load; an axle advances dx a step) and where each instrumented bogie's axles are when
+        # its first axle is at each x of xs
+        first_positions, n_steps, steps, gathers = [], [], [], []
         for k in runs:
             c = crossings[k]
             v = float(cc.speed_m_s[k])
@@ -201,7 +202,8 @@ class _Model:
             dt = dx / v
             t0 = entry + (self.xs[0] - 5.0) / v
             nt = int(np.ceil((d[-1] + span_m + self.xs[-1] - self.xs[0] + 10.0) / dx)) + 2
-            xa_runs.append(v * (t0 + dt * np.arange(nt) - entry)[:, None] - d[None, :])   # (nt, n_axles)
+            first_positions.append(v * (t0 - entry) - d)                              # (n_axles,)
+            n_steps.append(nt)
             steps.append(dt)
             m = max(a.size for a in bogie_axles)
             # axle offsets in each bogie; a bogie with fewer axles is padded with an offset that
@@ -221,17 +223,17 @@ class _Model:
         # far off the bridge and bogies of zero weight
         n_b = max(g[0].size for g in gathers)
         n_m = max(g[2].shape[1] for g in gathers)
-        n_a = max(xa.shape[1] for xa in xa_runs)
-        self.nt = max(xa.shape[0] for xa in xa_runs)
+        n_a = max(p.size for p in first_positions)
+        self.nt = max(n_steps)
         self.steps = np.array(steps)
-        self.n_steps = np.array([xa.shape[0] for xa in xa_runs])
+        self.n_steps = np.array(n_steps)
         self.x_first = np.full((n, n_a), -1e9)                  # each axle's position at the first step, m
         j0 = np.zeros((n, n_b), dtype=int)
         self.frac = np.zeros((n, n_b))
         self.xb = np.full((n, n_b, n_m, self.n_x), -1e9)
         self.bogie_weight = np.zeros((n, n_b))
-        for i, (xa, (j, frac, xb, n_axles, share)) in enumerate(zip(xa_runs, gathers)):
-            self.x_first[i, :xa.shape[1]] = xa[0]
+        for i, (p, (j, frac, xb, n_axles, share)) in enumerate(zip(first_positions, gathers)):
+            self.x_first[i, :p.size] = p
             j0[i, :j.size], self.frac[i, :j.size] = j, frac
             self.xb[i, :j.size, :xb.shape[1]] = xb
             self.bogie_weight[i, :j.size] = share / n_axles
@@ -403,8 +405,8 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     grid = np.exp(np.arange(np.log(band_hz[0]), np.log(band_hz[1]) + 1e-12, np.log1p(step)))
     zeta = float(np.median(damping))
 
-    def profile(z, g=grid):
-        return model.misfits(g, z)                                       # (n_grid, weighting, 1 + n_run)
+    def profile(z):
+        return model.misfits(grid, z)                                    # (n_grid, weighting, 1 + n_run)
 
     # The profile at a middle damping ratio; at its optimum the bridge's place in the campaign frame
     # (the error all runs share) is fitted and the profile redone there; then the damping at the
@@ -416,7 +418,7 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     prof = profile(zeta)
     i = int(np.argmin(prof[:, 0, 0]))
     ip = int(np.argmin(prof[:, 1, 0]))
-    zeta_p = zeta
+    shifts = np.arange(-max_shift_m, max_shift_m + 1e-9, shift_step_m) if max_shift_m > 0 else np.zeros(1)
 
     def scan_shifts():
         # both weightings at their own optimum frequency, one model placement per shift
@@ -441,7 +443,6 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
         return golden_min(lambda f: model.misfits(f, z)[weighting, 0], grid[max(k - half_width, 0)],
                           grid[min(k + half_width, grid.size - 1)], rel_tol * grid[k])
 
-    shifts = np.arange(-max_shift_m, max_shift_m + 1e-9, shift_step_m) if max_shift_m > 0 else np.zeros(1)
     shift_p = 0.0
     if shifts.size > 1:
         scanned = scan_shifts()

@@ -1080,24 +1080,18 @@ def read_any(path, column_map=None) -> Crossing:
 
 def read_many(paths, column_map=None) -> list:
     """:func:`read_any` for several files, parsed in parallel; the first bad file (in order) raises."""
-    def one(path):
-        try:
-            return _read_any(Path(path), column_map)
-        except CrossingFormatError as exc:
-            raise _flattened(exc) from None
-
     from ishm._threads import thread_map
 
     def guarded(path):
         try:
-            return one(path), None
+            return _read_any(Path(path), column_map), None
         except CrossingFormatError as exc:
-            return None, exc
+            return None, _flattened(exc)
 
     out = []
     for result, exc in thread_map(guarded, paths):
         if exc is not None:                       # the good files before it have had their warnings
-            raise exc
+            raise exc from None
         crossing, warn = result
         for msg in warn:
             warnings.warn(msg, stacklevel=2)
