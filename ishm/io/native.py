@@ -337,7 +337,7 @@ def _parse_table(data_text: str, n_columns: int, source: str, first_line: int) -
     if bad.any():
         r, c = np.argwhere(bad)[0]
         raise CrossingFormatError(
-            f"{source}, line {first_line + r}: column {c + 1} is {table[r, c]!r} (empty, NaN or inf); "
+            f"{source}, line {first_line + r}: column {c + 1} is {float(table[r, c])!r} (empty, NaN or inf); "
             "repair or drop that sample"
         )
     return table
@@ -350,6 +350,6 @@ def check_time_column(times: np.ndarray, source: str) -> None:
         k = int(np.flatnonzero(d <= 0)[0])
         what = "repeats" if d[k] == 0 else "goes backwards"
         raise CrossingFormatError(
-            f"{source}: the time column {what} at sample {k + 1} ({times[k]!r} s then {times[k + 1]!r} s); "
+            f"{source}: the time column {what} at sample {k + 1} ({float(times[k])!r} s then {float(times[k + 1])!r} s); "
             "times must strictly increase"
         )
