@@ -77,6 +77,9 @@ METHODS = ("cross-run-model", "cross-run-spectrum", "aligned-residual", "spectra
 DEFAULT_METHOD = "cross-run-model"
 #: Level of the test that the best bridge model explains the residuals better than any other >10 % away.
 DISTINCT_LEVEL = 0.05
+#: The two run weightings of the bridge fit differ when their estimates are this many combined jackknife
+#: standard errors apart.
+WEIGHTING_SIGMAS = 2.0
 
 
 def en1991_frequency_band(span_m: float) -> tuple:
@@ -853,9 +856,10 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     away by more than the noise allows (F test at :data:`DISTINCT_LEVEL`,
     with the residuals' effective number of independent samples as the
     degrees of freedom), and its uncertainty must stay within
-    ``max_rel_uncertainty``: the larger of the jackknife standard errors
-    over runs (runs weighted equally, and by their residual power) combined
-    with half the difference between the two estimates.
+    ``max_rel_uncertainty``: the jackknife standard error over runs, combined
+    with half the difference between the estimate and the power-weighted one
+    when the two differ by more than :data:`WEIGHTING_SIGMAS` of their
+    combined jackknife errors.
     """
 
     from ishm.bridgefit import fit_bridge
@@ -871,10 +875,14 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
         return float(np.sqrt((n - 1) / n * np.sum((jk - jk.mean()) ** 2))) if n > 1 else float("inf")
 
     # the estimate weighs every run equally; weighted by their residual power the strongest runs decide.
-    # Where the two differ, the runs do not tell one story: half the difference joins the uncertainty
-    unc_jack = max(jackknife_std(bf.jackknife_hz), jackknife_std(bf.power_weighted_jackknife_hz))
-    spread = abs(bf.power_weighted_hz - f_hat) / 2.0
-    unc = float(np.hypot(unc_jack, spread))
+    # Where the two differ by more than both jackknifes allow, the runs do not tell one story: half the
+    # difference joins the uncertainty.  A power-weighted estimate that is itself ill-determined (one
+    # run holding most of the power, a flat misfit) is no evidence against the estimate.
+    unc_jack = jackknife_std(bf.jackknife_hz)
+    unc_power = jackknife_std(bf.power_weighted_jackknife_hz)
+    difference = abs(bf.power_weighted_hz - f_hat)
+    weightings_differ = difference > WEIGHTING_SIGMAS * np.hypot(unc_jack, unc_power)
+    unc = float(np.hypot(unc_jack, difference / 2.0)) if weightings_differ else unc_jack
     unc = max(unc, 0.1 * bf.grid_step * f_hat)           # a tenth of the searched grid's step at least
     dof = bf.dof
     p = bf.n_parameters + 2                              # the transmissibility's knots, f and ζ
@@ -902,8 +910,12 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
                                     f"{100 * explained:.0f} % of the residual on the bridge, the best one more than "
                                     f"10 % away {100 * other:.0f} % (p = {p_value:.2f})")
     if unc > max_rel_uncertainty * f_hat:
-        return _with(result, reason=f"the runs disagree: the estimate {f_hat:.2f} Hz (every run weighted equally; "
-                                    f"{bf.power_weighted_hz:.2f} Hz weighted by residual power) has an uncertainty of "
+        if weightings_differ:
+            how = (f"every run weighted equally; {bf.power_weighted_hz:.2f} ± {unc_power:.2f} Hz weighted by "
+                   "residual power")
+        else:
+            how = "the jackknife over runs"
+        return _with(result, reason=f"the runs disagree: the estimate {f_hat:.2f} Hz ({how}) has an uncertainty of "
                                     f"{unc:.2f} Hz ({100 * unc / f_hat:.1f} %, more than {100 * max_rel_uncertainty:g} "
                                     "%)")
     return _with(result, frequency_hz=f_hat, uncertainty_hz=unc)
