@@ -48,6 +48,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.special import fdtrc
 
 from ishm._threads import thread_map
 from ishm.crossrun import _fast_length, golden_min
@@ -55,6 +56,8 @@ from ishm.errors import ParameterError
 
 __all__ = ["BridgeFit", "fit_bridge"]
 
+#: Level of the F test by which a run left out moves the jackknife's estimate to another minimum.
+JACKKNIFE_LEVEL = 0.05
 #: Damping ratios searched (the misfit is flat in ζ compared with f; a coarse set suffices).
 DAMPING_GRID = (0.005, 0.01, 0.02, 0.04)
 
@@ -91,9 +94,18 @@ class BridgeFit:
         Step of the frequency grid in log f.
     power_weighted_hz, power_weighted_jackknife_hz : float, ndarray
         The estimate with every run weighted by its residual power (plain least squares)
-        instead of equally, with its own bridge place and damping: the strongest runs decide
-        it.  Its jackknife is read off the final profile (at the equal-weight fit's place and
-        damping).
+        instead of equally, with its own bridge place, damping and profile (its jackknife): the
+        strongest runs decide it.
+    power_weighted_unexplained, power_weighted_unexplained_at_estimate : float
+        The plain least squares' unexplained share at its own estimate, and at the equal-weight
+        estimate (that fit's place and damping).
+    curvature_rel_std : float
+        Relative standard error of the estimate from the misfit's curvature and the noise left
+        (non-linear least squares: var(log f) = 2·s²/m'', s² = m/(dof − p)); inf if the misfit
+        is not convex there.
+    power_weighted_dof : float
+        Degrees of freedom of the plain least squares' residual (Satterthwaite: the strongest
+        runs' samples count).
     speeds_m_s : ndarray
         Speeds of the runs fitted, m/s.
     """
@@ -114,6 +126,10 @@ class BridgeFit:
     grid_step: float = 0.0
     power_weighted_hz: float = float("nan")
     power_weighted_jackknife_hz: np.ndarray = field(repr=False, default=None)
+    power_weighted_unexplained: float = float("nan")
+    power_weighted_unexplained_at_estimate: float = float("nan")
+    power_weighted_dof: float = 0.0
+    curvature_rel_std: float = float("inf")
 
 
 def _effective_samples(y: np.ndarray) -> float:
@@ -454,7 +470,8 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
         model.set_shift(shift_p)
     trial_p = {z: model.misfits(grid[ip], z)[1, 0] for z in damping}
     zeta_p = min(trial_p, key=trial_p.get)
-    f_power, _ = refine(1, ip, zeta_p, half_width=3)
+    f_power, best_power = refine(1, ip, zeta_p, half_width=3)
+    prof_p = profile(zeta_p)[:, 1]                        # the plain fit's own profile, for its jackknife
     if shift_p != shift_e:
         model.set_shift(shift_e)
     if shifts.size > 1:
@@ -469,23 +486,68 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     f_hat, best = refine(0, i, zeta)
     far = np.abs(np.log(grid / f_hat)) > np.log(1.1)
     second = float(prof[far, 0, 0].min()) if far.any() else float("nan")
-    # jackknife: the global best of the misfit with each run left out, refined by a parabola in log f
-    n_run = model.steps.size
-    jack = np.array([_parabolic_min(grid, prof[:, 0, 1 + k]) for k in range(n_run)])
-    jack_power = np.array([_parabolic_min(grid, prof[:, 1, 1 + k]) for k in range(n_run)])
-    ends = {0, grid.size - 1}
-    at_edge = (i in ends or int(np.argmin(prof[:, 1, 0])) in ends
-               or any(int(np.argmin(prof[:, 0, 1 + k])) in ends for k in range(n_run)))
     # the noise's degrees of freedom: the effective sample count of what the best fit leaves
-    dof = float(sum(_effective_samples(r) for r in model.misfits(f_hat, zeta, residual=True)))
+    n_run = model.steps.size
+    left = model.misfits(f_hat, zeta, residual=True)
+    run_dof = np.array([_effective_samples(r) for r in left])
+    dof = float(run_dof.sum())
+    # the plain least squares' sum of squares is dominated by the strongest runs: its degrees of
+    # freedom by Satterthwaite's approximation, Σ Q_k² / Σ (Q_k² / d_k) with Q_k each run's share
+    q = np.sum(left ** 2, axis=1)
+    dof_power = float(q.sum() ** 2 / np.sum(q ** 2 / np.maximum(run_dof, 1.0))) if q.sum() > 0 else 0.0
+    # the noise's precision of the estimate from the misfit's curvature, as in non-linear least
+    # squares: var(log f) = 2·s² / m'' with s² = m / (dof − p) (m the unexplained share)
+    h = float(np.log1p(step))
+    around = model.misfits(f_hat * np.exp(np.array([-h, 0.0, h])), zeta)
+    power_at_estimate = float(around[1, 1, 0])
+    curvature = (around[0, 0, 0] - 2.0 * best + around[2, 0, 0]) / h ** 2
+    n_par = 2 * n_knots + 2
+    curvature_std = (float(np.sqrt(2.0 * best / (dof - n_par) / curvature)) if curvature > 0 and dof > n_par
+                     else float("inf"))
+    # jackknife: the best of the misfit with each run left out, refined by a parabola in log f
+    dof_left = dof * (n_run - 1) / n_run
+    # each weighting from its own minimum, on its own profile
+    profiles = (prof[:, 0], prof_p)
+    starts = (i, int(np.argmin(np.abs(np.log(grid / f_power)))))
+    picks = [[_jackknife_pick(profiles[w][:, 1 + k], starts[w], n_par, dof_left) for k in range(n_run)]
+             for w in (0, 1)]
+    jack, jack_power = (np.array([_parabolic_min(grid, profiles[w][:, 1 + k], j) for k, j in enumerate(picks[w])])
+                        for w in (0, 1))
+    ends = {0, grid.size - 1}
+    at_edge = i in ends or starts[1] in ends or any(j in ends for j in picks[0])
     return BridgeFit(float(f_hat), float(zeta), float(best), second, grid, prof[:, 0, 0], jack,
                      model.n_fit * model.dx, 2 * n_knots, dof, model.speeds.copy(), model.shift_m,
-                     bool(at_edge), float(np.log1p(step)), float(f_power), jack_power)
+                     bool(at_edge), float(np.log1p(step)), float(f_power), jack_power, float(best_power),
+                     power_at_estimate, dof_power, curvature_std)
 
 
-def _parabolic_min(grid: np.ndarray, y: np.ndarray) -> float:
-    """Location of the least value of ``y`` on the log-spaced ``grid``, refined by a parabola."""
-    i = int(np.argmin(y))
+def _jackknife_pick(y: np.ndarray, i: int, n_parameters: int, dof: float) -> int:
+    """Index of the minimum of a leave-one-out misfit ``y`` that the jackknife takes.
+
+    The local minimum reached downhill from ``i`` (the estimate with every run), unless the
+    global minimum elsewhere explains significantly more (F test at :data:`JACKKNIFE_LEVEL`
+    with ``n_parameters`` and ``dof`` degrees of freedom): the runs left, if they cannot tell
+    two minima apart, are no evidence against the one all runs chose.  The argmin of a misfit
+    with near-equal minima is not a smooth statistic, and the jackknife assumes one.
+    """
+    j = int(i)
+    while True:
+        k = j - 1 if j > 0 and y[j - 1] < y[j] else j
+        k = j + 1 if j + 1 < y.size and y[j + 1] < y[k] else k
+        if k == j:
+            break
+        j = k
+    g = int(np.argmin(y))
+    if g == j or dof - n_parameters < 1 or y[g] <= 0:
+        return g
+    F = ((y[j] - y[g]) / n_parameters) / (y[g] / (dof - n_parameters))
+    return g if fdtrc(n_parameters, dof - n_parameters, F) <= JACKKNIFE_LEVEL else j
+
+
+def _parabolic_min(grid: np.ndarray, y: np.ndarray, i: int | None = None) -> float:
+    """Location of the least value of ``y`` (or of its minimum at index ``i``) on the log-spaced
+    ``grid``, refined by a parabola."""
+    i = int(np.argmin(y)) if i is None else int(i)
     if 0 < i < grid.size - 1:
         y0, y1, y2 = y[i - 1], y[i], y[i + 1]
         den = y0 - 2 * y1 + y2

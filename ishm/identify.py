@@ -156,6 +156,7 @@ class Identification:
     unloaded_hz: float | None = None
     unloaded_uncertainty_hz: float | None = None
     added_mass_ratio: float | None = None
+    loaded_frequency_spread: float | None = None
     unloaded_reason: str | None = "give the unsprung mass per axle and the bridge's mass per length for an unloaded estimate"
 
     def to_dict(self) -> dict:
@@ -173,6 +174,7 @@ class Identification:
                           {"frequency_hz": self.candidate_hz, "uncertainty_hz": self.candidate_uncertainty_hz}),
             "unloaded": {"frequency_hz": self.unloaded_hz, "uncertainty_hz": self.unloaded_uncertainty_hz,
                          "added_mass_ratio": self.added_mass_ratio,
+                         "loaded_frequency_spread": self.loaded_frequency_spread,
                          "assumes": None if self.unloaded_hz is None else _LOADING_ASSUMES,
                          "reason": self.unloaded_reason},
             "runs": [r.to_dict() for r in self.runs],
@@ -193,8 +195,9 @@ class Identification:
                          f"({self.refers_to}; method {self.method}, {support})")
         if self.unloaded_hz is not None:
             lines.append(f"unloaded estimate: {self.unloaded_hz:.3f} ± {self.unloaded_uncertainty_hz:.3f} Hz "
-                         f"(the wheelsets add {100 * self.added_mass_ratio:.1f} % of the modal mass; the masses' "
-                         "own uncertainty is not included)")
+                         f"(the wheelsets add {100 * self.added_mass_ratio:.1f} % of the modal mass and the loaded "
+                         f"frequency changes by {100 * self.loaded_frequency_spread:.1f} % (1σ) over the passage; "
+                         "the masses' own uncertainty is not included)")
         elif self.added_mass_ratio is not None:
             lines.append(f"unloaded estimate: none ({self.unloaded_reason})")
         lines.append(f"search band {self.band_hz[0]:.2f}-{self.band_hz[1]:.2f} Hz")
@@ -303,9 +306,9 @@ def _with_unloaded(result: Identification, crossings, unsprung_mass_kg: float, b
     The added-mass ratio is computed for every crossing with its own train geometry and
     instrumented bogies, and averaged (runs of different trains or orientations each count).
     """
-    from ishm.loading import added_mass_ratio, unloaded_frequency
+    from ishm.loading import added_mass_ratio, loaded_frequency_spread, unloaded_frequency
 
-    ratios = []
+    ratios, spreads = [], []
     for c in crossings:
         firsts = []
         for b in _bogie_channels(c):
@@ -316,19 +319,21 @@ def _with_unloaded(result: Identification, crossings, unsprung_mass_kg: float, b
             if axles.size:
                 firsts.append(float(c.train.axle_distances_m[axles[0]]))
         if firsts:
-            ratios.append(added_mass_ratio(c.train.axle_distances_m, firsts, c.span_m, unsprung_mass_kg,
-                                           bridge_mass_kg_m))
+            geometry = (c.train.axle_distances_m, firsts, c.span_m, unsprung_mass_kg, bridge_mass_kg_m)
+            ratios.append(added_mass_ratio(*geometry))
+            spreads.append(loaded_frequency_spread(*geometry))
     if not ratios:
         return dataclasses.replace(result, unloaded_reason="no crossing has an instrumented bogie of its train "
                                                            "geometry: the added mass cannot be placed")
-    ratio = float(np.mean(ratios))
+    ratio, spread = float(np.mean(ratios)), float(np.mean(spreads))
     if result.frequency_hz is None:
-        return dataclasses.replace(result, added_mass_ratio=ratio,
+        return dataclasses.replace(result, added_mass_ratio=ratio, loaded_frequency_spread=spread,
                                    unloaded_reason="no loaded frequency was identified")
-    scale = unloaded_frequency(1.0, ratio)
-    return dataclasses.replace(result, unloaded_hz=result.frequency_hz * scale,
-                               unloaded_uncertainty_hz=result.uncertainty_hz * scale, added_mass_ratio=ratio,
-                               unloaded_reason=None)
+    unloaded = result.frequency_hz * unloaded_frequency(1.0, ratio)
+    # the loaded frequency's own change over the passage is the correction's model error
+    uncertainty = float(np.hypot(result.uncertainty_hz * unloaded_frequency(1.0, ratio), spread * unloaded))
+    return dataclasses.replace(result, unloaded_hz=unloaded, unloaded_uncertainty_hz=uncertainty,
+                               added_mass_ratio=ratio, loaded_frequency_spread=spread, unloaded_reason=None)
 
 
 def _identify(crossings, *, band_hz, resolution_hz, method, files, max_chance, max_spread,
@@ -858,8 +863,11 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     degrees of freedom), and its uncertainty must stay within
     ``max_rel_uncertainty``: the jackknife standard error over runs, combined
     with half the difference between the estimate and the power-weighted one
-    when the two differ by more than :data:`WEIGHTING_SIGMAS` of their
-    combined jackknife errors.
+    when the power-weighted fit significantly prefers its own estimate (F test
+    at :data:`DISTINCT_LEVEL`) and the two differ by more than
+    :data:`WEIGHTING_SIGMAS` of their combined jackknife errors, and with the
+    standard error from the misfit's curvature (the noise all runs share,
+    which the jackknife cannot see).
     """
 
     from ishm.bridgefit import fit_bridge
@@ -881,11 +889,20 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     unc_jack = jackknife_std(bf.jackknife_hz)
     unc_power = jackknife_std(bf.power_weighted_jackknife_hz)
     difference = abs(bf.power_weighted_hz - f_hat)
-    weightings_differ = difference > WEIGHTING_SIGMAS * np.hypot(unc_jack, unc_power)
+    p = bf.n_parameters + 2                              # the transmissibility's knots, f and ζ
+    m_p, m_e, dof_p = (bf.power_weighted_unexplained, bf.power_weighted_unexplained_at_estimate,
+                       bf.power_weighted_dof)
+    if dof_p - p >= 1 and m_p > 0:
+        F_power = ((m_e - m_p) / p) / (m_p / (dof_p - p))
+        power_prefers = bool(fdtrc(p, dof_p - p, max(F_power, 0.0)) <= DISTINCT_LEVEL)
+    else:
+        power_prefers = False
+    weightings_differ = power_prefers and difference > WEIGHTING_SIGMAS * np.hypot(unc_jack, unc_power)
     unc = float(np.hypot(unc_jack, difference / 2.0)) if weightings_differ else unc_jack
+    # with the precision the noise allows (the misfit's curvature): what all runs share is not in the jackknife
+    unc = float(np.hypot(unc, bf.curvature_rel_std * f_hat))
     unc = max(unc, 0.1 * bf.grid_step * f_hat)           # a tenth of the searched grid's step at least
     dof = bf.dof
-    p = bf.n_parameters + 2                              # the transmissibility's knots, f and ζ
     explained, other = 1.0 - bf.unexplained, 1.0 - bf.second_unexplained
     runs = tuple(dataclasses.replace(r, speed_flags=_speed_flags(r.speed_kmh, f_hat, span, crossings[i].train),
                                      details={**r.details, "bridge_shift_m": bf.shift_m,
@@ -914,7 +931,7 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
             how = (f"every run weighted equally; {bf.power_weighted_hz:.2f} ± {unc_power:.2f} Hz weighted by "
                    "residual power")
         else:
-            how = "the jackknife over runs"
+            how = "the jackknife over runs with the misfit's curvature"
         return _with(result, reason=f"the runs disagree: the estimate {f_hat:.2f} Hz ({how}) has an uncertainty of "
                                     f"{unc:.2f} Hz ({100 * unc / f_hat:.1f} %, more than {100 * max_rel_uncertainty:g} "
                                     "%)")

@@ -10,6 +10,12 @@ axles at x_a is Σ_a m_u·φ²(x_a); averaged over the passage it gives
 
     f_unloaded = f_loaded · sqrt(1 + r),   r = ⟨Σ_a m_u·φ²(x_a)⟩ / (μ·L/2).
 
+The loaded frequency itself changes as axles come and go (on a 5 m span by
+about 2 %, on a 50 m span by 0.2-0.3 %): a single fitted loaded frequency is
+an average of it whose weights the fit does not state, so the spread of
+sqrt(1 + r) over the passage (:func:`loaded_frequency_spread`) joins the
+unloaded estimate's uncertainty.
+
 Masses in kg, lengths in m, frequencies in Hz.
 """
 
@@ -19,7 +25,7 @@ import numpy as np
 
 from ishm.errors import ParameterError
 
-__all__ = ["added_mass_ratio", "unloaded_frequency"]
+__all__ = ["added_mass_ratio", "loaded_frequency_spread", "unloaded_frequency"]
 
 #: What the unloaded estimate assumes, for the JSON.
 ASSUMES = ("the wheelsets' unsprung mass moves with the deck and the suspended masses add nothing; "
@@ -35,6 +41,27 @@ def added_mass_ratio(axle_distances_m, bogie_first_axles_m, span_m: float, unspr
     ``bogie_first_axles_m`` (distances behind the leading axle, m) reaching the
     bridge to the last of them leaving it.
     """
+    return float(_ratio_over_passage(axle_distances_m, bogie_first_axles_m, span_m, unsprung_mass_kg,
+                                     bridge_mass_kg_m, n_positions).mean())
+
+
+def loaded_frequency_spread(axle_distances_m, bogie_first_axles_m, span_m: float, unsprung_mass_kg: float,
+                            bridge_mass_kg_m: float, n_positions: int = 2000) -> float:
+    """Relative standard deviation of the instantaneous unloaded-to-loaded factor over the passage.
+
+    While the axles move on and off the span the loaded frequency f_u/sqrt(1 + r(s)) changes
+    with the added mass r(s); a single fitted loaded frequency is some average of it, so the
+    unloaded estimate from it is uncertain by about std(sqrt(1 + r)) / mean(sqrt(1 + r)) over
+    the same passage as :func:`added_mass_ratio` (dimensionless; 0.01 = 1 %).
+    """
+    g = np.sqrt(1.0 + _ratio_over_passage(axle_distances_m, bogie_first_axles_m, span_m, unsprung_mass_kg,
+                                          bridge_mass_kg_m, n_positions))
+    return float(g.std() / g.mean())
+
+
+def _ratio_over_passage(axle_distances_m, bogie_first_axles_m, span_m, unsprung_mass_kg, bridge_mass_kg_m,
+                        n_positions):
+    """Added modal mass ratio r(s) at each leading-axle position s of the instrumented passage."""
     for name, value in (("span_m", span_m), ("unsprung_mass_kg", unsprung_mass_kg),
                         ("bridge_mass_kg_m", bridge_mass_kg_m)):
         if not (np.isfinite(value) and value > 0):
@@ -47,7 +74,7 @@ def added_mass_ratio(axle_distances_m, bogie_first_axles_m, span_m: float, unspr
     s = np.linspace(b.min(), b.max() + L, n_positions)
     x = s[:, None] - d[None, :]
     phi2 = np.where((x >= 0) & (x <= L), np.sin(np.pi * x / L) ** 2, 0.0)
-    return float(unsprung_mass_kg * phi2.sum(axis=1).mean() / (bridge_mass_kg_m * L / 2.0))
+    return unsprung_mass_kg * phi2.sum(axis=1) / (bridge_mass_kg_m * L / 2.0)
 
 
 def unloaded_frequency(loaded_hz: float, ratio: float) -> float:

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from ishm.bridgefit import _effective_samples, _hats
+from ishm.bridgefit import _effective_samples, _hats, _jackknife_pick
 
 
 def test_hats_are_a_partition_of_unity():
@@ -65,3 +65,18 @@ def test_blocked_recursion_equals_the_direct_recursion(zeta):
             r = np.exp(-zeta * w * dt)
             ref = lfilter([0.0, dt * r * np.sin(wd * dt) / wd], [1.0, -2 * r * np.cos(wd * dt), r * r], loads[k])
             assert np.max(np.abs(q[a, k] - ref)) < 1e-10 * np.max(np.abs(ref))
+
+
+def test_jackknife_keeps_the_estimates_minimum_unless_another_is_significantly_better():
+    # a leave-one-out misfit with two minima: the estimate's at index 30, another at 10
+    x = np.arange(60)
+    y = np.minimum(0.30 + 1e-3 * (x - 30) ** 2, 0.30 + 1e-3 * (x - 10) ** 2)
+    near_tie = y.copy()
+    near_tie[10] -= 0.002                     # 0.7 % less misfit there: no evidence with 200 dof
+    assert int(np.argmin(near_tie)) == 10
+    assert _jackknife_pick(near_tie, 30, 14, 200.0) == 30
+    better = y.copy()
+    better[10] -= 0.15                        # half the misfit: F = (0.15/14)/(0.15/186) >> 1
+    assert _jackknife_pick(better, 30, 14, 200.0) == 10
+    # from a start on a slope it walks down to the basin's minimum
+    assert _jackknife_pick(y, 24, 14, 200.0) == 30

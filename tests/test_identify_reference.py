@@ -43,8 +43,11 @@ def test_runs_near_a_resonance_speed_do_not_decide_alone():
     # residual power of the others.  Fitted by plain least squares those runs decided alone and the
     # answer was 5.00 ± 0.12 Hz, where the bogies bounce (5.1-5.4 Hz), instead of the loaded bridge
     # frequency (4.47 Hz with all 21 runs; 4.52 Hz unloaded).  Every run now counts equally, which
-    # puts the estimate on the bridge; the plain least squares, fitted alongside, still says 5.0 Hz,
-    # and that disagreement enters the uncertainty: no confident answer off the bridge.
+    # puts the estimate on the bridge.  The plain least squares, fitted alongside from its own start,
+    # still finds 5.0 Hz; at the equal-weight fit's place and damping it explains the residuals
+    # better at 4.46 Hz, so it is no evidence against it and the answer stands (before that check,
+    # the 5.0 Hz entered the uncertainty and the campaign was refused).  Either way: no confident
+    # answer off the bridge.
     from sim.demo import DEMO_SPEEDS_KMH
     from sim.simulate import Irregularity
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from ishm.errors import ParameterError
-from ishm.loading import added_mass_ratio, unloaded_frequency
+from ishm.loading import added_mass_ratio, loaded_frequency_spread, unloaded_frequency
 
 
 def test_evenly_spaced_axles_add_their_mass_per_length():
@@ -23,6 +23,18 @@ def test_one_axle_adds_half_its_mass_on_average():
     L, m, mu = 10.0, 2000.0, 8000.0
     r = added_mass_ratio([0.0], [0.0], L, m, mu, n_positions=100001)
     assert r == pytest.approx(0.5 * m / (mu * L / 2.0), rel=1e-3)
+
+
+def test_one_axle_spreads_the_loaded_frequency_by_the_closed_form():
+    # one axle of added-mass ratio a·sin²(πs/L) as it crosses: sqrt(1 + a·sin²) ≈ 1 + a/2·sin², and
+    # sin² = (1 − cos 2θ)/2 has standard deviation 1/(2√2) over the span: spread ≈ a/(4√2)
+    L, m, mu = 20.0, 1000.0, 10000.0
+    a = m / (mu * L / 2.0)
+    spread = loaded_frequency_spread([0.0], [0.0], L, m, mu, n_positions=20001)
+    assert spread == pytest.approx(a / (4.0 * np.sqrt(2.0)), rel=0.01)
+    # evenly spaced axles, one per metre: the added mass hardly changes, nor the frequency
+    axles = np.arange(0.0, 400.0, 1.0)
+    assert loaded_frequency_spread(axles, [100.0], L, m, mu) < 0.05 * a
 
 
 @pytest.mark.parametrize("kw", [{"span_m": -1.0}, {"unsprung_mass_kg": 0.0}, {"bridge_mass_kg_m": float("nan")}])
