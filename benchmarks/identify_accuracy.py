@@ -332,7 +332,8 @@ def candidate_rows(campaigns: list, methods: list) -> list:
         if not cands:
             continue
         e = np.array([x[0] for x in cands])
-        lines.append(f"{m}: estimates (answered or refused) in {len(cands)} of {len(bridges)} bridge campaigns: "
+        what = "answered estimates" if m == UNLOADED else "estimates (answered or refused)"
+        lines.append(f"{m}: {what} in {len(cands)} of {len(bridges)} bridge campaigns: "
                      f"median |error| {100 * np.median(e):.2f} %, within 2 % {100 * np.mean(e <= 0.02):.0f} %, "
                      f"within 5 % {100 * np.mean(e <= 0.05):.0f} %; median stated uncertainty "
                      f"{100 * np.median([x[1] for x in cands]):.1f} %; |error| ≤ 2·uncertainty in "
@@ -433,7 +434,7 @@ def main(argv=None):
     total = time.perf_counter() - t_start
     print()
     print(format_table(table))
-    for line in candidate_rows(campaigns, list(METHODS)):
+    for line in candidate_rows(campaigns, list(METHODS) + [UNLOADED]):
         print(line)
     for m in METHODS:
         tally = reason_tally(campaigns, m)
