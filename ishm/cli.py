@@ -350,7 +350,7 @@ def _parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_cmd_speeds)
 
     s = sub.add_parser("demo", help="simulate a small campaign on the reference bridge and analyse it",
-                       description="Simulate six crossings of the 33.3 m reference bridge (track irregularity "
+                       description="Simulate 21 crossings of the 33.3 m reference bridge (track irregularity "
                                    "and sensor noise on), analyse them and write the figures.")
     s.add_argument("--out", default="ishm-demo", help="output folder (default ./ishm-demo)")
     s.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")

@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import sim
 from ishm import read_crossing
 from ishm.cli import main
 
@@ -107,6 +108,8 @@ def test_demo_runs_end_to_end(capsys, tmp_path):
     assert len(list((tmp_path / "crossings").glob("*.csv"))) == 21
     doc = json.loads((tmp_path / "identification.json").read_text())
     assert "frequency_hz" in doc and (doc["frequency_hz"] is not None or doc["reason"])
+    # the demo gives the masses: its unloaded estimate is the bridge's design n1 (4.52 Hz) within 1 %
+    assert doc["unloaded"]["frequency_hz"] == pytest.approx(sim.bridge_preset("steel-33").frequency_hz, rel=0.01)
 
 
 def test_identify_json_contract(capsys, tmp_path):
