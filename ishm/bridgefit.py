@@ -37,9 +37,11 @@ squares would let the runs near a resonance speed, with 10-40× the residual
 power of the others, decide alone — and they can place the "bridge" where
 the bogies bounce.  The plain least-squares estimate is fitted alongside
 (both weightings come out of every evaluation; it gets its own bridge place
-and damping) as a check.  The train's mass on the bridge
+and damping) as a check.  By default the train's mass on the bridge
 is not in the model (moving forces), so the estimate is an effective
-*loaded* frequency.
+*loaded* frequency; given each axle's unsprung mass over the modal mass
+(``axle_mass_ratio``), the axles are moving masses too and the estimate is
+the unloaded frequency.
 Frequencies in Hz, lengths in m, speeds in m/s, times in s.
 """
 
@@ -163,7 +165,8 @@ def _hats(log_knots: np.ndarray, f: np.ndarray) -> np.ndarray:
 
 
 class _Model:
-    def __init__(self, cc, crossings, span_m: float, band_hz: tuple, n_knots: int, max_shift_m: float = 0.0):
+    def __init__(self, cc, crossings, span_m: float, band_hz: tuple, n_knots: int, max_shift_m: float = 0.0,
+                 axle_mass_ratio: float = 0.0):
         x = cc.x_m
         dx = float(x[1] - x[0])
         runs = np.flatnonzero(cc.used)
@@ -179,6 +182,7 @@ class _Model:
         self.nfft = _fast_length(self.n_x + 2 * h + 8)
         self.fit = slice(i0 - lo, i1 - lo + 1)
         self.span = float(span_m)
+        self.axle_mass_ratio = float(axle_mass_ratio)      # each axle's moving mass over the modal mass
         self.dx = dx
         kap = np.fft.rfftfreq(self.nfft, dx)                       # cycles per m
         phase = np.exp(2j * np.pi * kap[None, :] * cc.taps[:, None] * dx)
@@ -280,6 +284,9 @@ class _Model:
         where = (step + (np.arange(n_run) * nt)[:, None, None])[on].astype(int)
         value = shape((self.x_first[..., None] + step * dx - s)[on])
         self.loads = np.bincount(where, value, minlength=n_run * nt).reshape(n_run, nt)
+        # the axles' added modal mass, Σ m·φ², when they move with the deck
+        self.added = (self.axle_mass_ratio * np.bincount(where, value * value, minlength=n_run * nt).reshape(n_run, nt)
+                      if self.axle_mass_ratio > 0 else None)
         # the mode shape under each bogie's axles, averaged over its axles and weighted by its channels
         phi = shape(self.xb - s).sum(axis=2) * self.bogie_weight[..., None]                # (run, bogie, x)
         phi = phi.transpose(0, 2, 1)                                                        # (run, x, bogie)
@@ -294,7 +301,10 @@ class _Model:
         Shape (run, x) for one frequency, (frequency, run, x) for an array of them.
         """
         freqs = np.atleast_1d(np.asarray(f_hz, dtype=float))
-        q = _modal_response(self.loads, self.steps, freqs, zeta)                   # (f, run, t)
+        if self.added is None:
+            q = _modal_response(self.loads, self.steps, freqs, zeta)               # (f, run, t)
+        else:
+            q = _moving_mass_response(self.loads, self.added, self.steps, freqs, zeta)
         out = (self.sampler @ q.reshape(freqs.size, -1).T).T.reshape(freqs.size, self.steps.size, self.n_x)
         return out if np.ndim(f_hz) else out[0]
 
@@ -382,9 +392,45 @@ def _modal_response(loads: np.ndarray, steps_s: np.ndarray, freqs_hz: np.ndarray
     return s.imag * (dt / wd)[..., None]
 
 
+def _moving_mass_response(loads: np.ndarray, added: np.ndarray, steps_s: np.ndarray, freqs_hz: np.ndarray,
+                          zeta: float) -> np.ndarray:
+    """Response of (1 + a(t))·q'' + 2ζωq' + ω²q = p(t) from rest: the first mode carrying moving masses.
+
+    ``added`` (run, t) is a(t) = Σ_a m_a·φ²(x_a(t)) over the modal mass, the wheelsets' added
+    modal mass at each step; ``loads``, ``steps_s`` and the result as in :func:`_modal_response`,
+    which this equals for a = 0.  With the coefficients frozen over a step (the mass changes
+    over an axle's passage, many steps), the pole of step n is z_n = exp((−σ_n + iω_n)·dt) with
+    ω_n² + σ_n² = ω²/(1 + a_n), σ_n = ζω/(1 + a_n), and the load p_n/(1 + a_n); the recursion
+    s[n] = z_n·s[n−1] + p_n/(1 + a_n), q = dt·Im(s)/ω_n, is evaluated blockwise with the
+    cumulative sums of log z_n (within a block the damping's growth stays below e²).
+    """
+    w = 2 * np.pi * np.asarray(freqs_hz, dtype=float)[:, None, None]
+    one_a = 1.0 + np.asarray(added, dtype=float)[None]                          # (1, run, t)
+    sigma = zeta * w / one_a
+    wd = np.sqrt(np.maximum(w * w / one_a - sigma * sigma, 0.0))                # (f, run, t)
+    dt = np.asarray(steps_s, dtype=float)[None, :, None]
+    n_t = loads.shape[1]
+    block = int(np.clip(2.0 / max(float(np.max(zeta * w[:, :, 0] * dt[:, :, 0])), 1e-12), 1, 256))
+    n_blocks = -(-n_t // block)
+    pad = n_blocks * block - n_t
+    log_z = np.pad((-sigma + 1j * wd) * dt, ((0, 0), (0, 0), (0, pad)))
+    p = np.pad(loads / one_a[0], ((0, 0), (0, pad)))
+    shape = log_z.shape[:2] + (n_blocks, block)
+    R = np.cumsum(log_z.reshape(shape), axis=3)                                 # Z_n − Z_(block start − 1)
+    local = np.cumsum(np.exp(-R) * p.reshape(shape[1:])[None], axis=3)
+    growth = np.exp(R)
+    carry = np.zeros(shape[:2], dtype=complex)
+    for j in range(n_blocks):                   # s = exp(R)·(s at the end of block j−1 + Σ exp(−R_m)·p_m)
+        local[:, :, j] = growth[:, :, j] * (local[:, :, j] + carry[..., None])
+        carry = local[:, :, j, -1]
+    s = local.reshape(shape[:2] + (n_blocks * block,))[..., :n_t]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(wd > 0, s.imag * dt / wd, 0.0)
+
+
 def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6, step: float = 0.015,
                damping=DAMPING_GRID, rel_tol: float = 2e-4, max_shift_m: float = 4.0,
-               shift_step_m: float = 1.0) -> BridgeFit:
+               shift_step_m: float = 1.0, axle_mass_ratio: float = 0.0, scan_all_shifts: bool = False) -> BridgeFit:
     """Fit the first bending mode's frequency to the cross-run residuals of :func:`cancel_track`.
 
     Parameters
@@ -412,10 +458,23 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
         common error the cross-run alignment cannot see (3 m of GPS error per
         run leaves about 1.2 m over 6 runs; 2 m moves a 17 m bridge's
         estimate by 7 %).
+    axle_mass_ratio : float
+        Each axle's unsprung mass over the first mode's modal mass μL/2.  If
+        positive, the axles are moving masses as well as forces
+        (:func:`_moving_mass_response`): the frequency fitted is then the
+        unloaded one.  0 (moving forces): an effective loaded frequency.
+    scan_all_shifts : bool
+        Search the bridge's place and the frequency jointly over the whole
+        shift grid (global), instead of the place at the frequency that fits
+        best at the reported place (local, the default: 0.6 s less on 16
+        runs of 1 kHz).  On the benchmark the global search helps the moving-mass
+        model; the moving-force model's deepest valley on short spans can be
+        the frequency with a bogie on the span, where the local search keeps
+        to the reported place.
     """
     if cc.filters is None or np.count_nonzero(cc.used) < 2:
         raise ParameterError("the bridge fit needs a cross-run cancellation of at least 2 runs")
-    model = _Model(cc, crossings, span_m, band_hz, n_knots, max_shift_m)
+    model = _Model(cc, crossings, span_m, band_hz, n_knots, max_shift_m, axle_mass_ratio)
     if model.run_power.sum() <= 0:
         raise ParameterError("the cross-run residual is zero on the bridge: nothing to fit")
     grid = np.exp(np.arange(np.log(band_hz[0]), np.log(band_hz[1]) + 1e-12, np.log1p(step)))
@@ -424,29 +483,40 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     def profile(z):
         return model.misfits(grid, z)                                    # (n_grid, weighting, 1 + n_run)
 
-    # The profile at a middle damping ratio; at its optimum the bridge's place in the campaign frame
-    # (the error all runs share) is fitted and the profile redone there; then the damping at the
-    # optimum, and the profile (which the jackknife and the distinctness test use) once more if it
-    # changed.  All with every run counting equally (weighting 0).  The plain least squares
-    # (weighting 1) is a check on how much the answer depends on the runs' strength: from the same
-    # first profile it gets its own place, damping and frequency (a local search from its own
-    # optimum there; its jackknife is read off the final profile).
-    prof = profile(zeta)
-    i = int(np.argmin(prof[:, 0, 0]))
-    ip = int(np.argmin(prof[:, 1, 0]))
+    # The bridge's place in the campaign frame (the error all runs share) and the frequency are
+    # coupled: a place 2 m off can favour a frequency 15 % off, in a valley of its own.  With
+    # ``scan_all_shifts`` the profile at a middle damping ratio is computed at every place of the
+    # shift grid (on every other frequency: the valleys are wider than two steps) and the joint least
+    # misfit chosen; otherwise it is computed at the reported place (the centre of the GPS error)
+    # and the place scanned at its optimum frequency only, a local search.  The place is refined
+    # there, the profile redone, then the damping at the optimum, and the profile (which the
+    # jackknife and the distinctness test use) once more if it changed.  All with every run counting
+    # equally (weighting 0).  The plain least squares (weighting 1) is a check on how much the
+    # answer depends on the runs' strength: from the same start it gets its own place, damping,
+    # frequency and profile.
     shifts = np.arange(-max_shift_m, max_shift_m + 1e-9, shift_step_m) if max_shift_m > 0 else np.zeros(1)
-
-    def scan_shifts():
-        # both weightings at their own optimum frequency, one model placement per shift
-        values = []
+    if scan_all_shifts and shifts.size > 1:
+        coarse = np.arange(0, grid.size, 2)
+        by_shift = []
         for sh in shifts:
             model.set_shift(sh)
+            by_shift.append(model.misfits(grid[coarse], zeta)[:, :, 0])    # (n_coarse, weighting)
+        by_shift = np.array(by_shift)                                        # (shift, n_coarse, weighting)
+        (j_e, i), (j_p, ip) = (np.unravel_index(int(np.argmin(by_shift[:, :, w])), by_shift.shape[:2])
+                               for w in (0, 1))
+        i, ip = int(coarse[i]), int(coarse[ip])
+    else:
+        prof = profile(zeta)
+        i, ip = int(np.argmin(prof[:, 0, 0])), int(np.argmin(prof[:, 1, 0]))
+        scanned = []
+        for sh in shifts:                # both weightings at their own optimum frequency
+            model.set_shift(sh)
             m = model.misfits(np.array([grid[i], grid[ip]]), zeta)
-            values.append((m[0, 0, 0], m[1, 1, 0]))
-        return np.array(values)
+            scanned.append((m[0, 0, 0], m[1, 1, 0]))
+        scanned = np.array(scanned)
+        j_e, j_p = int(np.argmin(scanned[:, 0])), int(np.argmin(scanned[:, 1]))
 
-    def shift_search(fun, values):
-        j = int(np.argmin(values))
+    def shift_search(fun, j):
         return golden_min(fun, shifts[max(j - 1, 0)], shifts[min(j + 1, shifts.size - 1)], 0.05)[0]
 
     def at_shift(weighting, k, z):
@@ -461,9 +531,8 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
 
     shift_p = 0.0
     if shifts.size > 1:
-        scanned = scan_shifts()
-        shift_p = shift_search(at_shift(1, ip, zeta), scanned[:, 1])
-        model.set_shift(shift_search(at_shift(0, i, zeta), scanned[:, 0]))
+        shift_p = shift_search(at_shift(1, ip, zeta), int(j_p))
+        model.set_shift(shift_search(at_shift(0, i, zeta), int(j_e)))
     shift_e = model.shift_m
     # the plain fit's damping and frequency at its own place
     if shift_p != shift_e:
@@ -474,9 +543,8 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     prof_p = profile(zeta_p)[:, 1]                        # the plain fit's own profile, for its jackknife
     if shift_p != shift_e:
         model.set_shift(shift_e)
-    if shifts.size > 1:
-        prof = profile(zeta)
-        i = int(np.argmin(prof[:, 0, 0]))
+    prof = profile(zeta)
+    i = int(np.argmin(prof[:, 0, 0]))
     trial = {z: model.misfits(grid[i], z)[0, 0] for z in damping}
     best_zeta = min(trial, key=trial.get)
     if best_zeta != zeta:

@@ -77,6 +77,9 @@ METHODS = ("cross-run-model", "cross-run-spectrum", "aligned-residual", "spectra
 DEFAULT_METHOD = "cross-run-model"
 #: Level of the test that the best bridge model explains the residuals better than any other >10 % away.
 DISTINCT_LEVEL = 0.05
+#: How the unloaded estimate is made: the bridge model with the axles as moving masses too
+#: (cross-run-model), or the loaded answer corrected by the wheelsets' mean added mass (other methods).
+MOVING_MASS, MASS_CORRECTION = "moving-mass fit", "added-mass correction"
 #: The two run weightings of the bridge fit differ when their estimates are this many combined jackknife
 #: standard errors apart.
 WEIGHTING_SIGMAS = 2.0
@@ -157,6 +160,7 @@ class Identification:
     unloaded_uncertainty_hz: float | None = None
     added_mass_ratio: float | None = None
     loaded_frequency_spread: float | None = None
+    unloaded_method: str | None = None
     unloaded_reason: str | None = "give the unsprung mass per axle and the bridge's mass per length for an unloaded estimate"
 
     def to_dict(self) -> dict:
@@ -173,6 +177,7 @@ class Identification:
             "candidate": (None if self.candidate_hz is None or self.frequency_hz is not None else
                           {"frequency_hz": self.candidate_hz, "uncertainty_hz": self.candidate_uncertainty_hz}),
             "unloaded": {"frequency_hz": self.unloaded_hz, "uncertainty_hz": self.unloaded_uncertainty_hz,
+                         "method": self.unloaded_method,
                          "added_mass_ratio": self.added_mass_ratio,
                          "loaded_frequency_spread": self.loaded_frequency_spread,
                          "assumes": None if self.unloaded_hz is None else _LOADING_ASSUMES,
@@ -195,7 +200,8 @@ class Identification:
                          f"({self.refers_to}; method {self.method}, {support})")
         if self.unloaded_hz is not None:
             lines.append(f"unloaded estimate: {self.unloaded_hz:.3f} ± {self.unloaded_uncertainty_hz:.3f} Hz "
-                         f"(the wheelsets add {100 * self.added_mass_ratio:.1f} % of the modal mass and the loaded "
+                         f"({self.unloaded_method}; the wheelsets add {100 * self.added_mass_ratio:.1f} % of the "
+                         "modal mass on average and the loaded "
                          f"frequency changes by {100 * self.loaded_frequency_spread:.1f} % (1σ) over the passage; "
                          "the masses' own uncertainty is not included)")
         elif self.added_mass_ratio is not None:
@@ -275,8 +281,10 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
     unsprung_mass_kg, bridge_mass_kg_m : float or None
         Both or neither: the unsprung mass per axle (a wheelset with what moves
         with it, kg) and the bridge's mass per length (kg/m).  With them the
-        answer, a *loaded* frequency, is also given as an unloaded estimate
-        (:mod:`ishm.loading`).
+        answer, a *loaded* frequency, is also given as an unloaded estimate:
+        cross-run-model fits the bridge model again with the axles as moving
+        masses (:func:`ishm.bridgefit.fit_bridge`), the other methods correct
+        their answer by the wheelsets' mean added mass (:mod:`ishm.loading`).
     """
     if (unsprung_mass_kg is None) != (bridge_mass_kg_m is None):
         raise ParameterError("the unloaded estimate needs both the unsprung mass per axle (kg) and the bridge's "
@@ -293,18 +301,28 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
             masses.append(v)
         unsprung_mass_kg, bridge_mass_kg_m = masses
     crossings = list(crossings)
+    ratio = None
+    if unsprung_mass_kg is not None and crossings and crossings[0].span_m:
+        ratio = unsprung_mass_kg / (bridge_mass_kg_m * crossings[0].span_m / 2.0)   # per axle, of μL/2
     result = _identify(crossings, band_hz=band_hz, resolution_hz=resolution_hz, method=method, files=files,
-                       max_chance=max_chance, max_spread=max_spread, max_rel_uncertainty=max_rel_uncertainty)
+                       max_chance=max_chance, max_spread=max_spread, max_rel_uncertainty=max_rel_uncertainty,
+                       axle_mass_ratio=ratio)
     if unsprung_mass_kg is None:
         return result
-    return _with_unloaded(result, crossings, unsprung_mass_kg, bridge_mass_kg_m)
+    return _with_unloaded(result, crossings, unsprung_mass_kg, bridge_mass_kg_m, max_rel_uncertainty)
 
 
-def _with_unloaded(result: Identification, crossings, unsprung_mass_kg: float, bridge_mass_kg_m: float):
-    """The result with the unloaded estimate of :mod:`ishm.loading` attached.
+def _with_unloaded(result: Identification, crossings, unsprung_mass_kg: float, bridge_mass_kg_m: float,
+                   max_rel_uncertainty: float):
+    """The result with the unloaded estimate attached.
 
-    The added-mass ratio is computed for every crossing with its own train geometry and
-    instrumented bogies, and averaged (runs of different trains or orientations each count).
+    The added-mass ratio of :mod:`ishm.loading` is computed for every crossing with its own train
+    geometry and instrumented bogies, and averaged (runs of different trains or orientations each
+    count).  With the moving-mass fit (cross-run-model) its estimate is the answer: the loaded
+    answer corrected by that ratio is a second model of the same mass effect, and half their
+    difference joins its uncertainty (near a bogie frequency the coupled modes part them), with
+    the loaded frequency's spread over the passage (the size of the mass effect the models
+    describe).  Other methods: the correction itself, with that spread.
     """
     from ishm.loading import added_mass_ratio, loaded_frequency_spread, unloaded_frequency
 
@@ -323,21 +341,42 @@ def _with_unloaded(result: Identification, crossings, unsprung_mass_kg: float, b
             ratios.append(added_mass_ratio(*geometry))
             spreads.append(loaded_frequency_spread(*geometry))
     if not ratios:
-        return dataclasses.replace(result, unloaded_reason="no crossing has an instrumented bogie of its train "
-                                                           "geometry: the added mass cannot be placed")
+        return dataclasses.replace(result, unloaded_hz=None, unloaded_uncertainty_hz=None,
+                                   unloaded_reason="no crossing has an instrumented bogie of its train "
+                                                   "geometry: the added mass cannot be placed")
     ratio, spread = float(np.mean(ratios)), float(np.mean(spreads))
+    scale = unloaded_frequency(1.0, ratio)
+    result = dataclasses.replace(result, added_mass_ratio=ratio, loaded_frequency_spread=spread)
+    if result.unloaded_method == MOVING_MASS:
+        f_u, unc_u = result.unloaded_hz, result.unloaded_uncertainty_hz
+        if f_u is None or result.unloaded_reason is not None:
+            return dataclasses.replace(result, unloaded_hz=None, unloaded_uncertainty_hz=None,
+                                       unloaded_reason=f"the moving-mass fit: {result.unloaded_reason}")
+        loaded = result.frequency_hz if result.frequency_hz is not None else result.candidate_hz
+        corrected = loaded * scale if loaded is not None else f_u
+        # the model of the mass effect (unsprung masses with the deck, suspended ones not) is uncertain
+        # by about the change of frequency it makes over the passage
+        unc = float(np.sqrt(unc_u ** 2 + ((f_u - corrected) / 2.0) ** 2 + (spread * f_u) ** 2))
+        if unc > max_rel_uncertainty * f_u:
+            return dataclasses.replace(result, unloaded_hz=None, unloaded_uncertainty_hz=None,
+                                       unloaded_reason=f"the moving-mass fit's {f_u:.2f} ± {unc_u:.2f} Hz is uncertain "
+                                                       f"by {unc:.2f} Hz ({100 * unc / f_u:.1f} %, more than "
+                                                       f"{100 * max_rel_uncertainty:g} %): the loaded estimate "
+                                                       f"corrected by the wheelsets' added mass gives {corrected:.2f} "
+                                                       f"Hz, and the loaded frequency changes by {100 * spread:.1f} % "
+                                                       "(1σ) over the passage")
+        return dataclasses.replace(result, unloaded_uncertainty_hz=unc)
     if result.frequency_hz is None:
-        return dataclasses.replace(result, added_mass_ratio=ratio, loaded_frequency_spread=spread,
-                                   unloaded_reason="no loaded frequency was identified")
-    unloaded = result.frequency_hz * unloaded_frequency(1.0, ratio)
+        return dataclasses.replace(result, unloaded_reason="no loaded frequency was identified")
     # the loaded frequency's own change over the passage is the correction's model error
-    uncertainty = float(np.hypot(result.uncertainty_hz * unloaded_frequency(1.0, ratio), spread * unloaded))
+    unloaded = result.frequency_hz * scale
+    uncertainty = float(np.hypot(result.uncertainty_hz * scale, spread * unloaded))
     return dataclasses.replace(result, unloaded_hz=unloaded, unloaded_uncertainty_hz=uncertainty,
-                               added_mass_ratio=ratio, loaded_frequency_spread=spread, unloaded_reason=None)
+                               unloaded_method=MASS_CORRECTION, unloaded_reason=None)
 
 
 def _identify(crossings, *, band_hz, resolution_hz, method, files, max_chance, max_spread,
-              max_rel_uncertainty) -> Identification:
+              max_rel_uncertainty, axle_mass_ratio=None) -> Identification:
     if method not in METHODS:
         raise ParameterError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
     if not (np.isfinite(max_rel_uncertainty) and max_rel_uncertainty > 0):
@@ -376,7 +415,7 @@ def _identify(crossings, *, band_hz, resolution_hz, method, files, max_chance, m
 
     if method.startswith("cross-run"):
         return _identify_cross_run(crossings, files, span, band, resolution_hz, max_rel_uncertainty,
-                                   estimator=method.split("-")[-1])
+                                   estimator=method.split("-")[-1], axle_mass_ratio=axle_mass_ratio)
     run_curve_of = {"spectral-consensus": _run_curve_spectral, "aligned-residual": _run_curve_aligned}[method]
     run_spectra, runs_info, contrast = [], [], []
     for c, name in zip(crossings, files):
@@ -716,7 +755,7 @@ def _runs(runs_info, f_hat, span, band, f_grid) -> tuple:
 
 
 def _identify_cross_run(crossings, files, span, band, resolution_hz, max_rel_uncertainty,
-                        min_runs: int = 3, estimator: str = "model") -> Identification:
+                        min_runs: int = 3, estimator: str = "model", axle_mass_ratio=None) -> Identification:
     """cross-run: the bridge's dynamic response left after cancelling the shared track across runs.
 
     :func:`ishm.crossrun.cancel_track` predicts each run's train-mean bogie
@@ -812,7 +851,7 @@ def _identify_cross_run(crossings, files, span, band, resolution_hz, max_rel_unc
         return _with(result, reason=f"only {n_ev} of {len(crossings)} runs show bridge-induced response above the "
                                     f"track floor (at least {min_runs} needed)" + (f"; {notes}" if notes else ""))
     if estimator == "model":
-        return _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertainty)
+        return _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertainty, axle_mass_ratio)
     spectra = np.array(spectra)
 
     def peak_of(sel):
@@ -847,7 +886,8 @@ def _identify_cross_run(crossings, files, span, band, resolution_hz, max_rel_unc
     return _with(result, frequency_hz=f_hat, uncertainty_hz=unc)
 
 
-def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertainty) -> Identification:
+def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertainty,
+                     axle_mass_ratio=None) -> Identification:
     """cross-run-model: the bridge frequency whose moving-load response best explains the residuals.
 
     The model is fitted to the residuals of every run that shares the track
@@ -877,6 +917,29 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     except ParameterError as exc:
         return _with(result, reason=f"no bridge fit: {exc}")
     f_hat = bf.frequency_hz
+    unc, reason = _fit_verdict(bf, band, max_rel_uncertainty)
+    runs = tuple(dataclasses.replace(r, speed_flags=_speed_flags(r.speed_kmh, f_hat, span, crossings[i].train),
+                                     details={**r.details, "bridge_shift_m": bf.shift_m,
+                                              "power_weighted_estimate_hz": bf.power_weighted_hz})
+                 for i, r in enumerate(runs))
+    result = _with(result, runs=runs, n_consistent=result.n_evidence, spectrum_f_hz=bf.frequencies_hz,
+                   spectrum=1.0 - bf.profile, candidate_hz=f_hat, candidate_uncertainty_hz=unc)
+    result = _with(result, reason=reason) if reason else _with(result, frequency_hz=f_hat, uncertainty_hz=unc)
+    if axle_mass_ratio is None:
+        return result
+    # the axles as moving masses too: the unloaded frequency from the fit itself
+    try:
+        bf_u = fit_bridge(cc, crossings, span, band, axle_mass_ratio=axle_mass_ratio, scan_all_shifts=True)
+    except ParameterError as exc:
+        return dataclasses.replace(result, unloaded_method=MOVING_MASS, unloaded_reason=f"no moving-mass fit: {exc}")
+    unc_u, reason_u = _fit_verdict(bf_u, band, max_rel_uncertainty)
+    return dataclasses.replace(result, unloaded_method=MOVING_MASS, unloaded_hz=bf_u.frequency_hz,
+                               unloaded_uncertainty_hz=unc_u, unloaded_reason=reason_u)
+
+
+def _fit_verdict(bf, band, max_rel_uncertainty) -> tuple:
+    """Uncertainty of a :class:`~ishm.bridgefit.BridgeFit` estimate, Hz, and the reason to refuse it (or None)."""
+    f_hat = bf.frequency_hz
 
     def jackknife_std(jk):
         n = jk.size
@@ -904,38 +967,31 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     unc = max(unc, 0.1 * bf.grid_step * f_hat)           # a tenth of the searched grid's step at least
     dof = bf.dof
     explained, other = 1.0 - bf.unexplained, 1.0 - bf.second_unexplained
-    runs = tuple(dataclasses.replace(r, speed_flags=_speed_flags(r.speed_kmh, f_hat, span, crossings[i].train),
-                                     details={**r.details, "bridge_shift_m": bf.shift_m,
-                                              "power_weighted_estimate_hz": bf.power_weighted_hz})
-                 for i, r in enumerate(runs))
-    result = _with(result, runs=runs, n_consistent=result.n_evidence, spectrum_f_hz=bf.frequencies_hz,
-                   spectrum=1.0 - bf.profile, candidate_hz=f_hat, candidate_uncertainty_hz=unc)
     if bf.at_edge:
-        return _with(result, reason=f"the best-fitting bridge frequency ({f_hat:.2f} Hz, or one with a run left "
-                                    f"out) lies at an edge of the search band {band[0]:.2f}-{band[1]:.2f} Hz: no "
-                                    "minimum inside it (widen the band with --band if the bridge may lie outside)")
+        return unc, (f"the best-fitting bridge frequency ({f_hat:.2f} Hz, or one with a run left out) lies at an "
+                     f"edge of the search band {band[0]:.2f}-{band[1]:.2f} Hz: no minimum inside it (widen the band "
+                     "with --band if the bridge may lie outside)")
     if not np.isfinite(other):
-        return _with(result, reason=f"the search band {band[0]:.2f}-{band[1]:.2f} Hz is too narrow to test that "
-                                    "the estimate is distinct (no candidate more than 10 % away): widen it")
+        return unc, (f"the search band {band[0]:.2f}-{band[1]:.2f} Hz is too narrow to test that the estimate is "
+                     "distinct (no candidate more than 10 % away): widen it")
     if dof - p < 2:
-        return _with(result, reason=f"too little fitted track ({dof:.0f} degrees of freedom for {p} model "
-                                    "parameters): add runs or longer records")
+        return unc, (f"too little fitted track ({dof:.0f} degrees of freedom for {p} model parameters): add runs "
+                     "or longer records")
     F = ((explained - other) / p) / (bf.unexplained / (dof - p)) if bf.unexplained > 0 else np.inf
     p_value = float(fdtrc(p, dof - p, F))
     if p_value > DISTINCT_LEVEL:
-        return _with(result, reason=f"no distinct bridge frequency: a bridge at {f_hat:.2f} Hz explains "
-                                    f"{100 * explained:.0f} % of the residual on the bridge, the best one more than "
-                                    f"10 % away {100 * other:.0f} % (p = {p_value:.2f})")
+        return unc, (f"no distinct bridge frequency: a bridge at {f_hat:.2f} Hz explains {100 * explained:.0f} % of "
+                     f"the residual on the bridge, the best one more than 10 % away {100 * other:.0f} % "
+                     f"(p = {p_value:.2f})")
     if unc > max_rel_uncertainty * f_hat:
         if weightings_differ:
             how = (f"every run weighted equally; {bf.power_weighted_hz:.2f} ± {unc_power:.2f} Hz weighted by "
                    "residual power")
         else:
             how = "the jackknife over runs with the misfit's curvature"
-        return _with(result, reason=f"the runs disagree: the estimate {f_hat:.2f} Hz ({how}) has an uncertainty of "
-                                    f"{unc:.2f} Hz ({100 * unc / f_hat:.1f} %, more than {100 * max_rel_uncertainty:g} "
-                                    "%)")
-    return _with(result, frequency_hz=f_hat, uncertainty_hz=unc)
+        return unc, (f"the runs disagree: the estimate {f_hat:.2f} Hz ({how}) has an uncertainty of {unc:.2f} Hz "
+                     f"({100 * unc / f_hat:.1f} %, more than {100 * max_rel_uncertainty:g} %)")
+    return unc, None
 
 
 def _speed_flags(speed_kmh: float, f_hat: float | None, span: float, train) -> dict:

@@ -16,6 +16,11 @@ an average of it whose weights the fit does not state, so the spread of
 sqrt(1 + r) over the passage (:func:`loaded_frequency_spread`) joins the
 unloaded estimate's uncertainty.
 
+The default method does better than this correction when the masses are given:
+it fits the bridge model with the axles as moving masses
+(:func:`ishm.bridgefit.fit_bridge` with ``axle_mass_ratio``), and uses the
+correction as a second model of the same effect in its uncertainty.
+
 Masses in kg, lengths in m, frequencies in Hz.
 """
 

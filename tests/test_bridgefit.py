@@ -80,3 +80,28 @@ def test_jackknife_keeps_the_estimates_minimum_unless_another_is_significantly_b
     assert _jackknife_pick(better, 30, 14, 200.0) == 10
     # from a start on a slope it walks down to the basin's minimum
     assert _jackknife_pick(y, 24, 14, 200.0) == 30
+
+
+def test_moving_mass_recursion_matches_the_ode():
+    # (1 + a(t))·q'' + 2ζωq' + ω²q = p(t): one axle of 20 % of the modal mass crossing in 1 s, as a
+    # force and a mass, against an accurate ODE solution; with a = 0 it is the moving-force response
+    from ishm.bridgefit import _modal_response, _moving_mass_response
+
+    f, zeta, dt, A = 7.0, 0.02, 1.0e-3, 0.2
+    t = np.arange(0.0, 3.0, dt)
+    p = np.where(t < 1.0, np.sin(np.pi * t), 0.0)
+    a = A * p ** 2                                                   # the mode shape squared under the axle
+    q = _moving_mass_response(p[None, :], a[None, :], np.array([dt]), np.array([f]), zeta)[0, 0, :-1]
+    w = 2 * np.pi * f
+
+    def rhs(tt, y):
+        return [y[1], (np.interp(tt, t, p) - 2 * zeta * w * y[1] - w * w * y[0]) / (1.0 + np.interp(tt, t, a))]
+
+    ref = solve_ivp(rhs, (0, t[-2]), [0.0, 0.0], t_eval=t[:-1], rtol=1e-10, atol=1e-14, max_step=dt).y[0]
+    assert np.max(np.abs(q - ref)) < 0.02 * np.max(np.abs(ref))
+    # the free vibration after the axle has left rings at f, not at the loaded frequency
+    force_only = _modal_response(p[None, :], np.array([dt]), np.array([f]), zeta)[0, 0, :-1]
+    assert np.max(np.abs(q - force_only)) > 0.05 * np.max(np.abs(ref))        # the mass matters
+    tail = t[:-1] > 1.2
+    zero_crossings = np.sum(np.diff(np.sign(q[tail])) != 0) / 2 / (t[:-1][tail][-1] - t[:-1][tail][0])
+    assert zero_crossings == pytest.approx(f, rel=0.01)

@@ -31,9 +31,11 @@ def test_reference_bridge_smooth_rails(bridge):
     assert r.frequency_hz < 1.002 * n1                      # loaded: not above the unloaded frequency
     assert 0 < r.uncertainty_hz < 0.02 * n1
     assert r.method == "cross-run-model" and r.n_evidence == len(SPEEDS_KMH)
-    # with the masses, the unloaded estimate: within 1 % (measured -0.02 %, +0.44 %, +0.27 %; loaded
-    # -1.3 %, -1.0 %, -0.6 %)
+    # with the masses, the unloaded estimate of the moving-mass fit: within 1 % (measured +0.05 %,
+    # +0.16 %, +0.20 %; loaded -1.3 %, -1.0 %, -0.6 %), its 2-sigma interval covering n1
+    assert r.unloaded_method == "moving-mass fit"
     assert abs(r.unloaded_hz - n1) / n1 < 0.01
+    assert abs(r.unloaded_hz - n1) <= 2 * r.unloaded_uncertainty_hz
     assert abs(r.unloaded_hz - n1) < abs(r.frequency_hz - n1)
 
 

@@ -63,11 +63,11 @@ def test_each_crossing_adds_its_own_trains_mass():
     st = SimulationSettings(fs_hz=100.0, channels=("bogies",), lead_out_s=0.2)
     runs = [simulate(bridge, sim.train_preset(t), [150.0], st)[0] for t in ("articulated-004", "shinkansen-8")]
     answer = Identification(10.0, 0.1, None, "cross-run-model", (5.0, 20.0), (), 2, 2)
-    one = [_with_unloaded(answer, [c], 1800.0, 9000.0).added_mass_ratio for c in runs]
-    both = _with_unloaded(answer, runs, 1800.0, 9000.0)
+    one = [_with_unloaded(answer, [c], 1800.0, 9000.0, 0.025).added_mass_ratio for c in runs]
+    both = _with_unloaded(answer, runs, 1800.0, 9000.0, 0.025)
     assert one[0] != pytest.approx(one[1], rel=0.05)                  # the trains differ
     assert both.added_mass_ratio == pytest.approx(np.mean(one), rel=1e-12)
     assert both.unloaded_hz == pytest.approx(10.0 * np.sqrt(1.0 + np.mean(one)), rel=1e-12)
     refused = _with_unloaded(Identification(None, None, "no", "cross-run-model", (5.0, 20.0), (), 0, 0), runs,
-                             1800.0, 9000.0)
+                             1800.0, 9000.0, 0.025)
     assert refused.unloaded_hz is None and refused.unloaded_reason
