@@ -313,7 +313,8 @@ def summarise(campaigns: list, methods: list) -> dict:
 
 
 def candidate_rows(campaigns: list, methods: list) -> list:
-    """Per method with candidates: the estimate it answered *or refused for too large an uncertainty*.
+    """Per method with candidates: the estimate it answered *or refused for too large an uncertainty*
+    (the unloaded estimate: answered ones only, it keeps no candidate).
 
     Shows how far the refused estimates are from n1 and whether the stated
     uncertainty covers the error (|error| ≤ 2·uncertainty, against the

@@ -90,8 +90,9 @@ class BridgeFit:
     shift_m : float
         Fitted place of the bridge's first support in the campaign frame, m.
     at_edge : bool
-        The least misfit (with all runs, or with one left out) lies at the
-        first or last frequency searched: no minimum inside the band.
+        The estimate, the power-weighted one or a jackknife estimate (the
+        minimum each run left out takes) lies at the first or last frequency
+        searched: no minimum inside the band.
     grid_step : float
         Step of the frequency grid in log f.
     power_weighted_hz, power_weighted_jackknife_hz : float, ndarray
@@ -106,8 +107,8 @@ class BridgeFit:
         (non-linear least squares: var(log f) = 2·s²/m'', s² = m/(dof − p)); inf if the misfit
         is not convex there.
     power_weighted_dof : float
-        Degrees of freedom of the plain least squares' residual (Satterthwaite: the strongest
-        runs' samples count).
+        Degrees of freedom of a sum of squares weighted as the plain least squares' (Satterthwaite,
+        from the equal-weight fit's residual at its estimate: the strongest runs' samples count).
     speeds_m_s : ndarray
         Speeds of the runs fitted, m/s.
     """
@@ -402,7 +403,11 @@ def _moving_mass_response(loads: np.ndarray, added: np.ndarray, steps_s: np.ndar
     over an axle's passage, many steps), the pole of step n is z_n = exp((−σ_n + iω_n)·dt) with
     ω_n² + σ_n² = ω²/(1 + a_n), σ_n = ζω/(1 + a_n), and the load p_n/(1 + a_n); the recursion
     s[n] = z_n·s[n−1] + p_n/(1 + a_n), q = dt·Im(s)/ω_n, is evaluated blockwise with the
-    cumulative sums of log z_n (within a block the damping's growth stays below e²).
+    cumulative sums of log z_n (within a block the damping's growth stays below e²).  Carrying
+    s unchanged while ω_n changes is exact only for a constant mass: against an accurate ODE
+    solution, one axle crossing in 1 s, the waveform is off by 0.4 % of its peak at a = 0.05 and
+    1.5 % at a = 0.2, the frequency the fit finds by < 0.1 %.  The convective terms of a moving
+    mass (a′·q′, m·v²·φ·φ″·q) are left out.
     """
     w = 2 * np.pi * np.asarray(freqs_hz, dtype=float)[:, None, None]
     one_a = 1.0 + np.asarray(added, dtype=float)[None]                          # (1, run, t)
@@ -474,6 +479,8 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     """
     if cc.filters is None or np.count_nonzero(cc.used) < 2:
         raise ParameterError("the bridge fit needs a cross-run cancellation of at least 2 runs")
+    if not (np.isfinite(axle_mass_ratio) and axle_mass_ratio >= 0):
+        raise ParameterError(f"axle_mass_ratio={axle_mass_ratio!r} must be a finite ratio >= 0 (0: moving forces)")
     model = _Model(cc, crossings, span_m, band_hz, n_knots, max_shift_m, axle_mass_ratio)
     if model.run_power.sum() <= 0:
         raise ParameterError("the cross-run residual is zero on the bridge: nothing to fit")
@@ -543,8 +550,9 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     prof_p = profile(zeta_p)[:, 1]                        # the plain fit's own profile, for its jackknife
     if shift_p != shift_e:
         model.set_shift(shift_e)
-    prof = profile(zeta)
-    i = int(np.argmin(prof[:, 0, 0]))
+    if shifts.size > 1:                                   # at the refined place
+        prof = profile(zeta)
+        i = int(np.argmin(prof[:, 0, 0]))
     trial = {z: model.misfits(grid[i], z)[0, 0] for z in damping}
     best_zeta = min(trial, key=trial.get)
     if best_zeta != zeta:
@@ -560,7 +568,8 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     run_dof = np.array([_effective_samples(r) for r in left])
     dof = float(run_dof.sum())
     # the plain least squares' sum of squares is dominated by the strongest runs: its degrees of
-    # freedom by Satterthwaite's approximation, Σ Q_k² / Σ (Q_k² / d_k) with Q_k each run's share
+    # freedom by Satterthwaite's approximation, (Σ Q_k)² / Σ (Q_k² / d_k), Q_k each run's sum of
+    # squares (of this fit's residual at the estimate: the plain fit's own is close to it)
     q = np.sum(left ** 2, axis=1)
     dof_power = float(q.sum() ** 2 / np.sum(q ** 2 / np.maximum(run_dof, 1.0))) if q.sum() > 0 else 0.0
     # the noise's precision of the estimate from the misfit's curvature, as in non-linear least
@@ -573,30 +582,48 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     curvature_std = (float(np.sqrt(2.0 * best / (dof - n_par) / curvature)) if curvature > 0 and dof > n_par
                      else float("inf"))
     # jackknife: the best of the misfit with each run left out, refined by a parabola in log f
-    dof_left = dof * (n_run - 1) / n_run
     # each weighting from its own minimum, on its own profile
     profiles = (prof[:, 0], prof_p)
     starts = (i, int(np.argmin(np.abs(np.log(grid / f_power)))))
-    picks = [[_jackknife_pick(profiles[w][:, 1 + k], starts[w], n_par, dof_left) for k in range(n_run)]
+    picks = [[_jackknife_pick(profiles[w][:, 1 + k], starts[w], n_par, dof - run_dof[k]) for k in range(n_run)]
              for w in (0, 1)]
     jack, jack_power = (np.array([_parabolic_min(grid, profiles[w][:, 1 + k], j) for k, j in enumerate(picks[w])])
                         for w in (0, 1))
     ends = {0, grid.size - 1}
     at_edge = i in ends or starts[1] in ends or any(j in ends for j in picks[0])
-    return BridgeFit(float(f_hat), float(zeta), float(best), second, grid, prof[:, 0, 0], jack,
-                     model.n_fit * model.dx, 2 * n_knots, dof, model.speeds.copy(), model.shift_m,
-                     bool(at_edge), float(np.log1p(step)), float(f_power), jack_power, float(best_power),
-                     power_at_estimate, dof_power, curvature_std)
+    return BridgeFit(frequency_hz=float(f_hat), damping_ratio=float(zeta), unexplained=float(best),
+                     second_unexplained=second, frequencies_hz=grid, profile=prof[:, 0, 0], jackknife_hz=jack,
+                     fit_length_m=model.n_fit * model.dx, n_parameters=2 * n_knots, dof=dof,
+                     speeds_m_s=model.speeds.copy(), shift_m=model.shift_m, at_edge=bool(at_edge),
+                     grid_step=float(np.log1p(step)), power_weighted_hz=float(f_power),
+                     power_weighted_jackknife_hz=jack_power, power_weighted_unexplained=float(best_power),
+                     power_weighted_unexplained_at_estimate=power_at_estimate, power_weighted_dof=dof_power,
+                     curvature_rel_std=curvature_std)
+
+
+def better_fit_p_value(m_other: float, m_best: float, n_differ: int, n_parameters: int, dof: float) -> float:
+    """p-value of the F test that a fit leaving the share ``m_best`` unexplained is better than one
+    leaving ``m_other``: F = ((m_other − m_best)/n_differ) / (m_best/(dof − n_parameters)).
+
+    ``n_differ`` is the number of parameters in which the two fits differ (the frequency alone:
+    1), ``n_parameters`` the number each fits, ``dof`` the residual's effective samples.  1.0 when
+    the other is not worse or the degrees of freedom do not allow a test.
+    """
+    if not (dof - n_parameters >= 1 and m_best > 0) or m_other <= m_best:
+        return 1.0
+    F = ((m_other - m_best) / n_differ) / (m_best / (dof - n_parameters))
+    return float(fdtrc(n_differ, dof - n_parameters, F))
 
 
 def _jackknife_pick(y: np.ndarray, i: int, n_parameters: int, dof: float) -> int:
     """Index of the minimum of a leave-one-out misfit ``y`` that the jackknife takes.
 
     The local minimum reached downhill from ``i`` (the estimate with every run), unless the
-    global minimum elsewhere explains significantly more (F test at :data:`JACKKNIFE_LEVEL`
-    with ``n_parameters`` and ``dof`` degrees of freedom): the runs left, if they cannot tell
-    two minima apart, are no evidence against the one all runs chose.  The argmin of a misfit
-    with near-equal minima is not a smooth statistic, and the jackknife assumes one.
+    global minimum elsewhere explains significantly more (F test at :data:`JACKKNIFE_LEVEL`,
+    the two differing in the frequency alone, each with ``n_parameters``, ``dof`` effective
+    samples): the runs left, if they cannot tell two minima apart, are no evidence against the
+    one all runs chose.  The argmin of a misfit with near-equal minima is not a smooth
+    statistic, and the jackknife assumes one.
     """
     j = int(i)
     while True:
@@ -608,8 +635,7 @@ def _jackknife_pick(y: np.ndarray, i: int, n_parameters: int, dof: float) -> int
     g = int(np.argmin(y))
     if g == j or dof - n_parameters < 1 or y[g] <= 0:
         return g
-    F = ((y[j] - y[g]) / n_parameters) / (y[g] / (dof - n_parameters))
-    return g if fdtrc(n_parameters, dof - n_parameters, F) <= JACKKNIFE_LEVEL else j
+    return g if better_fit_p_value(y[j], y[g], 1, n_parameters, dof) <= JACKKNIFE_LEVEL else j
 
 
 def _parabolic_min(grid: np.ndarray, y: np.ndarray, i: int | None = None) -> float:

@@ -301,12 +301,9 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
             masses.append(v)
         unsprung_mass_kg, bridge_mass_kg_m = masses
     crossings = list(crossings)
-    ratio = None
-    if unsprung_mass_kg is not None and crossings and crossings[0].span_m:
-        ratio = unsprung_mass_kg / (bridge_mass_kg_m * crossings[0].span_m / 2.0)   # per axle, of μL/2
     result = _identify(crossings, band_hz=band_hz, resolution_hz=resolution_hz, method=method, files=files,
                        max_chance=max_chance, max_spread=max_spread, max_rel_uncertainty=max_rel_uncertainty,
-                       axle_mass_ratio=ratio)
+                       masses=None if unsprung_mass_kg is None else (unsprung_mass_kg, bridge_mass_kg_m))
     if unsprung_mass_kg is None:
         return result
     return _with_unloaded(result, crossings, unsprung_mass_kg, bridge_mass_kg_m, max_rel_uncertainty)
@@ -352,8 +349,9 @@ def _with_unloaded(result: Identification, crossings, unsprung_mass_kg: float, b
         if f_u is None or result.unloaded_reason is not None:
             return dataclasses.replace(result, unloaded_hz=None, unloaded_uncertainty_hz=None,
                                        unloaded_reason=f"the moving-mass fit: {result.unloaded_reason}")
+        # the moving-mass fit follows the loaded one, whose estimate is at least the candidate
         loaded = result.frequency_hz if result.frequency_hz is not None else result.candidate_hz
-        corrected = loaded * scale if loaded is not None else f_u
+        corrected = loaded * scale
         # the model of the mass effect (unsprung masses with the deck, suspended ones not) is uncertain
         # by about the change of frequency it makes over the passage
         unc = float(np.sqrt(unc_u ** 2 + ((f_u - corrected) / 2.0) ** 2 + (spread * f_u) ** 2))
@@ -376,7 +374,7 @@ def _with_unloaded(result: Identification, crossings, unsprung_mass_kg: float, b
 
 
 def _identify(crossings, *, band_hz, resolution_hz, method, files, max_chance, max_spread,
-              max_rel_uncertainty, axle_mass_ratio=None) -> Identification:
+              max_rel_uncertainty, masses=None) -> Identification:
     if method not in METHODS:
         raise ParameterError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
     if not (np.isfinite(max_rel_uncertainty) and max_rel_uncertainty > 0):
@@ -391,6 +389,8 @@ def _identify(crossings, *, band_hz, resolution_hz, method, files, max_chance, m
     if max(spans) - min(spans) > 1e-6 * max(spans):
         raise ParameterError(f"crossings of different spans {sorted(spans)} m: identify one bridge at a time")
     span = crossings[0].span_m
+    # each axle's unsprung mass over the first mode's modal mass μL/2 (the moving-mass fit)
+    axle_mass_ratio = None if masses is None else masses[0] / (masses[1] * span / 2.0)
     for c, name in zip(crossings, files):
         missing = [k for k in ("speed_kmh", "entry_time_s", "train") if getattr(c, k) is None]
         if missing:
@@ -939,6 +939,8 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
 
 def _fit_verdict(bf, band, max_rel_uncertainty) -> tuple:
     """Uncertainty of a :class:`~ishm.bridgefit.BridgeFit` estimate, Hz, and the reason to refuse it (or None)."""
+    from ishm.bridgefit import better_fit_p_value
+
     f_hat = bf.frequency_hz
 
     def jackknife_std(jk):
@@ -953,16 +955,15 @@ def _fit_verdict(bf, band, max_rel_uncertainty) -> tuple:
     unc_power = jackknife_std(bf.power_weighted_jackknife_hz)
     difference = abs(bf.power_weighted_hz - f_hat)
     p = bf.n_parameters + 2                              # the transmissibility's knots, f and ζ
-    m_p, m_e, dof_p = (bf.power_weighted_unexplained, bf.power_weighted_unexplained_at_estimate,
-                       bf.power_weighted_dof)
-    if dof_p - p >= 1 and m_p > 0:
-        F_power = ((m_e - m_p) / p) / (m_p / (dof_p - p))
-        power_prefers = bool(fdtrc(p, dof_p - p, max(F_power, 0.0)) <= DISTINCT_LEVEL)
-    else:
-        power_prefers = False
+    # the two fits differ in the frequency, the damping and the bridge's place
+    power_prefers = better_fit_p_value(bf.power_weighted_unexplained_at_estimate, bf.power_weighted_unexplained,
+                                       3, p, bf.power_weighted_dof) <= DISTINCT_LEVEL
     weightings_differ = power_prefers and difference > WEIGHTING_SIGMAS * np.hypot(unc_jack, unc_power)
     unc = float(np.hypot(unc_jack, difference / 2.0)) if weightings_differ else unc_jack
     # with the precision the noise allows (the misfit's curvature): what all runs share is not in the jackknife
+    if not np.isfinite(bf.curvature_rel_std):
+        return float(unc_jack), (f"the misfit is not convex at the estimate {f_hat:.2f} Hz: the precision the "
+                                 "noise allows cannot be stated")
     unc = float(np.hypot(unc, bf.curvature_rel_std * f_hat))
     unc = max(unc, 0.1 * bf.grid_step * f_hat)           # a tenth of the searched grid's step at least
     dof = bf.dof
@@ -977,8 +978,8 @@ def _fit_verdict(bf, band, max_rel_uncertainty) -> tuple:
     if dof - p < 2:
         return unc, (f"too little fitted track ({dof:.0f} degrees of freedom for {p} model parameters): add runs "
                      "or longer records")
-    F = ((explained - other) / p) / (bf.unexplained / (dof - p)) if bf.unexplained > 0 else np.inf
-    p_value = float(fdtrc(p, dof - p, F))
+    # (as tuned: the numerator's degrees of freedom are all the parameters, a conservative test)
+    p_value = better_fit_p_value(bf.second_unexplained, bf.unexplained, p, p, dof) if bf.unexplained > 0 else 0.0
     if p_value > DISTINCT_LEVEL:
         return unc, (f"no distinct bridge frequency: a bridge at {f_hat:.2f} Hz explains {100 * explained:.0f} % of "
                      f"the residual on the bridge, the best one more than 10 % away {100 * other:.0f} % "

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from ishm.bridgefit import _effective_samples, _hats, _jackknife_pick
+from ishm.bridgefit import _effective_samples, _hats, _jackknife_pick, better_fit_p_value
 
 
 def test_hats_are_a_partition_of_unity():
@@ -76,7 +76,7 @@ def test_jackknife_keeps_the_estimates_minimum_unless_another_is_significantly_b
     assert int(np.argmin(near_tie)) == 10
     assert _jackknife_pick(near_tie, 30, 14, 200.0) == 30
     better = y.copy()
-    better[10] -= 0.15                        # half the misfit: F = (0.15/14)/(0.15/186) >> 1
+    better[10] -= 0.15                        # half the misfit: F = 0.15/(0.15/186) >> 1
     assert _jackknife_pick(better, 30, 14, 200.0) == 10
     # from a start on a slope it walks down to the basin's minimum
     assert _jackknife_pick(y, 24, 14, 200.0) == 30
@@ -98,10 +98,26 @@ def test_moving_mass_recursion_matches_the_ode():
         return [y[1], (np.interp(tt, t, p) - 2 * zeta * w * y[1] - w * w * y[0]) / (1.0 + np.interp(tt, t, a))]
 
     ref = solve_ivp(rhs, (0, t[-2]), [0.0, 0.0], t_eval=t[:-1], rtol=1e-10, atol=1e-14, max_step=dt).y[0]
-    assert np.max(np.abs(q - ref)) < 0.02 * np.max(np.abs(ref))
+    assert np.max(np.abs(q - ref)) < 0.02 * np.max(np.abs(ref))            # measured 1.5 % (frozen steps)
+    small = _moving_mass_response(p[None, :], 0.25 * a[None, :], np.array([dt]), np.array([f]), zeta)[0, 0, :-1]
+
+    def rhs_small(tt, y):
+        return [y[1], (np.interp(tt, t, p) - 2 * zeta * w * y[1] - w * w * y[0]) / (1.0 + 0.25 * np.interp(tt, t, a))]
+
+    ref_small = solve_ivp(rhs_small, (0, t[-2]), [0.0, 0.0], t_eval=t[:-1], rtol=1e-10, atol=1e-14, max_step=dt).y[0]
+    assert np.max(np.abs(small - ref_small)) < 0.006 * np.max(np.abs(ref_small))   # a = 0.05: measured 0.4 %
     # the free vibration after the axle has left rings at f, not at the loaded frequency
     force_only = _modal_response(p[None, :], np.array([dt]), np.array([f]), zeta)[0, 0, :-1]
     assert np.max(np.abs(q - force_only)) > 0.05 * np.max(np.abs(ref))        # the mass matters
     tail = t[:-1] > 1.2
     zero_crossings = np.sum(np.diff(np.sign(q[tail])) != 0) / 2 / (t[:-1][tail][-1] - t[:-1][tail][0])
     assert zero_crossings == pytest.approx(f, rel=0.01)
+
+
+def test_better_fit_p_value():
+    # 1 % less misfit over 200 samples is noise for one differing parameter (p ≈ 0.17); 20 % less is not
+    assert better_fit_p_value(0.101, 0.100, 1, 14, 200.0) > 0.1
+    assert better_fit_p_value(0.120, 0.100, 1, 14, 200.0) < 1e-4
+    assert better_fit_p_value(0.120, 0.100, 14, 14, 200.0) > better_fit_p_value(0.120, 0.100, 1, 14, 200.0)
+    assert better_fit_p_value(0.090, 0.100, 1, 14, 200.0) == 1.0          # the other is better: no evidence
+    assert better_fit_p_value(0.120, 0.100, 1, 14, 10.0) == 1.0           # no degrees of freedom left

@@ -71,3 +71,32 @@ def test_each_crossing_adds_its_own_trains_mass():
     refused = _with_unloaded(Identification(None, None, "no", "cross-run-model", (5.0, 20.0), (), 0, 0), runs,
                              1800.0, 9000.0, 0.025)
     assert refused.unloaded_hz is None and refused.unloaded_reason
+
+
+def test_moving_mass_answer_carries_both_models_and_the_spread():
+    # the unloaded answer of the moving-mass fit: its uncertainty joins half the difference from the
+    # loaded answer corrected by the mean added mass and the loaded frequency's spread; when that
+    # exceeds the limit the unloaded estimate is refused with the numbers
+    import dataclasses
+
+    import sim
+    from ishm.identify import MOVING_MASS, Identification, _with_unloaded
+    from sim.simulate import SimulationSettings, simulate
+
+    bridge = sim.bridge_preset("fictitious-11")
+    st = SimulationSettings(fs_hz=100.0, channels=("bogies",), lead_out_s=0.2)
+    runs = simulate(bridge, sim.train_preset("articulated-004"), [150.0], st)
+    loaded = Identification(10.0, 0.05, None, "cross-run-model", (5.0, 20.0), (), 1, 1, candidate_hz=10.0)
+    plain = _with_unloaded(loaded, runs, 1800.0, 9000.0, 0.025)              # the correction alone
+    r, spread = plain.added_mass_ratio, plain.loaded_frequency_spread
+    fit = dataclasses.replace(loaded, unloaded_method=MOVING_MASS, unloaded_hz=10.2, unloaded_uncertainty_hz=0.03,
+                              unloaded_reason=None)
+    out = _with_unloaded(fit, runs, 1800.0, 9000.0, 0.025)
+    expected = np.sqrt(0.03 ** 2 + ((10.2 - 10.0 * np.sqrt(1.0 + r)) / 2.0) ** 2 + (spread * 10.2) ** 2)
+    assert out.unloaded_hz == 10.2 and out.unloaded_method == MOVING_MASS
+    assert out.unloaded_uncertainty_hz == pytest.approx(expected, rel=1e-12)
+    far = _with_unloaded(dataclasses.replace(fit, unloaded_hz=11.5), runs, 1800.0, 9000.0, 0.025)
+    assert far.unloaded_hz is None and "11.50" in far.unloaded_reason and "corrected" in far.unloaded_reason
+    refused = _with_unloaded(dataclasses.replace(fit, unloaded_hz=None, unloaded_reason="no distinct bridge"),
+                             runs, 1800.0, 9000.0, 0.025)
+    assert refused.unloaded_hz is None and refused.unloaded_reason.startswith("the moving-mass fit:")
