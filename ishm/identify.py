@@ -961,10 +961,9 @@ def _fit_verdict(bf, band, max_rel_uncertainty) -> tuple:
     weightings_differ = power_prefers and difference > WEIGHTING_SIGMAS * np.hypot(unc_jack, unc_power)
     unc = float(np.hypot(unc_jack, difference / 2.0)) if weightings_differ else unc_jack
     # with the precision the noise allows (the misfit's curvature): what all runs share is not in the jackknife
-    if not np.isfinite(bf.curvature_rel_std):
-        return float(unc_jack), (f"the misfit is not convex at the estimate {f_hat:.2f} Hz: the precision the "
-                                 "noise allows cannot be stated")
-    unc = float(np.hypot(unc, bf.curvature_rel_std * f_hat))
+    convex = bool(np.isfinite(bf.curvature_rel_std))
+    if convex:
+        unc = float(np.hypot(unc, bf.curvature_rel_std * f_hat))
     unc = max(unc, 0.1 * bf.grid_step * f_hat)           # a tenth of the searched grid's step at least
     dof = bf.dof
     explained, other = 1.0 - bf.unexplained, 1.0 - bf.second_unexplained
@@ -972,6 +971,9 @@ def _fit_verdict(bf, band, max_rel_uncertainty) -> tuple:
         return unc, (f"the best-fitting bridge frequency ({f_hat:.2f} Hz, or one with a run left out) lies at an "
                      f"edge of the search band {band[0]:.2f}-{band[1]:.2f} Hz: no minimum inside it (widen the band "
                      "with --band if the bridge may lie outside)")
+    if not convex:
+        return unc, (f"the misfit is not convex at the estimate {f_hat:.2f} Hz: the precision the noise allows "
+                     "cannot be stated (the uncertainty given is the jackknife's alone)")
     if not np.isfinite(other):
         return unc, (f"the search band {band[0]:.2f}-{band[1]:.2f} Hz is too narrow to test that the estimate is "
                      "distinct (no candidate more than 10 % away): widen it")

@@ -72,3 +72,30 @@ def test_moving_line_is_not_taken_for_the_bridge():
     assert _moving_line(np.array([4.40, 4.46, 4.38, 4.43]), v, 0.5) is None     # a fixed line
     assert "shift by only" in _moving_line(np.array([4.4, 4.45]), np.array([140.0, 145.0]), 0.75)
     assert "one speed" in _moving_line(np.array([4.4, 4.45]), np.array([140.0, 140.0]), 0.75)
+
+
+def test_fit_verdict_weighs_the_plain_fit_only_on_evidence():
+    # a stub bridge fit: the equal-weight estimate 5.00 Hz, the plain least squares 5.40 Hz
+    import types
+
+    from ishm.identify import _fit_verdict
+
+    def fit(**kw):
+        base = dict(frequency_hz=5.0, jackknife_hz=np.array([5.0, 5.01, 4.99]),
+                    power_weighted_jackknife_hz=np.array([5.4, 5.41, 5.39]), power_weighted_hz=5.4, n_parameters=12,
+                    power_weighted_unexplained=0.10, power_weighted_unexplained_at_estimate=0.10,
+                    power_weighted_dof=100.0, curvature_rel_std=0.002, grid_step=0.015, dof=200.0, unexplained=0.2,
+                    second_unexplained=0.6, at_edge=False)
+        return types.SimpleNamespace(**{**base, **kw})
+
+    jack = np.sqrt(2 / 3 * 2 * 0.01 ** 2)                     # the equal-weight jackknife's standard error
+    # the plain fit explains no more at its own 5.40 Hz than at 5.00 Hz: no evidence, the answer stands
+    unc, reason = _fit_verdict(fit(), (3.0, 8.0), 0.025)
+    assert reason is None and unc == pytest.approx(np.hypot(jack, 0.002 * 5.0), rel=1e-9)
+    # it explains a third less at its own: half the difference joins, and that exceeds 2.5 %
+    unc, reason = _fit_verdict(fit(power_weighted_unexplained_at_estimate=0.15), (3.0, 8.0), 0.025)
+    assert unc == pytest.approx(np.hypot(np.hypot(jack, 0.2), 0.002 * 5.0), rel=1e-9)
+    assert "weighted by residual power" in reason and "5.40" in reason
+    # a misfit not convex at the estimate: said so, with the jackknife's uncertainty alone
+    unc, reason = _fit_verdict(fit(curvature_rel_std=float("inf")), (3.0, 8.0), 0.025)
+    assert "not convex" in reason and unc == pytest.approx(jack, rel=1e-9)
