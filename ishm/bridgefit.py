@@ -571,7 +571,11 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     # freedom by Satterthwaite's approximation, (Σ Q_k)² / Σ (Q_k² / d_k), Q_k each run's sum of
     # squares (of this fit's residual at the estimate: the plain fit's own is close to it)
     q = np.sum(left ** 2, axis=1)
-    dof_power = float(q.sum() ** 2 / np.sum(q ** 2 / np.maximum(run_dof, 1.0))) if q.sum() > 0 else 0.0
+
+    def satterthwaite(keep):
+        return float(q[keep].sum() ** 2 / np.sum(q[keep] ** 2 / np.maximum(run_dof[keep], 1.0))) if q[keep].sum() > 0 else 0.0
+
+    dof_power = satterthwaite(np.ones(q.size, bool))
     # the noise's precision of the estimate from the misfit's curvature, as in non-linear least
     # squares: var(log f) = 2·s² / m'' with s² = m / (dof − p) (m the unexplained share)
     h = float(np.log1p(step))
@@ -585,7 +589,10 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     # each weighting from its own minimum, on its own profile
     profiles = (prof[:, 0], prof_p)
     starts = (i, int(np.argmin(np.abs(np.log(grid / f_power)))))
-    picks = [[_jackknife_pick(profiles[w][:, 1 + k], starts[w], n_par, dof - run_dof[k]) for k in range(n_run)]
+    # what a run left out leaves: its effective samples fewer (the plain fit's by Satterthwaite)
+    left_dof = [[dof - run_dof[k] for k in range(n_run)],
+                [satterthwaite(np.arange(n_run) != k) for k in range(n_run)]]
+    picks = [[_jackknife_pick(profiles[w][:, 1 + k], starts[w], n_par, left_dof[w][k]) for k in range(n_run)]
              for w in (0, 1)]
     jack, jack_power = (np.array([_parabolic_min(grid, profiles[w][:, 1 + k], j) for k, j in enumerate(picks[w])])
                         for w in (0, 1))
