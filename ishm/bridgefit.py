@@ -602,7 +602,7 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
                      second_unexplained=second, frequencies_hz=grid, profile=prof[:, 0, 0], jackknife_hz=jack,
                      fit_length_m=model.n_fit * model.dx, n_parameters=2 * n_knots, dof=dof,
                      speeds_m_s=model.speeds.copy(), shift_m=model.shift_m, at_edge=bool(at_edge),
-                     grid_step=float(np.log1p(step)), power_weighted_hz=float(f_power),
+                     grid_step=h, power_weighted_hz=float(f_power),
                      power_weighted_jackknife_hz=jack_power, power_weighted_unexplained=float(best_power),
                      power_weighted_unexplained_at_estimate=power_at_estimate, power_weighted_dof=dof_power,
                      curvature_rel_std=curvature_std)

@@ -21,9 +21,11 @@ residual power on the bridge exceeds the control window's (F test at
   frequency with the least misfit is the estimate.  It must explain the
   residuals distinctly better than any candidate more than 10 % away (F test
   at :data:`DISTINCT_LEVEL`); the uncertainty combines the jackknife over
-  runs with half the difference to the plain least-squares estimate (runs
-  weighted by their residual power), which differs when the strongest runs
-  tell another story than the rest.
+  runs with the precision of the misfit's curvature, and with half the
+  difference to the plain least-squares estimate (runs weighted by their
+  residual power) when that fit significantly prefers its own (the strongest
+  runs telling another story than the rest).  Given the masses, the fit is
+  repeated with the axles as moving masses for the unloaded frequency.
 * ``cross-run-spectrum``: the peak of the sum of the evidence runs'
   residual power spectra on the bridge; jackknife over runs.
 
@@ -873,8 +875,7 @@ def _identify_cross_run(crossings, files, span, band, resolution_hz, max_rel_unc
     loo = np.array(loo)
     if np.isnan(loo).any():
         return _with(result, reason="without one of the runs the residual spectrum has no peak in the band")
-    unc = float(np.sqrt((n_ev - 1) / n_ev * np.sum((loo - loo.mean()) ** 2)))
-    unc = max(unc, resolution_hz / np.sqrt(12.0))
+    unc = max(_jackknife_std(loo), resolution_hz / np.sqrt(12.0))
     runs = tuple(dataclasses.replace(r, speed_flags=_speed_flags(r.speed_kmh, f_hat, span, crossings[i].train))
                  for i, r in enumerate(runs))
     result = _with(result, runs=runs, n_consistent=n_ev)
@@ -937,22 +938,24 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
                                unloaded_uncertainty_hz=unc_u, unloaded_reason=reason_u)
 
 
+def _jackknife_std(estimates) -> float:
+    """Jackknife standard error of leave-one-out estimates (same unit); inf for fewer than two."""
+    jk = np.asarray(estimates, dtype=float)
+    n = jk.size
+    return float(np.sqrt((n - 1) / n * np.sum((jk - jk.mean()) ** 2))) if n > 1 else float("inf")
+
+
 def _fit_verdict(bf, band, max_rel_uncertainty) -> tuple:
     """Uncertainty of a :class:`~ishm.bridgefit.BridgeFit` estimate, Hz, and the reason to refuse it (or None)."""
     from ishm.bridgefit import better_fit_p_value
 
     f_hat = bf.frequency_hz
-
-    def jackknife_std(jk):
-        n = jk.size
-        return float(np.sqrt((n - 1) / n * np.sum((jk - jk.mean()) ** 2))) if n > 1 else float("inf")
-
     # the estimate weighs every run equally; weighted by their residual power the strongest runs decide.
     # Where the two differ by more than both jackknifes allow, the runs do not tell one story: half the
     # difference joins the uncertainty.  A power-weighted estimate that is itself ill-determined (one
     # run holding most of the power, a flat misfit) is no evidence against the estimate.
-    unc_jack = jackknife_std(bf.jackknife_hz)
-    unc_power = jackknife_std(bf.power_weighted_jackknife_hz)
+    unc_jack = _jackknife_std(bf.jackknife_hz)
+    unc_power = _jackknife_std(bf.power_weighted_jackknife_hz)
     difference = abs(bf.power_weighted_hz - f_hat)
     p = bf.n_parameters + 2                              # the transmissibility's knots, f and ζ
     # the two fits differ in the frequency, the damping and the bridge's place
