@@ -321,19 +321,51 @@ class _Model:
         if np.ndim(f_hz) and residual:
             raise ValueError("residual=True takes one frequency")
         if np.ndim(f_hz):
-            freqs = np.asarray(f_hz, dtype=float)
-            if not freqs.size:
-                return np.zeros((0,) + (self.weights.shape[0], 1 + self.steps.size))
-            # in batches of four candidates, spread over the cores
-            return np.concatenate(thread_map(lambda s: self._misfits(freqs[s:s + 4], zeta), range(0, freqs.size, 4)))
-        return self._misfits(np.array([f_hz], dtype=float), zeta, residual)[0]
+            return self.misfits_at_shifts(f_hz, zeta, [self.shift_m])[1][0]
+        return self._misfits(np.array([f_hz], dtype=float), zeta, (0,), residual)[0][0]
 
-    def _misfits(self, freqs: np.ndarray, zeta: float, residual: bool = False) -> np.ndarray:
+    def misfits_at_shifts(self, f_hz, zeta: float, shifts_m) -> tuple:
+        """:meth:`misfits` for an array of frequencies at several places of the bridge.
+
+        A place differing from the current one by k grid steps (k·dx, m) delays every axle's
+        load by k time steps (an axle advances dx a step), so the whole contact field moves by
+        k samples: one response per frequency serves every place.  The places are rounded to
+        the nearest such step.  Returns the places used (m, shape (n_shift,)) and the misfits,
+        shape (n_shift, frequency, weighting, 1 + run).
+        """
+        freqs = np.atleast_1d(np.asarray(f_hz, dtype=float))
+        steps = np.rint((np.asarray(shifts_m, dtype=float) - self.shift_m) / self.dx).astype(int)
+        used = self.shift_m + steps * self.dx
+        if not freqs.size:
+            return used, np.zeros((steps.size, 0, self.weights.shape[0], 1 + self.steps.size))
+        # in batches of four candidates, spread over the cores
+        parts = thread_map(lambda s: self._misfits(freqs[s:s + 4], zeta, steps), range(0, freqs.size, 4))
+        return used, np.concatenate(parts, axis=1)
+
+    def _misfits(self, freqs: np.ndarray, zeta: float, steps=(0,), residual: bool = False) -> np.ndarray:
         om = np.fft.rfft(self.contact(freqs, zeta), self.nfft, axis=2)         # (f, run l, q)
         n_f, n_run = om.shape[:2]
         E = np.matmul(self.G_t, om.transpose(2, 1, 0))                         # (q, k·j, f)
         E = E.reshape(-1, n_run, self.n_knots, n_f).transpose(3, 2, 1, 0)      # (f, j, k, q)
-        cols = np.fft.irfft(np.concatenate([E, 1j * E], axis=1), self.nfft, axis=3)[..., :self.n_x][..., self.fit]
+        full = np.fft.irfft(np.concatenate([E, 1j * E], axis=1), self.nfft, axis=3)[..., :self.n_x]
+        # the bridge k steps further on: the fitted stretch reads the field k samples earlier
+        # (zero beyond the modelled stretch, which reaches past the bridge by more than any shift)
+        out = []
+        for k in steps:
+            a, b = self.fit.start - int(k), self.fit.stop - int(k)
+            if 0 <= a and b <= self.n_x:
+                cols = full[..., a:b]
+            else:
+                cols = np.zeros(full.shape[:3] + (self.n_fit,))
+                lo, hi = max(a, 0), min(b, self.n_x)
+                if hi > lo:
+                    cols[..., lo - a:hi - a] = full[..., lo:hi]
+            out.append(self._explain(cols, residual))
+        return np.array(out)
+
+    def _explain(self, cols: np.ndarray, residual: bool) -> np.ndarray:
+        """Misfits (or, with ``residual``, the residuals of the equal-weight fit to all runs) of the
+        model columns ``cols`` (frequency, column, run, sample) on the fitted stretch."""
         # per-run normal equations: a weighted fit is the weighted sum of the runs' shares, and the
         # fit with a run left out is that sum minus the run's share
         per_run = np.ascontiguousarray(cols.transpose(0, 2, 1, 3))             # (f, run, col, sample)
@@ -504,24 +536,17 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     shifts = np.arange(-max_shift_m, max_shift_m + 1e-9, shift_step_m) if max_shift_m > 0 else np.zeros(1)
     if scan_all_shifts and shifts.size > 1:
         coarse = np.arange(0, grid.size, 2)
-        by_shift = []
-        for sh in shifts:
-            model.set_shift(sh)
-            by_shift.append(model.misfits(grid[coarse], zeta)[:, :, 0])    # (n_coarse, weighting)
-        by_shift = np.array(by_shift)                                        # (shift, n_coarse, weighting)
+        shifts, by_shift = model.misfits_at_shifts(grid[coarse], zeta, shifts)
+        by_shift = by_shift[..., 0]                                          # (shift, n_coarse, weighting)
         (j_e, i), (j_p, ip) = (np.unravel_index(int(np.argmin(by_shift[:, :, w])), by_shift.shape[:2])
                                for w in (0, 1))
         i, ip = int(coarse[i]), int(coarse[ip])
     else:
         prof = profile(zeta)
         i, ip = int(np.argmin(prof[:, 0, 0])), int(np.argmin(prof[:, 1, 0]))
-        scanned = []
-        for sh in shifts:                # both weightings at their own optimum frequency
-            model.set_shift(sh)
-            m = model.misfits(np.array([grid[i], grid[ip]]), zeta)
-            scanned.append((m[0, 0, 0], m[1, 1, 0]))
-        scanned = np.array(scanned)
-        j_e, j_p = int(np.argmin(scanned[:, 0])), int(np.argmin(scanned[:, 1]))
+        # both weightings at their own optimum frequency
+        shifts, scanned = model.misfits_at_shifts(np.array([grid[i], grid[ip]]), zeta, shifts)
+        j_e, j_p = int(np.argmin(scanned[:, 0, 0, 0])), int(np.argmin(scanned[:, 1, 1, 0]))
 
     def shift_search(fun, j):
         return golden_min(fun, shifts[max(j - 1, 0)], shifts[min(j + 1, shifts.size - 1)], 0.05)[0]

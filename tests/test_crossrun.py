@@ -179,3 +179,24 @@ def test_fast_fft_length_is_the_least_5_smooth_number():
     for n in (1, 2, 7, 97, 1000, 16610, 40001):
         m = _fast_length(n)
         assert m >= n and smooth(m) and not any(smooth(k) for k in range(n, m))
+
+
+@pytest.mark.parametrize("axle_mass_ratio", [0.0, 0.05])
+def test_a_place_k_grid_steps_on_is_the_contact_field_k_samples_on(bridge_campaign, axle_mass_ratio):
+    # the bridge model's joint place scan reads one response per frequency at shifted samples; moving
+    # the bridge by k·dx and recomputing everything must give the same misfits, moving forces or masses
+    from ishm.bridgefit import _Model
+
+    cc = cancel_track(bridge_campaign, max_frequency_hz=30.0)
+    band = (4.0, 12.0)
+    model = _Model(cc, bridge_campaign, 17.0, band, 6, 4.0, axle_mass_ratio)
+    dx = model.dx
+    freqs = np.array([6.5, 7.3, 8.1])
+    wanted = np.array([-4.0, -1.3, 0.0, 2.2, 4.0])
+    used, scanned = model.misfits_at_shifts(freqs, 0.015, wanted)
+    np.testing.assert_allclose(used / dx, np.rint(wanted / dx), atol=1e-9)      # places rounded to grid steps
+    assert np.all(np.abs(used - wanted) <= dx / 2 + 1e-12)
+    for sh, m in zip(used, scanned):
+        model.set_shift(sh)
+        np.testing.assert_allclose(m, model.misfits(freqs, 0.015), rtol=0, atol=1e-9)
+        model.set_shift(0.0)
