@@ -86,7 +86,7 @@ import numpy as np
 
 import sim
 from ishm.errors import ParameterError
-from ishm.identify import METHODS, en1991_frequency_band, identify
+from ishm.identify import DEFAULT_METHOD, METHODS, en1991_frequency_band, identify
 from ishm.spectral import amplitude_spectrum, peak_frequency
 from ishm.windows import bogie_window
 from sim.bridge import Bridge
@@ -266,7 +266,8 @@ def run_method(method: str, crossings, spec: dict) -> dict:
         try:
             r = identify(crossings, **masses(spec))
             out = {"frequency_hz": r.unloaded_hz, "uncertainty_hz": r.unloaded_uncertainty_hz,
-                   "reason": r.reason or r.unloaded_reason, "added_mass_ratio": r.added_mass_ratio}
+                   "reason": r.reason or r.unloaded_reason, "added_mass_ratio": r.added_mass_ratio,
+                   "loaded_frequency_spread": r.loaded_frequency_spread}
         except ParameterError as exc:   # as for the other methods: a refused input is a null
             out = {"frequency_hz": None, "uncertainty_hz": None, "reason": f"ParameterError: {exc}"}
     else:
@@ -340,6 +341,48 @@ def candidate_rows(campaigns: list, methods: list) -> list:
                      f"{100 * np.median([x[1] for x in cands]):.1f} %; |error| ≤ 2·uncertainty in "
                      f"{100 * np.mean([x[2] for x in cands]):.0f} %")
     return lines
+
+
+def loaded_reference_rows(campaigns: list, method: str = DEFAULT_METHOD) -> list:
+    """The loaded answer of ``method`` against what it refers to: the loaded frequency.
+
+    The reference is n1/sqrt(1 + r), r the wheelsets' added modal mass over μL/2 averaged over the
+    instrumented bogies' passage (:func:`ishm.loading.added_mass_ratio`, the nominal masses; the
+    model the unloaded estimate's correction uses, not a separate truth), reported with the loaded
+    frequency's spread over the passage: where that spread is large (short spans, a bogie of 10 %
+    of the modal mass) one loaded frequency does not describe the crossing.
+    """
+    rows = []
+    for c in campaigns:
+        ratio = c["methods"][UNLOADED].get("added_mass_ratio")
+        if c["kind"] != "bridge" or ratio is None:
+            continue
+        loaded = c["n1_hz"] / np.sqrt(1.0 + ratio)
+        f = c["methods"][method]["frequency_hz"]
+        rows.append((c["span_m"], None if f is None else abs(f - loaded) / loaded,
+                     c["methods"][UNLOADED].get("loaded_frequency_spread")))
+    if not rows:
+        return []
+    n = len(rows)
+    errs = np.array([e for _, e, _ in rows if e is not None])
+    if not errs.size:
+        return [f"{method} against the loaded reference: no answers"]
+    lines = [f"{method} against the loaded reference n1/sqrt(1 + r) (r the wheelsets' mean added-mass ratio, "
+             f"nominal masses), {errs.size} answers of {n}: median |error| {100 * np.median(errs):.2f} %, "
+             f"within 1 % {100 * np.sum(errs <= 0.01) / n:.0f} %, within 2 % {100 * np.sum(errs <= 0.02) / n:.0f} %, "
+             f"off by > 5 % {int(np.sum(errs > 0.05))}"]
+    by_span = {}
+    for span, e, spread in rows:
+        by_span.setdefault(span, []).append((e, spread))
+    lines.append("  per span, median |error| against it / the loaded frequency's spread over the passage (1σ): " +
+                 ", ".join(f"{s:g} m {_median_pct([e for e, _ in v])} / {_median_pct([x for _, x in v])}"
+                           for s, v in sorted(by_span.items())))
+    return lines
+
+
+def _median_pct(values) -> str:
+    v = [x for x in values if x is not None]
+    return "—" if not v else f"{100 * np.median(v):.1f} %"
 
 
 def format_table(table: dict) -> str:
@@ -436,6 +479,8 @@ def main(argv=None):
     print()
     print(format_table(table))
     for line in candidate_rows(campaigns, list(METHODS) + [UNLOADED]):
+        print(line)
+    for line in loaded_reference_rows(campaigns):
         print(line)
     for m in METHODS:
         tally = reason_tally(campaigns, m)
