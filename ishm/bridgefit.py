@@ -76,8 +76,10 @@ class BridgeFit:
         Share of the residual power on the bridge left unexplained by it (0-1).
     frequencies_hz, profile : ndarray
         The misfit over the searched frequencies (at the best damping).
-    second_unexplained : float
-        The least misfit of candidates more than 10 % away from the estimate.
+    second_unexplained, second_frequency_hz, second_shift_m : float
+        The least misfit of candidates more than 10 % away from the estimate, at the estimate's
+        place or at any place of the shift grid (the bridge's place and its frequency trade off),
+        and where it is: its frequency (Hz) and place (m).
     jackknife_hz : ndarray
         The estimate with each run's residual left out of the fit in turn.
     fit_length_m : float
@@ -133,6 +135,8 @@ class BridgeFit:
     power_weighted_unexplained_at_estimate: float = float("nan")
     power_weighted_dof: float = 0.0
     curvature_rel_std: float = float("inf")
+    second_frequency_hz: float = float("nan")
+    second_shift_m: float = float("nan")
 
 
 def _effective_samples(y: np.ndarray) -> float:
@@ -586,7 +590,14 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
         i = int(np.argmin(prof[:, 0, 0]))
     f_hat, best = refine(0, i, zeta)
     far = np.abs(np.log(grid / f_hat)) > np.log(1.1)
-    second = float(prof[far, 0, 0].min()) if far.any() else float("nan")
+    # the best rival more than 10 % away, here or at any place the shift grid allows (one response per
+    # frequency serves every place): a bridge elsewhere within the GPS error at another frequency is as
+    # much a rival as one here
+    second, second_f, second_shift = float("nan"), float("nan"), float("nan")
+    if far.any():
+        places, by_place = model.misfits_at_shifts(grid[far], zeta, np.append(shifts, model.shift_m))
+        j, k = np.unravel_index(int(np.argmin(by_place[:, :, 0, 0])), by_place.shape[:2])
+        second, second_f, second_shift = float(by_place[j, k, 0, 0]), float(grid[far][k]), float(places[j])
     # the noise's degrees of freedom: the effective sample count of what the best fit leaves
     n_run = model.steps.size
     left = model.misfits(f_hat, zeta, residual=True)
@@ -624,7 +635,8 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     ends = {0, grid.size - 1}
     at_edge = i in ends or starts[1] in ends or any(j in ends for j in picks[0])
     return BridgeFit(frequency_hz=float(f_hat), damping_ratio=float(zeta), unexplained=float(best),
-                     second_unexplained=second, frequencies_hz=grid, profile=prof[:, 0, 0], jackknife_hz=jack,
+                     second_unexplained=second, second_frequency_hz=second_f, second_shift_m=second_shift,
+                     frequencies_hz=grid, profile=prof[:, 0, 0], jackknife_hz=jack,
                      fit_length_m=model.n_fit * model.dx, n_parameters=2 * n_knots, dof=dof,
                      speeds_m_s=model.speeds.copy(), shift_m=model.shift_m, at_edge=bool(at_edge),
                      grid_step=h, power_weighted_hz=float(f_power),

@@ -19,7 +19,8 @@ residual power on the bridge exceeds the control window's (F test at
   smooth vehicle transmissibility fitted alongside and through the same
   cancellation) to all runs' residuals, every run counting equally; the
   frequency with the least misfit is the estimate.  It must explain the
-  residuals distinctly better than any candidate more than 10 % away (F test
+  residuals distinctly better than any candidate more than 10 % away, with
+  the bridge at its fitted place or anywhere the GPS error allows (F test
   at :data:`DISTINCT_LEVEL`); the uncertainty combines the jackknife over
   runs with the precision of the misfit's curvature, and with half the
   difference to the plain least-squares estimate (runs weighted by their
@@ -899,7 +900,9 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     transmissibility fitted alongside and through the same cancellation as
     the data.  The answer must be *distinct*: the explained share of the
     residual power must exceed that of the best candidate more than 10 %
-    away by more than the noise allows (F test at :data:`DISTINCT_LEVEL`,
+    away, at the fitted place of the bridge or any other of the place search
+    (a bridge 2 m off at another frequency is as much a rival), by more than
+    the noise allows (F test at :data:`DISTINCT_LEVEL`,
     with the residuals' effective number of independent samples as the
     degrees of freedom), and its uncertainty must stay within
     ``max_rel_uncertainty``: the jackknife standard error over runs, combined
@@ -986,9 +989,14 @@ def _fit_verdict(bf, band, max_rel_uncertainty) -> tuple:
     # (as tuned: the numerator's degrees of freedom are all the parameters, a conservative test)
     p_value = better_fit_p_value(bf.second_unexplained, bf.unexplained, p, p, dof) if bf.unexplained > 0 else 0.0
     if p_value > DISTINCT_LEVEL:
+        moved = bf.second_shift_m - bf.shift_m
+        where = (f"{bf.second_frequency_hz:.2f} Hz with the bridge {abs(moved):.1f} m "
+                 f"{'further on' if moved > 0 else 'back'} from the fitted place: place and frequency trade off; "
+                 if np.isfinite(moved) and abs(moved) >= 0.5 else
+                 f"{bf.second_frequency_hz:.2f} Hz; " if np.isfinite(bf.second_frequency_hz) else "")
         return unc, (f"no distinct bridge frequency: a bridge at {f_hat:.2f} Hz explains {100 * explained:.0f} % of "
                      f"the residual on the bridge, the best one more than 10 % away {100 * other:.0f} % "
-                     f"(p = {p_value:.2f})")
+                     f"({where}p = {p_value:.2f})")
     if unc > max_rel_uncertainty * f_hat:
         if weightings_differ:
             how = (f"every run weighted equally; {bf.power_weighted_hz:.2f} ± {unc_power:.2f} Hz weighted by "

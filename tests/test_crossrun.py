@@ -125,6 +125,19 @@ def test_an_error_shared_by_all_runs_is_fitted(bridge_campaign):
     assert r.runs[0].details["bridge_shift_m"] == pytest.approx(-3.0, abs=1.0)
 
 
+def test_the_distinctness_rival_is_searched_at_every_place(bridge_campaign):
+    # the best candidate more than 10 % away, over the place search as well as at the fitted place
+    from ishm.bridgefit import fit_bridge
+
+    cc = cancel_track(bridge_campaign, max_frequency_hz=45.0)
+    bf = fit_bridge(cc, bridge_campaign, 17.0, (3.0, 15.0))
+    far = np.abs(np.log(bf.frequencies_hz / bf.frequency_hz)) > np.log(1.1)
+    assert bf.second_unexplained <= bf.profile[far].min() + 1e-12
+    assert abs(np.log(bf.second_frequency_hz / bf.frequency_hz)) > np.log(1.1)
+    assert abs(bf.second_shift_m) <= 4.0 + cc.x_m[1] - cc.x_m[0]
+    assert bf.second_unexplained > bf.unexplained
+
+
 @pytest.mark.parametrize("band, words", [((7.6, 15.0), "edge of the search band"),
                                          ((7.0, 7.5), "too narrow")])
 def test_no_answer_without_an_interior_distinct_minimum(bridge_campaign, band, words):

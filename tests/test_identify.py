@@ -85,7 +85,7 @@ def test_fit_verdict_weighs_the_plain_fit_only_on_evidence():
                     power_weighted_jackknife_hz=np.array([5.4, 5.41, 5.39]), power_weighted_hz=5.4, n_parameters=12,
                     power_weighted_unexplained=0.10, power_weighted_unexplained_at_estimate=0.10,
                     power_weighted_dof=100.0, curvature_rel_std=0.002, grid_step=0.015, dof=200.0, unexplained=0.2,
-                    second_unexplained=0.6, at_edge=False)
+                    second_unexplained=0.6, second_frequency_hz=6.5, second_shift_m=0.0, shift_m=0.0, at_edge=False)
         return types.SimpleNamespace(**{**base, **kw})
 
     jack = np.sqrt(2 / 3 * 2 * 0.01 ** 2)                     # the equal-weight jackknife's standard error
@@ -99,3 +99,11 @@ def test_fit_verdict_weighs_the_plain_fit_only_on_evidence():
     # a misfit not convex at the estimate: said so, with the jackknife's uncertainty alone
     unc, reason = _fit_verdict(fit(curvature_rel_std=float("inf")), (3.0, 8.0), 0.025)
     assert "not convex" in reason and unc == pytest.approx(jack, rel=1e-9)
+    # a rival more than 10 % away with the bridge 2 m further on explains as much: refused, saying where
+    unc, reason = _fit_verdict(fit(second_unexplained=0.19, second_frequency_hz=6.1, second_shift_m=2.0,
+                                   shift_m=0.0), (3.0, 8.0), 0.025)
+    assert "no distinct bridge frequency" in reason and "6.10 Hz with the bridge 2.0 m further on" in reason
+    # the same rival at the fitted place: refused, without a place
+    unc, reason = _fit_verdict(fit(second_unexplained=0.19, second_frequency_hz=6.1, second_shift_m=0.0,
+                                   shift_m=0.0), (3.0, 8.0), 0.025)
+    assert "(6.10 Hz; p = " in reason
