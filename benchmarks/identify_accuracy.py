@@ -358,21 +358,24 @@ def loaded_reference_rows(campaigns: list, method: str = DEFAULT_METHOD) -> list
         if c["kind"] != "bridge" or ratio is None:
             continue
         loaded = c["n1_hz"] / np.sqrt(1.0 + ratio)
-        f = c["methods"][method]["frequency_hz"]
+        f, u = c["methods"][method]["frequency_hz"], c["methods"][method]["uncertainty_hz"]
         rows.append((c["span_m"], None if f is None else abs(f - loaded) / loaded,
-                     c["methods"][UNLOADED].get("loaded_frequency_spread")))
+                     c["methods"][UNLOADED].get("loaded_frequency_spread"),
+                     None if f is None or u is None else abs(f - loaded) <= 2 * u))
     if not rows:
         return []
     n = len(rows)
-    errs = np.array([e for _, e, _ in rows if e is not None])
+    errs = np.array([r[1] for r in rows if r[1] is not None])
     if not errs.size:
         return [f"{method} against the loaded reference: no answers"]
+    covered = [r[3] for r in rows if r[3] is not None]
     lines = [f"{method} against the loaded reference n1/sqrt(1 + r) (r the wheelsets' mean added-mass ratio, "
              f"nominal masses), {errs.size} answers of {n}: median |error| {100 * np.median(errs):.2f} %, "
              f"within 1 % {100 * np.sum(errs <= 0.01) / n:.0f} %, within 2 % {100 * np.sum(errs <= 0.02) / n:.0f} %, "
-             f"off by > 5 % {int(np.sum(errs > 0.05))}"]
+             f"off by > 5 % {int(np.sum(errs > 0.05))}"
+             + (f"; |error| ≤ 2·uncertainty in {100 * np.mean(covered):.0f} %" if covered else "")]
     by_span = {}
-    for span, e, spread in rows:
+    for span, e, spread, _ in rows:
         by_span.setdefault(span, []).append((e, spread))
     lines.append("  per span, median |error| against it / the loaded frequency's spread over the passage (1σ): " +
                  ", ".join(f"{s:g} m {_median_pct([e for e, _ in v])} / {_median_pct([x for _, x in v])}"
