@@ -334,11 +334,14 @@ class _Model:
         A place differing from the current one by k grid steps (k·dx, m) delays every axle's
         load by k time steps (an axle advances dx a step), so the whole contact field moves by
         k samples: one response per frequency serves every place.  The places are rounded to
-        the nearest such step.  Returns the places used (m, shape (n_shift,)) and the misfits,
-        shape (n_shift, frequency, weighting, 1 + run).
+        the nearest such step (places rounding to one step count once) and must keep the
+        contact field inside the modelled stretch (it reaches ``max_shift_m`` and 5 m beyond
+        the fitted one, unless the record starts sooner).  Returns the places used (m, ascending,
+        shape (n_shift,)) and the misfits, shape (n_shift, frequency, weighting, 1 + run).
         """
         freqs = np.atleast_1d(np.asarray(f_hz, dtype=float))
-        steps = np.rint((np.asarray(shifts_m, dtype=float) - self.shift_m) / self.dx).astype(int)
+        # places that round to the same step are one place (ascending)
+        steps = np.unique(np.rint((np.asarray(shifts_m, dtype=float) - self.shift_m) / self.dx).astype(int))
         used = self.shift_m + steps * self.dx
         if not freqs.size:
             return used, np.zeros((steps.size, 0, self.weights.shape[0], 1 + self.steps.size))
@@ -351,21 +354,12 @@ class _Model:
         n_f, n_run = om.shape[:2]
         E = np.matmul(self.G_t, om.transpose(2, 1, 0))                         # (q, k·j, f)
         E = E.reshape(-1, n_run, self.n_knots, n_f).transpose(3, 2, 1, 0)      # (f, j, k, q)
-        full = np.fft.irfft(np.concatenate([E, 1j * E], axis=1), self.nfft, axis=3)[..., :self.n_x]
-        # the bridge k steps further on: the fitted stretch reads the field k samples earlier
-        # (zero beyond the modelled stretch, which reaches past the bridge by more than any shift)
-        out = []
-        for k in steps:
-            a, b = self.fit.start - int(k), self.fit.stop - int(k)
-            if 0 <= a and b <= self.n_x:
-                cols = full[..., a:b]
-            else:
-                cols = np.zeros(full.shape[:3] + (self.n_fit,))
-                lo, hi = max(a, 0), min(b, self.n_x)
-                if hi > lo:
-                    cols[..., lo - a:hi - a] = full[..., lo:hi]
-            out.append(self._explain(cols, residual))
-        return np.array(out)
+        full = np.fft.irfft(np.concatenate([E, 1j * E], axis=1), self.nfft, axis=3)
+        # the bridge k steps further on: the fitted stretch reads the field k samples earlier.  The
+        # filtering is circular over nfft samples, so a shifted contact field gives exactly the
+        # circularly shifted output (the contact itself stays inside the modelled stretch xs)
+        fitted = np.arange(self.fit.start, self.fit.stop)
+        return np.array([self._explain(full[..., (fitted - int(k)) % self.nfft], residual) for k in steps])
 
     def _explain(self, cols: np.ndarray, residual: bool) -> np.ndarray:
         """Misfits (or, with ``residual``, the residuals of the equal-weight fit to all runs) of the

@@ -992,7 +992,7 @@ def _fit_verdict(bf, band, max_rel_uncertainty) -> tuple:
         moved = bf.second_shift_m - bf.shift_m
         where = (f"{bf.second_frequency_hz:.2f} Hz with the bridge {abs(moved):.1f} m "
                  f"{'further on' if moved > 0 else 'back'} from the fitted place: place and frequency trade off; "
-                 if np.isfinite(moved) and abs(moved) >= 0.5 else
+                 if np.isfinite(moved) and abs(moved) >= 0.05 else
                  f"{bf.second_frequency_hz:.2f} Hz; " if np.isfinite(bf.second_frequency_hz) else "")
         return unc, (f"no distinct bridge frequency: a bridge at {f_hat:.2f} Hz explains {100 * explained:.0f} % of "
                      f"the residual on the bridge, the best one more than 10 % away {100 * other:.0f} % "

@@ -206,10 +206,16 @@ def test_a_place_k_grid_steps_on_is_the_contact_field_k_samples_on(bridge_campai
     dx = model.dx
     freqs = np.array([6.5, 7.3, 8.1])
     wanted = np.array([-4.0, -1.3, 0.0, 2.2, 4.0])
-    used, scanned = model.misfits_at_shifts(freqs, 0.015, wanted)
-    np.testing.assert_allclose(used / dx, np.rint(wanted / dx), atol=1e-9)      # places rounded to grid steps
-    assert np.all(np.abs(used - wanted) <= dx / 2 + 1e-12)
-    for sh, m in zip(used, scanned):
-        model.set_shift(sh)
-        np.testing.assert_allclose(m, model.misfits(freqs, 0.015), rtol=0, atol=1e-9)
-        model.set_shift(0.0)
+    # from the frame's origin, and from a place 3.7 m on (the far place is 7.7 m, 41 steps, back)
+    for start in (0.0, 3.7):
+        model.set_shift(start)
+        used, scanned = model.misfits_at_shifts(freqs, 0.015, wanted)
+        np.testing.assert_allclose((used - start) / dx, np.rint((wanted - start) / dx), atol=1e-9)  # grid steps
+        assert np.all(np.abs(used - wanted) <= dx / 2 + 1e-12)
+        for sh, m in zip(used, scanned):
+            model.set_shift(sh)
+            np.testing.assert_allclose(m, model.misfits(freqs, 0.015), rtol=0, atol=1e-9)
+            model.set_shift(start)
+    # places that round to one step count once
+    used, scanned = model.misfits_at_shifts(freqs, 0.015, [start, start + 0.1 * dx, start - 0.1 * dx])
+    assert used.size == scanned.shape[0] == 1

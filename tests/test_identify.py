@@ -103,6 +103,9 @@ def test_fit_verdict_weighs_the_plain_fit_only_on_evidence():
     unc, reason = _fit_verdict(fit(second_unexplained=0.19, second_frequency_hz=6.1, second_shift_m=2.0,
                                    shift_m=0.0), (3.0, 8.0), 0.025)
     assert "no distinct bridge frequency" in reason and "6.10 Hz with the bridge 2.0 m further on" in reason
+    unc, reason = _fit_verdict(fit(second_unexplained=0.19, second_frequency_hz=6.1, second_shift_m=-0.3,
+                                   shift_m=0.0), (3.0, 8.0), 0.025)
+    assert "6.10 Hz with the bridge 0.3 m back" in reason
     # the same rival at the fitted place: refused, without a place
     unc, reason = _fit_verdict(fit(second_unexplained=0.19, second_frequency_hz=6.1, second_shift_m=0.0,
                                    shift_m=0.0), (3.0, 8.0), 0.025)
