@@ -328,7 +328,7 @@ class _Model:
             return self.misfits_at_shifts(f_hz, zeta, [self.shift_m])[1][0]
         return self._misfits(np.array([f_hz], dtype=float), zeta, (0,), residual)[0][0]
 
-    def misfits_at_shifts(self, f_hz, zeta: float, shifts_m) -> tuple:
+    def misfits_at_shifts(self, f_hz, zeta: float, shifts_m, leave_out: bool = True) -> tuple:
         """:meth:`misfits` for an array of frequencies at several places of the bridge.
 
         A place differing from the current one by k grid steps (k·dx, m) delays every axle's
@@ -337,39 +337,75 @@ class _Model:
         the nearest such step (places rounding to one step count once) and must keep the
         contact field inside the modelled stretch (it reaches ``max_shift_m`` and 5 m beyond
         the fitted one, unless the record starts sooner).  Returns the places used (m, ascending,
-        shape (n_shift,)) and the misfits, shape (n_shift, frequency, weighting, 1 + run).
+        shape (n_shift,)) and the misfits, shape (n_shift, frequency, weighting, 1 + run); without
+        ``leave_out``, the fits to all runs only (last axis of size 1, a fraction of the cost).
         """
         freqs = np.atleast_1d(np.asarray(f_hz, dtype=float))
         # places that round to the same step are one place (ascending)
         steps = np.unique(np.rint((np.asarray(shifts_m, dtype=float) - self.shift_m) / self.dx).astype(int))
         used = self.shift_m + steps * self.dx
         if not freqs.size:
-            return used, np.zeros((steps.size, 0, self.weights.shape[0], 1 + self.steps.size))
+            return used, np.zeros((steps.size, 0, self.weights.shape[0], 1 + self.steps.size if leave_out else 1))
         # in batches of four candidates, spread over the cores
-        parts = thread_map(lambda s: self._misfits(freqs[s:s + 4], zeta, steps), range(0, freqs.size, 4))
+        parts = thread_map(lambda s: self._misfits(freqs[s:s + 4], zeta, steps, leave_out=leave_out),
+                           range(0, freqs.size, 4))
         return used, np.concatenate(parts, axis=1)
 
-    def _misfits(self, freqs: np.ndarray, zeta: float, steps=(0,), residual: bool = False) -> np.ndarray:
+    def profile_and_rivals(self, f_hz, zeta: float, shifts_m) -> tuple:
+        """:meth:`misfits` for an array of frequencies at the current place, and the fits to all runs
+        at the places ``shifts_m`` (rounded as in :meth:`misfits_at_shifts`), from one response per
+        frequency.  Returns the misfits here (frequency, weighting, 1 + run), the places used (m)
+        and the equal-weight misfits there, shape (n_shift, frequency)."""
+        freqs = np.asarray(f_hz, dtype=float)
+        steps = np.unique(np.rint((np.asarray(shifts_m, dtype=float) - self.shift_m) / self.dx).astype(int))
+
+        def batch(s):
+            full = self._columns(freqs[s:s + 4], zeta)
+            here = self._explain(self._shifted(full, 0), False)
+            there = np.array([self._explain(self._shifted(full, k), False, False)[:, 0, 0] for k in steps])
+            return here, there
+
+        parts = thread_map(batch, range(0, freqs.size, 4))
+        return (np.concatenate([h for h, _ in parts]), self.shift_m + steps * self.dx,
+                np.concatenate([t for _, t in parts], axis=1))
+
+    def _misfits(self, freqs: np.ndarray, zeta: float, steps=(0,), residual: bool = False,
+                 leave_out: bool = True) -> np.ndarray:
+        full = self._columns(freqs, zeta)
+        return np.array([self._explain(self._shifted(full, k), residual, leave_out) for k in steps])
+
+    def _columns(self, freqs: np.ndarray, zeta: float) -> np.ndarray:
+        """The model's columns (frequency, column, run, nfft samples): each knot's share of the
+        bridge response seen through the vehicle and the cancellation, over the circular x grid."""
         om = np.fft.rfft(self.contact(freqs, zeta), self.nfft, axis=2)         # (f, run l, q)
         n_f, n_run = om.shape[:2]
         E = np.matmul(self.G_t, om.transpose(2, 1, 0))                         # (q, k·j, f)
         E = E.reshape(-1, n_run, self.n_knots, n_f).transpose(3, 2, 1, 0)      # (f, j, k, q)
-        full = np.fft.irfft(np.concatenate([E, 1j * E], axis=1), self.nfft, axis=3)
-        # the bridge k steps further on: the fitted stretch reads the field k samples earlier.  The
-        # filtering is circular over nfft samples, so a shifted contact field gives exactly the
-        # circularly shifted output (the contact itself stays inside the modelled stretch xs)
-        fitted = np.arange(self.fit.start, self.fit.stop)
-        return np.array([self._explain(full[..., (fitted - int(k)) % self.nfft], residual) for k in steps])
+        return np.fft.irfft(np.concatenate([E, 1j * E], axis=1), self.nfft, axis=3)
 
-    def _explain(self, cols: np.ndarray, residual: bool) -> np.ndarray:
+    def _shifted(self, full: np.ndarray, k: int) -> np.ndarray:
+        """The columns on the fitted stretch with the bridge k grid steps further on: the stretch
+        reads the field k samples earlier.  The filtering is circular over nfft samples, so a
+        shifted contact field gives exactly the circularly shifted output (the contact itself
+        stays inside the modelled stretch xs)."""
+        return full[..., (np.arange(self.fit.start, self.fit.stop) - int(k)) % self.nfft]
+
+    def _explain(self, cols: np.ndarray, residual: bool, leave_out: bool = True) -> np.ndarray:
         """Misfits (or, with ``residual``, the residuals of the equal-weight fit to all runs) of the
-        model columns ``cols`` (frequency, column, run, sample) on the fitted stretch."""
+        model columns ``cols`` (frequency, column, run, sample) on the fitted stretch; without
+        ``leave_out`` only the fits to all runs (shape (frequency, weighting, 1))."""
         # per-run normal equations: a weighted fit is the weighted sum of the runs' shares, and the
         # fit with a run left out is that sum minus the run's share
         per_run = np.ascontiguousarray(cols.transpose(0, 2, 1, 3))             # (f, run, col, sample)
         gram = np.matmul(per_run, per_run.transpose(0, 1, 3, 2))               # (f, run, col, col)
         rhs = np.matmul(per_run, self.data2[None, :, :, None])[..., 0]         # (f, run, col)
         w = self.weights                                                       # (weighting, run)
+        if not leave_out and not residual:
+            A = np.einsum("wk,fkcd->fwcd", w, gram)
+            b = np.einsum("wk,fkc->fwc", w, rhs)
+            A = A + (1e-10 * np.trace(A, axis1=2, axis2=3) / A.shape[2])[..., None, None] * np.eye(A.shape[2])
+            explained = np.sum(np.linalg.solve(A, b[..., None])[..., 0] * b, axis=2)
+            return (np.maximum(self.power[None] - explained, 0.0) / self.power[None])[..., None]
         leave = np.concatenate([np.zeros((w.shape[0], 1)), w], axis=1)         # what each fit leaves out
         share_A = np.einsum("wk,fkcd->fwkcd", w, gram)                          # (f, weighting, run, col, col)
         share_b = np.einsum("wk,fkc->fwkc", w, rhs)
@@ -534,7 +570,7 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     shifts = np.arange(-max_shift_m, max_shift_m + 1e-9, shift_step_m) if max_shift_m > 0 else np.zeros(1)
     if scan_all_shifts and shifts.size > 1:
         coarse = np.arange(0, grid.size, 2)
-        shifts, by_shift = model.misfits_at_shifts(grid[coarse], zeta, shifts)
+        shifts, by_shift = model.misfits_at_shifts(grid[coarse], zeta, shifts, leave_out=False)
         by_shift = by_shift[..., 0]                                          # (shift, n_coarse, weighting)
         (j_e, i), (j_p, ip) = (np.unravel_index(int(np.argmin(by_shift[:, :, w])), by_shift.shape[:2])
                                for w in (0, 1))
@@ -543,7 +579,7 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
         prof = profile(zeta)
         i, ip = int(np.argmin(prof[:, 0, 0])), int(np.argmin(prof[:, 1, 0]))
         # both weightings at their own optimum frequency
-        shifts, scanned = model.misfits_at_shifts(np.array([grid[i], grid[ip]]), zeta, shifts)
+        shifts, scanned = model.misfits_at_shifts(np.array([grid[i], grid[ip]]), zeta, shifts, leave_out=False)
         j_e, j_p = int(np.argmin(scanned[:, 0, 0, 0])), int(np.argmin(scanned[:, 1, 1, 0]))
 
     def shift_search(fun, j):
@@ -573,25 +609,33 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     prof_p = profile(zeta_p)[:, 1]                        # the plain fit's own profile, for its jackknife
     if shift_p != shift_e:
         model.set_shift(shift_e)
+    # the profile at the estimate's place, with the fits to all runs at every place of the shift grid for
+    # the distinctness test's rival (one response per frequency serves every place)
+    def profile_and_rivals(z):
+        prof, places, there = model.profile_and_rivals(grid, z, np.append(shifts, model.shift_m))
+        return prof, (places, there)
+
+    rivals = None
     if shifts.size > 1:                                   # at the refined place
-        prof = profile(zeta)
+        prof, rivals = profile_and_rivals(zeta)
         i = int(np.argmin(prof[:, 0, 0]))
     trial = {z: model.misfits(grid[i], z)[0, 0] for z in damping}
     best_zeta = min(trial, key=trial.get)
     if best_zeta != zeta:
         zeta = best_zeta
-        prof = profile(zeta)
+        prof, rivals = profile_and_rivals(zeta)
         i = int(np.argmin(prof[:, 0, 0]))
     f_hat, best = refine(0, i, zeta)
     far = np.abs(np.log(grid / f_hat)) > np.log(1.1)
-    # the best rival more than 10 % away, here or at any place the shift grid allows (one response per
-    # frequency serves every place): a bridge elsewhere within the GPS error at another frequency is as
-    # much a rival as one here
+    # the best rival more than 10 % away, here or at any place the shift grid allows: a bridge elsewhere
+    # within the GPS error at another frequency is as much a rival as one here
     second, second_f, second_shift = float("nan"), float("nan"), float("nan")
+    if rivals is None:                                    # no place search: the rivals are here
+        rivals = ([model.shift_m], prof[None, :, 0, 0])
     if far.any():
-        places, by_place = model.misfits_at_shifts(grid[far], zeta, np.append(shifts, model.shift_m))
-        j, k = np.unravel_index(int(np.argmin(by_place[:, :, 0, 0])), by_place.shape[:2])
-        second, second_f, second_shift = float(by_place[j, k, 0, 0]), float(grid[far][k]), float(places[j])
+        places, there = rivals[0], rivals[1][:, far]
+        j, k = np.unravel_index(int(np.argmin(there)), there.shape)
+        second, second_f, second_shift = float(there[j, k]), float(grid[far][k]), float(places[j])
     # the noise's degrees of freedom: the effective sample count of what the best fit leaves
     n_run = model.steps.size
     left = model.misfits(f_hat, zeta, residual=True)

@@ -216,6 +216,9 @@ def test_a_place_k_grid_steps_on_is_the_contact_field_k_samples_on(bridge_campai
             model.set_shift(sh)
             np.testing.assert_allclose(m, model.misfits(freqs, 0.015), rtol=0, atol=1e-9)
             model.set_shift(start)
+    # the fits to all runs alone, as in the full evaluation
+    np.testing.assert_allclose(model.misfits_at_shifts(freqs, 0.015, wanted, leave_out=False)[1], scanned[..., :1],
+                               rtol=0, atol=1e-12)
     # places that round to one step count once
     used, scanned = model.misfits_at_shifts(freqs, 0.015, [start, start + 0.1 * dx, start - 0.1 * dx])
     assert used.size == scanned.shape[0] == 1
