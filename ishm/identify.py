@@ -320,7 +320,8 @@ def _with_unloaded(result: Identification, crossings, unsprung_mass_kg: float, b
     geometry and instrumented bogies, and averaged (runs of different trains or orientations each
     count).  With the moving-mass fit (cross-run-model) its estimate is the answer: the loaded
     answer corrected by that ratio is a second model of the same mass effect, and half their
-    difference joins its uncertainty (near a bogie frequency the coupled modes part them), with
+    difference joins its uncertainty (near a bogie frequency the coupled modes part them) when the
+    loaded fit answered (a refused one's candidate can sit in another valley), with
     the loaded frequency's spread over the passage (the size of the mass effect the models
     describe).  Other methods: the correction itself, with that spread.
     """
@@ -352,19 +353,23 @@ def _with_unloaded(result: Identification, crossings, unsprung_mass_kg: float, b
         if f_u is None or result.unloaded_reason is not None:
             return dataclasses.replace(result, unloaded_hz=None, unloaded_uncertainty_hz=None,
                                        unloaded_reason=f"the moving-mass fit: {result.unloaded_reason}")
-        # the moving-mass fit follows the loaded one, whose estimate is at least the candidate
-        loaded = result.frequency_hz if result.frequency_hz is not None else result.candidate_hz
-        corrected = loaded * scale
+        # the loaded answer corrected is a second model of the mass effect; a refused loaded fit is no
+        # such model (its candidate may sit in another valley, at another place) and the moving-mass
+        # fit stands on its own tests
+        corrected = None if result.frequency_hz is None else result.frequency_hz * scale
+        models = 0.0 if corrected is None else (f_u - corrected) / 2.0
         # the model of the mass effect (unsprung masses with the deck, suspended ones not) is uncertain
         # by about the change of frequency it makes over the passage
-        unc = float(np.sqrt(unc_u ** 2 + ((f_u - corrected) / 2.0) ** 2 + (spread * f_u) ** 2))
+        unc = float(np.sqrt(unc_u ** 2 + models ** 2 + (spread * f_u) ** 2))
         if unc > max_rel_uncertainty * f_u:
             return dataclasses.replace(result, unloaded_hz=None, unloaded_uncertainty_hz=None,
                                        unloaded_reason=f"the moving-mass fit's {f_u:.2f} ± {unc_u:.2f} Hz is uncertain "
                                                        f"by {unc:.2f} Hz ({100 * unc / f_u:.1f} %, more than "
-                                                       f"{100 * max_rel_uncertainty:g} %): the loaded estimate "
-                                                       f"corrected by the wheelsets' added mass gives {corrected:.2f} "
-                                                       f"Hz, and the loaded frequency changes by {100 * spread:.1f} % "
+                                                       f"{100 * max_rel_uncertainty:g} %): "
+                                                       + ("" if corrected is None else
+                                                          f"the loaded answer corrected by the wheelsets' added mass "
+                                                          f"gives {corrected:.2f} Hz, and ")
+                                                       + f"the loaded frequency changes by {100 * spread:.1f} % "
                                                        "(1σ) over the passage")
         return dataclasses.replace(result, unloaded_uncertainty_hz=unc)
     if result.frequency_hz is None:

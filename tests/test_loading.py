@@ -75,8 +75,8 @@ def test_each_crossing_adds_its_own_trains_mass():
 
 def test_moving_mass_answer_carries_both_models_and_the_spread():
     # the unloaded answer of the moving-mass fit: its uncertainty joins half the difference from the
-    # loaded answer corrected by the mean added mass and the loaded frequency's spread; when that
-    # exceeds the limit the unloaded estimate is refused with the numbers
+    # loaded answer corrected by the mean added mass (when the loaded fit answered) and the loaded
+    # frequency's spread; when that exceeds the limit the unloaded estimate is refused with the numbers
     import dataclasses
 
     import sim
@@ -100,3 +100,9 @@ def test_moving_mass_answer_carries_both_models_and_the_spread():
     refused = _with_unloaded(dataclasses.replace(fit, unloaded_hz=None, unloaded_reason="no distinct bridge"),
                              runs, 1800.0, 9000.0, 0.025)
     assert refused.unloaded_hz is None and refused.unloaded_reason.startswith("the moving-mass fit:")
+    # a refused loaded fit is no second model: its candidate (here far off, as from another valley)
+    # does not enter, the fit's own uncertainty and the spread do
+    alone = _with_unloaded(dataclasses.replace(fit, frequency_hz=None, uncertainty_hz=None, reason="no distinct",
+                                               candidate_hz=8.0), runs, 1800.0, 9000.0, 0.025)
+    assert alone.unloaded_hz == 10.2
+    assert alone.unloaded_uncertainty_hz == pytest.approx(np.hypot(0.03, spread * 10.2), rel=1e-12)
