@@ -341,8 +341,7 @@ class _Model:
         ``leave_out``, the fits to all runs only (last axis of size 1, a fraction of the cost).
         """
         freqs = np.atleast_1d(np.asarray(f_hz, dtype=float))
-        # places that round to the same step are one place (ascending)
-        steps = np.unique(np.rint((np.asarray(shifts_m, dtype=float) - self.shift_m) / self.dx).astype(int))
+        steps = self._steps(shifts_m)
         used = self.shift_m + steps * self.dx
         if not freqs.size:
             return used, np.zeros((steps.size, 0, self.weights.shape[0], 1 + self.steps.size if leave_out else 1))
@@ -356,8 +355,11 @@ class _Model:
         at the places ``shifts_m`` (rounded as in :meth:`misfits_at_shifts`), from one response per
         frequency.  Returns the misfits here (frequency, weighting, 1 + run), the places used (m)
         and the equal-weight misfits there, shape (n_shift, frequency)."""
-        freqs = np.asarray(f_hz, dtype=float)
-        steps = np.unique(np.rint((np.asarray(shifts_m, dtype=float) - self.shift_m) / self.dx).astype(int))
+        freqs = np.atleast_1d(np.asarray(f_hz, dtype=float))
+        steps = self._steps(shifts_m)
+        if not freqs.size:
+            return (np.zeros((0, self.weights.shape[0], 1 + self.steps.size)), self.shift_m + steps * self.dx,
+                    np.zeros((steps.size, 0)))
 
         def batch(s):
             full = self._columns(freqs[s:s + 4], zeta)
@@ -368,6 +370,11 @@ class _Model:
         parts = thread_map(batch, range(0, freqs.size, 4))
         return (np.concatenate([h for h, _ in parts]), self.shift_m + steps * self.dx,
                 np.concatenate([t for _, t in parts], axis=1))
+
+    def _steps(self, shifts_m) -> np.ndarray:
+        """Grid steps from the current place to the places ``shifts_m`` (m), rounded; places that
+        round to the same step are one (ascending)."""
+        return np.unique(np.rint((np.asarray(shifts_m, dtype=float) - self.shift_m) / self.dx).astype(int))
 
     def _misfits(self, freqs: np.ndarray, zeta: float, steps=(0,), residual: bool = False,
                  leave_out: bool = True) -> np.ndarray:
@@ -537,14 +544,17 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     scan_all_shifts : bool
         Search the bridge's place and the frequency jointly over the whole
         shift grid (global), instead of the place at the frequency that fits
-        best at the reported place (local, the default: 0.6 s less on 16
-        runs of 1 kHz).  On the benchmark the global search helps the moving-mass
+        best at the reported place (local, the default).  On the benchmark the global search helps the moving-mass
         model; the moving-force model's deepest valley on short spans can be
         the frequency with a bogie on the span, where the local search keeps
         to the reported place.
     """
     if cc.filters is None or np.count_nonzero(cc.used) < 2:
         raise ParameterError("the bridge fit needs a cross-run cancellation of at least 2 runs")
+    if not (max_shift_m == 0 or (np.isfinite(max_shift_m) and np.isfinite(shift_step_m)
+                                 and 0 < shift_step_m <= max_shift_m)):
+        raise ParameterError(f"max_shift_m={max_shift_m!r} and shift_step_m={shift_step_m!r} (m): give max_shift_m = 0 "
+                             "(no place search) or a step 0 < shift_step_m <= max_shift_m")
     if not (np.isfinite(axle_mass_ratio) and axle_mass_ratio >= 0):
         raise ParameterError(f"axle_mass_ratio={axle_mass_ratio!r} must be a finite ratio >= 0 (0: moving forces)")
     model = _Model(cc, crossings, span_m, band_hz, n_knots, max_shift_m, axle_mass_ratio)

@@ -47,7 +47,9 @@ The frequency refers to the **loaded** bridge as the bogies see it while the
 train is on the span (the train's mass lowers it by a few per cent; reference
 004 identified 4.38 Hz against 4.52 Hz measured unloaded).  An unloaded
 estimate needs the ratio of the train's to the bridge's modal mass, which
-the bogie data do not give; it is not reported.
+the bogie data do not give (fitted as a free parameter, the misfit on long
+spans does not change with it): it is reported when the unsprung mass per
+axle and the bridge's mass per length are given.
 
 Search band: by default the EN 1991-2 (Fig. 6.10) band of first bending
 frequencies for the span, widened by a factor 1.25 on both sides; a
@@ -366,7 +368,8 @@ def _with_unloaded(result: Identification, crossings, unsprung_mass_kg: float, b
                                        unloaded_reason=f"the moving-mass fit's {f_u:.2f} ± {unc_u:.2f} Hz is uncertain "
                                                        f"by {unc:.2f} Hz ({100 * unc / f_u:.1f} %, more than "
                                                        f"{100 * max_rel_uncertainty:g} %): "
-                                                       + ("" if corrected is None else
+                                                       + ("the loaded fit refused, so no second model; " if corrected
+                                                          is None else
                                                           f"the loaded answer corrected by the wheelsets' added mass "
                                                           f"gives {corrected:.2f} Hz, and ")
                                                        + f"the loaded frequency changes by {100 * spread:.1f} % "

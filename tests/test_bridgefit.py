@@ -121,3 +121,16 @@ def test_better_fit_p_value():
     assert better_fit_p_value(0.120, 0.100, 14, 14, 200.0) > better_fit_p_value(0.120, 0.100, 1, 14, 200.0)
     assert better_fit_p_value(0.090, 0.100, 1, 14, 200.0) == 1.0          # the other is better: no evidence
     assert better_fit_p_value(0.120, 0.100, 1, 14, 10.0) == 1.0           # no degrees of freedom left
+
+
+@pytest.mark.parametrize("max_shift_m, shift_step_m", [(0.4, 1.0), (-1.0, 1.0), (4.0, 0.0), (float("nan"), 1.0)])
+def test_a_place_search_needs_a_step_within_its_range(max_shift_m, shift_step_m):
+    # a grid of one place off the origin would be searched at one damping ratio and not another
+    import types
+
+    from ishm.bridgefit import fit_bridge
+    from ishm.errors import ParameterError
+
+    cc = types.SimpleNamespace(filters=np.zeros((2, 2, 1)), used=np.array([True, True]))
+    with pytest.raises(ParameterError, match="shift_step_m"):
+        fit_bridge(cc, [], 10.0, (5.0, 10.0), max_shift_m=max_shift_m, shift_step_m=shift_step_m)

@@ -106,3 +106,7 @@ def test_moving_mass_answer_carries_both_models_and_the_spread():
                                                candidate_hz=8.0), runs, 1800.0, 9000.0, 0.025)
     assert alone.unloaded_hz == 10.2
     assert alone.unloaded_uncertainty_hz == pytest.approx(np.hypot(0.03, spread * 10.2), rel=1e-12)
+    vague = _with_unloaded(dataclasses.replace(fit, frequency_hz=None, uncertainty_hz=None, reason="no distinct",
+                                               candidate_hz=8.0, unloaded_uncertainty_hz=0.3), runs, 1800.0, 9000.0,
+                           0.025)
+    assert vague.unloaded_hz is None and "the loaded fit refused, so no second model" in vague.unloaded_reason
