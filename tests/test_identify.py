@@ -110,3 +110,36 @@ def test_fit_verdict_weighs_the_plain_fit_only_on_evidence():
     unc, reason = _fit_verdict(fit(second_unexplained=0.19, second_frequency_hz=6.1, second_shift_m=0.0,
                                    shift_m=0.0), (3.0, 8.0), 0.025)
     assert "(6.10 Hz; p = " in reason
+
+
+def _benchmark_module():
+    """benchmarks/identify_accuracy.py, for its campaign generator (the campaigns of the benchmark)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "identify_accuracy.py"
+    spec = importlib.util.spec_from_file_location("identify_accuracy", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_a_place_frequency_trade_off_is_refused_and_the_moving_mass_fit_finds_the_bridge():
+    # a benchmark campaign the method was not developed on (seed 2: 8 m, n1 14.14 Hz, Shinkansen, GPS-level
+    # errors): at the fitted place the best bridge is at 11.94 Hz (-15.6 %), but one 2.4 m further on explains
+    # more at 13.9 Hz.  The answer is refused and the rival named (within 3 % of n1); given the masses, the
+    # moving-mass fit (place searched jointly) finds the bridge within 1 %, inside its 2-sigma interval
+    import re
+
+    bench = _benchmark_module()
+    spec = next(c for c in bench.campaign_grid("default") if c["kind"] == "bridge" and c["span_m"] == 8.0
+                and c["level"] == "mid" and c["train"] == "shinkansen-8")
+    crossings, _ = bench.simulate_campaign(spec, 2, 500.0, 2)
+    n1 = spec["n1_hz"]
+    r = identify(crossings)
+    assert r.frequency_hz is None and "place and frequency trade off" in r.reason, r.reason
+    rival = float(re.search(r"\(([0-9.]+) Hz with the bridge", r.reason).group(1))
+    assert abs(rival / n1 - 1) < 0.03
+    u = identify(crossings, **bench.masses(spec))
+    assert u.unloaded_hz is not None, u.unloaded_reason
+    assert abs(u.unloaded_hz / n1 - 1) < 0.01 and abs(u.unloaded_hz - n1) <= 2 * u.unloaded_uncertainty_hz
