@@ -544,10 +544,10 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     scan_all_shifts : bool
         Search the bridge's place and the frequency jointly over the whole
         shift grid (global), instead of the place at the frequency that fits
-        best at the reported place (local, the default).  On the benchmark the global search helps the moving-mass
-        model; the moving-force model's deepest valley on short spans can be
-        the frequency with a bogie on the span, where the local search keeps
-        to the reported place.
+        best at the reported place (local, the default).  On the benchmark
+        the global search helps the moving-mass model; the moving-force
+        model's deepest valley on short spans can be the frequency with a
+        bogie on the span, where the local search keeps to the reported place.
     """
     if cc.filters is None or np.count_nonzero(cc.used) < 2:
         raise ParameterError("the bridge fit needs a cross-run cancellation of at least 2 runs")

@@ -358,22 +358,20 @@ def _with_unloaded(result: Identification, crossings, unsprung_mass_kg: float, b
         # the loaded answer corrected is a second model of the mass effect; a refused loaded fit is no
         # such model (its candidate may sit in another valley, at another place) and the moving-mass
         # fit stands on its own tests
-        corrected = None if result.frequency_hz is None else result.frequency_hz * scale
-        models = 0.0 if corrected is None else (f_u - corrected) / 2.0
+        if result.frequency_hz is None:
+            models, second = 0.0, "the loaded fit refused, so no second model; "
+        else:
+            corrected = result.frequency_hz * scale
+            models = (f_u - corrected) / 2.0
+            second = f"the loaded answer corrected by the wheelsets' added mass gives {corrected:.2f} Hz, and "
         # the model of the mass effect (unsprung masses with the deck, suspended ones not) is uncertain
         # by about the change of frequency it makes over the passage
         unc = float(np.sqrt(unc_u ** 2 + models ** 2 + (spread * f_u) ** 2))
         if unc > max_rel_uncertainty * f_u:
-            return dataclasses.replace(result, unloaded_hz=None, unloaded_uncertainty_hz=None,
-                                       unloaded_reason=f"the moving-mass fit's {f_u:.2f} ± {unc_u:.2f} Hz is uncertain "
-                                                       f"by {unc:.2f} Hz ({100 * unc / f_u:.1f} %, more than "
-                                                       f"{100 * max_rel_uncertainty:g} %): "
-                                                       + ("the loaded fit refused, so no second model; " if corrected
-                                                          is None else
-                                                          f"the loaded answer corrected by the wheelsets' added mass "
-                                                          f"gives {corrected:.2f} Hz, and ")
-                                                       + f"the loaded frequency changes by {100 * spread:.1f} % "
-                                                       "(1σ) over the passage")
+            reason = (f"the moving-mass fit's {f_u:.2f} ± {unc_u:.2f} Hz is uncertain by {unc:.2f} Hz "
+                      f"({100 * unc / f_u:.1f} %, more than {100 * max_rel_uncertainty:g} %): {second}the loaded "
+                      f"frequency changes by {100 * spread:.1f} % (1σ) over the passage")
+            return dataclasses.replace(result, unloaded_hz=None, unloaded_uncertainty_hz=None, unloaded_reason=reason)
         return dataclasses.replace(result, unloaded_uncertainty_hz=unc)
     if result.frequency_hz is None:
         return dataclasses.replace(result, unloaded_reason="no loaded frequency was identified")

@@ -19,7 +19,8 @@ unloaded estimate's uncertainty.
 The default method does better than this correction when the masses are given:
 it fits the bridge model with the axles as moving masses
 (:func:`ishm.bridgefit.fit_bridge` with ``axle_mass_ratio``), and uses the
-correction as a second model of the same effect in its uncertainty.
+correction of its loaded answer, when it gave one, as a second model of the
+same effect in its uncertainty.
 
 Masses in kg, lengths in m, frequencies in Hz.
 """
