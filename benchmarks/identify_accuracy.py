@@ -8,7 +8,10 @@ What it measures
 For every method in ``ishm.identify.METHODS``, the default method's answer
 turned into an **unloaded** estimate with the masses a user would give
 (``unloaded (masses)``: the nominal wheelset mass per axle and the bridge's
-mass per length, ``identify(..., unsprung_mass_kg=, bridge_mass_kg_m=)``), plus a **naive** baseline (the
+mass per length, ``identify(..., unsprung_mass_kg=, bridge_mass_kg_m=)``), and with the train's model
+instead of the wheelset mass (``unloaded (train model)``: the nominal preset of the campaign's train, whose
+apparent mass through the suspension the axles carry, ``identify(..., train_model=, bridge_mass_kg_m=)``),
+plus a **naive** baseline (the
 method of reference 004: the highest peak of bogie b2's on-bridge amplitude
 spectrum inside the EN 1991-2 band widened ×1.25, spectra averaged over the
 runs; it always answers), the error of the identified frequency against the
@@ -117,6 +120,7 @@ LEAD_OUT_S = 2.0
 NAIVE = "naive"
 #: The default method's answer turned into the unloaded estimate, with the masses a user would give.
 UNLOADED = "unloaded (masses)"
+UNLOADED_MODEL = "unloaded (train model)"
 TOLERANCES_PCT = (1.0, 2.0, 5.0)
 TARGETS = ("median |error| <= 1 %", ">= 90 % of bridge campaigns within 2 %",
            "no confident answer off by > 5 %", "null on plain track")
@@ -262,9 +266,11 @@ def run_method(method: str, crossings, spec: dict) -> dict:
     t0 = time.perf_counter()
     if method == NAIVE:
         out = naive_identify(crossings)
-    elif method == UNLOADED:
+    elif method in (UNLOADED, UNLOADED_MODEL):
+        given = (masses(spec) if method == UNLOADED else
+                 {"train_model": spec["train"], "bridge_mass_kg_m": spec["mu_kg_m"]})
         try:
-            r = identify(crossings, **masses(spec))
+            r = identify(crossings, **given)
             out = {"frequency_hz": r.unloaded_hz, "uncertainty_hz": r.unloaded_uncertainty_hz,
                    "reason": r.reason or r.unloaded_reason, "added_mass_ratio": r.added_mass_ratio,
                    "loaded_frequency_spread": r.loaded_frequency_spread}
@@ -334,7 +340,7 @@ def candidate_rows(campaigns: list, methods: list) -> list:
         if not cands:
             continue
         e = np.array([x[0] for x in cands])
-        what = "answered estimates" if m == UNLOADED else "estimates (answered or refused)"
+        what = "answered estimates" if m in (UNLOADED, UNLOADED_MODEL) else "estimates (answered or refused)"
         lines.append(f"{m}: {what} in {len(cands)} of {len(bridges)} bridge campaigns: "
                      f"median |error| {100 * np.median(e):.2f} %, within 2 % {100 * np.mean(e <= 0.02):.0f} %, "
                      f"within 5 % {100 * np.mean(e <= 0.05):.0f} %; median stated uncertainty "
@@ -343,24 +349,25 @@ def candidate_rows(campaigns: list, methods: list) -> list:
     return lines
 
 
-def loaded_reference_rows(campaigns: list, method: str = DEFAULT_METHOD) -> list:
+def loaded_reference_rows(campaigns: list, method: str = DEFAULT_METHOD, reference: str = UNLOADED) -> list:
     """The loaded answer of ``method`` against what it refers to: the loaded frequency.
 
-    The reference is n1/sqrt(1 + r), r the wheelsets' added modal mass over μL/2 averaged over the
-    instrumented bogies' passage (:func:`ishm.loading.added_mass_ratio`, the nominal masses; the
-    model the unloaded estimate's correction uses, not a separate truth), reported with the loaded
-    frequency's spread over the passage: where that spread is large (short spans, a bogie of 10 %
-    of the modal mass) one loaded frequency does not describe the crossing.
+    The reference is n1/sqrt(1 + r), r the added modal mass over μL/2 averaged over the instrumented
+    bogies' passage that the unloaded estimate ``reference`` reports (:func:`ishm.loading.added_mass_ratio`;
+    ``unloaded (masses)``: the nominal wheelsets alone, ``unloaded (train model)``: the train's apparent
+    mass at the estimate's frequency; the model the unloaded estimate's correction uses, not a separate
+    truth), reported with the loaded frequency's spread over the passage: where that spread is large
+    (short spans, a bogie of 10 % of the modal mass) one loaded frequency does not describe the crossing.
     """
     rows = []
     for c in campaigns:
-        ratio = c["methods"][UNLOADED].get("added_mass_ratio")
+        ratio = c["methods"][reference].get("added_mass_ratio")
         if c["kind"] != "bridge" or ratio is None:
             continue
         loaded = c["n1_hz"] / np.sqrt(1.0 + ratio)
         f, u = c["methods"][method]["frequency_hz"], c["methods"][method]["uncertainty_hz"]
         rows.append((c["span_m"], None if f is None else abs(f - loaded) / loaded,
-                     c["methods"][UNLOADED].get("loaded_frequency_spread"),
+                     c["methods"][reference].get("loaded_frequency_spread"),
                      None if f is None or u is None else abs(f - loaded) <= 2 * u))
     if not rows:
         return []
@@ -369,7 +376,8 @@ def loaded_reference_rows(campaigns: list, method: str = DEFAULT_METHOD) -> list
     if not errs.size:
         return [f"{method} against the loaded reference: no answers"]
     covered = [r[3] for r in rows if r[3] is not None]
-    lines = [f"{method} against the loaded reference n1/sqrt(1 + r) (r the wheelsets' mean added-mass ratio, "
+    whose = "the wheelsets' mean added-mass ratio" if reference == UNLOADED else "the train model's"
+    lines = [f"{method} against the loaded reference n1/sqrt(1 + r) (r {whose}, "
              f"nominal masses), {errs.size} answers of {n}: median |error| {100 * np.median(errs):.2f} %, "
              f"within 1 % {100 * np.sum(errs <= 0.01) / n:.0f} %, within 2 % {100 * np.sum(errs <= 0.02) / n:.0f} %, "
              f"off by > 5 % {int(np.sum(errs > 0.05))}"
@@ -429,7 +437,7 @@ def main(argv=None):
     args = p.parse_args(argv)
     mode = "quick" if args.quick else "full" if args.full else "default"
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="ishm-identify-accuracy-")) / "results.json"
-    methods = list(METHODS) + [UNLOADED, NAIVE]
+    methods = list(METHODS) + [UNLOADED, UNLOADED_MODEL, NAIVE]
     grid = campaign_grid(mode)
     n_bridge = sum(c["kind"] == "bridge" for c in grid)
 
@@ -481,10 +489,11 @@ def main(argv=None):
     total = time.perf_counter() - t_start
     print()
     print(format_table(table))
-    for line in candidate_rows(campaigns, list(METHODS) + [UNLOADED]):
+    for line in candidate_rows(campaigns, list(METHODS) + [UNLOADED, UNLOADED_MODEL]):
         print(line)
-    for line in loaded_reference_rows(campaigns):
-        print(line)
+    for reference in (UNLOADED, UNLOADED_MODEL):
+        for line in loaded_reference_rows(campaigns, reference=reference):
+            print(line)
     for m in METHODS:
         tally = reason_tally(campaigns, m)
         if tally:

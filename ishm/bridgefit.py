@@ -40,8 +40,10 @@ the bogies bounce.  The plain least-squares estimate is fitted alongside
 and damping) as a check.  By default the train's mass on the bridge
 is not in the model (moving forces), so the estimate is an effective
 *loaded* frequency; given each axle's unsprung mass over the modal mass
-(``axle_mass_ratio``), the axles are moving masses too and the estimate is
-the unloaded frequency.
+(``axle_mass_ratio``), or the train's apparent mass matrix over the axles at
+each frequency (``axle_mass_matrices``, :func:`ishm.loading.apparent_mass`:
+the bodies' share through the suspension), the axles are moving masses too
+and the estimate is the unloaded frequency.
 Frequencies in Hz, lengths in m, speeds in m/s, times in s.
 """
 
@@ -171,7 +173,7 @@ def _hats(log_knots: np.ndarray, f: np.ndarray) -> np.ndarray:
 
 class _Model:
     def __init__(self, cc, crossings, span_m: float, band_hz: tuple, n_knots: int, max_shift_m: float = 0.0,
-                 axle_mass_ratio: float = 0.0):
+                 axle_mass_ratio: float = 0.0, axle_mass_matrices=None):
         x = cc.x_m
         dx = float(x[1] - x[0])
         runs = np.flatnonzero(cc.used)
@@ -267,7 +269,31 @@ class _Model:
         cols = (np.arange(n) * self.nt)[:, None, None] + j0[:, None, :] + x[None, :, None]   # (run, x, bogie)
         self.sampler_cols = np.stack([cols, cols + 1], axis=-1).ravel()
         self.sampler_ptr = np.arange(0, self.sampler_cols.size + 1, 2 * n_b)
+        self.added_nodes_hz = None
+        if axle_mass_matrices is not None:
+            self._added_at_nodes(axle_mass_matrices, [len(crossings[k].train.axle_distances_m) for k in runs],
+                                 runs, band_hz, max_shift_m)
         self.set_shift(0.0)
+
+    def _added_at_nodes(self, matrices, n_axles, runs, band_hz, max_shift_m) -> None:
+        """The added modal mass a(t) = φ(t)ᵀ·A(f)·φ(t) at the bridge's place 0, with A each run's
+        axle mass matrix over the modal mass, on frequency nodes 5 % apart over the band (A is
+        smooth in f: the suspensions are damped) and on a time grid wide enough for every place
+        :meth:`set_shift` takes: a bridge k grid steps further on meets every axle k steps later."""
+        L, dx, nt = self.span, self.dx, self.nt
+        lo, hi = band_hz[0] / 1.05, band_hz[1] * 1.05
+        self.added_nodes_hz = np.exp(np.linspace(np.log(lo), np.log(hi), max(2, int(np.ceil(np.log(hi / lo) / np.log(1.05))) + 1)))
+        self._pad = int(np.ceil((max_shift_m + 6.0) / dx)) + 2
+        j = np.arange(-self._pad, nt + self._pad)
+        nodes = np.zeros((self.added_nodes_hz.size, runs.size, j.size))
+        for i, k in enumerate(runs):
+            x = self.x_first[i, :n_axles[i]][None, :] + j[:, None] * dx                 # (t, axle)
+            phi = np.where((x >= 0) & (x <= L), np.sin(np.pi / L * np.clip(x, 0.0, L)), 0.0)
+            rows = np.flatnonzero(phi.any(axis=1))
+            for n, f in enumerate(self.added_nodes_hz):
+                A = np.asarray(matrices[k](f), dtype=float)
+                nodes[n, i, rows] = np.einsum("ta,ab,tb->t", phi[rows], A, phi[rows])
+        self._added_nodes0 = nodes
 
     def set_shift(self, shift_m: float) -> None:
         """Put the model's bridge at [shift_m, shift_m + span] in the campaign frame (m).
@@ -289,9 +315,13 @@ class _Model:
         where = (step + (np.arange(n_run) * nt)[:, None, None])[on].astype(int)
         value = shape((self.x_first[..., None] + step * dx - s)[on])
         self.loads = np.bincount(where, value, minlength=n_run * nt).reshape(n_run, nt)
-        # the axles' added modal mass, Σ m·φ², when they move with the deck
+        # the axles' added modal mass, Σ m·φ², when they move with the deck; with mass matrices, at each
+        # frequency node, the precomputed a(t) of place 0 read k steps later (k the place in whole steps)
         self.added = (self.axle_mass_ratio * np.bincount(where, value * value, minlength=n_run * nt).reshape(n_run, nt)
                       if self.axle_mass_ratio > 0 else None)
+        if self.added_nodes_hz is not None:
+            k = int(np.rint(s / dx))
+            self.added_nodes = self._added_nodes0[:, :, self._pad - k:self._pad - k + nt]
         # the mode shape under each bogie's axles, averaged over its axles and weighted by its channels
         phi = shape(self.xb - s).sum(axis=2) * self.bogie_weight[..., None]                # (run, bogie, x)
         phi = phi.transpose(0, 2, 1)                                                        # (run, x, bogie)
@@ -306,7 +336,14 @@ class _Model:
         Shape (run, x) for one frequency, (frequency, run, x) for an array of them.
         """
         freqs = np.atleast_1d(np.asarray(f_hz, dtype=float))
-        if self.added is None:
+        if self.added_nodes_hz is not None:
+            # a(t) at each frequency, linear in log f between the nodes
+            t = np.interp(np.log(freqs), np.log(self.added_nodes_hz), np.arange(self.added_nodes_hz.size))
+            j = np.minimum(t.astype(int), self.added_nodes_hz.size - 2)
+            a = (t - j)[:, None, None]
+            added = (1.0 - a) * self.added_nodes[j] + a * self.added_nodes[j + 1]      # (f, run, t)
+            q = _moving_mass_response(self.loads, added, self.steps, freqs, zeta)
+        elif self.added is None:
             q = _modal_response(self.loads, self.steps, freqs, zeta)               # (f, run, t)
         else:
             q = _moving_mass_response(self.loads, self.added, self.steps, freqs, zeta)
@@ -471,7 +508,7 @@ def _moving_mass_response(loads: np.ndarray, added: np.ndarray, steps_s: np.ndar
     """Response of (1 + a(t))·q'' + 2ζωq' + ω²q = p(t) from rest: the first mode carrying moving masses.
 
     ``added`` (run, t) is a(t) = Σ_a m_a·φ²(x_a(t)) over the modal mass, the wheelsets' added
-    modal mass at each step; ``loads``, ``steps_s`` and the result as in :func:`_modal_response`,
+    modal mass at each step, or (frequency, run, t) one a(t) per frequency; ``loads``, ``steps_s`` and the result as in :func:`_modal_response`,
     which this equals for a = 0.  With the coefficients frozen over a step (the mass changes
     over an axle's passage, many steps), the pole of step n is z_n = exp((−σ_n + iω_n)·dt) with
     ω_n² + σ_n² = ω²/(1 + a_n), σ_n = ζω/(1 + a_n), and the load p_n/(1 + a_n); the recursion
@@ -483,7 +520,8 @@ def _moving_mass_response(loads: np.ndarray, added: np.ndarray, steps_s: np.ndar
     mass (a′·q′, m·v²·φ·φ″·q) are left out.
     """
     w = 2 * np.pi * np.asarray(freqs_hz, dtype=float)[:, None, None]
-    one_a = 1.0 + np.asarray(added, dtype=float)[None]                          # (1, run, t)
+    added = np.asarray(added, dtype=float)
+    one_a = 1.0 + (added if added.ndim == 3 else added[None])                   # (1 or f, run, t)
     sigma = zeta * w / one_a
     wd = np.sqrt(np.maximum(w * w / one_a - sigma * sigma, 0.0))                # (f, run, t)
     dt = np.asarray(steps_s, dtype=float)[None, :, None]
@@ -492,10 +530,10 @@ def _moving_mass_response(loads: np.ndarray, added: np.ndarray, steps_s: np.ndar
     n_blocks = -(-n_t // block)
     pad = n_blocks * block - n_t
     log_z = np.pad((-sigma + 1j * wd) * dt, ((0, 0), (0, 0), (0, pad)))
-    p = np.pad(loads / one_a[0], ((0, 0), (0, pad)))
+    p = np.pad(loads[None] / one_a, ((0, 0), (0, 0), (0, pad)))
     shape = log_z.shape[:2] + (n_blocks, block)
     R = np.cumsum(log_z.reshape(shape), axis=3)                                 # Z_n − Z_(block start − 1)
-    local = np.cumsum(np.exp(-R) * p.reshape(shape[1:])[None], axis=3)
+    local = np.cumsum(np.exp(-R) * p.reshape(p.shape[:2] + (n_blocks, block)), axis=3)
     growth = np.exp(R)
     carry = np.zeros(shape[:2], dtype=complex)
     for j in range(n_blocks):                   # s = exp(R)·(s at the end of block j−1 + Σ exp(−R_m)·p_m)
@@ -508,7 +546,8 @@ def _moving_mass_response(loads: np.ndarray, added: np.ndarray, steps_s: np.ndar
 
 def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6, step: float = 0.015,
                damping=DAMPING_GRID, rel_tol: float = 2e-4, max_shift_m: float = 4.0,
-               shift_step_m: float = 1.0, axle_mass_ratio: float = 0.0, scan_all_shifts: bool = False) -> BridgeFit:
+               shift_step_m: float = 1.0, axle_mass_ratio: float = 0.0, axle_mass_matrices=None,
+               scan_all_shifts: bool = False) -> BridgeFit:
     """Fit the first bending mode's frequency to the cross-run residuals of :func:`cancel_track`.
 
     Parameters
@@ -541,6 +580,13 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
         positive, the axles are moving masses as well as forces
         (:func:`_moving_mass_response`): the frequency fitted is then the
         unloaded one.  0 (moving forces): an effective loaded frequency.
+    axle_mass_matrices : sequence of callable or None
+        Instead of ``axle_mass_ratio``: for each crossing, a function of
+        frequency (Hz) giving the real mass matrix over its axles (in the
+        order of its train geometry) divided by the modal mass, e.g. the
+        train's apparent mass (:func:`ishm.loading.axle_apparent_mass`).  The
+        added modal mass at each step is then φᵀ·A(f)·φ at the candidate
+        frequency f (the mass the suspended bodies add depends on it).
     scan_all_shifts : bool
         Search the bridge's place and the frequency jointly over the whole
         shift grid (global), instead of the place at the frequency that fits
@@ -557,7 +603,11 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
                              "(no place search) or a step 0 < shift_step_m <= max_shift_m")
     if not (np.isfinite(axle_mass_ratio) and axle_mass_ratio >= 0):
         raise ParameterError(f"axle_mass_ratio={axle_mass_ratio!r} must be a finite ratio >= 0 (0: moving forces)")
-    model = _Model(cc, crossings, span_m, band_hz, n_knots, max_shift_m, axle_mass_ratio)
+    if axle_mass_matrices is not None and axle_mass_ratio > 0:
+        raise ParameterError("give the axles' mass as axle_mass_ratio or as axle_mass_matrices, not both")
+    if axle_mass_matrices is not None and len(axle_mass_matrices) != len(crossings):
+        raise ParameterError(f"axle_mass_matrices has {len(axle_mass_matrices)} entries for {len(crossings)} crossings")
+    model = _Model(cc, crossings, span_m, band_hz, n_knots, max_shift_m, axle_mass_ratio, axle_mass_matrices)
     if model.run_power.sum() <= 0:
         raise ParameterError("the cross-run residual is zero on the bridge: nothing to fit")
     grid = np.exp(np.arange(np.log(band_hz[0]), np.log(band_hz[1]) + 1e-12, np.log1p(step)))

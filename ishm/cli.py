@@ -224,9 +224,17 @@ def _cmd_identify(args) -> int:
 
     if not (args.max_uncertainty > 0):
         raise IshmError(f"--max-uncertainty {args.max_uncertainty!r} must be a positive fraction (0.05 = 5 %)")
-    if (args.unsprung_mass is None) != (args.bridge_mass is None):
-        raise IshmError("the unloaded estimate needs both --unsprung-mass KG (per axle) and --bridge-mass KG_PER_M; "
-                        "give both or neither")
+    if args.unsprung_mass is not None and args.train_model is not None:
+        raise IshmError("give --unsprung-mass or --train-model for the unloaded estimate, not both")
+    if (args.unsprung_mass is None and args.train_model is None) != (args.bridge_mass is None):
+        raise IshmError("the unloaded estimate needs --unsprung-mass KG (per axle) or --train-model PRESET|FILE, and "
+                        "--bridge-mass KG_PER_M; give both or neither")
+    if args.train_model is not None:
+        from ishm.loading import vehicle_model
+
+        train_model = vehicle_model(args.train_model)         # a bad preset or file fails before any reading
+    else:
+        train_model = None
     for flag, value in (("--unsprung-mass", args.unsprung_mass), ("--bridge-mass", args.bridge_mass)):
         if value is not None and not (value > 0 and value < float("inf")):
             raise IshmError(f"{flag} {value!r} must be a positive mass (kg per axle, kg/m)")
@@ -236,7 +244,7 @@ def _cmd_identify(args) -> int:
         band = args.band
     result = identify(crossings, band_hz=band, files=[Path(f).name for f in args.files], method=args.method,
                       max_rel_uncertainty=args.max_uncertainty, unsprung_mass_kg=args.unsprung_mass,
-                      bridge_mass_kg_m=args.bridge_mass)
+                      bridge_mass_kg_m=args.bridge_mass, train_model=train_model)
     if args.plot:
         from ishm.plotting import write_identification_figures
 
@@ -316,8 +324,12 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--unsprung-mass", type=float, default=None, metavar="KG",
                    help="unsprung mass per axle (a wheelset and what moves with it), kg; with --bridge-mass the "
                         "loaded answer is also given as an unloaded estimate")
+    s.add_argument("--train-model", default=None, metavar="PRESET|FILE",
+                   help="instead of --unsprung-mass: the model of the train that made the crossings (a preset or "
+                        "train TOML file); the unloaded estimate then carries the train's apparent mass through "
+                        "its suspension (wheelsets, and the share of bogie frames and car bodies at the frequency)")
     s.add_argument("--bridge-mass", type=float, default=None, metavar="KG_PER_M",
-                   help="the bridge's mass per length, kg/m (with --unsprung-mass)")
+                   help="the bridge's mass per length, kg/m (with --unsprung-mass or --train-model)")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.add_argument("--plot", metavar="DIR", default=None, help="write figures to DIR")
     s.set_defaults(func=_cmd_identify)

@@ -25,8 +25,10 @@ residual power on the bridge exceeds the control window's (F test at
   runs with the precision of the misfit's curvature, and with half the
   difference to the plain least-squares estimate (runs weighted by their
   residual power) when that fit significantly prefers its own (the strongest
-  runs telling another story than the rest).  Given the masses, the fit is
-  repeated with the axles as moving masses for the unloaded frequency.
+  runs telling another story than the rest).  Given the masses (the unsprung
+  mass per axle, or the train's model for its apparent mass, and the
+  bridge's mass per length), the fit is repeated with the axles as moving
+  masses for the unloaded frequency.
 * ``cross-run-spectrum``: the peak of the sum of the evidence runs'
   residual power spectra on the bridge; jackknife over runs.
 
@@ -67,6 +69,7 @@ from scipy.special import fdtrc          # F distribution's survival function (s
 from ishm.crossing import Crossing
 from ishm.errors import IshmError, ParameterError
 from ishm.loading import ASSUMES as _LOADING_ASSUMES
+from ishm.loading import ASSUMES_MODEL as _LOADING_ASSUMES_MODEL
 from ishm.spectral import fourier, peak_frequency
 from ishm.speeds import speed_report
 from ishm.windows import approach_window, bogie_window
@@ -166,7 +169,11 @@ class Identification:
     added_mass_ratio: float | None = None
     loaded_frequency_spread: float | None = None
     unloaded_method: str | None = None
-    unloaded_reason: str | None = "give the unsprung mass per axle and the bridge's mass per length for an unloaded estimate"
+    unloaded_reason: str | None = ("give the unsprung mass per axle (or the train's model) and the bridge's mass per "
+                                   "length for an unloaded estimate")
+    #: What carries the train's mass in the unloaded estimate: "wheelsets" (the unsprung mass per axle) or
+    #: "train model <name>" (its apparent mass through the suspension).
+    unloaded_mass_model: str | None = None
 
     def to_dict(self) -> dict:
         return _json_safe({
@@ -185,7 +192,10 @@ class Identification:
                          "method": self.unloaded_method,
                          "added_mass_ratio": self.added_mass_ratio,
                          "loaded_frequency_spread": self.loaded_frequency_spread,
-                         "assumes": None if self.unloaded_hz is None else _LOADING_ASSUMES,
+                         "mass_model": self.unloaded_mass_model,
+                         "assumes": (None if self.unloaded_hz is None else
+                                     _LOADING_ASSUMES if self.unloaded_mass_model == "wheelsets" else
+                                     _LOADING_ASSUMES_MODEL),
                          "reason": self.unloaded_reason},
             "runs": [r.to_dict() for r in self.runs],
         })
@@ -205,7 +215,8 @@ class Identification:
                          f"({self.refers_to}; method {self.method}, {support})")
         if self.unloaded_hz is not None:
             lines.append(f"unloaded estimate: {self.unloaded_hz:.3f} ± {self.unloaded_uncertainty_hz:.3f} Hz "
-                         f"({self.unloaded_method}; the wheelsets add {100 * self.added_mass_ratio:.1f} % of the "
+                         f"({self.unloaded_method}; the {'wheelsets add' if self.unloaded_mass_model == 'wheelsets' else 'train adds'} "
+                         f"{100 * self.added_mass_ratio:.1f} % of the "
                          "modal mass on average and the loaded "
                          f"frequency changes by {100 * self.loaded_frequency_spread:.1f} % (1σ) over the passage; "
                          "the masses' own uncertainty is not included)")
@@ -258,7 +269,7 @@ def _summed_power(segments, fs: float, nfft: int, f_grid: np.ndarray) -> np.ndar
 def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: str = DEFAULT_METHOD,
              files=None, max_chance: float = 0.05, max_spread: float = 0.5,
              max_rel_uncertainty: float = 0.025, unsprung_mass_kg: float | None = None,
-             bridge_mass_kg_m: float | None = None) -> Identification:
+             bridge_mass_kg_m: float | None = None, train_model=None) -> Identification:
     """Identify the bridge frequency from bogie channels of crossings of one bridge.
 
     Parameters
@@ -290,13 +301,23 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
         cross-run-model fits the bridge model again with the axles as moving
         masses (:func:`ishm.bridgefit.fit_bridge`), the other methods correct
         their answer by the wheelsets' mean added mass (:mod:`ishm.loading`).
+    train_model : str, path or sim.Train, or None
+        Instead of ``unsprung_mass_kg``, with ``bridge_mass_kg_m``: the model of
+        the train that made the crossings (a preset name, a train TOML file or
+        a :class:`sim.train.Train`).  The axles then carry the train's apparent
+        mass at each candidate frequency (:func:`ishm.loading.apparent_mass`):
+        the wheelsets and the share of the bogie frames and car bodies that
+        their suspension passes on at that frequency.
     """
-    if (unsprung_mass_kg is None) != (bridge_mass_kg_m is None):
-        raise ParameterError("the unloaded estimate needs both the unsprung mass per axle (kg) and the bridge's "
-                             "mass per length (kg/m); give both or neither")
-    if unsprung_mass_kg is not None:
+    if unsprung_mass_kg is not None and train_model is not None:
+        raise ParameterError("give the unsprung mass per axle or the train's model for the unloaded estimate, not both")
+    if ((unsprung_mass_kg is None and train_model is None) != (bridge_mass_kg_m is None)):
+        raise ParameterError("the unloaded estimate needs the unsprung mass per axle (kg) or the train's model, and the "
+                             "bridge's mass per length (kg/m); give both or neither")
+    if bridge_mass_kg_m is not None:
         masses = []
-        for name, value in (("unsprung_mass_kg", unsprung_mass_kg), ("bridge_mass_kg_m", bridge_mass_kg_m)):
+        for name, value in ((("unsprung_mass_kg", unsprung_mass_kg),) if train_model is None else ()) + (
+                ("bridge_mass_kg_m", bridge_mass_kg_m),):
             try:
                 v = float(value) if not isinstance(value, bool) else float("nan")
             except (TypeError, ValueError):
@@ -304,20 +325,56 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
             if not (np.isfinite(v) and v > 0):
                 raise ParameterError(f"{name}={value!r} must be a positive mass (kg, kg/m)")
             masses.append(v)
-        unsprung_mass_kg, bridge_mass_kg_m = masses
+        bridge_mass_kg_m = masses[-1]
+        if train_model is None:
+            unsprung_mass_kg = masses[0]
     crossings = list(crossings)
+    axle_mass, mass_model = None, None
+    if train_model is not None:
+        from ishm.loading import axle_apparent_mass, vehicle_model
+
+        model = vehicle_model(train_model)
+        by_layout = {}
+        axle_mass = []
+        for c in crossings:
+            if c.train is None:
+                raise ParameterError("a crossing has no train geometry: the train model's axles cannot be placed")
+            key = (c.train.axle_distances_m.tobytes(), c.train.axle_bogies)
+            if key not in by_layout:
+                by_layout[key] = _cached(axle_apparent_mass(model, c.train))
+            axle_mass.append(by_layout[key])
+        mass_model = f"train model {model.name}"
+    elif unsprung_mass_kg is not None:
+        axle_mass, mass_model = unsprung_mass_kg, "wheelsets"
     result = _identify(crossings, band_hz=band_hz, resolution_hz=resolution_hz, method=method, files=files,
                        max_chance=max_chance, max_spread=max_spread, max_rel_uncertainty=max_rel_uncertainty,
-                       masses=None if unsprung_mass_kg is None else (unsprung_mass_kg, bridge_mass_kg_m))
-    if unsprung_mass_kg is None:
+                       masses=None if axle_mass is None else (axle_mass, bridge_mass_kg_m))
+    if axle_mass is None:
         return result
-    return _with_unloaded(result, crossings, unsprung_mass_kg, bridge_mass_kg_m, max_rel_uncertainty)
+    result = dataclasses.replace(result, unloaded_mass_model=mass_model)
+    return _with_unloaded(result, crossings, axle_mass, bridge_mass_kg_m, max_rel_uncertainty)
 
 
-def _with_unloaded(result: Identification, crossings, unsprung_mass_kg: float, bridge_mass_kg_m: float,
+def _cached(fun):
+    """``fun`` of one frequency (Hz) remembering its answers (the train's apparent mass is asked at the
+    same frequency nodes for every run)."""
+    memo = {}
+
+    def at(f_hz):
+        key = float(f_hz)
+        if key not in memo:
+            memo[key] = fun(key)
+        return memo[key]
+    return at
+
+
+def _with_unloaded(result: Identification, crossings, axle_mass, bridge_mass_kg_m: float,
                    max_rel_uncertainty: float):
     """The result with the unloaded estimate attached.
 
+    ``axle_mass`` is the unsprung mass per axle (kg) or, per crossing, a function of frequency
+    (Hz) giving the axles' mass matrix (kg, the train's apparent mass): then the ratio is taken
+    at the unloaded estimate's frequency (or the loaded answer's, or the refused candidate's).
     The added-mass ratio of :mod:`ishm.loading` is computed for every crossing with its own train
     geometry and instrumented bogies, and averaged (runs of different trains or orientations each
     count).  With the moving-mass fit (cross-run-model) its estimate is the answer: the loaded
@@ -330,7 +387,12 @@ def _with_unloaded(result: Identification, crossings, unsprung_mass_kg: float, b
     from ishm.loading import added_mass_ratio, loaded_frequency_spread, unloaded_frequency
 
     ratios, spreads = [], []
-    for c in crossings:
+    at_hz = next((f for f in (result.unloaded_hz, result.frequency_hz, result.candidate_hz) if f is not None), None)
+    if isinstance(axle_mass, list) and at_hz is None:
+        return dataclasses.replace(result, unloaded_hz=None, unloaded_uncertainty_hz=None,
+                                   unloaded_reason="no frequency was found at which to weigh the train's "
+                                                   "apparent mass")
+    for i, c in enumerate(crossings):
         firsts = []
         for b in _bogie_channels(c):
             try:
@@ -340,7 +402,8 @@ def _with_unloaded(result: Identification, crossings, unsprung_mass_kg: float, b
             if axles.size:
                 firsts.append(float(c.train.axle_distances_m[axles[0]]))
         if firsts:
-            geometry = (c.train.axle_distances_m, firsts, c.span_m, unsprung_mass_kg, bridge_mass_kg_m)
+            mass = axle_mass[i](at_hz) if isinstance(axle_mass, list) else axle_mass
+            geometry = (c.train.axle_distances_m, firsts, c.span_m, mass, bridge_mass_kg_m)
             ratios.append(added_mass_ratio(*geometry))
             spreads.append(loaded_frequency_spread(*geometry))
     if not ratios:
@@ -363,7 +426,8 @@ def _with_unloaded(result: Identification, crossings, unsprung_mass_kg: float, b
         else:
             corrected = result.frequency_hz * scale
             models = (f_u - corrected) / 2.0
-            second = f"the loaded answer corrected by the wheelsets' added mass gives {corrected:.2f} Hz, and "
+            second = (f"the loaded answer corrected by the {'train' if isinstance(axle_mass, list) else 'wheelsets'}"
+                      f"'s added mass gives {corrected:.2f} Hz, and ")
         # the model of the mass effect (unsprung masses with the deck, suspended ones not) is uncertain
         # by about the change of frequency it makes over the passage
         unc = float(np.sqrt(unc_u ** 2 + models ** 2 + (spread * f_u) ** 2))
@@ -398,8 +462,15 @@ def _identify(crossings, *, band_hz, resolution_hz, method, files, max_chance, m
     if max(spans) - min(spans) > 1e-6 * max(spans):
         raise ParameterError(f"crossings of different spans {sorted(spans)} m: identify one bridge at a time")
     span = crossings[0].span_m
-    # each axle's unsprung mass over the first mode's modal mass μL/2 (the moving-mass fit)
-    axle_mass_ratio = None if masses is None else masses[0] / (masses[1] * span / 2.0)
+    # each axle's unsprung mass (or each crossing's axle mass matrix) over the first mode's modal mass μL/2
+    # (the moving-mass fit)
+    if masses is None:
+        axle_mass_ratio = None
+    elif isinstance(masses[0], list):
+        modal = masses[1] * span / 2.0
+        axle_mass_ratio = [lambda f, fun=fun: fun(f) / modal for fun in masses[0]]
+    else:
+        axle_mass_ratio = masses[0] / (masses[1] * span / 2.0)
     for c, name in zip(crossings, files):
         missing = [k for k in ("speed_kmh", "entry_time_s", "train") if getattr(c, k) is None]
         if missing:
@@ -938,8 +1009,10 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     if axle_mass_ratio is None:
         return result
     # the axles as moving masses too: the unloaded frequency from the fit itself
+    mass = ({"axle_mass_matrices": axle_mass_ratio} if isinstance(axle_mass_ratio, list)
+            else {"axle_mass_ratio": axle_mass_ratio})
     try:
-        bf_u = fit_bridge(cc, crossings, span, band, axle_mass_ratio=axle_mass_ratio, scan_all_shifts=True)
+        bf_u = fit_bridge(cc, crossings, span, band, scan_all_shifts=True, **mass)
     except ParameterError as exc:
         return dataclasses.replace(result, unloaded_method=MOVING_MASS, unloaded_reason=f"no moving-mass fit: {exc}")
     unc_u, reason_u = _fit_verdict(bf_u, band, max_rel_uncertainty)

@@ -1,14 +1,25 @@
 """From the loaded frequency the bogies see to the bridge's unloaded first frequency.
 
 While a train is on the span, its wheelsets ride the deck in rigid contact and
-add their mass to the bridge's first mode; the bogie frames and car bodies sit
-on suspensions tuned well below or near typical bridge frequencies and, on
-average, add little (on the project's benchmark the unsprung mass alone
-explains the bias: median |error| 1.06 % → 0.7 %, see the README).  With the
-mode shape φ(x) = sin(πx/L) and modal mass μL/2, the added modal mass of the
-axles at x_a is Σ_a m_u·φ²(x_a); averaged over the passage it gives
+add their mass to the bridge's first mode.  With the mode shape
+φ(x) = sin(πx/L) and modal mass μL/2, the added modal mass of the axles at x_a
+is Σ_a m_u·φ²(x_a); averaged over the passage it gives
 
     f_unloaded = f_loaded · sqrt(1 + r),   r = ⟨Σ_a m_u·φ²(x_a)⟩ / (μ·L/2).
+
+The bogie frames and car bodies ride on suspensions and add what their
+*apparent mass* at the bridge's frequency adds (:func:`apparent_mass`): at
+the wheelsets, the train's dynamic stiffness with its bodies condensed out,
+over −ω², a matrix A(ω) over the axles, so that the added modal mass is
+φᵀ·Re A(ω)·φ.  Below a bogie's bounce frequency its frame moves with the
+wheelsets and adds about its mass; above, it stays behind and adds little or
+a negative share; a car body far above its own frequency takes a small
+negative share.  For a Shinkansen bogie (frame 3.3 t on 2.6 MN/m per axle,
+6.3 Hz) the axle's apparent mass at 3-6 Hz is 2.6-2.8 t against its 2.0 t
+wheelset; for the articulated train of reference 004 (bogie 4.7 Hz) it is
+1.3-1.7 t against 1.8 t.  Given the train's model (a preset or train file),
+the unloaded estimate uses A(ω); given only the unsprung mass per axle, it
+uses m_u·I, the wheelsets alone.
 
 The loaded frequency itself changes as axles come and go (on a 5 m span by
 about 2 %, on a 50 m span by 0.2-0.3 %): a single fitted loaded frequency is
@@ -18,9 +29,9 @@ unloaded estimate's uncertainty.
 
 The default method does better than this correction when the masses are given:
 it fits the bridge model with the axles as moving masses
-(:func:`ishm.bridgefit.fit_bridge` with ``axle_mass_ratio``), and uses the
-correction of its loaded answer, when it gave one, as a second model of the
-same effect in its uncertainty.
+(:func:`ishm.bridgefit.fit_bridge` with ``axle_mass_ratio`` or
+``axle_mass_matrices``), and uses the correction of its loaded answer, when it
+gave one, as a second model of the same effect in its uncertainty.
 
 Masses in kg, lengths in m, frequencies in Hz.
 """
@@ -31,18 +42,26 @@ import numpy as np
 
 from ishm.errors import ParameterError
 
-__all__ = ["added_mass_ratio", "loaded_frequency_spread", "unloaded_frequency"]
+__all__ = ["added_mass_ratio", "apparent_mass", "axle_apparent_mass", "loaded_frequency_spread",
+           "unloaded_frequency", "vehicle_model"]
 
 #: What the unloaded estimate assumes, for the JSON.
 ASSUMES = ("the wheelsets' unsprung mass moves with the deck and the suspended masses add nothing; "
            "axle positions from the train geometry; the bridge's first mode sin(pi x/L) with modal mass mu L/2")
+#: The same with the train's model given.
+ASSUMES_MODEL = ("the wheelsets move with the deck and the train's bodies add their apparent mass at the "
+                 "frequency (the real part of the train's dynamic stiffness at the wheelsets over -omega^2, "
+                 "frozen positions); axle positions from the train geometry; the bridge's first mode "
+                 "sin(pi x/L) with modal mass mu L/2")
 
 
 def added_mass_ratio(axle_distances_m, bogie_first_axles_m, span_m: float, unsprung_mass_kg: float,
                      bridge_mass_kg_m: float, n_positions: int = 2000) -> float:
     """Mean added modal mass of the axles over the bridge's modal mass (dimensionless).
 
-    The mean is over the leading axle's positions s (m past the bridge's
+    ``unsprung_mass_kg`` is the mass per axle (kg) or a real matrix over the axles (kg, in the
+    order of ``axle_distances_m``: the train's apparent mass, :func:`axle_apparent_mass`); the
+    added modal mass at a position is then φᵀ·A·φ.  The mean is over the leading axle's positions s (m past the bridge's
     start) while the instrumented bogies are on the span: from the first of
     ``bogie_first_axles_m`` (distances behind the leading axle, m) reaching the
     bridge to the last of them leaving it.
@@ -68,21 +87,83 @@ def loaded_frequency_spread(axle_distances_m, bogie_first_axles_m, span_m: float
 def _ratio_over_passage(axle_distances_m, bogie_first_axles_m, span_m, unsprung_mass_kg, bridge_mass_kg_m,
                         n_positions):
     """Added modal mass ratio r(s) at each leading-axle position s of the instrumented passage."""
-    for name, value in (("span_m", span_m), ("unsprung_mass_kg", unsprung_mass_kg),
-                        ("bridge_mass_kg_m", bridge_mass_kg_m)):
+    matrix = np.ndim(unsprung_mass_kg) == 2
+    for name, value in (("span_m", span_m), ("bridge_mass_kg_m", bridge_mass_kg_m)) + (
+            () if matrix else (("unsprung_mass_kg", unsprung_mass_kg),)):
         if not (np.isfinite(value) and value > 0):
             raise ParameterError(f"{name}={value!r} must be positive and finite")
     d = np.asarray(axle_distances_m, dtype=float)
     b = np.asarray(bogie_first_axles_m, dtype=float)
     if d.size == 0 or b.size == 0:
         raise ParameterError("the unloaded estimate needs the train's axle distances and its instrumented bogies")
+    if matrix and np.shape(unsprung_mass_kg) != (d.size, d.size):
+        raise ParameterError(f"the axles' mass matrix is {np.shape(unsprung_mass_kg)} for {d.size} axles")
     L = float(span_m)
     s = np.linspace(b.min(), b.max() + L, n_positions)
     x = s[:, None] - d[None, :]
-    phi2 = np.where((x >= 0) & (x <= L), np.sin(np.pi * x / L) ** 2, 0.0)
-    return unsprung_mass_kg * phi2.sum(axis=1) / (bridge_mass_kg_m * L / 2.0)
+    phi = np.where((x >= 0) & (x <= L), np.sin(np.pi * x / L), 0.0)
+    added = (np.einsum("sa,ab,sb->s", phi, np.asarray(unsprung_mass_kg, dtype=float), phi) if matrix
+             else unsprung_mass_kg * np.sum(phi * phi, axis=1))
+    return added / (bridge_mass_kg_m * L / 2.0)
 
 
 def unloaded_frequency(loaded_hz: float, ratio: float) -> float:
     """The unloaded first frequency, Hz, from the loaded one and :func:`added_mass_ratio`."""
     return float(loaded_hz * np.sqrt(1.0 + ratio))
+
+
+def vehicle_model(train):
+    """The train's multibody model (:class:`sim.train.Train`) from a preset name, a train TOML
+    file or the model itself: the model the simulator integrates, with the suspension that sets
+    how much of the bodies' mass the bridge carries (:func:`apparent_mass`)."""
+    import sim
+
+    if isinstance(train, sim.Train):
+        return train
+    if not isinstance(train, (str, bytes)) and not hasattr(train, "__fspath__"):
+        raise ParameterError(f"train model {train!r}: give a preset name, a train TOML file or a sim.Train")
+    name = str(train)
+    if name in sim.TRAIN_PRESETS:
+        return sim.train_preset(name)
+    if not name.lower().endswith(".toml"):
+        raise ParameterError(f"unknown train preset {name!r}; choose one of {', '.join(sim.TRAIN_PRESETS)} "
+                             "or give a train TOML file")
+    return sim.load_train(name)
+
+
+def apparent_mass(train, f_hz: float) -> np.ndarray:
+    """The train's apparent mass at its wheelsets at frequency ``f_hz`` (Hz), kg.
+
+    With the wheelsets' vertical motion w prescribed (they ride the deck) at angular frequency
+    ω and the bodies' motion u free, the train's dynamic stiffness D = K + iωC − ω²M over
+    [u; w] condenses to S = D_ww − D_wu·D_uu⁻¹·D_uw at the wheelsets, and the forces they
+    put on the rail are −S·w: the apparent mass is A = −S/ω², complex, in the order of the
+    train's wheelsets (arrival order).  For wheelsets alone A is their mass; a body on a spring
+    k and damper c adds m·(k + iωc)/(k − ω²m + iωc); at low frequency the sum of A over all
+    axles tends to the train's mass.  Re A is what the bridge carries as mass, Im A what the
+    suspension's dampers add to its damping.
+    """
+    f = float(f_hz)
+    if not (np.isfinite(f) and f > 0):
+        raise ParameterError(f"f_hz={f_hz!r} must be a positive frequency (Hz)")
+    m = vehicle_model(train).matrices()
+    N, w = m.n_body_dofs, 2.0 * np.pi * f
+    D = m.stiffness + 1j * w * m.damping - w * w * m.mass
+    S = D[N:, N:] - (D[N:, :N] @ np.linalg.solve(D[:N, :N], D[:N, N:]) if N else 0.0)
+    return -S / (w * w)
+
+
+def axle_apparent_mass(train, geometry):
+    """A function of frequency (Hz) giving Re :func:`apparent_mass` (kg) in the axle order of a
+    crossing's ``geometry`` (:class:`ishm.crossing.TrainGeometry`), which must be the train's own
+    layout or the layout of the train running the other way round (last bogie first)."""
+    model = vehicle_model(train)
+    d = np.asarray(geometry.axle_distances_m, dtype=float)
+    for candidate in (model, model.reverse()):
+        g = candidate.geometry()
+        if g.axle_distances_m.size == d.size and np.allclose(g.axle_distances_m, d, rtol=0, atol=1e-6 + 1e-9 * d[-1]):
+            return lambda f_hz, c=candidate: np.real(apparent_mass(c, f_hz))
+    raise ParameterError(f"the train model {model.name!r} ({model.geometry().axle_distances_m.size} axles over "
+                         f"{model.geometry().axle_distances_m[-1]:.2f} m) does not have the axle layout of the "
+                         f"crossings' train ({d.size} axles over {d[-1]:.2f} m), either way round: give the model of "
+                         "the train that made the crossings")

@@ -110,3 +110,173 @@ def test_moving_mass_answer_carries_both_models_and_the_spread():
                                                candidate_hz=8.0, unloaded_uncertainty_hz=0.3), runs, 1800.0, 9000.0,
                            0.025)
     assert vague.unloaded_hz is None and "the loaded fit refused, so no second model" in vague.unloaded_reason
+
+
+# ------------------------------------------------------------------ the train's apparent mass
+def _undamped(train):
+    import dataclasses
+
+    return dataclasses.replace(train, springs=tuple(dataclasses.replace(s, damping_ns_m=0.0) for s in train.springs),
+                               _cache={})
+
+
+def test_a_sprung_mass_adds_the_closed_form_apparent_mass():
+    # a body m on a spring k and damper c over a wheelset m_w: A = m_w + m·(k + iωc)/(k − ω²m + iωc)
+    import sim
+    from ishm.loading import apparent_mass
+
+    m, k, c, m_w = 1000.0, 4.0e5, 2.0e3, 300.0
+    train = sim.quarter_car(m, k, c, wheelset_mass_kg=m_w)
+    for f in (0.5, 3.0, np.sqrt(k / m) / (2 * np.pi), 10.0):
+        w = 2 * np.pi * f
+        expected = m_w + m * (k + 1j * w * c) / (k - w * w * m + 1j * w * c)
+        assert apparent_mass(train, f)[0, 0] == pytest.approx(expected, rel=1e-10)
+
+
+def test_the_apparent_mass_tends_to_the_trains_mass_and_to_the_wheelsets():
+    # far below every suspension frequency the whole train moves with its wheelsets; far above, only the
+    # wheelsets do (the bodies' share falls as 1/ω²)
+    import sim
+    from ishm.loading import apparent_mass
+
+    train = sim.train_preset("shinkansen-8")
+    low = apparent_mass(train, 0.005)
+    assert low.sum().real == pytest.approx(train.mass_kg, rel=1e-3)
+    high = apparent_mass(train, 2000.0).real
+    assert np.allclose(high, np.diag([w.mass_kg for w in train.wheelsets]), rtol=0, atol=5.0)
+
+
+@pytest.mark.parametrize("bridge_hz", [3.0, 5.5, 12.0])
+def test_a_parked_trains_bridge_frequency_is_the_apparent_mass_root(bridge_hz):
+    # an undamped Shinkansen parked on one mode of a 25 m bridge: every eigenfrequency of the coupled
+    # system (bridge mode + bodies, wheelsets riding the deck: an independent full eigen-analysis) is a
+    # root of K_B − ω²·(M_B + φᵀ·A(ω)·φ), and the fixed point f = f_B/sqrt(1 + φᵀ·A(f)·φ/M_B) from the
+    # bridge's own frequency reaches the bridge-dominated one
+    from scipy.linalg import eigh
+
+    import sim
+    from ishm.loading import apparent_mass
+
+    train = _undamped(sim.train_preset("shinkansen-8"))
+    L, mu = 25.0, 12000.0
+    M_B = mu * L / 2.0
+    K_B = M_B * (2 * np.pi * bridge_hz) ** 2
+    x = 30.0 - (train.axle_x_m - train.axle_x_m[0])                  # axle positions on the bridge, m
+    phi = np.where((x >= 0) & (x <= L), np.sin(np.pi * x / L), 0.0)
+    v = train.matrices()
+    N, n = v.n_body_dofs, 1 + v.n_body_dofs
+    T = np.zeros((v.mass.shape[0], n))                                 # [u; w] from [q; u]
+    T[:N, 1:] = np.eye(N)
+    T[N:, 0] = phi
+    M = T.T @ v.mass @ T
+    K = T.T @ v.stiffness @ T
+    M[0, 0] += M_B
+    K[0, 0] += K_B
+    w2, modes = eigh(K, M)
+    # the bridge-dominated mode: the largest share of its kinetic energy in the bridge's own mass
+    share = M_B * modes[0] ** 2 / np.einsum("ij,ik,kj->j", modes, M, modes)
+    f_coupled = np.sqrt(w2[np.argmax(share)]) / (2 * np.pi)
+    added = np.real(phi @ apparent_mass(train, f_coupled) @ phi)
+    assert K_B - (2 * np.pi * f_coupled) ** 2 * (M_B + added) == pytest.approx(0.0, abs=1e-8 * K_B)
+    f = bridge_hz
+    for _ in range(60):
+        f = bridge_hz / np.sqrt(1.0 + np.real(phi @ apparent_mass(train, f) @ phi) / M_B)
+    assert f == pytest.approx(f_coupled, rel=1e-6)
+    # and the wheelsets alone do not give it: the bodies' share is seen at this span
+    wheelsets = bridge_hz / np.sqrt(1.0 + sum(w.mass_kg * p * p for w, p in zip(train.wheelsets, phi)) / M_B)
+    assert abs(wheelsets / f_coupled - 1.0) > 1e-3
+
+
+@pytest.mark.parametrize("train_name", ["shinkansen-8", "articulated-004"])
+@pytest.mark.parametrize("bridge_hz", [3.0, 6.3, 12.0])
+def test_with_damping_the_real_apparent_mass_gives_the_coupled_frequency(train_name, bridge_hz):
+    # the trains as they are (damped suspensions) parked on a 25 m bridge mode with 1.5 % damping: the
+    # coupled system's bridge-dominated eigenvalue λ (state space, independent of the condensation) has
+    # |λ|/2π within 0.05 % of the root with Re A(ω), while the wheelsets alone are 0.1-0.6 % off (the
+    # Shinkansen's frames add mass, the articulated train's bodies take some away)
+    import sim
+    from ishm.loading import apparent_mass
+
+    train = sim.train_preset(train_name)
+    L, mu = 25.0, 12000.0
+    M_B = mu * L / 2.0
+    w_B = 2 * np.pi * bridge_hz
+    x = 30.0 - (train.axle_x_m - train.axle_x_m[0])
+    phi = np.where((x >= 0) & (x <= L), np.sin(np.pi * x / L), 0.0)
+    v = train.matrices()
+    N, n = v.n_body_dofs, 1 + v.n_body_dofs
+    T = np.zeros((v.mass.shape[0], n))
+    T[:N, 1:] = np.eye(N)
+    T[N:, 0] = phi
+    M, C, K = (T.T @ a @ T for a in (v.mass, v.damping, v.stiffness))
+    M[0, 0] += M_B
+    C[0, 0] += 2 * 0.015 * M_B * w_B
+    K[0, 0] += M_B * w_B ** 2
+    state = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+    lam, vec = np.linalg.eig(state)
+    up = lam.imag > 0
+    bridge_share = np.abs(vec[0, up]) / np.linalg.norm(vec[:n, up], axis=0)
+    f_coupled = abs(lam[up][np.argmax(bridge_share)]) / (2 * np.pi)
+    f = bridge_hz
+    for _ in range(60):
+        f = bridge_hz / np.sqrt(1.0 + np.real(phi @ apparent_mass(train, f) @ phi) / M_B)
+    assert f == pytest.approx(f_coupled, rel=5e-4)
+    wheelsets = bridge_hz / np.sqrt(1.0 + sum(w.mass_kg * p * p for w, p in zip(train.wheelsets, phi)) / M_B)
+    assert abs(wheelsets / f_coupled - 1.0) > 1e-3
+
+
+def test_the_train_model_must_have_the_crossings_axles():
+    import sim
+    from ishm.loading import axle_apparent_mass
+
+    train = sim.train_preset("shinkansen-8")
+    geometry = train.geometry()
+    fun = axle_apparent_mass("shinkansen-8", geometry)
+    assert np.allclose(fun(4.0), apparent_mass_real(train, 4.0))
+    backwards = axle_apparent_mass("shinkansen-8", train.reverse().geometry())
+    assert np.allclose(backwards(4.0), apparent_mass_real(train.reverse(), 4.0))
+    with pytest.raises(ParameterError, match="does not have the axle layout"):
+        axle_apparent_mass("articulated-004", geometry)
+    with pytest.raises(ParameterError, match="unknown train preset"):
+        axle_apparent_mass("no-such-train", geometry)
+
+
+def apparent_mass_real(train, f_hz):
+    from ishm.loading import apparent_mass
+
+    return np.real(apparent_mass(train, f_hz))
+
+
+def test_identify_takes_the_train_model_or_the_unsprung_mass():
+    from ishm.identify import identify
+
+    with pytest.raises(ParameterError, match="not both"):
+        identify([], unsprung_mass_kg=1500.0, train_model="shinkansen-8", bridge_mass_kg_m=9000.0)
+    with pytest.raises(ParameterError, match="give both or neither"):
+        identify([], train_model="shinkansen-8")
+    with pytest.raises(ParameterError, match="must be a positive mass"):
+        identify([], train_model="shinkansen-8", bridge_mass_kg_m=-5.0)
+
+
+@pytest.mark.parametrize("n1_hz", [3.5, 7.0])
+def test_the_train_models_moving_mass_fit_finds_the_unloaded_frequency(n1_hz):
+    # A Shinkansen on smooth rails over a 25 m bridge, below (3.5 Hz) and above (7.0 Hz) its bogies'
+    # 6.3 Hz bounce.  The moving-mass fit with the wheelsets alone misses the frames' share and comes
+    # out low (measured -0.49 % and -0.36 %); with the train's apparent mass it is within 0.06 %.
+    import sim
+    from ishm.identify import identify
+    from sim.simulate import SimulationSettings, simulate
+
+    mu = 12000.0
+    bridge = sim.Bridge.from_frequency(25.0, n1_hz, mu, 0.015, n_modes=3)
+    runs = simulate(bridge, sim.train_preset("shinkansen-8"), [95.0, 120.0, 135.0, 160.0, 180.0, 200.0],
+                    SimulationSettings(fs_hz=250.0, channels=("bogies",)), workers=2)
+    wheelsets = identify(runs, unsprung_mass_kg=2000.0, bridge_mass_kg_m=mu)
+    model = identify(runs, train_model="shinkansen-8", bridge_mass_kg_m=mu)
+    err_w, err_m = (r.unloaded_hz / n1_hz - 1.0 for r in (wheelsets, model))
+    assert err_w < -0.003
+    assert abs(err_m) < 0.0015
+    assert model.unloaded_mass_model == "train model shinkansen-8" and wheelsets.unloaded_mass_model == "wheelsets"
+    assert abs(model.unloaded_hz - n1_hz) <= 2 * model.unloaded_uncertainty_hz
+    d = model.to_dict()["unloaded"]
+    assert d["mass_model"] == "train model shinkansen-8" and "apparent mass" in d["assumes"]
