@@ -229,6 +229,11 @@ def _cmd_identify(args) -> int:
     if (args.unsprung_mass is None and args.train_model is None) != (args.bridge_mass is None):
         raise IshmError("the unloaded estimate needs --unsprung-mass KG (per axle) or --train-model PRESET|FILE, and "
                         "--bridge-mass KG_PER_M; give both or neither")
+    if not (0.0 <= args.mass_uncertainty < 1.0):
+        raise IshmError(f"--mass-uncertainty {args.mass_uncertainty!r} must be a fraction in [0, 1) (0.1 = 10 %)")
+    if args.mass_uncertainty and args.bridge_mass is None:
+        raise IshmError("--mass-uncertainty is the uncertainty of the masses: give --bridge-mass and --unsprung-mass "
+                        "or --train-model too")
     if args.train_model is not None:
         from ishm.loading import vehicle_model
 
@@ -244,7 +249,8 @@ def _cmd_identify(args) -> int:
         band = args.band
     result = identify(crossings, band_hz=band, files=[Path(f).name for f in args.files], method=args.method,
                       max_rel_uncertainty=args.max_uncertainty, unsprung_mass_kg=args.unsprung_mass,
-                      bridge_mass_kg_m=args.bridge_mass, train_model=train_model)
+                      bridge_mass_kg_m=args.bridge_mass, train_model=train_model,
+                      mass_uncertainty=args.mass_uncertainty)
     if args.plot:
         from ishm.plotting import write_identification_figures
 
@@ -330,6 +336,10 @@ def _parser() -> argparse.ArgumentParser:
                         "its suspension (wheelsets, and the share of bogie frames and car bodies at the frequency)")
     s.add_argument("--bridge-mass", type=float, default=None, metavar="KG_PER_M",
                    help="the bridge's mass per length, kg/m (with --unsprung-mass or --train-model)")
+    s.add_argument("--mass-uncertainty", type=float, default=0.0, metavar="FRACTION",
+                   help="with the masses: the relative uncertainty (1 sigma) of the train's mass against the "
+                        "bridge's, e.g. 0.1 for a bridge mass known to 10 %%; it joins the unloaded estimate's "
+                        "uncertainty (default 0: the masses taken as exact, and said so)")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.add_argument("--plot", metavar="DIR", default=None, help="write figures to DIR")
     s.set_defaults(func=_cmd_identify)

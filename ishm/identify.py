@@ -174,6 +174,8 @@ class Identification:
     #: What carries the train's mass in the unloaded estimate: "wheelsets" (the unsprung mass per axle) or
     #: "train model <name>" (its apparent mass through the suspension).
     unloaded_mass_model: str | None = None
+    #: The relative standard uncertainty of the masses' ratio that the unloaded uncertainty includes (0: none).
+    mass_uncertainty: float = 0.0
 
     def to_dict(self) -> dict:
         return _json_safe({
@@ -193,6 +195,7 @@ class Identification:
                          "added_mass_ratio": self.added_mass_ratio,
                          "loaded_frequency_spread": self.loaded_frequency_spread,
                          "mass_model": self.unloaded_mass_model,
+                         "mass_uncertainty": self.mass_uncertainty,
                          "assumes": (None if self.unloaded_hz is None else
                                      _LOADING_ASSUMES if self.unloaded_mass_model == "wheelsets" else
                                      _LOADING_ASSUMES_MODEL),
@@ -219,7 +222,8 @@ class Identification:
                          f"{100 * self.added_mass_ratio:.1f} % of the "
                          "modal mass on average and the loaded "
                          f"frequency changes by {100 * self.loaded_frequency_spread:.1f} % (1σ) over the passage; "
-                         "the masses' own uncertainty is not included)")
+                         + ("the masses' own uncertainty is not included)" if not self.mass_uncertainty else
+                            f"with the masses' ratio known to ±{100 * self.mass_uncertainty:g} % (1σ))"))
         elif self.added_mass_ratio is not None:
             lines.append(f"unloaded estimate: none ({self.unloaded_reason})")
         lines.append(f"search band {self.band_hz[0]:.2f}-{self.band_hz[1]:.2f} Hz")
@@ -269,7 +273,8 @@ def _summed_power(segments, fs: float, nfft: int, f_grid: np.ndarray) -> np.ndar
 def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: str = DEFAULT_METHOD,
              files=None, max_chance: float = 0.05, max_spread: float = 0.5,
              max_rel_uncertainty: float = 0.025, unsprung_mass_kg: float | None = None,
-             bridge_mass_kg_m: float | None = None, train_model=None) -> Identification:
+             bridge_mass_kg_m: float | None = None, train_model=None,
+             mass_uncertainty: float = 0.0) -> Identification:
     """Identify the bridge frequency from bogie channels of crossings of one bridge.
 
     Parameters
@@ -308,7 +313,20 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
         mass at each candidate frequency (:func:`ishm.loading.apparent_mass`):
         the wheelsets and the share of the bogie frames and car bodies that
         their suspension passes on at that frequency.
+    mass_uncertainty : float
+        With the masses: the relative standard uncertainty (1σ) of the ratio
+        of the train's mass to the bridge's (0.1: the bridge's mass per length
+        known to 10 %).  The unloaded frequency scales with sqrt(1 + r), so it
+        adds (f/2)·r/(1 + r)·mass_uncertainty to the unloaded estimate's
+        uncertainty, r the mean added-mass ratio.  0 (default): the masses are
+        taken as exact, and the summary says so.
     """
+    if not (isinstance(mass_uncertainty, (int, float)) and not isinstance(mass_uncertainty, bool)
+            and 0.0 <= mass_uncertainty < 1.0):
+        raise ParameterError(f"mass_uncertainty={mass_uncertainty!r} must be a fraction in [0, 1) (0.1 = 10 %)")
+    if mass_uncertainty and bridge_mass_kg_m is None:
+        raise ParameterError("mass_uncertainty is the uncertainty of the masses of the unloaded estimate: give the "
+                             "masses too (the unsprung mass or the train's model, and the bridge's mass per length)")
     if unsprung_mass_kg is not None and train_model is not None:
         raise ParameterError("give the unsprung mass per axle or the train's model for the unloaded estimate, not both")
     if ((unsprung_mass_kg is None and train_model is None) != (bridge_mass_kg_m is None)):
@@ -351,7 +369,7 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
                        masses=None if axle_mass is None else (axle_mass, bridge_mass_kg_m))
     if axle_mass is None:
         return result
-    result = dataclasses.replace(result, unloaded_mass_model=mass_model)
+    result = dataclasses.replace(result, unloaded_mass_model=mass_model, mass_uncertainty=float(mass_uncertainty))
     return _with_unloaded(result, crossings, axle_mass, bridge_mass_kg_m, max_rel_uncertainty)
 
 
@@ -382,7 +400,9 @@ def _with_unloaded(result: Identification, crossings, axle_mass, bridge_mass_kg_
     difference joins its uncertainty (near a bogie frequency the coupled modes part them) when the
     loaded fit answered (a refused one's candidate can sit in another valley), with
     the loaded frequency's spread over the passage (the size of the mass effect the models
-    describe).  Other methods: the correction itself, with that spread.
+    describe) and the masses' own uncertainty (``result.mass_uncertainty``, relative, of their
+    ratio: (f/2)·r/(1 + r) per unit).  Other methods: the correction itself, with that spread and
+    the masses' uncertainty.
     """
     from ishm.loading import added_mass_ratio, loaded_frequency_spread, unloaded_frequency
 
@@ -412,6 +432,8 @@ def _with_unloaded(result: Identification, crossings, axle_mass, bridge_mass_kg_
                                                    "geometry: the added mass cannot be placed")
     ratio, spread = float(np.mean(ratios)), float(np.mean(spreads))
     scale = unloaded_frequency(1.0, ratio)
+    # f_u ∝ sqrt(1 + r) and r ∝ the masses' ratio: its relative uncertainty ε moves f_u by (f_u/2)·r/(1 + r)·ε
+    masses_rel = 0.5 * ratio / (1.0 + ratio) * result.mass_uncertainty
     result = dataclasses.replace(result, added_mass_ratio=ratio, loaded_frequency_spread=spread)
     if result.unloaded_method == MOVING_MASS:
         f_u, unc_u = result.unloaded_hz, result.unloaded_uncertainty_hz
@@ -428,20 +450,22 @@ def _with_unloaded(result: Identification, crossings, axle_mass, bridge_mass_kg_
             models = (f_u - corrected) / 2.0
             second = (f"the loaded answer corrected by the {'train' if isinstance(axle_mass, list) else 'wheelsets'}"
                       f"'s added mass gives {corrected:.2f} Hz, and ")
-        # the model of the mass effect (unsprung masses with the deck, suspended ones not) is uncertain
-        # by about the change of frequency it makes over the passage
-        unc = float(np.sqrt(unc_u ** 2 + models ** 2 + (spread * f_u) ** 2))
+        # the model of the mass effect (frozen positions, constant loads) is uncertain by about the change
+        # of frequency it makes over the passage
+        unc = float(np.sqrt(unc_u ** 2 + models ** 2 + (spread * f_u) ** 2 + (masses_rel * f_u) ** 2))
         if unc > max_rel_uncertainty * f_u:
+            masses = (f"; the masses' uncertainty adds {100 * masses_rel:.2f} %" if masses_rel else "")
             reason = (f"the moving-mass fit's {f_u:.2f} ± {unc_u:.2f} Hz is uncertain by {unc:.2f} Hz "
                       f"({100 * unc / f_u:.1f} %, more than {100 * max_rel_uncertainty:g} %): {second}the loaded "
-                      f"frequency changes by {100 * spread:.1f} % (1σ) over the passage")
+                      f"frequency changes by {100 * spread:.1f} % (1σ) over the passage{masses}")
             return dataclasses.replace(result, unloaded_hz=None, unloaded_uncertainty_hz=None, unloaded_reason=reason)
         return dataclasses.replace(result, unloaded_uncertainty_hz=unc)
     if result.frequency_hz is None:
         return dataclasses.replace(result, unloaded_reason="no loaded frequency was identified")
     # the loaded frequency's own change over the passage is the correction's model error
     unloaded = result.frequency_hz * scale
-    uncertainty = float(np.hypot(result.uncertainty_hz * scale, spread * unloaded))
+    uncertainty = float(np.sqrt((result.uncertainty_hz * scale) ** 2 + (spread * unloaded) ** 2
+                                + (masses_rel * unloaded) ** 2))
     return dataclasses.replace(result, unloaded_hz=unloaded, unloaded_uncertainty_hz=uncertainty,
                                unloaded_method=MASS_CORRECTION, unloaded_reason=None)
 

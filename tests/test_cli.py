@@ -144,6 +144,16 @@ def test_identify_bad_inputs(capsys, tmp_path):
     code, out, err = run(capsys, "identify", str(tmp_path / "plain.csv"), "--unsprung-mass", "-1",
                          "--bridge-mass", "9000")
     assert code == 2 and err.count("\n") == 1 and "positive mass" in err
+    for extra, says in ((["--train-model", "no-such-train", "--bridge-mass", "9000"], "unknown train preset"),
+                        (["--train-model", str(tmp_path / "none.toml"), "--bridge-mass", "9000"], "does not exist"),
+                        (["--train-model", "shinkansen-8", "--unsprung-mass", "1800", "--bridge-mass", "9000"],
+                         "not both"),
+                        (["--train-model", "shinkansen-8"], "give both or neither"),
+                        (["--mass-uncertainty", "0.1"], "give --bridge-mass"),
+                        (["--unsprung-mass", "1800", "--bridge-mass", "9000", "--mass-uncertainty", "-0.1"],
+                         "fraction in [0, 1)")):
+        code, out, err = run(capsys, "identify", str(tmp_path / "plain.csv"), *extra)
+        assert code == 2 and err.count("\n") == 1 and says in err, (extra, err)
 
 
 def test_map_writes_image_and_data(capsys, tmp_path):

@@ -280,3 +280,36 @@ def test_the_train_models_moving_mass_fit_finds_the_unloaded_frequency(n1_hz):
     assert abs(model.unloaded_hz - n1_hz) <= 2 * model.unloaded_uncertainty_hz
     d = model.to_dict()["unloaded"]
     assert d["mass_model"] == "train model shinkansen-8" and "apparent mass" in d["assumes"]
+
+
+def test_the_masses_uncertainty_joins_the_unloaded_uncertainty():
+    # f_u ∝ sqrt(1 + r), r ∝ the masses' ratio: a relative uncertainty ε of it adds (f_u/2)·r/(1 + r)·ε
+    import dataclasses
+
+    import sim
+    from ishm.identify import MOVING_MASS, Identification, _with_unloaded, identify
+    from sim.simulate import SimulationSettings, simulate
+
+    bridge = sim.bridge_preset("fictitious-11")
+    runs = simulate(bridge, sim.train_preset("articulated-004"), [150.0],
+                    SimulationSettings(fs_hz=100.0, channels=("bogies",), lead_out_s=0.2))
+    loaded = Identification(10.0, 0.05, None, "cross-run-model", (5.0, 20.0), (), 1, 1, candidate_hz=10.0)
+    exact = _with_unloaded(loaded, runs, 1800.0, 9000.0, 0.025)
+    r, spread = exact.added_mass_ratio, exact.loaded_frequency_spread
+    vague = _with_unloaded(dataclasses.replace(loaded, mass_uncertainty=0.2), runs, 1800.0, 9000.0, 0.025)
+    f = exact.unloaded_hz
+    assert vague.unloaded_hz == f
+    assert vague.unloaded_uncertainty_hz == pytest.approx(
+        np.sqrt(exact.unloaded_uncertainty_hz ** 2 + (0.5 * f * r / (1 + r) * 0.2) ** 2), rel=1e-12)
+    fit = dataclasses.replace(loaded, unloaded_method=MOVING_MASS, unloaded_hz=10.2, unloaded_uncertainty_hz=0.03,
+                              unloaded_reason=None, mass_uncertainty=0.2)
+    out = _with_unloaded(fit, runs, 1800.0, 9000.0, 0.025)
+    expected = np.sqrt(0.03 ** 2 + ((10.2 - 10.0 * np.sqrt(1.0 + r)) / 2.0) ** 2 + (spread * 10.2) ** 2
+                       + (0.5 * 10.2 * r / (1 + r) * 0.2) ** 2)
+    assert out.unloaded_uncertainty_hz == pytest.approx(expected, rel=1e-12)
+    assert "known to ±20 %" in dataclasses.replace(out, runs=()).summary()
+    for bad in (-0.1, 1.0, float("nan"), True):
+        with pytest.raises(ParameterError, match="mass_uncertainty"):
+            identify(runs, mass_uncertainty=bad, unsprung_mass_kg=1800.0, bridge_mass_kg_m=9000.0)
+    with pytest.raises(ParameterError, match="give the masses too"):
+        identify(runs, mass_uncertainty=0.1)
