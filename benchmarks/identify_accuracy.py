@@ -50,12 +50,12 @@ Modes (wall times measured on 2 cores with 500 Hz; 1 kHz costs more):
 
 * ``--quick``: spans 5, 17, 50 m × 3 levels, one damping class per bridge
   (Latin square), trains alternating → 9 bridge campaigns + 2 plain-track
-  (about 1½ minutes);
+  (about 2 minutes);
 * default: 7 spans × 3 levels, one damping class per bridge (Latin square:
   every span and every level meets every class), both trains → 42 bridge
-  campaigns + 4 plain-track (about 5 minutes);
+  campaigns + 4 plain-track (about 7 minutes);
 * ``--full``: 7 spans × 3 levels × 3 damping classes × 2 trains → 126 bridge
-  campaigns + 6 plain-track (about 14 minutes, estimated from the default run).
+  campaigns + 6 plain-track (about 20 minutes, estimated from the default run).
 
 A campaign's random draws depend only on ``--seed`` and the campaign's place in
 the full grid, so a campaign of ``--quick`` is the same campaign in the default
@@ -376,7 +376,8 @@ def loaded_reference_rows(campaigns: list, method: str = DEFAULT_METHOD, referen
     if not errs.size:
         return [f"{method} against the loaded reference: no answers"]
     covered = [r[3] for r in rows if r[3] is not None]
-    whose = "the wheelsets' mean added-mass ratio" if reference == UNLOADED else "the train model's"
+    whose = ("the wheelsets' mean added-mass ratio" if reference == UNLOADED else
+             "the mean ratio of the train model's apparent mass at its unloaded estimate")
     lines = [f"{method} against the loaded reference n1/sqrt(1 + r) (r {whose}, "
              f"nominal masses), {errs.size} answers of {n}: median |error| {100 * np.median(errs):.2f} %, "
              f"within 1 % {100 * np.sum(errs <= 0.01) / n:.0f} %, within 2 % {100 * np.sum(errs <= 0.02) / n:.0f} %, "

@@ -277,22 +277,55 @@ class _Model:
 
     def _added_at_nodes(self, matrices, n_axles, runs, band_hz, max_shift_m) -> None:
         """The added modal mass a(t) = φ(t)ᵀ·A(f)·φ(t) at the bridge's place 0, with A each run's
-        axle mass matrix over the modal mass, on frequency nodes 5 % apart over the band (A is
-        smooth in f: the suspensions are damped) and on a time grid wide enough for every place
-        :meth:`set_shift` takes: a bridge k grid steps further on meets every axle k steps later."""
+        axle mass matrix over the modal mass, on frequency nodes and on a time grid wide enough for
+        every place :meth:`set_shift` takes (a bridge k grid steps further on meets every axle k
+        steps later).  The nodes reach below the band to where a loaded bridge vibrates
+        (f/sqrt(1 + a)), 5 % apart, and closer where linear interpolation between them would miss
+        A by more than 1 % of its largest entry (a lightly damped suspension); a matrix that
+        changes faster than nodes 0.3 % apart resolve, or that is not real and finite, is refused."""
         L, dx, nt = self.span, self.dx, self.nt
-        lo, hi = band_hz[0] / 1.05, band_hz[1] * 1.05
-        self.added_nodes_hz = np.exp(np.linspace(np.log(lo), np.log(hi), max(2, int(np.ceil(np.log(hi / lo) / np.log(1.05))) + 1)))
-        self._pad = int(np.ceil((max_shift_m + 6.0) / dx)) + 2
+        lo, hi = band_hz[0] / 1.4, band_hz[1] * 1.05
+        used = list({id(matrices[k]): matrices[k] for k in runs}.values())
+        for i, k in enumerate(runs):
+            A = np.asarray(matrices[k](float(np.sqrt(lo * hi))))
+            if A.shape != (n_axles[i], n_axles[i]) or np.iscomplexobj(A) or not np.all(np.isfinite(A)):
+                raise ParameterError(f"axle_mass_matrices[{k}] gives a {A.shape} {A.dtype} matrix for a train of "
+                                     f"{n_axles[i]} axles: give a real, finite matrix over its axles")
+        step = np.log(1.05)
+        for _ in range(5):
+            n = max(2, int(np.ceil(np.log(hi / lo) / step)) + 1)
+            nodes_hz = np.exp(np.linspace(np.log(lo), np.log(hi), n))
+            mids = np.sqrt(nodes_hz[:-1] * nodes_hz[1:])
+            worst = 0.0
+            for fun in used:
+                at = np.array([fun(f) for f in nodes_hz])
+                mid = np.array([fun(f) for f in mids])
+                scale = max(float(np.max(np.abs(at))), 1e-300)
+                worst = max(worst, float(np.max(np.abs(mid - 0.5 * (at[:-1] + at[1:])))) / scale)
+            if worst <= 0.01:
+                break
+            step /= 2.0
+        else:
+            raise ParameterError(f"the axles' mass matrices change too fast with frequency for nodes "
+                                 f"{100 * (np.exp(2 * step) - 1):.1f} % apart (interpolation misses them by "
+                                 f"{100 * worst:.0f} %): an undamped or very lightly damped suspension resonance "
+                                 "in the band; give the suspension's damping")
+        self.added_nodes_hz = nodes_hz
+        self._pad = int(np.ceil((max_shift_m + 6.0) / dx)) + 3
         j = np.arange(-self._pad, nt + self._pad)
-        nodes = np.zeros((self.added_nodes_hz.size, runs.size, j.size))
+        nodes = np.zeros((nodes_hz.size, runs.size, j.size))
         for i, k in enumerate(runs):
             x = self.x_first[i, :n_axles[i]][None, :] + j[:, None] * dx                 # (t, axle)
             phi = np.where((x >= 0) & (x <= L), np.sin(np.pi / L * np.clip(x, 0.0, L)), 0.0)
             rows = np.flatnonzero(phi.any(axis=1))
-            for n, f in enumerate(self.added_nodes_hz):
-                A = np.asarray(matrices[k](f), dtype=float)
-                nodes[n, i, rows] = np.einsum("ta,ab,tb->t", phi[rows], A, phi[rows])
+            on = phi[rows]
+            for n, f in enumerate(nodes_hz):
+                nodes[n, i, rows] = np.sum((on @ np.asarray(matrices[k](f))) * on, axis=1)     # φᵀ·A·φ per step
+        if nodes.min() <= -0.5:
+            n, i, t = np.unravel_index(int(np.argmin(nodes)), nodes.shape)
+            raise ParameterError(f"the axles' mass matrices take {100 * -nodes.min():.0f} % of the bridge's modal "
+                                 f"mass away at {nodes_hz[n]:.2f} Hz (run {runs[i] + 1}): a suspension resonance the "
+                                 "moving-mass model cannot carry")
         self._added_nodes0 = nodes
 
     def set_shift(self, shift_m: float) -> None:
@@ -320,8 +353,11 @@ class _Model:
         self.added = (self.axle_mass_ratio * np.bincount(where, value * value, minlength=n_run * nt).reshape(n_run, nt)
                       if self.axle_mass_ratio > 0 else None)
         if self.added_nodes_hz is not None:
-            k = int(np.rint(s / dx))
-            self.added_nodes = self._added_nodes0[:, :, self._pad - k:self._pad - k + nt]
+            # a(t; s) = a(t − s/dx; 0), linear between the whole steps either side
+            k = int(np.floor(s / dx))
+            w = s / dx - k
+            first = self._added_nodes0[:, :, self._pad - k:self._pad - k + nt]
+            self.added_nodes = (1.0 - w) * first + w * self._added_nodes0[:, :, self._pad - k - 1:self._pad - k - 1 + nt]
         # the mode shape under each bogie's axles, averaged over its axles and weighted by its channels
         phi = shape(self.xb - s).sum(axis=2) * self.bogie_weight[..., None]                # (run, bogie, x)
         phi = phi.transpose(0, 2, 1)                                                        # (run, x, bogie)
@@ -337,18 +373,28 @@ class _Model:
         """
         freqs = np.atleast_1d(np.asarray(f_hz, dtype=float))
         if self.added_nodes_hz is not None:
-            # a(t) at each frequency, linear in log f between the nodes
-            t = np.interp(np.log(freqs), np.log(self.added_nodes_hz), np.arange(self.added_nodes_hz.size))
-            j = np.minimum(t.astype(int), self.added_nodes_hz.size - 2)
-            a = (t - j)[:, None, None]
-            added = (1.0 - a) * self.added_nodes[j] + a * self.added_nodes[j + 1]      # (f, run, t)
-            q = _moving_mass_response(self.loads, added, self.steps, freqs, zeta)
+            # a(t) with A taken where the loaded bridge vibrates, f/sqrt(1 + a(t)): one fixed-point step from
+            # A at f (a is a few per cent and A smooth: the next step moves a by its square)
+            log_f = np.broadcast_to(np.log(freqs)[:, None, None], (freqs.size,) + self.added_nodes.shape[1:])
+            first = self._added_at(log_f)
+            q = _moving_mass_response(self.loads, self._added_at(log_f - 0.5 * np.log1p(first)), self.steps,
+                                      freqs, zeta)
         elif self.added is None:
             q = _modal_response(self.loads, self.steps, freqs, zeta)               # (f, run, t)
         else:
             q = _moving_mass_response(self.loads, self.added, self.steps, freqs, zeta)
         out = (self.sampler @ q.reshape(freqs.size, -1).T).T.reshape(freqs.size, self.steps.size, self.n_x)
         return out if np.ndim(f_hz) else out[0]
+
+    def _added_at(self, log_f: np.ndarray) -> np.ndarray:
+        """a(t) of each run at the frequencies exp(``log_f``) (shape (f, run, t), one per sample), linear in
+        log f between the nodes."""
+        pos = np.interp(log_f, np.log(self.added_nodes_hz), np.arange(self.added_nodes_hz.size))
+        j = np.minimum(pos.astype(int), self.added_nodes_hz.size - 2)
+        w = pos - j
+        run = np.arange(self.added_nodes.shape[1])[None, :, None]
+        t = np.arange(self.added_nodes.shape[2])[None, None, :]
+        return (1.0 - w) * self.added_nodes[j, run, t] + w * self.added_nodes[j + 1, run, t]
 
     def misfits(self, f_hz, zeta: float, residual: bool = False) -> np.ndarray:
         """Unexplained share of the residual power for the candidate, per weighting of the runs.

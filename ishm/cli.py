@@ -237,7 +237,7 @@ def _cmd_identify(args) -> int:
     if args.train_model is not None:
         from ishm.loading import vehicle_model
 
-        train_model = vehicle_model(args.train_model)         # a bad preset or file fails before any reading
+        train_model = vehicle_model(args.train_model)         # an unknown preset or unreadable file fails first
     else:
         train_model = None
     for flag, value in (("--unsprung-mass", args.unsprung_mass), ("--bridge-mass", args.bridge_mass)):

@@ -61,6 +61,7 @@ frequencies for the span, widened by a factor 1.25 on both sides; a
 from __future__ import annotations
 
 import dataclasses
+import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -224,7 +225,7 @@ class Identification:
                          f"frequency changes by {100 * self.loaded_frequency_spread:.1f} % (1σ) over the passage; "
                          + ("the masses' own uncertainty is not included)" if not self.mass_uncertainty else
                             f"with the masses' ratio known to ±{100 * self.mass_uncertainty:g} % (1σ))"))
-        elif self.added_mass_ratio is not None:
+        elif self.added_mass_ratio is not None or self.unloaded_mass_model is not None:
             lines.append(f"unloaded estimate: none ({self.unloaded_reason})")
         lines.append(f"search band {self.band_hz[0]:.2f}-{self.band_hz[1]:.2f} Hz")
         for r in self.runs:
@@ -321,7 +322,7 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
         uncertainty, r the mean added-mass ratio.  0 (default): the masses are
         taken as exact, and the summary says so.
     """
-    if not (isinstance(mass_uncertainty, (int, float)) and not isinstance(mass_uncertainty, bool)
+    if not (isinstance(mass_uncertainty, numbers.Real) and not isinstance(mass_uncertainty, bool)
             and 0.0 <= mass_uncertainty < 1.0):
         raise ParameterError(f"mass_uncertainty={mass_uncertainty!r} must be a fraction in [0, 1) (0.1 = 10 %)")
     if mass_uncertainty and bridge_mass_kg_m is None:
@@ -354,9 +355,11 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
         model = vehicle_model(train_model)
         by_layout = {}
         axle_mass = []
-        for c in crossings:
+        for i, c in enumerate(crossings):
             if c.train is None:
-                raise ParameterError("a crossing has no train geometry: the train model's axles cannot be placed")
+                name = files[i] if files is not None else f"run {i + 1}"
+                raise ParameterError(f"{name}: no train geometry, so the train model's axles cannot be placed; give "
+                                     "the train in its metadata or column map")
             key = (c.train.axle_distances_m.tobytes(), c.train.axle_bogies)
             if key not in by_layout:
                 by_layout[key] = _cached(axle_apparent_mass(model, c.train))
@@ -406,26 +409,34 @@ def _with_unloaded(result: Identification, crossings, axle_mass, bridge_mass_kg_
     """
     from ishm.loading import added_mass_ratio, loaded_frequency_spread, unloaded_frequency
 
-    ratios, spreads = [], []
     at_hz = next((f for f in (result.unloaded_hz, result.frequency_hz, result.candidate_hz) if f is not None), None)
     if isinstance(axle_mass, list) and at_hz is None:
-        return dataclasses.replace(result, unloaded_hz=None, unloaded_uncertainty_hz=None,
-                                   unloaded_reason="no frequency was found at which to weigh the train's "
-                                                   "apparent mass")
-    for i, c in enumerate(crossings):
-        firsts = []
-        for b in _bogie_channels(c):
-            try:
-                axles = c.train.axles_of_bogie(b)
-            except IshmError:
-                continue
-            if axles.size:
-                firsts.append(float(c.train.axle_distances_m[axles[0]]))
-        if firsts:
-            mass = axle_mass[i](at_hz) if isinstance(axle_mass, list) else axle_mass
-            geometry = (c.train.axle_distances_m, firsts, c.span_m, mass, bridge_mass_kg_m)
-            ratios.append(added_mass_ratio(*geometry))
-            spreads.append(loaded_frequency_spread(*geometry))
+        why = (f"the moving-mass fit: {result.unloaded_reason}" if result.unloaded_method == MOVING_MASS
+               else "no frequency was identified at which to weigh the train's apparent mass")
+        return dataclasses.replace(result, unloaded_hz=None, unloaded_uncertainty_hz=None, unloaded_reason=why)
+
+    def passage(f_hz):
+        ratios, spreads = [], []
+        for i, c in enumerate(crossings):
+            firsts = []
+            for b in _bogie_channels(c):
+                try:
+                    axles = c.train.axles_of_bogie(b)
+                except IshmError:
+                    continue
+                if axles.size:
+                    firsts.append(float(c.train.axle_distances_m[axles[0]]))
+            if firsts:
+                mass = axle_mass[i](f_hz) if isinstance(axle_mass, list) else axle_mass
+                geometry = (c.train.axle_distances_m, firsts, c.span_m, mass, bridge_mass_kg_m)
+                ratios.append(added_mass_ratio(*geometry))
+                spreads.append(loaded_frequency_spread(*geometry))
+        return ratios, spreads
+
+    ratios, spreads = passage(at_hz)
+    if ratios and isinstance(axle_mass, list) and at_hz == result.unloaded_hz:
+        # the train's apparent mass where the loaded bridge vibrates: one fixed-point step from the unloaded f
+        ratios, spreads = passage(at_hz / np.sqrt(1.0 + float(np.mean(ratios))))
     if not ratios:
         return dataclasses.replace(result, unloaded_hz=None, unloaded_uncertainty_hz=None,
                                    unloaded_reason="no crossing has an instrumented bogie of its train "
@@ -448,8 +459,8 @@ def _with_unloaded(result: Identification, crossings, axle_mass, bridge_mass_kg_
         else:
             corrected = result.frequency_hz * scale
             models = (f_u - corrected) / 2.0
-            second = (f"the loaded answer corrected by the {'train' if isinstance(axle_mass, list) else 'wheelsets'}"
-                      f"'s added mass gives {corrected:.2f} Hz, and ")
+            whose = "train's" if isinstance(axle_mass, list) else "wheelsets'"
+            second = f"the loaded answer corrected by the {whose} added mass gives {corrected:.2f} Hz, and "
         # the model of the mass effect (frozen positions, constant loads) is uncertain by about the change
         # of frequency it makes over the passage
         unc = float(np.sqrt(unc_u ** 2 + models ** 2 + (spread * f_u) ** 2 + (masses_rel * f_u) ** 2))

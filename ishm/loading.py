@@ -8,7 +8,8 @@ is Σ_a m_u·φ²(x_a); averaged over the passage it gives
     f_unloaded = f_loaded · sqrt(1 + r),   r = ⟨Σ_a m_u·φ²(x_a)⟩ / (μ·L/2).
 
 The bogie frames and car bodies ride on suspensions and add what their
-*apparent mass* at the bridge's frequency adds (:func:`apparent_mass`): at
+*apparent mass* at the frequency the loaded bridge vibrates at adds
+(:func:`apparent_mass`): at
 the wheelsets, the train's dynamic stiffness with its bodies condensed out,
 over −ω², a matrix A(ω) over the axles, so that the added modal mass is
 φᵀ·Re A(ω)·φ.  Below a bogie's bounce frequency its frame moves with the
@@ -102,7 +103,7 @@ def _ratio_over_passage(axle_distances_m, bogie_first_axles_m, span_m, unsprung_
     s = np.linspace(b.min(), b.max() + L, n_positions)
     x = s[:, None] - d[None, :]
     phi = np.where((x >= 0) & (x <= L), np.sin(np.pi * x / L), 0.0)
-    added = (np.einsum("sa,ab,sb->s", phi, np.asarray(unsprung_mass_kg, dtype=float), phi) if matrix
+    added = (np.sum((phi @ np.asarray(unsprung_mass_kg, dtype=float)) * phi, axis=1) if matrix
              else unsprung_mass_kg * np.sum(phi * phi, axis=1))
     return added / (bridge_mass_kg_m * L / 2.0)
 
@@ -156,14 +157,29 @@ def apparent_mass(train, f_hz: float) -> np.ndarray:
 def axle_apparent_mass(train, geometry):
     """A function of frequency (Hz) giving Re :func:`apparent_mass` (kg) in the axle order of a
     crossing's ``geometry`` (:class:`ishm.crossing.TrainGeometry`), which must be the train's own
-    layout or the layout of the train running the other way round (last bogie first)."""
+    layout or the layout of the train running the other way round (last bogie first): the axle
+    distances and, where the geometry names them, the bogie each axle belongs to.  A layout that
+    reads the same both ways round is taken either way only if the two give the same masses."""
     model = vehicle_model(train)
     d = np.asarray(geometry.axle_distances_m, dtype=float)
+    labelled = any(b is not None for b in geometry.axle_bogies)
+    matches = []
     for candidate in (model, model.reverse()):
         g = candidate.geometry()
-        if g.axle_distances_m.size == d.size and np.allclose(g.axle_distances_m, d, rtol=0, atol=1e-6 + 1e-9 * d[-1]):
-            return lambda f_hz, c=candidate: np.real(apparent_mass(c, f_hz))
-    raise ParameterError(f"the train model {model.name!r} ({model.geometry().axle_distances_m.size} axles over "
-                         f"{model.geometry().axle_distances_m[-1]:.2f} m) does not have the axle layout of the "
-                         f"crossings' train ({d.size} axles over {d[-1]:.2f} m), either way round: give the model of "
-                         "the train that made the crossings")
+        if (g.axle_distances_m.size == d.size
+                and np.allclose(g.axle_distances_m, d, rtol=0, atol=1e-6 + 1e-9 * d[-1])
+                and (not labelled or tuple(g.axle_bogies) == tuple(geometry.axle_bogies))):
+            matches.append(candidate)
+    if not matches:
+        g = model.geometry()
+        raise ParameterError(f"the train model {model.name!r} ({g.axle_distances_m.size} axles over "
+                             f"{g.axle_distances_m[-1]:.2f} m) does not have the axle layout of the crossings' train "
+                             f"({d.size} axles over {d[-1]:.2f} m{', its bogie labels' if labelled else ''}), either "
+                             "way round: give the model of the train that made the crossings")
+    if len(matches) == 2:
+        probe = [np.real(apparent_mass(c, 1.0)) for c in matches]
+        if not np.allclose(probe[0], probe[1], rtol=1e-9, atol=1e-9 * float(np.max(np.abs(probe[0])))):
+            raise ParameterError(f"the crossings' axle layout is the train model {model.name!r}'s either way round, "
+                                 "but its masses are not: label the axles' bogies in the crossings' train geometry "
+                                 "so that the direction can be told")
+    return lambda f_hz, c=matches[0]: np.real(apparent_mass(c, f_hz))

@@ -194,15 +194,26 @@ def test_fast_fft_length_is_the_least_5_smooth_number():
         assert m >= n and smooth(m) and not any(smooth(k) for k in range(n, m))
 
 
-@pytest.mark.parametrize("axle_mass_ratio", [0.0, 0.05])
+def _frequency_dependent_masses(crossings):
+    # per crossing, a mass matrix over its axles (over the modal mass) that changes with frequency and
+    # couples neighbouring axles, as a train's apparent mass does
+    def matrix(f, n):
+        return 0.05 * (1.0 + 0.03 * (f - 8.0)) * np.eye(n) + 0.004 * (np.eye(n, k=1) + np.eye(n, k=-1))
+
+    return [lambda f, n=c.train.axle_distances_m.size: matrix(f, n) for c in crossings]
+
+
+@pytest.mark.parametrize("axle_mass_ratio", [0.0, 0.05, "matrices"])
 def test_a_place_k_grid_steps_on_is_the_contact_field_k_samples_on(bridge_campaign, axle_mass_ratio):
     # the bridge model's joint place scan reads one response per frequency at shifted samples; moving
     # the bridge by k·dx and recomputing everything must give the same misfits, moving forces or masses
+    # (a mass per axle, or frequency-dependent mass matrices over the axles)
     from ishm.bridgefit import _Model
 
     cc = cancel_track(bridge_campaign, max_frequency_hz=30.0)
     band = (4.0, 12.0)
-    model = _Model(cc, bridge_campaign, 17.0, band, 6, 4.0, axle_mass_ratio)
+    model = (_Model(cc, bridge_campaign, 17.0, band, 6, 4.0, 0.0, _frequency_dependent_masses(bridge_campaign))
+             if axle_mass_ratio == "matrices" else _Model(cc, bridge_campaign, 17.0, band, 6, 4.0, axle_mass_ratio))
     dx = model.dx
     freqs = np.array([6.5, 7.3, 8.1])
     wanted = np.array([-4.0, -1.3, 0.0, 2.2, 4.0])
@@ -227,3 +238,33 @@ def test_a_place_k_grid_steps_on_is_the_contact_field_k_samples_on(bridge_campai
     # places that round to one step count once
     used, scanned = model.misfits_at_shifts(freqs, 0.015, [start, start + 0.1 * dx, start - 0.1 * dx])
     assert used.size == scanned.shape[0] == 1
+
+
+def test_a_mass_matrix_of_one_mass_per_axle_is_that_mass(bridge_campaign):
+    # the matrix path with m·I at every frequency is the scalar path: the same added mass a(t) at whole
+    # grid steps, and between them a(t) read between the neighbouring steps (the scalar path places
+    # the axles exactly), so the misfits agree to a part in 10^4 at any place
+    from ishm.bridgefit import _Model
+    from ishm.errors import ParameterError
+
+    cc = cancel_track(bridge_campaign, max_frequency_hz=30.0)
+    band = (4.0, 12.0)
+    scalar = _Model(cc, bridge_campaign, 17.0, band, 6, 4.0, 0.05)
+    eye = [lambda f, n=c.train.axle_distances_m.size: 0.05 * np.eye(n) for c in bridge_campaign]
+    matrix = _Model(cc, bridge_campaign, 17.0, band, 6, 4.0, 0.0, eye)
+    freqs = np.array([6.5, 7.3, 8.1])
+    for place in (0.0, 3 * scalar.dx, 1.37):
+        scalar.set_shift(place)
+        matrix.set_shift(place)
+        tol = 1e-12 if place != 1.37 else 1e-4
+        np.testing.assert_allclose(matrix.added_nodes[0], scalar.added, rtol=0,
+                                   atol=1e-12 if place != 1.37 else 0.05 * 0.05)
+        np.testing.assert_allclose(matrix.misfits(freqs, 0.015), scalar.misfits(freqs, 0.015), rtol=0, atol=tol)
+    # matrices of the wrong shape, complex or not finite, or a suspension resonance too sharp to resolve
+    n = [c.train.axle_distances_m.size for c in bridge_campaign]
+    for bad, says in (([lambda f: np.eye(2)] * len(n), "real, finite"),
+                      ([lambda f, m=m: np.full((m, m), np.nan) for m in n], "real, finite"),
+                      ([lambda f, m=m: (1 + 1j) * np.eye(m) for m in n], "real, finite"),
+                      ([lambda f, m=m: np.eye(m) / (f - 7.0 + 1e-3j).real for m in n], "too fast")):
+        with pytest.raises(ParameterError, match=says):
+            _Model(cc, bridge_campaign, 17.0, band, 6, 4.0, 0.0, bad)

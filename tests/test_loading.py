@@ -241,6 +241,30 @@ def test_the_train_model_must_have_the_crossings_axles():
         axle_apparent_mass("no-such-train", geometry)
 
 
+def test_a_layout_the_same_both_ways_round_needs_its_bogie_labels():
+    # a Shinkansen whose first car body is heavier: its axle distances read the same both ways round,
+    # the masses do not; the bogie labels of the crossing's geometry tell the direction, and without
+    # them the train model is refused rather than taken the wrong way round
+    import dataclasses
+
+    import sim
+    from ishm.crossing import TrainGeometry
+    from ishm.loading import axle_apparent_mass
+
+    base = sim.train_preset("shinkansen-8")
+    heavy = dataclasses.replace(base, bodies=tuple(dataclasses.replace(b, mass_kg=1.5 * b.mass_kg)
+                                                   if b.kind == "carbody" and b.index == 1 else b
+                                                   for b in base.bodies), _cache={})
+    for way in (heavy, heavy.reverse()):
+        fun = axle_apparent_mass(heavy, way.geometry())
+        np.testing.assert_allclose(fun(3.0), apparent_mass_real(way, 3.0), rtol=1e-12)
+    assert not np.allclose(apparent_mass_real(heavy, 3.0), apparent_mass_real(heavy.reverse(), 3.0))
+    bare = TrainGeometry(axle_distances_m=heavy.geometry().axle_distances_m)
+    with pytest.raises(ParameterError, match="either way round, but its masses are not"):
+        axle_apparent_mass(heavy, bare)
+    axle_apparent_mass(base, bare)                       # symmetric in layout and masses: either way is the same
+
+
 def apparent_mass_real(train, f_hz):
     from ishm.loading import apparent_mass
 
