@@ -146,45 +146,61 @@ def test_the_apparent_mass_tends_to_the_trains_mass_and_to_the_wheelsets():
     assert np.allclose(high, np.diag([w.mass_kg for w in train.wheelsets]), rtol=0, atol=5.0)
 
 
-@pytest.mark.parametrize("bridge_hz", [3.0, 5.5, 12.0])
-def test_a_parked_trains_bridge_frequency_is_the_apparent_mass_root(bridge_hz):
-    # an undamped Shinkansen parked on one mode of a 25 m bridge: every eigenfrequency of the coupled
-    # system (bridge mode + bodies, wheelsets riding the deck: an independent full eigen-analysis) is a
-    # root of K_B − ω²·(M_B + φᵀ·A(ω)·φ), and the fixed point f = f_B/sqrt(1 + φᵀ·A(f)·φ/M_B) from the
-    # bridge's own frequency reaches the bridge-dominated one
-    from scipy.linalg import eigh
-
-    import sim
-    from ishm.loading import apparent_mass
-
-    train = _undamped(sim.train_preset("shinkansen-8"))
-    L, mu = 25.0, 12000.0
-    M_B = mu * L / 2.0
-    K_B = M_B * (2 * np.pi * bridge_hz) ** 2
-    x = 30.0 - (train.axle_x_m - train.axle_x_m[0])                  # axle positions on the bridge, m
+def _parked(train, bridge_hz, damping_ratio=0.0, span_m=25.0, mu_kg_m=12000.0, lead_m=30.0):
+    """A train parked with its leading axle ``lead_m`` past the start of one bridge mode (the wheelsets
+    riding the deck): the mode shape at the axles, the bridge's modal mass and the coupled system's
+    M, C, K over [q; body DOFs] (an assembly independent of the condensation in ishm.loading)."""
+    L = span_m
+    M_B = mu_kg_m * L / 2.0
+    w_B = 2 * np.pi * bridge_hz
+    x = lead_m - (train.axle_x_m - train.axle_x_m[0])                 # axle positions on the bridge, m
     phi = np.where((x >= 0) & (x <= L), np.sin(np.pi * x / L), 0.0)
     v = train.matrices()
     N, n = v.n_body_dofs, 1 + v.n_body_dofs
     T = np.zeros((v.mass.shape[0], n))                                 # [u; w] from [q; u]
     T[:N, 1:] = np.eye(N)
     T[N:, 0] = phi
-    M = T.T @ v.mass @ T
-    K = T.T @ v.stiffness @ T
+    M, C, K = (T.T @ a @ T for a in (v.mass, v.damping, v.stiffness))
     M[0, 0] += M_B
-    K[0, 0] += K_B
+    C[0, 0] += 2 * damping_ratio * M_B * w_B
+    K[0, 0] += M_B * w_B ** 2
+    return phi, M_B, M, C, K
+
+
+def _roots(train, bridge_hz, phi, M_B):
+    """The bridge's loaded frequency by the fixed point f = f_B/sqrt(1 + φᵀ·Re A(f)·φ/M_B), and by the
+    wheelsets' mass alone."""
+    from ishm.loading import apparent_mass
+
+    f = bridge_hz
+    for _ in range(60):
+        f = bridge_hz / np.sqrt(1.0 + np.real(phi @ apparent_mass(train, f) @ phi) / M_B)
+    wheelsets = bridge_hz / np.sqrt(1.0 + sum(w.mass_kg * p * p for w, p in zip(train.wheelsets, phi)) / M_B)
+    return f, wheelsets
+
+
+@pytest.mark.parametrize("bridge_hz", [3.0, 5.5, 12.0])
+def test_a_parked_trains_bridge_frequency_is_the_apparent_mass_root(bridge_hz):
+    # an undamped Shinkansen parked on one mode of a 25 m bridge: every eigenfrequency of the coupled
+    # system (a full eigen-analysis of bridge mode and bodies) is a root of K_B − ω²·(M_B + φᵀ·A(ω)·φ),
+    # and the fixed point from the bridge's own frequency reaches the bridge-dominated one
+    from scipy.linalg import eigh
+
+    import sim
+    from ishm.loading import apparent_mass
+
+    train = _undamped(sim.train_preset("shinkansen-8"))
+    phi, M_B, M, _, K = _parked(train, bridge_hz)
     w2, modes = eigh(K, M)
     # the bridge-dominated mode: the largest share of its kinetic energy in the bridge's own mass
     share = M_B * modes[0] ** 2 / np.einsum("ij,ik,kj->j", modes, M, modes)
     f_coupled = np.sqrt(w2[np.argmax(share)]) / (2 * np.pi)
     added = np.real(phi @ apparent_mass(train, f_coupled) @ phi)
+    K_B = M_B * (2 * np.pi * bridge_hz) ** 2
     assert K_B - (2 * np.pi * f_coupled) ** 2 * (M_B + added) == pytest.approx(0.0, abs=1e-8 * K_B)
-    f = bridge_hz
-    for _ in range(60):
-        f = bridge_hz / np.sqrt(1.0 + np.real(phi @ apparent_mass(train, f) @ phi) / M_B)
+    f, wheelsets = _roots(train, bridge_hz, phi, M_B)
     assert f == pytest.approx(f_coupled, rel=1e-6)
-    # and the wheelsets alone do not give it: the bodies' share is seen at this span
-    wheelsets = bridge_hz / np.sqrt(1.0 + sum(w.mass_kg * p * p for w, p in zip(train.wheelsets, phi)) / M_B)
-    assert abs(wheelsets / f_coupled - 1.0) > 1e-3
+    assert abs(wheelsets / f_coupled - 1.0) > 1e-3          # the wheelsets alone do not give it
 
 
 @pytest.mark.parametrize("train_name", ["shinkansen-8", "articulated-004"])
@@ -195,33 +211,17 @@ def test_with_damping_the_real_apparent_mass_gives_the_coupled_frequency(train_n
     # |λ|/2π within 0.05 % of the root with Re A(ω), while the wheelsets alone are 0.1-0.6 % off (the
     # Shinkansen's frames add mass, the articulated train's bodies take some away)
     import sim
-    from ishm.loading import apparent_mass
 
     train = sim.train_preset(train_name)
-    L, mu = 25.0, 12000.0
-    M_B = mu * L / 2.0
-    w_B = 2 * np.pi * bridge_hz
-    x = 30.0 - (train.axle_x_m - train.axle_x_m[0])
-    phi = np.where((x >= 0) & (x <= L), np.sin(np.pi * x / L), 0.0)
-    v = train.matrices()
-    N, n = v.n_body_dofs, 1 + v.n_body_dofs
-    T = np.zeros((v.mass.shape[0], n))
-    T[:N, 1:] = np.eye(N)
-    T[N:, 0] = phi
-    M, C, K = (T.T @ a @ T for a in (v.mass, v.damping, v.stiffness))
-    M[0, 0] += M_B
-    C[0, 0] += 2 * 0.015 * M_B * w_B
-    K[0, 0] += M_B * w_B ** 2
+    phi, M_B, M, C, K = _parked(train, bridge_hz, damping_ratio=0.015)
+    n = M.shape[0]
     state = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
     lam, vec = np.linalg.eig(state)
     up = lam.imag > 0
     bridge_share = np.abs(vec[0, up]) / np.linalg.norm(vec[:n, up], axis=0)
     f_coupled = abs(lam[up][np.argmax(bridge_share)]) / (2 * np.pi)
-    f = bridge_hz
-    for _ in range(60):
-        f = bridge_hz / np.sqrt(1.0 + np.real(phi @ apparent_mass(train, f) @ phi) / M_B)
+    f, wheelsets = _roots(train, bridge_hz, phi, M_B)
     assert f == pytest.approx(f_coupled, rel=5e-4)
-    wheelsets = bridge_hz / np.sqrt(1.0 + sum(w.mass_kg * p * p for w, p in zip(train.wheelsets, phi)) / M_B)
     assert abs(wheelsets / f_coupled - 1.0) > 1e-3
 
 
