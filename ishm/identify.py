@@ -400,7 +400,7 @@ def _with_unloaded(result: Identification, crossings, axle_mass, bridge_mass_kg_
     geometry and instrumented bogies, and averaged (runs of different trains or orientations each
     count).  With the moving-mass fit (cross-run-model) its estimate is the answer: the loaded
     answer corrected by that ratio is a second model of the same mass effect, and half their
-    difference joins its uncertainty (near a bogie frequency the coupled modes part them) when the
+    difference joins its uncertainty (near a bogie frequency the two part) when the
     loaded fit answered (a refused one's candidate can sit in another valley), with
     the loaded frequency's spread over the passage (the size of the mass effect the models
     describe) and the masses' own uncertainty (``result.mass_uncertainty``, relative, of their
