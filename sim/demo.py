@@ -53,10 +53,10 @@ def run_demo(out, *, workers=None, progress=None) -> str:
     files = [folder / c["file"] for c in json.loads(manifest.read_text())["crossings"]]
     crossings = [read_crossing(f) for f in files]
 
-    # the masses a user would give for the unloaded estimate: the wheelset's from the rolling stock,
-    # the deck's from the drawings (here: the simulated bridge's own)
-    unsprung_kg = float(np.mean([w.mass_kg for w in sim.train_preset("articulated-004").wheelsets]))
-    result = identify(crossings, files=[f.name for f in files], unsprung_mass_kg=unsprung_kg,
+    # what a user would give for the unloaded estimate: the train's model from the rolling stock (the
+    # nominal preset: the simulated train's bogies scatter about it) and the deck's mass per length from
+    # the drawings (here: the simulated bridge's own)
+    result = identify(crossings, files=[f.name for f in files], train_model="articulated-004",
                       bridge_mass_kg_m=bridge.mass_per_length_kg_m)
     (out / "identification.json").write_text(json.dumps(result.to_dict(), indent=1))
     plot_identification(result).savefig(out / "identification.png", dpi=120)
