@@ -355,7 +355,7 @@ def loaded_reference_rows(campaigns: list, method: str = DEFAULT_METHOD, referen
     The reference is n1/sqrt(1 + r), r the added modal mass over μL/2 averaged over the instrumented
     bogies' passage that the unloaded estimate ``reference`` reports (:func:`ishm.loading.added_mass_ratio`;
     ``unloaded (masses)``: the nominal wheelsets alone, ``unloaded (train model)``: the train's apparent
-    mass at the estimate's frequency; the model the unloaded estimate's correction uses, not a separate
+    mass where the loaded bridge vibrates; the model the unloaded estimate's correction uses, not a separate
     truth), reported with the loaded frequency's spread over the passage: where that spread is large
     (short spans, a bogie of 10 % of the modal mass) one loaded frequency does not describe the crossing.
     """
@@ -377,7 +377,7 @@ def loaded_reference_rows(campaigns: list, method: str = DEFAULT_METHOD, referen
         return [f"{method} against the loaded reference: no answers"]
     covered = [r[3] for r in rows if r[3] is not None]
     whose = ("the wheelsets' mean added-mass ratio" if reference == UNLOADED else
-             "the mean ratio of the train model's apparent mass at its unloaded estimate")
+             "the mean ratio of the train model's apparent mass")
     lines = [f"{method} against the loaded reference n1/sqrt(1 + r) (r {whose}, "
              f"nominal masses), {errs.size} answers of {n}: median |error| {100 * np.median(errs):.2f} %, "
              f"within 1 % {100 * np.sum(errs <= 0.01) / n:.0f} %, within 2 % {100 * np.sum(errs <= 0.02) / n:.0f} %, "

@@ -279,12 +279,14 @@ class _Model:
         """The added modal mass a(t) = φ(t)ᵀ·A(f)·φ(t) at the bridge's place 0, with A each run's
         axle mass matrix over the modal mass, on frequency nodes and on a time grid wide enough for
         every place :meth:`set_shift` takes (a bridge k grid steps further on meets every axle k
-        steps later).  The nodes reach below the band to where a loaded bridge vibrates
-        (f/sqrt(1 + a)), 5 % apart, and closer where linear interpolation between them would miss
-        A by more than 1 % of its largest entry (a lightly damped suspension); a matrix that
-        changes faster than nodes 0.3 % apart resolve, or that is not real and finite, is refused."""
+        steps later).  The nodes reach from the band to where a loaded bridge vibrates
+        (f/sqrt(1 + a) for −0.5 < a < 0.9), 5 % apart, and closer where linear interpolation
+        between them would miss A by more than 1 % of its largest entry (a lightly damped
+        suspension); a matrix that changes faster than nodes 0.3 % apart resolve, or that is not
+        real and finite at every node, or an added mass outside (−0.5, 0.9) of the modal mass,
+        is refused."""
         L, dx, nt = self.span, self.dx, self.nt
-        lo, hi = band_hz[0] / 1.4, band_hz[1] * 1.05
+        lo, hi = band_hz[0] / 1.4, band_hz[1] * 1.5
         used = list({id(matrices[k]): matrices[k] for k in runs}.values())
         for i, k in enumerate(runs):
             A = np.asarray(matrices[k](float(np.sqrt(lo * hi))))
@@ -300,6 +302,9 @@ class _Model:
             for fun in used:
                 at = np.array([fun(f) for f in nodes_hz])
                 mid = np.array([fun(f) for f in mids])
+                if np.iscomplexobj(at) or not (np.all(np.isfinite(at)) and np.all(np.isfinite(mid))):
+                    raise ParameterError("the axles' mass matrices are not real and finite at every frequency "
+                                         f"of {lo:.2f}-{hi:.2f} Hz: give real, finite matrices")
                 scale = max(float(np.max(np.abs(at))), 1e-300)
                 worst = max(worst, float(np.max(np.abs(mid - 0.5 * (at[:-1] + at[1:])))) / scale)
             if worst <= 0.01:
@@ -321,11 +326,12 @@ class _Model:
             on = phi[rows]
             for n, f in enumerate(nodes_hz):
                 nodes[n, i, rows] = np.sum((on @ np.asarray(matrices[k](f))) * on, axis=1)     # φᵀ·A·φ per step
-        if nodes.min() <= -0.5:
-            n, i, t = np.unravel_index(int(np.argmin(nodes)), nodes.shape)
-            raise ParameterError(f"the axles' mass matrices take {100 * -nodes.min():.0f} % of the bridge's modal "
-                                 f"mass away at {nodes_hz[n]:.2f} Hz (run {runs[i] + 1}): a suspension resonance the "
-                                 "moving-mass model cannot carry")
+        if nodes.min() <= -0.5 or nodes.max() >= 0.9:
+            n, i, _ = np.unravel_index(int(np.argmax(np.abs(nodes - 0.2))), nodes.shape)
+            raise ParameterError(f"the axles' mass matrices add {100 * nodes[n, i].max():.0f} % and take "
+                                 f"{100 * max(-nodes[n, i].min(), 0.0):.0f} % of the bridge's modal mass at "
+                                 f"{nodes_hz[n]:.2f} Hz (run {runs[i] + 1}): outside the -50 % to 90 % the "
+                                 "moving-mass model carries (a suspension resonance, or masses of another bridge)")
         self._added_nodes0 = nodes
 
     def set_shift(self, shift_m: float) -> None:
@@ -631,8 +637,9 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
         frequency (Hz) giving the real mass matrix over its axles (in the
         order of its train geometry) divided by the modal mass, e.g. the
         train's apparent mass (:func:`ishm.loading.axle_apparent_mass`).  The
-        added modal mass at each step is then φᵀ·A(f)·φ at the candidate
-        frequency f (the mass the suspended bodies add depends on it).
+        added modal mass at each step is then φᵀ·A·φ, A taken where the
+        loaded bridge vibrates, f/sqrt(1 + a(t)) for a candidate f (the mass
+        the suspended bodies add depends on the frequency).
     scan_all_shifts : bool
         Search the bridge's place and the frequency jointly over the whole
         shift grid (global), instead of the place at the frequency that fits

@@ -311,7 +311,7 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
         Instead of ``unsprung_mass_kg``, with ``bridge_mass_kg_m``: the model of
         the train that made the crossings (a preset name, a train TOML file or
         a :class:`sim.train.Train`).  The axles then carry the train's apparent
-        mass at each candidate frequency (:func:`ishm.loading.apparent_mass`):
+        mass where the loaded bridge vibrates (:func:`ishm.loading.apparent_mass`):
         the wheelsets and the share of the bogie frames and car bodies that
         their suspension passes on at that frequency.
     mass_uncertainty : float
@@ -395,7 +395,8 @@ def _with_unloaded(result: Identification, crossings, axle_mass, bridge_mass_kg_
 
     ``axle_mass`` is the unsprung mass per axle (kg) or, per crossing, a function of frequency
     (Hz) giving the axles' mass matrix (kg, the train's apparent mass): then the ratio is taken
-    at the unloaded estimate's frequency (or the loaded answer's, or the refused candidate's).
+    where the loaded bridge vibrates: at f_u/sqrt(1 + r) from the unloaded estimate f_u, or at the
+    loaded answer (or the refused candidate) when there is none.
     The added-mass ratio of :mod:`ishm.loading` is computed for every crossing with its own train
     geometry and instrumented bogies, and averaged (runs of different trains or orientations each
     count).  With the moving-mass fit (cross-run-model) its estimate is the answer: the loaded
@@ -411,9 +412,9 @@ def _with_unloaded(result: Identification, crossings, axle_mass, bridge_mass_kg_
 
     at_hz = next((f for f in (result.unloaded_hz, result.frequency_hz, result.candidate_hz) if f is not None), None)
     if isinstance(axle_mass, list) and at_hz is None:
-        why = (f"the moving-mass fit: {result.unloaded_reason}" if result.unloaded_method == MOVING_MASS
-               else "no frequency was identified at which to weigh the train's apparent mass")
-        return dataclasses.replace(result, unloaded_hz=None, unloaded_uncertainty_hz=None, unloaded_reason=why)
+        return dataclasses.replace(result, unloaded_hz=None, unloaded_uncertainty_hz=None,
+                                   unloaded_reason="no frequency was identified at which to weigh the train's "
+                                                   "apparent mass")
 
     def passage(f_hz):
         ratios, spreads = [], []
@@ -434,7 +435,7 @@ def _with_unloaded(result: Identification, crossings, axle_mass, bridge_mass_kg_
         return ratios, spreads
 
     ratios, spreads = passage(at_hz)
-    if ratios and isinstance(axle_mass, list) and at_hz == result.unloaded_hz:
+    if ratios and isinstance(axle_mass, list) and result.unloaded_hz is not None:
         # the train's apparent mass where the loaded bridge vibrates: one fixed-point step from the unloaded f
         ratios, spreads = passage(at_hz / np.sqrt(1.0 + float(np.mean(ratios))))
     if not ratios:
@@ -1049,7 +1050,7 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     try:
         bf_u = fit_bridge(cc, crossings, span, band, scan_all_shifts=True, **mass)
     except ParameterError as exc:
-        return dataclasses.replace(result, unloaded_method=MOVING_MASS, unloaded_reason=f"no moving-mass fit: {exc}")
+        return dataclasses.replace(result, unloaded_method=MOVING_MASS, unloaded_reason=str(exc))
     unc_u, reason_u = _fit_verdict(bf_u, band, max_rel_uncertainty)
     return dataclasses.replace(result, unloaded_method=MOVING_MASS, unloaded_hz=bf_u.frequency_hz,
                                unloaded_uncertainty_hz=unc_u, unloaded_reason=reason_u)

@@ -172,10 +172,14 @@ def axle_apparent_mass(train, geometry):
             matches.append(candidate)
     if not matches:
         g = model.geometry()
-        raise ParameterError(f"the train model {model.name!r} ({g.axle_distances_m.size} axles over "
-                             f"{g.axle_distances_m[-1]:.2f} m) does not have the axle layout of the crossings' train "
-                             f"({d.size} axles over {d[-1]:.2f} m{', its bogie labels' if labelled else ''}), either "
-                             "way round: give the model of the train that made the crossings")
+        spacing = any(c.geometry().axle_distances_m.size == d.size
+                      and np.allclose(c.geometry().axle_distances_m, d, rtol=0, atol=1e-6 + 1e-9 * d[-1])
+                      for c in (model, model.reverse()))
+        what = ("has the crossings' axle distances but other bogie labels either way round" if spacing else
+                f"({g.axle_distances_m.size} axles over {g.axle_distances_m[-1]:.2f} m) does not have the axle "
+                f"layout of the crossings' train ({d.size} axles over {d[-1]:.2f} m) either way round")
+        raise ParameterError(f"the train model {model.name!r} {what}: give the model of the train that made the "
+                             "crossings")
     if len(matches) == 2:
         probe = [np.real(apparent_mass(c, 1.0)) for c in matches]
         if not np.allclose(probe[0], probe[1], rtol=1e-9, atol=1e-9 * float(np.max(np.abs(probe[0])))):

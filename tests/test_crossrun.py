@@ -265,6 +265,8 @@ def test_a_mass_matrix_of_one_mass_per_axle_is_that_mass(bridge_campaign):
     for bad, says in (([lambda f: np.eye(2)] * len(n), "real, finite"),
                       ([lambda f, m=m: np.full((m, m), np.nan) for m in n], "real, finite"),
                       ([lambda f, m=m: (1 + 1j) * np.eye(m) for m in n], "real, finite"),
-                      ([lambda f, m=m: np.eye(m) / (f - 7.0 + 1e-3j).real for m in n], "too fast")):
+                      ([lambda f, m=m: np.eye(m) * (1.0 / (f - 7.0 + 1e-3j)).real for m in n], "too fast"),
+                      ([lambda f, m=m: np.eye(m) * (np.nan if f < 5.0 else 0.05) for m in n], "every frequency"),
+                      ([lambda f, m=m: 3.0 * np.eye(m) for m in n], "outside the -50 % to 90 %")):
         with pytest.raises(ParameterError, match=says):
             _Model(cc, bridge_campaign, 17.0, band, 6, 4.0, 0.0, bad)
