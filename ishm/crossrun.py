@@ -526,19 +526,24 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
                 if (np.sum(m2 >= min_match), np.nanmean(m2)) > (np.sum(match >= min_match), np.nanmean(match)):
                     ref, offsets, match = cand, o2, m2
         # Align again with every run where the first alignment puts it (all in the frame of their mean
-        # place): the first pass read each run's approach where its reported entry put it, and a run
-        # metres off (a GPS error of 2.5σ) brings the bridge's own response into the window, in its own
-        # signal or, as the reference, into everyone's, which can misplace a run whose train runs the
-        # other way round (seen: 2.2 m, a 35 m bridge answered 11 % off).  Until the corrections settle
-        # (a quarter of a grid step), three passes at most.
+        # place), until the corrections settle (a quarter of a grid step; three passes at most).  The
+        # first pass searches ±max_offset_m around the reference run: two runs whose GPS errors have
+        # opposite signs can lie further apart than that (seen: the reference 7.6 m off, another run
+        # 5.0 m the other way, 12.6 m apart against a 12 m search; that run was put 2.2 m off on a
+        # side peak and a 35 m bridge answered 11 % low).  The next pass searches around where the
+        # first put each run, and reads every approach where the run really is.
+        first = offsets.copy()
         for _ in range(3):
-            centred = offsets - np.mean(offsets[match >= min_match]) if np.any(match >= min_match) else offsets
+            centred = offsets - np.mean(offsets[match >= min_match])
             again = np.array([train_mean(c, v, c.entry_time_s + o / v, x) for c, o, v in zip(crossings, centred, speeds)])
             more, match = relative_offsets(again, x, approach, max_offset_m, ref)
-            offsets = centred + more - more[ref]
+            offsets = centred + more
             if np.max(np.abs(more[match >= min_match]), initial=0.0) <= dx / 4:
                 break
-        edge = np.abs(offsets - offsets[ref]) > max_offset_m - 2 * dx
+        # at the search's limit: the last correction, or a first alignment at the limit that no pass moved
+        limit = max_offset_m - 2 * dx
+        moved = np.abs((offsets - offsets[ref]) - first)
+        edge = (np.abs(more) > limit) | ((np.abs(first) > limit) & (moved < dx))
         for k in np.flatnonzero(edge & (match >= min_match)):
             notes.append(f"run {k + 1}: its best alignment lies at the {max_offset_m:g} m limit of the search")
     else:

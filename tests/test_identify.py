@@ -147,11 +147,12 @@ def test_a_place_frequency_trade_off_is_refused_and_the_moving_mass_fit_finds_th
 
 def test_a_run_far_off_by_gps_is_realigned_where_it_lies():
     # a benchmark campaign the method was not developed on (seed 3: 35 m, n1 6.30 Hz, Shinkansen): the
-    # reference run's reported entry is 7.6 m off (2.5 sigma of the 3 m GPS error) and one run of six
-    # comes with its train the other way round.  Aligned on the approach as reported, the reference's
-    # window held the bridge's own response and that run was put 2.2 m off (match 0.46); the answer was
-    # 5.61 Hz (-11 %).  Aligned again where the first pass puts every run, the runs' relative places
-    # come out within 0.1 m of the truth and the answer within 2 % of n1 (the loaded frequency).
+    # reference run's reported entry is 7.6 m off (2.5 sigma of the 3 m GPS error) and another run's 5.0 m
+    # the other way, 12.6 m apart, beyond the 12 m the first alignment searches around the reference:
+    # that run was put 2.2 m off on a side peak (match 0.46) and the answer was 5.61 Hz (-11 %).  Aligned
+    # again around where the first pass put every run, the runs' relative places come out within 0.1 m
+    # of the truth, with no note of the search limit, and the answer within 2 % of n1 (the loaded
+    # frequency).
     bench = _benchmark_module()
     spec = next(c for c in bench.campaign_grid("default") if c["kind"] == "bridge" and c["span_m"] == 35.0
                 and c["level"] == "high" and c["train"] == "shinkansen-8")
@@ -162,4 +163,7 @@ def test_a_run_far_off_by_gps_is_realigned_where_it_lies():
     offsets = np.array([run.details["position_offset_m"] for run in r.runs])
     np.testing.assert_allclose(offsets, -(errors - errors.mean()), atol=0.1)
     assert min(run.details["track_match"] for run in r.runs) > 0.9
+    from ishm.crossrun import cancel_track
+
+    assert not any("limit of the search" in note for note in cancel_track(crossings).notes)
     assert r.frequency_hz is not None and abs(r.frequency_hz / spec["n1_hz"] - 1) < 0.02, r.reason
