@@ -298,9 +298,9 @@ class _Model:
             n = max(2, int(np.ceil(np.log(hi / lo) / step)) + 1)
             nodes_hz = np.exp(np.linspace(np.log(lo), np.log(hi), n))
             mids = np.sqrt(nodes_hz[:-1] * nodes_hz[1:])
-            worst = 0.0
+            worst, at_nodes = 0.0, {}
             for fun in used:
-                at = np.array([fun(f) for f in nodes_hz])
+                at = at_nodes[id(fun)] = np.array([fun(f) for f in nodes_hz])
                 mid = np.array([fun(f) for f in mids])
                 if np.iscomplexobj(at) or not (np.all(np.isfinite(at)) and np.all(np.isfinite(mid))):
                     raise ParameterError("the axles' mass matrices are not real and finite at every frequency "
@@ -324,8 +324,8 @@ class _Model:
             phi = np.where((x >= 0) & (x <= L), np.sin(np.pi / L * np.clip(x, 0.0, L)), 0.0)
             rows = np.flatnonzero(phi.any(axis=1))
             on = phi[rows]
-            for n, f in enumerate(nodes_hz):
-                nodes[n, i, rows] = np.sum((on @ np.asarray(matrices[k](f))) * on, axis=1)     # φᵀ·A·φ per step
+            for n, A in enumerate(at_nodes[id(matrices[k])]):
+                nodes[n, i, rows] = np.sum((on @ A) * on, axis=1)                          # φᵀ·A·φ per step
         if nodes.min() <= -0.5 or nodes.max() >= 0.9:
             n, i, _ = np.unravel_index(int(np.argmax(np.abs(nodes - 0.2))), nodes.shape)
             raise ParameterError(f"the axles' mass matrices add {100 * nodes[n, i].max():.0f} % and take "

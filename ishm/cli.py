@@ -124,10 +124,7 @@ def _build(args):
                                                args.modes, name="custom")
     else:
         bridge = sim.bridge_preset(args.bridge or "steel-33", n_modes=args.modes)
-    if Path(args.train).suffix.lower() == ".toml" or Path(args.train).exists():
-        train = sim.load_train(args.train)
-    else:
-        train = sim.train_preset(args.train)
+    train = sim.train_from(args.train)
     if args.scatter:
         train = train.with_scatter(args.scatter, seed=args.seed)
     irregularity = None

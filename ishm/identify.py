@@ -362,7 +362,7 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
                                      "the train in its metadata or column map")
             key = (c.train.axle_distances_m.tobytes(), c.train.axle_bogies)
             if key not in by_layout:
-                by_layout[key] = _cached(axle_apparent_mass(model, c.train))
+                by_layout[key] = axle_apparent_mass(model, c.train)
             axle_mass.append(by_layout[key])
         mass_model = f"train model {model.name}"
     elif unsprung_mass_kg is not None:
@@ -374,19 +374,6 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
         return result
     result = dataclasses.replace(result, unloaded_mass_model=mass_model, mass_uncertainty=float(mass_uncertainty))
     return _with_unloaded(result, crossings, axle_mass, bridge_mass_kg_m, max_rel_uncertainty)
-
-
-def _cached(fun):
-    """``fun`` of one frequency (Hz) remembering its answers (the train's apparent mass is asked at the
-    same frequency nodes for every run)."""
-    memo = {}
-
-    def at(f_hz):
-        key = float(f_hz)
-        if key not in memo:
-            memo[key] = fun(key)
-        return memo[key]
-    return at
 
 
 def _with_unloaded(result: Identification, crossings, axle_mass, bridge_mass_kg_m: float,

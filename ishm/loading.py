@@ -117,19 +117,9 @@ def vehicle_model(train):
     """The train's multibody model (:class:`sim.train.Train`) from a preset name, a train TOML
     file or the model itself: the model the simulator integrates, with the suspension that sets
     how much of the bodies' mass the bridge carries (:func:`apparent_mass`)."""
-    import sim
+    from sim.train import train_from
 
-    if isinstance(train, sim.Train):
-        return train
-    if not isinstance(train, (str, bytes)) and not hasattr(train, "__fspath__"):
-        raise ParameterError(f"train model {train!r}: give a preset name, a train TOML file or a sim.Train")
-    name = str(train)
-    if name in sim.TRAIN_PRESETS:
-        return sim.train_preset(name)
-    if not name.lower().endswith(".toml"):
-        raise ParameterError(f"unknown train preset {name!r}; choose one of {', '.join(sim.TRAIN_PRESETS)} "
-                             "or give a train TOML file")
-    return sim.load_train(name)
+    return train_from(train)
 
 
 def apparent_mass(train, f_hz: float) -> np.ndarray:
@@ -163,19 +153,13 @@ def axle_apparent_mass(train, geometry):
     model = vehicle_model(train)
     d = np.asarray(geometry.axle_distances_m, dtype=float)
     labelled = any(b is not None for b in geometry.axle_bogies)
-    matches = []
-    for candidate in (model, model.reverse()):
-        g = candidate.geometry()
-        if (g.axle_distances_m.size == d.size
-                and np.allclose(g.axle_distances_m, d, rtol=0, atol=1e-6 + 1e-9 * d[-1])
-                and (not labelled or tuple(g.axle_bogies) == tuple(geometry.axle_bogies))):
-            matches.append(candidate)
+    ways = [(c, c.geometry()) for c in (model, model.reverse())]
+    spaced = [(c, g) for c, g in ways if g.axle_distances_m.size == d.size
+              and np.allclose(g.axle_distances_m, d, rtol=0, atol=1e-6 + 1e-9 * d[-1])]
+    matches = [c for c, g in spaced if not labelled or tuple(g.axle_bogies) == tuple(geometry.axle_bogies)]
     if not matches:
-        g = model.geometry()
-        spacing = any(c.geometry().axle_distances_m.size == d.size
-                      and np.allclose(c.geometry().axle_distances_m, d, rtol=0, atol=1e-6 + 1e-9 * d[-1])
-                      for c in (model, model.reverse()))
-        what = ("has the crossings' axle distances but other bogie labels either way round" if spacing else
+        g = ways[0][1]
+        what = ("has the crossings' axle distances but other bogie labels either way round" if spaced else
                 f"({g.axle_distances_m.size} axles over {g.axle_distances_m[-1]:.2f} m) does not have the axle "
                 f"layout of the crossings' train ({d.size} axles over {d[-1]:.2f} m) either way round")
         raise ParameterError(f"the train model {model.name!r} {what}: give the model of the train that made the "

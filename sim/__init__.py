@@ -9,9 +9,9 @@ never the other way round.
 """
 
 from sim.bridge import BRIDGE_PRESETS, Bridge, bridge_preset
-from sim.train import TRAIN_PRESETS, Train, load_train, moving_forces, quarter_car, train_preset
+from sim.train import TRAIN_PRESETS, Train, load_train, moving_forces, quarter_car, train_from, train_preset
 
 __all__ = [
     "Bridge", "BRIDGE_PRESETS", "bridge_preset",
-    "Train", "TRAIN_PRESETS", "train_preset", "load_train", "moving_forces", "quarter_car",
+    "Train", "TRAIN_PRESETS", "train_preset", "train_from", "load_train", "moving_forces", "quarter_car",
 ]

@@ -27,7 +27,7 @@ from ishm.trains import TRAIN_PRESETS, axle_layout, load_train_spec, train_spec
 
 __all__ = [
     "Body", "Wheelset", "Spring", "Train", "VehicleMatrices",
-    "load_train", "train_preset", "TRAIN_PRESETS", "moving_forces", "quarter_car",
+    "load_train", "train_preset", "train_from", "TRAIN_PRESETS", "moving_forces", "quarter_car",
 ]
 
 GRAVITY_M_S2 = 9.81
@@ -436,3 +436,12 @@ def train_preset(name: str) -> Train:
     """A train shipped with the package: one of :data:`TRAIN_PRESETS`."""
     spec, source = train_spec(name)
     return train_from_dict(spec, source=source)
+
+
+def train_from(train) -> Train:
+    """``train`` itself if it is a :class:`Train`, else the train TOML file it names (a ``.toml``
+    path or any existing file) or the preset of that name."""
+    if isinstance(train, Train):
+        return train
+    path = Path(str(train))
+    return load_train(path) if path.suffix.lower() == ".toml" or path.exists() else train_preset(str(train))
