@@ -396,7 +396,10 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
         Widening of the on-bridge window on both sides for the uncertainty of
         the bridge's place, m.
     max_offset_m : float
-        Largest correction of a run's position frame searched, m.
+        Largest error of a run's reported position searched, m: the first
+        alignment searches twice that around the reference run (two runs off
+        by it in opposite directions), the next ones that much around where
+        the first put each run.
     refine : bool
         Refine speeds and offsets from the data (else use the metadata as given).
     min_match : float
@@ -516,22 +519,24 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
         notes.append(f"the approach holds only {np.count_nonzero(approach)} grid points ({dx:.2f} m apart): "
                      "too few to align the runs on the track")
     if refine:
-        offsets, match = relative_offsets(means, x, approach, max_offset_m, ref)
+        # two runs each up to max_offset_m off lie up to twice that apart: the first pass, relative to
+        # the reference run, searches that far
+        reach = 2.0 * max_offset_m
+        offsets, match = relative_offsets(means, x, approach, reach, ref)
         if np.sum(match >= min_match) < len(crossings):
             # the reference itself may be the odd one out: take the run that most others match
             for cand in range(len(crossings)):
                 if cand == ref:
                     continue
-                o2, m2 = relative_offsets(means, x, approach, max_offset_m, cand)
+                o2, m2 = relative_offsets(means, x, approach, reach, cand)
                 if (np.sum(m2 >= min_match), np.nanmean(m2)) > (np.sum(match >= min_match), np.nanmean(match)):
                     ref, offsets, match = cand, o2, m2
         # Align again with every run where the first alignment puts it (all in the frame of their mean
-        # place), until the corrections settle (a quarter of a grid step; three passes at most).  The
-        # first pass searches ±max_offset_m around the reference run: two runs whose GPS errors have
-        # opposite signs can lie further apart than that (seen: the reference 7.6 m off, another run
-        # 5.0 m the other way, 12.6 m apart against a 12 m search; that run was put 2.2 m off on a
-        # side peak and a 35 m bridge answered 11 % low).  The next pass searches around where the
-        # first put each run, and reads every approach where the run really is.
+        # place), until the corrections settle (a quarter of a grid step; three passes at most).  A run
+        # placed against the reference alone can land on a side peak (seen: the reference 7.6 m off,
+        # another run 5.0 m the other way, 12.6 m apart; with a 12 m first search that run was put
+        # 2.2 m off and a 35 m bridge answered 11 % low).  The next pass searches ±max_offset_m around
+        # where the first put each run, and reads every approach where the run really is.
         first = offsets.copy()
         for _ in range(3):
             centred = offsets - np.mean(offsets[match >= min_match])
@@ -540,12 +545,12 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
             offsets = centred + more
             if np.max(np.abs(more[match >= min_match]), initial=0.0) <= dx / 4:
                 break
-        # at the search's limit: the last correction, or a first alignment at the limit that no pass moved
-        limit = max_offset_m - 2 * dx
+        # at the search's limit: the last correction, or a first alignment at its limit that no pass moved
         moved = np.abs((offsets - offsets[ref]) - first)
-        edge = (np.abs(more) > limit) | ((np.abs(first) > limit) & (moved < dx))
+        edge = (np.abs(more) > max_offset_m - 2 * dx) | ((np.abs(first) > reach - 2 * dx) & (moved < dx))
         for k in np.flatnonzero(edge & (match >= min_match)):
-            notes.append(f"run {k + 1}: its best alignment lies at the {max_offset_m:g} m limit of the search")
+            notes.append(f"run {k + 1}: its best alignment lies at the limit of the search ({max_offset_m:g} m "
+                         f"around its first place, {reach:g} m from run {ref + 1}'s)")
     else:
         offsets, match = np.zeros(len(crossings)), np.full(len(crossings), np.nan)
     used = ~(match < min_match)

@@ -167,3 +167,24 @@ def test_a_run_far_off_by_gps_is_realigned_where_it_lies():
 
     assert not any("limit of the search" in note for note in cancel_track(crossings).notes)
     assert r.frequency_hz is not None and abs(r.frequency_hz / spec["n1_hz"] - 1) < 0.02, r.reason
+
+
+def test_runs_far_apart_by_poor_gps_are_all_aligned():
+    # GPS errors of 8 m (1 sigma) rather than the benchmark's 3 m, drawn (seed 5) on a benchmark campaign
+    # (17 m, n1 7.32 Hz, articulated): runs up to 28.9 m apart.  Placed against the reference alone within
+    # the 12 m each run may be off, three runs found no match (correlation 0.17-0.19) and were left out;
+    # the first alignment searches twice that around the reference (two runs off in opposite
+    # directions), and every run is placed within 0.1 m of its truth.
+    from ishm.crossrun import cancel_track
+
+    bench = _benchmark_module()
+    spec = next(c for c in bench.campaign_grid("default") if c["kind"] == "bridge" and c["span_m"] == 17.0
+                and c["level"] == "mid" and c["train"] == "articulated-004")
+    crossings, record = bench.simulate_campaign(spec, 1, 500.0, 2)
+    errors = np.array([-0.5, 14.8, 17.3, -4.2, -7.4, 21.5])          # m, the reported entry's error
+    crossings = [c.replace(entry_time_s=run["entry_time_s"] + e / (run["speed_kmh"] / 3.6), speed_kmh=run["speed_kmh"])
+                 for c, run, e in zip(crossings, record["runs"], errors)]
+    cc = cancel_track(crossings, max_frequency_hz=60.0)
+    assert cc.used.all() and cc.match.min() > 0.9
+    np.testing.assert_allclose(cc.offset_m, -(errors - errors.mean()), atol=0.1)
+    assert not any("limit of the search" in note for note in cc.notes)
