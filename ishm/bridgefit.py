@@ -24,7 +24,23 @@ residuals up to the vehicle's frequency response:
    not a bridge resonance of a few per cent;
 4. the cancellation: the same filters that produced the residuals, applied
    to the predicted bogie responses (:attr:`CancelledCampaign.filters`), so
-   the model's residual is compared with the data's residual.
+   the model's residual is compared with the data's residual;
+5. the axles' dynamic loads: each axle presses on the deck with its weight
+   plus the inertia of what it carries, and on irregular track the bridge's
+   response to that part, near its resonance, can be as large as its
+   response to the weight (simulated apart on FRA class 4 track: 20-95 % of
+   the power in the bogie window).  The bogies measure it: each axle's
+   dynamic load is taken as the run's train-mean bogie acceleration where
+   the axle's bogie is, a second moving load (:meth:`_Model.dynamic_loads`)
+   whose bridge response reaches the bogies through one complex gain fitted
+   alongside T (2 more real parameters).  The train mean stands for every
+   axle (the same track at the same speed), also for bogies without sensors.
+   Only its response to the track enters, as the other runs predict it (the
+   cancellation's prediction): the run's own bridge-induced part is the data
+   being fitted, and with a free gain it would act as a mass on the bridge
+   and trade off with the frequency (tried: loaded answers moved towards
+   the unloaded n1, 0.76 % from the loaded reference against 0.55 % without
+   the term; with the prediction 0.57 %, more answers, none 5 % off).
 
 The quasi-static deflection is in the model (the forces' static response)
 and cancels in both, like everything fixed in position.  For every
@@ -87,7 +103,8 @@ class BridgeFit:
     fit_length_m : float
         Length of track per run over which the residuals are fitted, m.
     n_parameters : int
-        Real parameters fitted per candidate (the transmissibility's knots).
+        Real parameters fitted per candidate (the transmissibility's knots and the dynamic loads'
+        gain).
     dof : float
         Effective number of independent samples in what the best fit leaves
         (:func:`_effective_samples`, summed over runs).
@@ -173,7 +190,7 @@ def _hats(log_knots: np.ndarray, f: np.ndarray) -> np.ndarray:
 
 class _Model:
     def __init__(self, cc, crossings, span_m: float, band_hz: tuple, n_knots: int, max_shift_m: float = 0.0,
-                 axle_mass_ratio: float = 0.0, axle_mass_matrices=None):
+                 axle_mass_ratio: float = 0.0, axle_mass_matrices=None, dynamic_loads: bool = True):
         x = cc.x_m
         dx = float(x[1] - x[0])
         runs = np.flatnonzero(cc.used)
@@ -202,6 +219,9 @@ class _Model:
         # as (q, k·j, l): one batched product per wavenumber with the runs' contact spectra
         self.G_t = np.ascontiguousarray(G.transpose(3, 0, 1, 2).reshape(kap.size, n * log_knots.size, n))
         self.n_knots = log_knots.size
+        # the dynamic loads' term: contact displacement to bogie acceleration through one complex gain
+        self.G_dyn = (np.ascontiguousarray(np.einsum("klq,lq->qkl", mix, -(2 * np.pi * self.speeds[:, None] * kap) ** 2))
+                      if dynamic_loads else None)
         self.data2 = np.nan_to_num(cc.residual[runs][:, lo:hi][:, self.fit])     # (n_run, n_fit)
         self.run_power = np.sum(self.data2 ** 2, axis=1)
         # the runs' weights in the fit, one row per weighting: every run counts equally (its residual
@@ -269,6 +289,21 @@ class _Model:
         cols = (np.arange(n) * self.nt)[:, None, None] + j0[:, None, :] + x[None, :, None]   # (run, x, bogie)
         self.sampler_cols = np.stack([cols, cols + 1], axis=-1).ravel()
         self.sampler_ptr = np.arange(0, self.sampler_cols.size + 1, 2 * n_b)
+        # each axle's dynamic load: the run's train-mean bogie acceleration as the other runs predict it
+        # (the response to the track; the residual, the bridge's own part, left out) where the axle's
+        # bogie is (cc.x_m is the position of a bogie's first axle), scaled to the static loads' level
+        self.accel_x = cc.x_m
+        self.accel = np.nan_to_num(cc.mean[runs] - cc.residual[runs])
+        scale = float(np.sqrt(np.mean(self.accel[:, lo:hi] ** 2)))
+        self.accel = self.accel / scale if scale > 0 else self.accel
+        self.axle_lead = np.zeros_like(self.x_first)          # how far each axle's bogie's first axle is ahead, m
+        for i, k in enumerate(runs):
+            geo = crossings[k].train
+            d = geo.axle_distances_m
+            for b in geo.bogies:
+                axles = geo.axles_of_bogie(b)
+                self.axle_lead[i, axles] = d[axles] - d[axles[0]]
+        self.n_dynamic = 1 if dynamic_loads else 0
         self.added_nodes_hz = None
         if axle_mass_matrices is not None:
             self._added_at_nodes(axle_mass_matrices, [len(crossings[k].train.axle_distances_m) for k in runs],
@@ -354,6 +389,11 @@ class _Model:
         where = (step + (np.arange(n_run) * nt)[:, None, None])[on].astype(int)
         value = shape((self.x_first[..., None] + step * dx - s)[on])
         self.loads = np.bincount(where, value, minlength=n_run * nt).reshape(n_run, nt)
+        # for the dynamic loads: where each axle's bogie is at those steps (fractional index into accel_x)
+        ahead = (self.x_first + self.axle_lead)[..., None] + step * dx
+        self._dyn_at = (where, value, ((ahead - self.accel_x[0]) / dx)[on], np.broadcast_to(
+            np.arange(n_run)[:, None, None], step.shape)[on])
+        self._dyn_cache = {}
         # the axles' added modal mass, Σ m·φ², when they move with the deck; with mass matrices, at each
         # frequency node, the precomputed a(t) of place 0 read k steps later (k the place in whole steps)
         self.added = (self.axle_mass_ratio * np.bincount(where, value * value, minlength=n_run * nt).reshape(n_run, nt)
@@ -372,24 +412,58 @@ class _Model:
         # the train mean of every run's contact displacement as one sparse map of the flattened q
         self.sampler = csr_matrix((data, self.sampler_cols, self.sampler_ptr), shape=(n_run * self.n_x, n_run * nt))
 
-    def contact(self, f_hz, zeta: float) -> np.ndarray:
+    def dynamic_loads(self, k: int = 0) -> np.ndarray:
+        """Modal load of the axles' dynamic loads, shape (run, t) on the time grid of :attr:`loads`.
+
+        Each axle's load beyond its weight is the inertia of what it carries; the bogies' measured
+        accelerations stand for it: the run's train-mean bogie acceleration as the other runs
+        predict it (its response to the track, without the bridge's own part) where the axle's
+        bogie is (its first axle's position, on ``accel_x``), the same for every axle of the train
+        (the train's bogies on the same track at the same speed), times φ at the axle.  The track
+        stays where it is when the bridge moves: with ``k`` the acceleration is read k grid steps
+        further on, as a bridge k steps further on meets it (its columns then shifted k samples
+        like the static loads', :meth:`_columns_at`).  In units of the static loads' level (the
+        acceleration normalised by its rms over the modelled stretch); zero where the record ends.
+        """
+        if k not in self._dyn_cache:
+            where, value, u, run = self._dyn_at
+            u = u + k
+            j = np.floor(u).astype(int)
+            w = u - j
+            n = self.accel.shape[1]
+            inside = (j >= 0) & (j + 1 < n)
+            jj = np.clip(j, 0, n - 2)
+            a = np.where(inside, (1.0 - w) * self.accel[run, jj] + w * self.accel[run, jj + 1], 0.0)
+            self._dyn_cache[k] = np.bincount(where, value * a, minlength=self.loads.size).reshape(self.loads.shape)
+        return self._dyn_cache[k]
+
+    def contact(self, f_hz, zeta: float, loads: np.ndarray | None = None) -> np.ndarray:
         """Train-mean contact displacement per run for a unit modal mass, on ``xs``.
 
-        Shape (run, x) for one frequency, (frequency, run, x) for an array of them.
+        Shape (run, x) for one frequency, (frequency, run, x) for an array of them.  ``loads``
+        (run, t): another modal load than the unit static forces' (:attr:`loads`), e.g.
+        :meth:`dynamic_loads`, with the same moving masses; (place, run, t): several such, one
+        response for all (the result then has a place axis after the frequency's).
         """
+        loads = self.loads if loads is None else np.asarray(loads)
         freqs = np.atleast_1d(np.asarray(f_hz, dtype=float))
+        n_run = self.steps.size
+        n_load = loads.size // (n_run * self.nt)
+        flat = loads.reshape(n_load * n_run, self.nt)
+        steps = np.tile(self.steps, n_load)
         if self.added_nodes_hz is not None:
             # a(t) with A taken where the loaded bridge vibrates, f/sqrt(1 + a(t)): one fixed-point step from
             # A at f (a is a few per cent and A smooth: the next step moves a by its square)
             log_f = np.broadcast_to(np.log(freqs)[:, None, None], (freqs.size,) + self.added_nodes.shape[1:])
             first = self._added_at(log_f)
-            q = _moving_mass_response(self.loads, self._added_at(log_f - 0.5 * np.log1p(first)), self.steps,
-                                      freqs, zeta)
+            added = np.tile(self._added_at(log_f - 0.5 * np.log1p(first)), (1, n_load, 1))
+            q = _moving_mass_response(flat, added, steps, freqs, zeta)
         elif self.added is None:
-            q = _modal_response(self.loads, self.steps, freqs, zeta)               # (f, run, t)
+            q = _modal_response(flat, steps, freqs, zeta)                       # (f, load·run, t)
         else:
-            q = _moving_mass_response(self.loads, self.added, self.steps, freqs, zeta)
-        out = (self.sampler @ q.reshape(freqs.size, -1).T).T.reshape(freqs.size, self.steps.size, self.n_x)
+            q = _moving_mass_response(flat, np.tile(self.added, (n_load, 1)), steps, freqs, zeta)
+        out = (self.sampler @ q.reshape(freqs.size * n_load, -1).T).T.reshape(freqs.size, n_load, n_run, self.n_x)
+        out = out[:, 0] if loads.ndim == 2 else out
         return out if np.ndim(f_hz) else out[0]
 
     def _added_at(self, log_f: np.ndarray) -> np.ndarray:
@@ -451,9 +525,11 @@ class _Model:
                     np.zeros((steps.size, 0)))
 
         def batch(s):
-            full = self._columns(freqs[s:s + 4], zeta)
-            here = self._explain(self._shifted(full, 0), False)
-            there = np.array([self._explain(self._shifted(full, k), False, False)[:, 0, 0] for k in steps])
+            f = freqs[s:s + 4]
+            full = self._columns(f, zeta)
+            cols = self._columns_at(full, f, zeta, np.append(0, steps))
+            here = self._explain(cols[0], False)
+            there = np.array([self._explain(c, False, False)[:, 0, 0] for c in cols[1:]])
             return here, there
 
         parts = thread_map(batch, range(0, freqs.size, 4))
@@ -468,16 +544,34 @@ class _Model:
     def _misfits(self, freqs: np.ndarray, zeta: float, steps=(0,), residual: bool = False,
                  leave_out: bool = True) -> np.ndarray:
         full = self._columns(freqs, zeta)
-        return np.array([self._explain(self._shifted(full, k), residual, leave_out) for k in steps])
+        return np.array([self._explain(cols, residual, leave_out)
+                         for cols in self._columns_at(full, freqs, zeta, steps)])
 
-    def _columns(self, freqs: np.ndarray, zeta: float) -> np.ndarray:
+    def _columns(self, freqs: np.ndarray, zeta: float, loads: np.ndarray | None = None) -> np.ndarray:
         """The model's columns (frequency, column, run, nfft samples): each knot's share of the
-        bridge response seen through the vehicle and the cancellation, over the circular x grid."""
-        om = np.fft.rfft(self.contact(freqs, zeta), self.nfft, axis=2)         # (f, run l, q)
-        n_f, n_run = om.shape[:2]
-        E = np.matmul(self.G_t, om.transpose(2, 1, 0))                         # (q, k·j, f)
-        E = E.reshape(-1, n_run, self.n_knots, n_f).transpose(3, 2, 1, 0)      # (f, j, k, q)
-        return np.fft.irfft(np.concatenate([E, 1j * E], axis=1), self.nfft, axis=3)
+        bridge response seen through the vehicle and the cancellation, over the circular x grid;
+        with ``loads`` (the dynamic loads at several places, (place, run, t)), the two columns of
+        their complex gain instead, shape (frequency, place, column, run, nfft samples)."""
+        om = np.fft.rfft(self.contact(freqs, zeta, loads), self.nfft, axis=-1)  # (f[, place], run l, q)
+        n_run = om.shape[-2]
+        om = om.reshape(-1, n_run, om.shape[-1])
+        n_f = om.shape[0]
+        G, n_knots = (self.G_t, self.n_knots) if loads is None else (self.G_dyn, 1)
+        E = np.matmul(G, om.transpose(2, 1, 0))                                # (q, k·j, f)
+        E = E.reshape(-1, n_run, n_knots, n_f).transpose(3, 2, 1, 0)           # (f, j, k, q)
+        cols = np.fft.irfft(np.concatenate([E, 1j * E], axis=1), self.nfft, axis=3)
+        return cols if loads is None else cols.reshape((freqs.size, -1) + cols.shape[1:])
+
+    def _columns_at(self, full: np.ndarray, freqs: np.ndarray, zeta: float, steps) -> list:
+        """All columns on the fitted stretch with the bridge k grid steps further on, for each k of
+        ``steps``: the static loads' from their one response (``full``, :meth:`_shifted`), the
+        dynamic loads' from the response to the acceleration the bridge meets there
+        (:meth:`dynamic_loads`, all places in one response)."""
+        if self.G_dyn is None:
+            return [self._shifted(full, k) for k in steps]
+        dyn = self._columns(freqs, zeta, np.array([self.dynamic_loads(int(k)) for k in steps]))
+        return [np.concatenate([self._shifted(full, k), self._shifted(dyn[:, j], k)], axis=1)
+                for j, k in enumerate(steps)]
 
     def _shifted(self, full: np.ndarray, k: int) -> np.ndarray:
         """The columns on the fitted stretch with the bridge k grid steps further on: the stretch
@@ -599,7 +693,7 @@ def _moving_mass_response(loads: np.ndarray, added: np.ndarray, steps_s: np.ndar
 def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6, step: float = 0.015,
                damping=DAMPING_GRID, rel_tol: float = 2e-4, max_shift_m: float = 4.0,
                shift_step_m: float = 1.0, axle_mass_ratio: float = 0.0, axle_mass_matrices=None,
-               scan_all_shifts: bool = False) -> BridgeFit:
+               scan_all_shifts: bool = False, dynamic_loads: bool = True) -> BridgeFit:
     """Fit the first bending mode's frequency to the cross-run residuals of :func:`cancel_track`.
 
     Parameters
@@ -647,6 +741,11 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
         the global search helps the moving-mass model; the moving-force
         model's deepest valley on short spans can be the frequency with a
         bogie on the span, where the local search keeps to the reported place.
+    dynamic_loads : bool
+        Drive the bridge by the axles' dynamic loads too (the run's train-mean bogie acceleration
+        as the other runs predict it, at each axle, with a complex gain fitted; item 5 of the
+        module's description).  False:
+        the axles' weight alone, as constant moving forces (a comparison).
     """
     if cc.filters is None or np.count_nonzero(cc.used) < 2:
         raise ParameterError("the bridge fit needs a cross-run cancellation of at least 2 runs")
@@ -660,7 +759,8 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
         raise ParameterError("give the axles' mass as axle_mass_ratio or as axle_mass_matrices, not both")
     if axle_mass_matrices is not None and len(axle_mass_matrices) != len(crossings):
         raise ParameterError(f"axle_mass_matrices has {len(axle_mass_matrices)} entries for {len(crossings)} crossings")
-    model = _Model(cc, crossings, span_m, band_hz, n_knots, max_shift_m, axle_mass_ratio, axle_mass_matrices)
+    model = _Model(cc, crossings, span_m, band_hz, n_knots, max_shift_m, axle_mass_ratio, axle_mass_matrices,
+                   dynamic_loads)
     if model.run_power.sum() <= 0:
         raise ParameterError("the cross-run residual is zero on the bridge: nothing to fit")
     grid = np.exp(np.arange(np.log(band_hz[0]), np.log(band_hz[1]) + 1e-12, np.log1p(step)))
@@ -728,15 +828,19 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
         prof, places, there = model.profile_and_rivals(grid, z, np.append(shifts, model.shift_m))
         return prof, (places, there)
 
-    rivals = None
     if shifts.size > 1:                                   # at the refined place
-        prof, rivals = profile_and_rivals(zeta)
+        prof = profile(zeta)
         i = int(np.argmin(prof[:, 0, 0]))
     trial = {z: model.misfits(grid[i], z)[0, 0] for z in damping}
     best_zeta = min(trial, key=trial.get)
-    if best_zeta != zeta:
+    rivals = None
+    if shifts.size > 1:                                   # at the damping chosen, with the rivals (the costly part)
         zeta = best_zeta
         prof, rivals = profile_and_rivals(zeta)
+        i = int(np.argmin(prof[:, 0, 0]))
+    elif best_zeta != zeta:
+        zeta = best_zeta
+        prof = profile(zeta)
         i = int(np.argmin(prof[:, 0, 0]))
     f_hat, best = refine(0, i, zeta)
     far = np.abs(np.log(grid / f_hat)) > np.log(1.1)
@@ -769,7 +873,8 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     around = model.misfits(f_hat * np.exp(np.array([-h, 0.0, h])), zeta)
     power_at_estimate = float(around[1, 1, 0])
     curvature = (around[0, 0, 0] - 2.0 * best + around[2, 0, 0]) / h ** 2
-    n_par = 2 * n_knots + 2
+    n_parameters = 2 * (n_knots + model.n_dynamic)          # the complex knots of T and the dynamic loads' gain
+    n_par = n_parameters + 2
     curvature_std = (float(np.sqrt(2.0 * best / (dof - n_par) / curvature)) if curvature > 0 and dof > n_par
                      else float("inf"))
     # jackknife: the best of the misfit with each run left out, refined by a parabola in log f
@@ -788,7 +893,7 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     return BridgeFit(frequency_hz=float(f_hat), damping_ratio=float(zeta), unexplained=float(best),
                      second_unexplained=second, second_frequency_hz=second_f, second_shift_m=second_shift,
                      frequencies_hz=grid, profile=prof[:, 0, 0], jackknife_hz=jack,
-                     fit_length_m=model.n_fit * model.dx, n_parameters=2 * n_knots, dof=dof,
+                     fit_length_m=model.n_fit * model.dx, n_parameters=n_parameters, dof=dof,
                      speeds_m_s=model.speeds.copy(), shift_m=model.shift_m, at_edge=bool(at_edge),
                      grid_step=h, power_weighted_hz=float(f_power),
                      power_weighted_jackknife_hz=jack_power, power_weighted_unexplained=float(best_power),

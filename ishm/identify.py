@@ -996,7 +996,8 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     (the evidence test only decides whether there is enough to go on).
 
     :func:`ishm.bridgefit.fit_bridge` fits, for every candidate frequency,
-    the first mode's response to the train's axles, seen through a vehicle
+    the first mode's response to the train's axles (their weight, and their
+    dynamic loads as the bogies measure them), seen through a vehicle
     transmissibility fitted alongside and through the same cancellation as
     the data.  The answer must be *distinct*: the explained share of the
     residual power must exceed that of the best candidate more than 10 %
@@ -1062,7 +1063,7 @@ def _fit_verdict(bf, band, max_rel_uncertainty) -> tuple:
     unc_jack = _jackknife_std(bf.jackknife_hz)
     unc_power = _jackknife_std(bf.power_weighted_jackknife_hz)
     difference = abs(bf.power_weighted_hz - f_hat)
-    p = bf.n_parameters + 2                              # the transmissibility's knots, f and ζ
+    p = bf.n_parameters + 2                              # T's knots, the dynamic loads' gain, f and ζ
     # the two fits differ in the frequency, the damping and the bridge's place
     power_prefers = better_fit_p_value(bf.power_weighted_unexplained_at_estimate, bf.power_weighted_unexplained,
                                        3, p, bf.power_weighted_dof) <= DISTINCT_LEVEL

@@ -240,6 +240,28 @@ def test_a_place_k_grid_steps_on_is_the_contact_field_k_samples_on(bridge_campai
     assert used.size == scanned.shape[0] == 1
 
 
+def test_dynamic_loads_of_a_uniform_acceleration_are_the_static_loads(bridge_campaign):
+    # each axle's dynamic load is the train-mean bogie acceleration where its bogie is, times the mode
+    # shape at the axle: an acceleration the same everywhere gives every axle the same load, i.e. the
+    # static unit loads times it, at any place of the bridge and however far on it is read; one that
+    # changes sign at a position gives loads only while the axles' bogies are beyond it
+    from ishm.bridgefit import _Model
+
+    cc = cancel_track(bridge_campaign, max_frequency_hz=30.0)
+    model = _Model(cc, bridge_campaign, 17.0, (4.0, 12.0), 6, 4.0)
+    model.accel = np.full_like(model.accel, 2.5)
+    for place in (0.0, 1.37):
+        model.set_shift(place)
+        for k in (0, 7, -12):
+            np.testing.assert_allclose(model.dynamic_loads(k), 2.5 * model.loads, rtol=1e-12, atol=1e-12)
+    model.accel = np.where(model.accel_x >= 8.0, 1.0, 0.0)[None, :] * np.ones((model.accel.shape[0], 1))
+    model.set_shift(0.0)
+    dyn = model.dynamic_loads(0)
+    assert np.all(dyn <= model.loads + 1e-12) and 0.0 < dyn.sum() < model.loads.sum()
+    # read 40 grid steps further on (2 m at dx = 0.05 m: the bridge meets the step 2 m sooner)
+    assert model.dynamic_loads(int(round(2.0 / model.dx))).sum() > dyn.sum()
+
+
 def test_a_mass_matrix_of_one_mass_per_axle_is_that_mass(bridge_campaign):
     # the matrix path with m·I at every frequency is the scalar path: the same added mass a(t) at whole
     # grid steps, and between them a(t) read between the neighbouring steps (the scalar path places
