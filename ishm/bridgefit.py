@@ -27,18 +27,20 @@ residuals up to the vehicle's frequency response:
    the model's residual is compared with the data's residual;
 5. the axles' dynamic loads: each axle presses on the deck with its weight
    plus the inertia of what it carries, and on irregular track the bridge's
-   response to that part, near its resonance, can be as large as its
-   response to the weight (simulated apart on FRA class 4 track: 20-95 % of
-   the power in the bogie window).  The bogies measure it: each axle's
+   response to that part, near its resonance, can be nearly as large as
+   its response to the weight (simulated apart on FRA class 4 track: 20-95 %
+   of its power in the bogie window).  The bogies measure it: each axle's
    dynamic load is taken as the run's train-mean bogie acceleration where
    the axle's bogie is, a second moving load (:meth:`_Model.dynamic_loads`)
    whose bridge response reaches the bogies through one complex gain fitted
-   alongside T (2 more real parameters).  The train mean stands for every
-   axle (the same track at the same speed), also for bogies without sensors.
-   Only its response to the track enters, as the other runs predict it (the
-   cancellation's prediction): the run's own bridge-induced part is the data
-   being fitted, and with a free gain it would act as a mass on the bridge
-   and trade off with the frequency (tried: loaded answers moved towards
+   with T's knots (2 more real parameters; T times that gain taken as
+   constant: the bridge passes its response near its resonance).  The train
+   mean stands for every axle (the same track at the same speed), also for
+   bogies without sensors.  Only what the other runs predict of it enters
+   (the cancellation's prediction: the response to the track, with the
+   other runs' bridge responses as filtered for it): the run's own
+   bridge-induced part is the data being fitted, and with a free gain it
+   would act as a mass on the bridge and trade off with the frequency (tried: loaded answers moved towards
    the unloaded n1, 0.76 % from the loaded reference against 0.55 % without
    the term; with the prediction 0.57 %, more answers, none 5 % off).
 
@@ -219,7 +221,19 @@ class _Model:
         # as (q, k·j, l): one batched product per wavenumber with the runs' contact spectra
         self.G_t = np.ascontiguousarray(G.transpose(3, 0, 1, 2).reshape(kap.size, n * log_knots.size, n))
         self.n_knots = log_knots.size
-        # the dynamic loads' term: contact displacement to bogie acceleration through one complex gain
+        # each axle's dynamic load: the run's train-mean bogie acceleration as the other runs predict it
+        # (the response to the track, without the run's own bridge-induced part, its residual) where the
+        # axle's bogie is (cc.x_m is the position of a bogie's first axle), scaled to the static loads'
+        # level; zero where a run's prediction is missing (beyond the records' common stretch).  Its
+        # bridge response reaches the bogies through one complex gain: contact displacement to bogie
+        # acceleration, T·gain taken as constant (the bridge passes its response near its resonance).
+        # None where there is nothing to predict (smooth rails: no cancellation, the prediction is 0)
+        self.accel_x = cc.x_m
+        self.accel = np.nan_to_num(cc.mean[runs] - cc.residual[runs])
+        scale = float(np.sqrt(np.mean(self.accel[:, lo:hi] ** 2)))
+        dynamic_loads = dynamic_loads and scale > 0
+        self.accel = self.accel / scale if dynamic_loads else self.accel
+        self.n_dynamic = 1 if dynamic_loads else 0
         self.G_dyn = (np.ascontiguousarray(np.einsum("klq,lq->qkl", mix, -(2 * np.pi * self.speeds[:, None] * kap) ** 2))
                       if dynamic_loads else None)
         self.data2 = np.nan_to_num(cc.residual[runs][:, lo:hi][:, self.fit])     # (n_run, n_fit)
@@ -234,7 +248,7 @@ class _Model:
         # per run, fixed: the axles' positions at the first step of a time grid of step dx/v (the
         # modal load; an axle advances dx a step) and where each instrumented bogie's axles are when
         # its first axle is at each x of xs
-        first_positions, n_steps, steps, gathers = [], [], [], []
+        first_positions, n_steps, steps, gathers, leads = [], [], [], [], []
         for k in runs:
             c = crossings[k]
             v = float(cc.speed_m_s[k])
@@ -250,6 +264,12 @@ class _Model:
             t0 = entry + (self.xs[0] - 5.0) / v
             nt = int(np.ceil((d[-1] + span_m + self.xs[-1] - self.xs[0] + 10.0) / dx)) + 2
             first_positions.append(v * (t0 - entry) - d)                              # (n_axles,)
+            # how far each axle's bogie's first axle is ahead of it (0 for an axle in no bogie), m
+            lead = np.zeros(d.size)
+            for b in c.train.bogies:
+                axles = c.train.axles_of_bogie(b)
+                lead[axles] = d[axles] - d[axles[0]]
+            leads.append(lead)
             n_steps.append(nt)
             steps.append(dt)
             m = max(a.size for a in bogie_axles)
@@ -275,12 +295,14 @@ class _Model:
         self.steps = np.array(steps)
         self.n_steps = np.array(n_steps)
         self.x_first = np.full((n, n_a), -1e9)                  # each axle's position at the first step, m
+        self.axle_lead = np.zeros((n, n_a))                     # each axle's bogie's first axle ahead of it, m
         j0 = np.zeros((n, n_b), dtype=int)
         self.frac = np.zeros((n, n_b))
         self.xb = np.full((n, n_b, n_m, self.n_x), -1e9)
         self.bogie_weight = np.zeros((n, n_b))
         for i, (p, (j, frac, xb, n_axles, share)) in enumerate(zip(first_positions, gathers)):
             self.x_first[i, :p.size] = p
+            self.axle_lead[i, :p.size] = leads[i]
             j0[i, :j.size], self.frac[i, :j.size] = j, frac
             self.xb[i, :j.size, :xb.shape[1]] = xb
             self.bogie_weight[i, :j.size] = share / n_axles
@@ -289,21 +311,6 @@ class _Model:
         cols = (np.arange(n) * self.nt)[:, None, None] + j0[:, None, :] + x[None, :, None]   # (run, x, bogie)
         self.sampler_cols = np.stack([cols, cols + 1], axis=-1).ravel()
         self.sampler_ptr = np.arange(0, self.sampler_cols.size + 1, 2 * n_b)
-        # each axle's dynamic load: the run's train-mean bogie acceleration as the other runs predict it
-        # (the response to the track; the residual, the bridge's own part, left out) where the axle's
-        # bogie is (cc.x_m is the position of a bogie's first axle), scaled to the static loads' level
-        self.accel_x = cc.x_m
-        self.accel = np.nan_to_num(cc.mean[runs] - cc.residual[runs])
-        scale = float(np.sqrt(np.mean(self.accel[:, lo:hi] ** 2)))
-        self.accel = self.accel / scale if scale > 0 else self.accel
-        self.axle_lead = np.zeros_like(self.x_first)          # how far each axle's bogie's first axle is ahead, m
-        for i, k in enumerate(runs):
-            geo = crossings[k].train
-            d = geo.axle_distances_m
-            for b in geo.bogies:
-                axles = geo.axles_of_bogie(b)
-                self.axle_lead[i, axles] = d[axles] - d[axles[0]]
-        self.n_dynamic = 1 if dynamic_loads else 0
         self.added_nodes_hz = None
         if axle_mass_matrices is not None:
             self._added_at_nodes(axle_mass_matrices, [len(crossings[k].train.axle_distances_m) for k in runs],
@@ -417,7 +424,7 @@ class _Model:
 
         Each axle's load beyond its weight is the inertia of what it carries; the bogies' measured
         accelerations stand for it: the run's train-mean bogie acceleration as the other runs
-        predict it (its response to the track, without the bridge's own part) where the axle's
+        predict it (its response to the track, without the run's own bridge-induced part) where the axle's
         bogie is (its first axle's position, on ``accel_x``), the same for every axle of the train
         (the train's bogies on the same track at the same speed), times φ at the axle.  The track
         stays where it is when the bridge moves: with ``k`` the acceleration is read k grid steps
@@ -527,9 +534,10 @@ class _Model:
         def batch(s):
             f = freqs[s:s + 4]
             full = self._columns(f, zeta)
-            cols = self._columns_at(full, f, zeta, np.append(0, steps))
+            every = np.unique(np.append(0, steps))                 # the current place once
+            cols = dict(zip(every.tolist(), self._columns_at(full, f, zeta, every)))
             here = self._explain(cols[0], False)
-            there = np.array([self._explain(c, False, False)[:, 0, 0] for c in cols[1:]])
+            there = np.array([self._explain(cols[int(k)], False, False)[:, 0, 0] for k in steps])
             return here, there
 
         parts = thread_map(batch, range(0, freqs.size, 4))
@@ -776,7 +784,8 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     # misfit chosen; otherwise it is computed at the reported place (the centre of the GPS error)
     # and the place scanned at its optimum frequency only, a local search.  The place is refined
     # there, the profile redone, then the damping at the optimum, and the profile (which the
-    # jackknife and the distinctness test use) once more if it changed.  All with every run counting
+    # jackknife and the distinctness test use) at that damping with the rivals at every place (the
+    # costly part, done once).  All with every run counting
     # equally (weighting 0).  The plain least squares (weighting 1) is a check on how much the
     # answer depends on the runs' strength: from the same start it gets its own place, damping,
     # frequency and profile.

@@ -15,8 +15,9 @@ residual power on the bridge exceeds the control window's (F test at
 :data:`CROSS_RUN_LEVEL`); at least three evidence runs are needed.
 
 * ``cross-run-model``: :func:`ishm.bridgefit.fit_bridge` fits a bridge
-  (first mode under the train's axles as moving forces, seen through a
-  smooth vehicle transmissibility fitted alongside and through the same
+  (first mode under the train's axles as moving forces, their weight and
+  their dynamic loads as the bogies measure them, seen through a smooth
+  vehicle transmissibility fitted alongside and through the same
   cancellation) to all runs' residuals, every run counting equally; the
   frequency with the least misfit is the estimate.  It must explain the
   residuals distinctly better than any candidate more than 10 % away, with

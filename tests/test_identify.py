@@ -153,8 +153,8 @@ def test_a_place_frequency_trade_off_is_refused_and_the_moving_mass_fit_finds_th
 def test_on_rough_track_the_axles_dynamic_loads_keep_the_answer_honest(key):
     # the benchmark's campaign machinery on FRA class 4 track (12 mm rms over 1-80 m, six times the
     # benchmark's german-low; bogie accelerations 3-6 m/s2 rms): 17 m, n1 7.32 Hz, the articulated train.
-    # The bridge's response to the axles' dynamic loads then carries as much power in the bogie window as
-    # its response to their weight (simulated apart: 20-95 %).  With static loads alone, one campaign was
+    # The bridge's response to the axles' dynamic loads then carries nearly as much power in the bogie
+    # window as its response to their weight (simulated apart: 20-95 %).  With static loads alone, one campaign was
     # answered 8.52 Hz (+16 %) with a stated 0.6 %, another refused with its candidate 15 % off; with the
     # dynamic loads (the bogies' acceleration the other runs predict, where each axle is) the first is
     # refused (no distinct frequency), the second answered within 1 % of n1, inside its 2-sigma interval
