@@ -50,12 +50,12 @@ Modes (wall times measured on 2 cores with 500 Hz; 1 kHz costs more):
 
 * ``--quick``: spans 5, 17, 50 m × 3 levels, one damping class per bridge
   (Latin square), trains alternating → 9 bridge campaigns + 2 plain-track
-  (about 2 minutes);
+  (about 2½ minutes, estimated from the default run);
 * default: 7 spans × 3 levels, one damping class per bridge (Latin square:
   every span and every level meets every class), both trains → 42 bridge
-  campaigns + 4 plain-track (4½-7 minutes);
+  campaigns + 4 plain-track (7-8½ minutes);
 * ``--full``: 7 spans × 3 levels × 3 damping classes × 2 trains → 126 bridge
-  campaigns + 6 plain-track (about 20 minutes, estimated from the default run).
+  campaigns + 6 plain-track (about 25 minutes, estimated from the default run).
 
 A campaign's random draws depend only on ``--seed`` and the campaign's place in
 the full grid, so a campaign of ``--quick`` is the same campaign in the default
