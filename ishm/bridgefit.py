@@ -40,9 +40,10 @@ residuals up to the vehicle's frequency response:
    (the cancellation's prediction: the response to the track, with the
    other runs' bridge responses as filtered for it): the run's own
    bridge-induced part is the data being fitted, and with a free gain it
-   would act as a mass on the bridge and trade off with the frequency (tried: loaded answers moved towards
-   the unloaded n1, 0.76 % from the loaded reference against 0.55 % without
-   the term; with the prediction 0.57 %, more answers, none 5 % off).
+   would act as a mass on the bridge and trade off with the frequency
+   (tried: the loaded answers moved towards the unloaded n1, 0.76 % from
+   the loaded reference against 0.55 % without the term; with the
+   prediction 0.57 %, more answers, none 5 % off).
 
 The quasi-static deflection is in the model (the forces' static response)
 and cancels in both, like everything fixed in position.  For every
@@ -192,7 +193,7 @@ def _hats(log_knots: np.ndarray, f: np.ndarray) -> np.ndarray:
 
 class _Model:
     def __init__(self, cc, crossings, span_m: float, band_hz: tuple, n_knots: int, max_shift_m: float = 0.0,
-                 axle_mass_ratio: float = 0.0, axle_mass_matrices=None, dynamic_loads: bool = True):
+                 axle_mass_ratio: float = 0.0, axle_mass_matrices=None, with_dynamic_loads: bool = True):
         x = cc.x_m
         dx = float(x[1] - x[0])
         runs = np.flatnonzero(cc.used)
@@ -231,11 +232,11 @@ class _Model:
         self.accel_x = cc.x_m
         self.accel = np.nan_to_num(cc.mean[runs] - cc.residual[runs])
         scale = float(np.sqrt(np.mean(self.accel[:, lo:hi] ** 2)))
-        dynamic_loads = dynamic_loads and scale > 0
-        self.accel = self.accel / scale if dynamic_loads else self.accel
-        self.n_dynamic = 1 if dynamic_loads else 0
+        with_dynamic_loads = with_dynamic_loads and scale > 0
+        self.accel = self.accel / scale if with_dynamic_loads else self.accel
+        self.n_dynamic = 1 if with_dynamic_loads else 0
         self.G_dyn = (np.ascontiguousarray(np.einsum("klq,lq->qkl", mix, -(2 * np.pi * self.speeds[:, None] * kap) ** 2))
-                      if dynamic_loads else None)
+                      if with_dynamic_loads else None)
         self.data2 = np.nan_to_num(cc.residual[runs][:, lo:hi][:, self.fit])     # (n_run, n_fit)
         self.run_power = np.sum(self.data2 ** 2, axis=1)
         # the runs' weights in the fit, one row per weighting: every run counts equally (its residual
@@ -397,10 +398,11 @@ class _Model:
         value = shape((self.x_first[..., None] + step * dx - s)[on])
         self.loads = np.bincount(where, value, minlength=n_run * nt).reshape(n_run, nt)
         # for the dynamic loads: where each axle's bogie is at those steps (fractional index into accel_x)
-        ahead = (self.x_first + self.axle_lead)[..., None] + step * dx
-        self._dyn_at = (where, value, ((ahead - self.accel_x[0]) / dx)[on], np.broadcast_to(
-            np.arange(n_run)[:, None, None], step.shape)[on])
         self._dyn_cache = {}
+        if self.G_dyn is not None:
+            ahead = (self.x_first + self.axle_lead)[..., None] + step * dx
+            self._dyn_at = (where, value, ((ahead - self.accel_x[0]) / dx)[on], np.broadcast_to(
+                np.arange(n_run)[:, None, None], step.shape)[on])
         # the axles' added modal mass, Σ m·φ², when they move with the deck; with mass matrices, at each
         # frequency node, the precomputed a(t) of place 0 read k steps later (k the place in whole steps)
         self.added = (self.axle_mass_ratio * np.bincount(where, value * value, minlength=n_run * nt).reshape(n_run, nt)
@@ -503,7 +505,9 @@ class _Model:
 
         A place differing from the current one by k grid steps (k·dx, m) delays every axle's
         load by k time steps (an axle advances dx a step), so the whole contact field moves by
-        k samples: one response per frequency serves every place.  The places are rounded to
+        k samples: one response of the axles' weight per frequency serves every place (the
+        dynamic loads' response is computed per place: the track stays where it is, see
+        :meth:`dynamic_loads`).  The places are rounded to
         the nearest such step (places rounding to one step count once) and must keep the
         contact field inside the modelled stretch (it reaches ``max_shift_m`` and 5 m beyond
         the fitted one, unless the record starts sooner).  Returns the places used (m, ascending,
@@ -522,8 +526,8 @@ class _Model:
 
     def profile_and_rivals(self, f_hz, zeta: float, shifts_m) -> tuple:
         """:meth:`misfits` for an array of frequencies at the current place, and the fits to all runs
-        at the places ``shifts_m`` (rounded as in :meth:`misfits_at_shifts`), from one response per
-        frequency.  Returns the misfits here (frequency, weighting, 1 + run), the places used (m)
+        at the places ``shifts_m`` (rounded as in :meth:`misfits_at_shifts`), from one response of
+        the axles' weight per frequency (and one of their dynamic loads per place).  Returns the misfits here (frequency, weighting, 1 + run), the places used (m)
         and the equal-weight misfits there, shape (n_shift, frequency)."""
         freqs = np.atleast_1d(np.asarray(f_hz, dtype=float))
         steps = self._steps(shifts_m)
@@ -752,7 +756,8 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     dynamic_loads : bool
         Drive the bridge by the axles' dynamic loads too (the run's train-mean bogie acceleration
         as the other runs predict it, at each axle, with a complex gain fitted; item 5 of the
-        module's description).  False:
+        module's description).  Where that prediction is zero (smooth rails: no cancellation)
+        the term is left out and :attr:`BridgeFit.n_parameters` counts T's knots alone.  False:
         the axles' weight alone, as constant moving forces (a comparison).
     """
     if cc.filters is None or np.count_nonzero(cc.used) < 2:
@@ -768,7 +773,7 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     if axle_mass_matrices is not None and len(axle_mass_matrices) != len(crossings):
         raise ParameterError(f"axle_mass_matrices has {len(axle_mass_matrices)} entries for {len(crossings)} crossings")
     model = _Model(cc, crossings, span_m, band_hz, n_knots, max_shift_m, axle_mass_ratio, axle_mass_matrices,
-                   dynamic_loads)
+                   with_dynamic_loads=dynamic_loads)
     if model.run_power.sum() <= 0:
         raise ParameterError("the cross-run residual is zero on the bridge: nothing to fit")
     grid = np.exp(np.arange(np.log(band_hz[0]), np.log(band_hz[1]) + 1e-12, np.log1p(step)))
@@ -832,7 +837,7 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     if shift_p != shift_e:
         model.set_shift(shift_e)
     # the profile at the estimate's place, with the fits to all runs at every place of the shift grid for
-    # the distinctness test's rival (one response per frequency serves every place)
+    # the distinctness test's rival (one response of the weight per frequency serves every place)
     def profile_and_rivals(z):
         prof, places, there = model.profile_and_rivals(grid, z, np.append(shifts, model.shift_m))
         return prof, (places, there)

@@ -258,8 +258,8 @@ def test_dynamic_loads_of_a_uniform_acceleration_are_the_static_loads(bridge_cam
     model.set_shift(0.0)
     dyn = model.dynamic_loads(0)
     assert np.all(dyn <= model.loads + 1e-12) and 0.0 < dyn.sum() < model.loads.sum()
-    # read 40 grid steps further on (2 m at dx = 0.05 m: the bridge meets the step 2 m sooner)
-    assert model.dynamic_loads(int(round(2.0 / model.dx))).sum() > dyn.sum()
+    # read 2 m further on (whole grid steps): the bridge meets the step 2 m sooner
+    assert model.dynamic_loads(round(2.0 / model.dx)).sum() > dyn.sum()
 
 
 def test_a_mass_matrix_of_one_mass_per_axle_is_that_mass(bridge_campaign):

@@ -184,8 +184,9 @@ def test_a_run_far_off_by_gps_is_realigned_where_it_lies():
     # the other way, 12.6 m apart, beyond the 12 m the first alignment searches around the reference:
     # that run was put 2.2 m off on a side peak (match 0.46) and the answer was 5.61 Hz (-11 %).  Aligned
     # again around where the first pass put every run, the runs' relative places come out within 0.1 m
-    # of the truth, with no note of the search limit, and the answer within 3 % of n1 (the loaded
-    # frequency: -2.8 %, -1.4 % without the axles' dynamic loads in the bridge model).
+    # of the truth, with no note of the search limit, and the answer (-2.8 % of n1; -1.4 % without the
+    # axles' dynamic loads in the bridge model) within 2 % of the loaded frequency n1/sqrt(1 + r), r the
+    # wheelsets' mean added-mass ratio from the nominal masses.
     bench = _benchmark_module()
     spec = next(c for c in bench.campaign_grid("default") if c["kind"] == "bridge" and c["span_m"] == 35.0
                 and c["level"] == "high" and c["train"] == "shinkansen-8")
@@ -199,7 +200,9 @@ def test_a_run_far_off_by_gps_is_realigned_where_it_lies():
     from ishm.crossrun import cancel_track
 
     assert not any("limit of the search" in note for note in cancel_track(crossings).notes)
-    assert r.frequency_hz is not None and abs(r.frequency_hz / spec["n1_hz"] - 1) < 0.03, r.reason
+    assert r.frequency_hz is not None, r.reason
+    ratio = identify(crossings, **bench.masses(spec)).added_mass_ratio
+    assert abs(r.frequency_hz / (spec["n1_hz"] / np.sqrt(1.0 + ratio)) - 1) < 0.02
 
 
 def test_runs_far_apart_by_poor_gps_are_all_aligned():
