@@ -130,6 +130,9 @@ class BridgeFit:
         Relative standard error of the estimate from the misfit's curvature and the noise left
         (non-linear least squares: var(log f) = 2·s²/m'', s² = m/(dof − p)); inf if the misfit
         is not convex there.
+    dynamic_loads : bool
+        The axles' dynamic loads were in the model (False: their weight alone, by choice or as
+        nothing was predicted).
     power_weighted_dof : float
         Degrees of freedom of a sum of squares weighted as the plain least squares' (Satterthwaite,
         from the equal-weight fit's residual at its estimate: the strongest runs' samples count).
@@ -159,6 +162,7 @@ class BridgeFit:
     curvature_rel_std: float = float("inf")
     second_frequency_hz: float = float("nan")
     second_shift_m: float = float("nan")
+    dynamic_loads: bool = False
 
 
 def _effective_samples(y: np.ndarray) -> float:
@@ -912,7 +916,7 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
                      grid_step=h, power_weighted_hz=float(f_power),
                      power_weighted_jackknife_hz=jack_power, power_weighted_unexplained=float(best_power),
                      power_weighted_unexplained_at_estimate=power_at_estimate, power_weighted_dof=dof_power,
-                     curvature_rel_std=curvature_std)
+                     curvature_rel_std=curvature_std, dynamic_loads=model.n_dynamic > 0)
 
 
 def better_fit_p_value(m_other: float, m_best: float, n_differ: int, n_parameters: int, dof: float) -> float:

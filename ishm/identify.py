@@ -1013,7 +1013,10 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     at :data:`DISTINCT_LEVEL`) and the two differ by more than
     :data:`WEIGHTING_SIGMAS` of their combined jackknife errors, and with the
     standard error from the misfit's curvature (the noise all runs share,
-    which the jackknife cannot see).
+    which the jackknife cannot see).  With the axles' dynamic loads in the
+    model, the fit with their weight alone is a second model: where it answers
+    too and the two differ by more than their combined uncertainties allow,
+    half the difference joins the uncertainty (:func:`_model_dependence`).
     """
 
     from ishm.bridgefit import fit_bridge
@@ -1024,6 +1027,8 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
         return _with(result, reason=f"no bridge fit: {exc}")
     f_hat = bf.frequency_hz
     unc, reason = _fit_verdict(bf, band, max_rel_uncertainty)
+    if reason is None and bf.dynamic_loads:
+        unc, reason = _model_dependence(bf, unc, cc, crossings, span, band, max_rel_uncertainty)
     runs = tuple(dataclasses.replace(r, speed_flags=_speed_flags(r.speed_kmh, f_hat, span, crossings[i].train),
                                      details={**r.details, "bridge_shift_m": bf.shift_m,
                                               "power_weighted_estimate_hz": bf.power_weighted_hz})
@@ -1043,6 +1048,37 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     unc_u, reason_u = _fit_verdict(bf_u, band, max_rel_uncertainty)
     return dataclasses.replace(result, unloaded_method=MOVING_MASS, unloaded_hz=bf_u.frequency_hz,
                                unloaded_uncertainty_hz=unc_u, unloaded_reason=reason_u)
+
+
+def _model_dependence(bf, unc: float, cc, crossings, span, band, max_rel_uncertainty) -> tuple:
+    """The answer of the fit with the axles' dynamic loads against the fit with their weight alone.
+
+    Two models of the same residuals: where the weight-only fit answers too and the two differ by
+    more than :data:`WEIGHTING_SIGMAS` of their combined uncertainties, the answer depends on
+    how the axles' loads are modelled (the dynamic loads stand in through the bogies' measured
+    acceleration, an approximation: one gain for every axle, the instrumented bogies for all),
+    and half the difference joins the uncertainty, as for the run weightings.  A refused
+    weight-only fit is no evidence either way (its candidate can sit in another valley).
+    Returns the uncertainty (Hz) and the reason to refuse (or None).
+    """
+    from ishm.bridgefit import fit_bridge
+
+    f_hat = bf.frequency_hz
+    try:
+        bf_w = fit_bridge(cc, crossings, span, band, dynamic_loads=False)
+    except ParameterError:
+        return unc, None
+    unc_w, reason_w = _fit_verdict(bf_w, band, max_rel_uncertainty)
+    difference = abs(bf_w.frequency_hz - f_hat)
+    if reason_w is not None or difference <= WEIGHTING_SIGMAS * np.hypot(unc, unc_w):
+        return unc, None
+    unc = float(np.hypot(unc, difference / 2.0))
+    if unc > max_rel_uncertainty * f_hat:
+        return unc, (f"the answer depends on the model of the axles' loads: {f_hat:.2f} Hz with their dynamic "
+                     f"loads (as the bogies measure them), {bf_w.frequency_hz:.2f} ± {unc_w:.2f} Hz with their weight "
+                     f"alone; with half the difference the uncertainty is {unc:.2f} Hz ({100 * unc / f_hat:.1f} %, "
+                     f"more than {100 * max_rel_uncertainty:g} %)")
+    return unc, None
 
 
 def _jackknife_std(estimates) -> float:

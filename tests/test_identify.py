@@ -178,6 +178,24 @@ def test_on_rough_track_the_axles_dynamic_loads_keep_the_answer_honest(key):
         assert abs(r.frequency_hz / n1 - 1) < 0.01 and abs(r.frequency_hz - n1) <= 2 * r.uncertainty_hz
 
 
+def test_an_answer_that_depends_on_the_model_of_the_axles_loads_is_refused():
+    # the 17 m, 7.32 Hz campaign of the rough-track test on the benchmark's german-low track, with one
+    # bogie instrumented (b2): with the axles' dynamic loads (that bogie's predicted acceleration standing
+    # for all) the fit answers 7.69 Hz (+5.1 %) with a stated 0.2 %, with their weight alone 7.27 Hz
+    # (-0.6 %).  The two models disagree far beyond their uncertainties: half the difference joins the
+    # uncertainty and the answer is refused, naming both
+    bench = _benchmark_module()
+    spec = {"kind": "bridge", "key": [9, 0], "span_m": 17.0, "level": "mid",
+            "n1_hz": bench.level_frequency(17.0, "mid"), "mu_kg_m": bench.mass_per_length(17.0),
+            "damping_ratio": 0.015, "n_modes": 5, "train": "articulated-004"}
+    crossings, _ = bench.simulate_campaign(spec, 1, 500.0, 2)
+    crossings = [c.select(["b2_front", "b2_rear"]) for c in crossings]
+    r = identify(crossings)
+    assert r.frequency_hz is None and r.reason.startswith("the answer depends on the model of the axles' loads")
+    weight_only = float(r.reason.split("Hz with their dynamic loads")[1].split(", ")[1].split(" ± ")[0])
+    assert abs(weight_only / spec["n1_hz"] - 1) < 0.02 and abs(r.candidate_hz / spec["n1_hz"] - 1) > 0.04
+
+
 def test_a_run_far_off_by_gps_is_realigned_where_it_lies():
     # a benchmark campaign the method was not developed on (seed 3: 35 m, n1 6.30 Hz, Shinkansen): the
     # reference run's reported entry is 7.6 m off (2.5 sigma of the 3 m GPS error) and another run's 5.0 m
