@@ -1064,10 +1064,7 @@ def _model_dependence(bf, unc: float, cc, crossings, span, band, max_rel_uncerta
     from ishm.bridgefit import fit_bridge
 
     f_hat = bf.frequency_hz
-    try:
-        bf_w = fit_bridge(cc, crossings, span, band, dynamic_loads=False)
-    except ParameterError:
-        return unc, None
+    bf_w = fit_bridge(cc, crossings, span, band, dynamic_loads=False)   # the same inputs the first fit took
     unc_w, reason_w = _fit_verdict(bf_w, band, max_rel_uncertainty)
     difference = abs(bf_w.frequency_hz - f_hat)
     if reason_w is not None or difference <= WEIGHTING_SIGMAS * np.hypot(unc, unc_w):
