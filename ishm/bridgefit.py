@@ -237,8 +237,7 @@ class _Model:
         self.accel = np.nan_to_num(cc.mean[runs] - cc.residual[runs])
         scale = float(np.sqrt(np.mean(self.accel[:, lo:hi] ** 2)))
         with_dynamic_loads = with_dynamic_loads and scale > 0
-        self.accel = self.accel / scale if with_dynamic_loads else self.accel
-        self.n_dynamic = 1 if with_dynamic_loads else 0
+        self.accel = self.accel / scale if with_dynamic_loads else None
         self.G_dyn = (np.ascontiguousarray(np.einsum("klq,lq->qkl", mix, -(2 * np.pi * self.speeds[:, None] * kap) ** 2))
                       if with_dynamic_loads else None)
         self.data2 = np.nan_to_num(cc.residual[runs][:, lo:hi][:, self.fit])     # (n_run, n_fit)
@@ -425,6 +424,11 @@ class _Model:
         # the train mean of every run's contact displacement as one sparse map of the flattened q
         self.sampler = csr_matrix((data, self.sampler_cols, self.sampler_ptr), shape=(n_run * self.n_x, n_run * nt))
 
+    @property
+    def n_dynamic(self) -> int:
+        """Complex gains of the dynamic loads' term in the model (1, or 0 without it)."""
+        return 0 if self.G_dyn is None else 1
+
     def dynamic_loads(self, k: int = 0) -> np.ndarray:
         """Modal load of the axles' dynamic loads, shape (run, t) on the time grid of :attr:`loads`.
 
@@ -531,8 +535,9 @@ class _Model:
     def profile_and_rivals(self, f_hz, zeta: float, shifts_m) -> tuple:
         """:meth:`misfits` for an array of frequencies at the current place, and the fits to all runs
         at the places ``shifts_m`` (rounded as in :meth:`misfits_at_shifts`), from one response of
-        the axles' weight per frequency (and one of their dynamic loads per place).  Returns the misfits here (frequency, weighting, 1 + run), the places used (m)
-        and the equal-weight misfits there, shape (n_shift, frequency)."""
+        the axles' weight per frequency (and one of their dynamic loads per place).  Returns the
+        misfits here (frequency, weighting, 1 + run), the places used (m) and the equal-weight
+        misfits there, shape (n_shift, frequency)."""
         freqs = np.atleast_1d(np.asarray(f_hz, dtype=float))
         steps = self._steps(shifts_m)
         if not freqs.size:
