@@ -37,13 +37,20 @@ residuals up to the vehicle's frequency response:
    constant: the bridge passes its response near its resonance).  The train
    mean stands for every axle (the same track at the same speed), also for
    bogies without sensors.  Only what the other runs predict of it enters
-   (the cancellation's prediction: the response to the track, with the
-   other runs' bridge responses as filtered for it): the run's own
-   bridge-induced part is the data being fitted, and with a free gain it
-   would act as a mass on the bridge and trade off with the frequency
+   (the cancellation's prediction: the response to the track): the run's
+   own bridge-induced part is the data being fitted, and with a free gain
+   it would act as a mass on the bridge and trade off with the frequency
    (tried: the loaded answers moved towards the unloaded n1, 0.76 % from
-   the loaded reference against 0.55 % without the term; with the
-   prediction 0.57 %, more answers, none 5 % off).
+   the loaded reference against 0.55 % without the term).  The other
+   runs' records on the bridge hold their bridge responses too, and these
+   reach the prediction through the filters (with 3 runs a campaign was
+   answered 9 % low).  So the fit of the weight alone is made first, and
+   its fitted bridge-induced response, through the same filters, is taken
+   out of the prediction (:meth:`_Model.clean_dynamic_loads`).  On a seeded
+   campaign that brings the stand-in from 52 % to 30 % rms off the
+   prediction made from a rigid bridge's records.  On the benchmark, against
+   the loaded reference, it gave 114 answers against 111 (median 0.51 %
+   against 0.56 %).
 
 The quasi-static deflection is in the model (the forces' static response)
 and cancels in both, like everything fixed in position.  For every
@@ -68,6 +75,8 @@ Frequencies in Hz, lengths in m, speeds in m/s, times in s.
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -133,6 +142,9 @@ class BridgeFit:
     dynamic_loads : bool
         The axles' dynamic loads were in the model (False: their weight alone, by choice or as
         nothing was predicted).
+    weight_only : BridgeFit or None
+        With the dynamic loads: the fit of the axles' weight alone, made first (its bridge-induced
+        response is taken out of the dynamic loads' stand-in); a second model of the same residuals.
     power_weighted_dof : float
         Degrees of freedom of a sum of squares weighted as the plain least squares' (Satterthwaite,
         from the equal-weight fit's residual at its estimate: the strongest runs' samples count).
@@ -163,6 +175,7 @@ class BridgeFit:
     second_frequency_hz: float = float("nan")
     second_shift_m: float = float("nan")
     dynamic_loads: bool = False
+    weight_only: "BridgeFit | None" = field(repr=False, default=None)
 
 
 def _effective_samples(y: np.ndarray) -> float:
@@ -226,6 +239,8 @@ class _Model:
         # as (q, k·j, l): one batched product per wavenumber with the runs' contact spectra
         self.G_t = np.ascontiguousarray(G.transpose(3, 0, 1, 2).reshape(kap.size, n * log_knots.size, n))
         self.n_knots = log_knots.size
+        self._basis = basis                                        # (run, knot, q): T without the cancellation
+        self._bogie_gain = -(2 * np.pi * self.speeds[:, None] * kap) ** 2
         # each axle's dynamic load: the run's train-mean bogie acceleration as the other runs predict it
         # (the response to the track, without the run's own bridge-induced part, its residual) where the
         # axle's bogie is (cc.x_m is the position of a bogie's first axle), scaled to the static loads'
@@ -234,12 +249,13 @@ class _Model:
         # acceleration, T·gain taken as constant (the bridge passes its response near its resonance).
         # None where there is nothing to predict (smooth rails: no cancellation, the prediction is 0)
         self.accel_x = cc.x_m
-        self.accel = np.nan_to_num(cc.mean[runs] - cc.residual[runs])
-        scale = float(np.sqrt(np.mean(self.accel[:, lo:hi] ** 2)))
-        with_dynamic_loads = with_dynamic_loads and scale > 0
-        self.accel = self.accel / scale if with_dynamic_loads else None
-        self.G_dyn = (np.ascontiguousarray(np.einsum("klq,lq->qkl", mix, -(2 * np.pi * self.speeds[:, None] * kap) ** 2))
-                      if with_dynamic_loads else None)
+        self._predicted = np.nan_to_num(cc.mean[runs] - cc.residual[runs])
+        self._scale = float(np.sqrt(np.mean(self._predicted[:, lo:hi] ** 2)))
+        with_dynamic_loads = with_dynamic_loads and self._scale > 0
+        self.accel = self._predicted / self._scale if with_dynamic_loads else None
+        self.G_dyn = np.ascontiguousarray(np.einsum("klq,lq->qkl", mix, self._bogie_gain)) if with_dynamic_loads else None
+        self.use_dynamic = with_dynamic_loads        # False: the model of the weight alone (the term kept aside)
+        self._filters, self._taps, self._lo = cc.filters[np.ix_(runs, runs)], np.rint(cc.taps).astype(int), lo
         self.data2 = np.nan_to_num(cc.residual[runs][:, lo:hi][:, self.fit])     # (n_run, n_fit)
         self.run_power = np.sum(self.data2 ** 2, axis=1)
         # the runs' weights in the fit, one row per weighting: every run counts equally (its residual
@@ -427,14 +443,52 @@ class _Model:
     @property
     def n_dynamic(self) -> int:
         """Complex gains of the dynamic loads' term in the model (1, or 0 without it)."""
-        return 0 if self.G_dyn is None else 1
+        return 1 if self.G_dyn is not None and self.use_dynamic else 0
+
+    def fitted_response(self, f_hz: float, zeta: float) -> np.ndarray:
+        """The bogies' train-mean bridge-induced acceleration, before the cancellation, of the
+        equal-weight fit to all runs of the candidate at the current place: shape (run, x) on
+        :attr:`xs`, in the units of the data (the fitted T applied to the contact displacement,
+        with the dynamic loads' term when it is in the model)."""
+        f = np.array([f_hz], dtype=float)
+        full = self._columns(f, zeta)
+        cols = self._columns_at(full, f, zeta, (0,))[0][0]                   # (column, run, sample)
+        gram = np.einsum("cks,dks,k->cd", cols, cols, self.weights[0])
+        rhs = np.einsum("cks,ks,k->c", cols, self.data2, self.weights[0])
+        gram = gram + 1e-10 * np.trace(gram) / gram.shape[0] * np.eye(gram.shape[0])
+        coef = np.linalg.solve(gram, rhs)
+        parts = [self._columns(f, zeta, cancelled=False)[0]]
+        if self.n_dynamic:
+            parts.append(self._columns(f, zeta, self.dynamic_loads(0)[None], cancelled=False)[0, 0])
+        return np.einsum("c,ckn->kn", coef, np.concatenate(parts, axis=0)[..., :self.n_x])
+
+    def clean_dynamic_loads(self, response: np.ndarray) -> None:
+        """Take the bridge out of the dynamic loads' stand-in: ``response`` (run, x on :attr:`xs`) is
+        the bogies' bridge-induced acceleration (:meth:`fitted_response`); the other runs' share of it,
+        through the cancellation's filters, leaves each run's prediction."""
+        if self.G_dyn is None:
+            return
+        full = np.zeros_like(self._predicted)
+        full[:, self._lo:self._lo + self.n_x] = response
+        n = full.shape[1]
+        through = np.zeros_like(full)
+        for t, tap in enumerate(self._taps):           # the filters read row l at i + tap
+            shifted = np.zeros_like(full)
+            if tap >= 0:
+                shifted[:, :n - tap] = full[:, tap:]
+            else:
+                shifted[:, -tap:] = full[:, :n + tap]
+            through += self._filters[:, :, t] @ shifted
+        self.accel = (self._predicted - through) / self._scale
+        self._dyn_cache = {}
 
     def dynamic_loads(self, k: int = 0) -> np.ndarray:
         """Modal load of the axles' dynamic loads, shape (run, t) on the time grid of :attr:`loads`.
 
         Each axle's load beyond its weight is the inertia of what it carries; the bogies' measured
         accelerations stand for it: the run's train-mean bogie acceleration as the other runs
-        predict it (its response to the track, without the run's own bridge-induced part) where the axle's
+        predict it (its response to the track, without the run's own bridge-induced part, and without
+        the others' as fitted once :meth:`clean_dynamic_loads` is called) where the axle's
         bogie is (its first axle's position, on ``accel_x``), the same for every axle of the train
         (the train's bogies on the same track at the same speed), times φ at the axle.  The track
         stays where it is when the bridge moves: with ``k`` the acceleration is read k grid steps
@@ -568,7 +622,8 @@ class _Model:
         return np.array([self._explain(cols, residual, leave_out)
                          for cols in self._columns_at(full, freqs, zeta, steps)])
 
-    def _columns(self, freqs: np.ndarray, zeta: float, loads: np.ndarray | None = None) -> np.ndarray:
+    def _columns(self, freqs: np.ndarray, zeta: float, loads: np.ndarray | None = None,
+                 cancelled: bool = True) -> np.ndarray:
         """The model's columns (frequency, column, run, nfft samples): each knot's share of the
         bridge response seen through the vehicle and the cancellation, over the circular x grid;
         with ``loads`` (the dynamic loads at several places, (place, run, t)), the two columns of
@@ -577,9 +632,14 @@ class _Model:
         n_run = om.shape[-2]
         om = om.reshape(-1, n_run, om.shape[-1])
         n_f = om.shape[0]
-        G, n_knots = (self.G_t, self.n_knots) if loads is None else (self.G_dyn, 1)
-        E = np.matmul(G, om.transpose(2, 1, 0))                                # (q, k·j, f)
-        E = E.reshape(-1, n_run, n_knots, n_f).transpose(3, 2, 1, 0)           # (f, j, k, q)
+        if cancelled:
+            G, n_knots = (self.G_t, self.n_knots) if loads is None else (self.G_dyn, 1)
+            E = np.matmul(G, om.transpose(2, 1, 0))                            # (q, k·j, f)
+            E = E.reshape(-1, n_run, n_knots, n_f).transpose(3, 2, 1, 0)       # (f, j, k, q)
+        elif loads is None:                                                    # each run's own, uncancelled
+            E = np.einsum("kjq,fkq->fjkq", self._basis, om)
+        else:
+            E = (self._bogie_gain[None] * om)[:, None]
         cols = np.fft.irfft(np.concatenate([E, 1j * E], axis=1), self.nfft, axis=3)
         return cols if loads is None else cols.reshape((freqs.size, -1) + cols.shape[1:])
 
@@ -588,7 +648,7 @@ class _Model:
         ``steps``: the static loads' from their one response (``full``, :meth:`_shifted`), the
         dynamic loads' from the response to the acceleration the bridge meets there
         (:meth:`dynamic_loads`, all places in one response)."""
-        if self.G_dyn is None:
+        if not self.n_dynamic:
             return [self._shifted(full, k) for k in steps]
         dyn = self._columns(freqs, zeta, np.array([self.dynamic_loads(int(k)) for k in steps]))
         return [np.concatenate([self._shifted(full, k), self._shifted(dyn[:, j], k)], axis=1)
@@ -785,6 +845,25 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
                    with_dynamic_loads=dynamic_loads)
     if model.run_power.sum() <= 0:
         raise ParameterError("the cross-run residual is zero on the bridge: nothing to fit")
+    fit = functools.partial(_fit, model, band_hz, n_knots=n_knots, step=step, damping=damping, rel_tol=rel_tol,
+                            max_shift_m=max_shift_m, shift_step_m=shift_step_m, scan_all_shifts=scan_all_shifts)
+    if not model.n_dynamic:
+        return fit()
+    # the dynamic loads' stand-in (the other runs' prediction) holds their bridge responses too, as
+    # filtered for the run: with a free gain that part acts as a mass on the deck and trades off with
+    # the frequency (with 3 runs, 9 % low).  The fit of the weight alone models them; its fitted
+    # bridge-induced response leaves the stand-in, and the fit with the dynamic loads follows.
+    model.use_dynamic = False
+    weight_only = fit()
+    model.set_shift(weight_only.shift_m)
+    model.clean_dynamic_loads(model.fitted_response(weight_only.frequency_hz, weight_only.damping_ratio))
+    model.use_dynamic = True
+    model.set_shift(0.0)
+    return dataclasses.replace(fit(), weight_only=weight_only)
+
+
+def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_step_m, scan_all_shifts) -> BridgeFit:
+    """The fit of :func:`fit_bridge` with the model as it stands (its place at 0)."""
     grid = np.exp(np.arange(np.log(band_hz[0]), np.log(band_hz[1]) + 1e-12, np.log1p(step)))
     zeta = float(np.median(damping))
 

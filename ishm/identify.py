@@ -1028,7 +1028,7 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     f_hat = bf.frequency_hz
     unc, reason = _fit_verdict(bf, band, max_rel_uncertainty)
     if reason is None and bf.dynamic_loads:
-        unc, reason = _model_dependence(bf, unc, cc, crossings, span, band, max_rel_uncertainty)
+        unc, reason = _model_dependence(bf, unc, band, max_rel_uncertainty)
     runs = tuple(dataclasses.replace(r, speed_flags=_speed_flags(r.speed_kmh, f_hat, span, crossings[i].train),
                                      details={**r.details, "bridge_shift_m": bf.shift_m,
                                               "power_weighted_estimate_hz": bf.power_weighted_hz})
@@ -1050,7 +1050,7 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
                                unloaded_uncertainty_hz=unc_u, unloaded_reason=reason_u)
 
 
-def _model_dependence(bf, unc: float, cc, crossings, span, band, max_rel_uncertainty) -> tuple:
+def _model_dependence(bf, unc: float, band, max_rel_uncertainty) -> tuple:
     """The answer of the fit with the axles' dynamic loads against the fit with their weight alone.
 
     Two models of the same residuals: where the weight-only fit answers too and the two differ by
@@ -1061,10 +1061,8 @@ def _model_dependence(bf, unc: float, cc, crossings, span, band, max_rel_uncerta
     weight-only fit is no evidence either way (its candidate can sit in another valley).
     Returns the uncertainty (Hz) and the reason to refuse (or None).
     """
-    from ishm.bridgefit import fit_bridge
-
     f_hat = bf.frequency_hz
-    bf_w = fit_bridge(cc, crossings, span, band, dynamic_loads=False)   # the same inputs the first fit took
+    bf_w = bf.weight_only
     unc_w, reason_w = _fit_verdict(bf_w, band, max_rel_uncertainty)
     difference = abs(bf_w.frequency_hz - f_hat)
     if reason_w is not None or difference <= WEIGHTING_SIGMAS * np.hypot(unc, unc_w):

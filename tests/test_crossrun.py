@@ -262,6 +262,60 @@ def test_dynamic_loads_of_a_uniform_acceleration_are_the_static_loads(bridge_cam
     assert model.dynamic_loads(round(2.0 / model.dx)).sum() > dyn.sum()
 
 
+def _filtered(cc, rows):
+    """Each used run's prediction by the others through the cancellation's filters (x domain, zeros beyond)."""
+    runs = np.flatnonzero(cc.used)
+    n = rows.shape[1]
+    out = np.zeros((runs.size, n))
+    for i, k in enumerate(runs):
+        for l in runs:
+            for t, tap in enumerate(np.rint(cc.taps).astype(int)):
+                shifted = np.zeros(n)
+                shifted[max(0, -tap):n - max(0, tap)] = rows[l, max(0, tap):n + min(0, tap)]
+                out[i] += cc.filters[k, l, t] * shifted
+    return out
+
+
+def test_the_dynamic_loads_stand_in_leaves_the_bridge_out(bridge_campaign, plain_campaign):
+    # the stand-in for each axle's dynamic load is the run's bogie acceleration as the other runs predict
+    # it, and their records on the bridge hold their bridge responses: with a free gain that part acts as
+    # a mass on the deck.  The truth is the same prediction from the plain campaign (the same track, train,
+    # noise and alignment, a bridge nothing of which reaches the bogies).  Taking out the other runs'
+    # share of the fitted bridge-induced response (the weight-only fit's) brings the stand-in from 52 %
+    # to 30 % rms off that truth on the bridge; and that response through the same filters is, to
+    # rounding, the cancelled model the fit compared with the data
+    from ishm.bridgefit import _Model, fit_bridge
+    from ishm.crossrun import train_mean
+
+    cc = cancel_track(bridge_campaign, max_frequency_hz=30.0)
+    band = (3.0, 15.0)
+    w = fit_bridge(cc, bridge_campaign, 17.0, band, dynamic_loads=False)
+    model = _Model(cc, bridge_campaign, 17.0, band, 6, 4.0)
+    model.use_dynamic = False
+    model.set_shift(w.shift_m)
+    response = model.fitted_response(w.frequency_hz, w.damping_ratio)
+    fitted = model.data2 - model.misfits(w.frequency_hz, w.damping_ratio, residual=True)
+    runs = np.flatnonzero(cc.used)
+    full = np.zeros((len(cc.used), cc.x_m.size))
+    i0 = int(np.searchsorted(cc.x_m, model.xs[0]))
+    full[runs, i0:i0 + model.n_x] = response
+    cancelled = full[runs] - _filtered(cc, full)
+    np.testing.assert_allclose(cancelled[:, i0:i0 + model.n_x][:, model.fit], fitted, atol=1e-9 * np.abs(fitted).max())
+    raw = model.accel * model._scale
+    model.clean_dynamic_loads(response)
+    clean = model.accel * model._scale
+    v = cc.speed_m_s
+    plain = np.nan_to_num([train_mean(p, v[j], c.entry_time_s + cc.offset_m[j] / v[j], cc.x_m)
+                           for j, (p, c) in enumerate(zip(plain_campaign, bridge_campaign))])
+    truth = _filtered(cc, plain)
+    on = (cc.x_m >= cc.bridge_m[0] - 3.0) & (cc.x_m <= cc.bridge_m[1])
+
+    def off(a):
+        return np.sqrt(np.mean((a[:, on] - truth[:, on]) ** 2) / np.mean(truth[:, on] ** 2))
+
+    assert off(raw) > 0.45 and off(clean) < 0.65 * off(raw), (off(raw), off(clean))
+
+
 def test_a_mass_matrix_of_one_mass_per_axle_is_that_mass(bridge_campaign):
     # the matrix path with m·I at every frequency is the scalar path: the same added mass a(t) at whole
     # grid steps, and between them a(t) read between the neighbouring steps (the scalar path places
