@@ -90,6 +90,9 @@ __all__ = ["BridgeFit", "fit_bridge"]
 
 #: Level of the F test by which a run left out moves the jackknife's estimate to another minimum.
 JACKKNIFE_LEVEL = 0.05
+#: The rivals of the distinctness test are scanned at every place on every RIVAL_EVERY-th frequency of the
+#: grid (the best one's valley then refined): valleys are wider than two grid steps.
+RIVAL_EVERY = 2
 #: Damping ratios searched (the misfit is flat in ζ compared with f; a coarse set suffices).
 DAMPING_GRID = (0.005, 0.01, 0.02, 0.04)
 
@@ -332,6 +335,7 @@ class _Model:
         self.sampler_cols = np.stack([cols, cols + 1], axis=-1).ravel()
         self.sampler_ptr = np.arange(0, self.sampler_cols.size + 1, 2 * n_b)
         self.added_nodes_hz = None
+        self._static = {}              # the weight's contact response by (place, damping, frequency)
         if axle_mass_matrices is not None:
             self._added_at_nodes(axle_mass_matrices, [len(crossings[k].train.axle_distances_m) for k in runs],
                                  runs, band_hz, max_shift_m)
@@ -516,8 +520,22 @@ class _Model:
         :meth:`dynamic_loads`, with the same moving masses; (place, run, t): several such, one
         response for all (the result then has a place axis after the frequency's).
         """
-        loads = self.loads if loads is None else np.asarray(loads)
         freqs = np.atleast_1d(np.asarray(f_hz, dtype=float))
+        if loads is None:
+            # the weight's response depends on the place, the damping and the frequency alone: kept, as
+            # the fits come back to the same candidates (the weight-only fit's are the dynamic one's too)
+            keys = [(self.shift_m, float(zeta), float(f)) for f in freqs]
+            missing = [j for j, key in enumerate(keys) if key not in self._static]
+            if missing:
+                for j, q in zip(missing, self._contact(freqs[missing], zeta, self.loads)):
+                    self._static[keys[j]] = q
+            out = np.array([self._static[key] for key in keys])
+            return out if np.ndim(f_hz) else out[0]
+        out = self._contact(freqs, zeta, np.asarray(loads))
+        return out if np.ndim(f_hz) else out[0]
+
+    def _contact(self, freqs: np.ndarray, zeta: float, loads: np.ndarray) -> np.ndarray:
+        """:meth:`contact` for an array of frequencies, computed."""
         n_run = self.steps.size
         n_load = loads.size // (n_run * self.nt)
         flat = loads.reshape(n_load * n_run, self.nt)
@@ -534,8 +552,7 @@ class _Model:
         else:
             q = _moving_mass_response(flat, np.tile(self.added, (n_load, 1)), steps, freqs, zeta)
         out = (self.sampler @ q.reshape(freqs.size * n_load, -1).T).T.reshape(freqs.size, n_load, n_run, self.n_x)
-        out = out[:, 0] if loads.ndim == 2 else out
-        return out if np.ndim(f_hz) else out[0]
+        return out[:, 0] if loads.ndim == 2 else out
 
     def _added_at(self, log_f: np.ndarray) -> np.ndarray:
         """a(t) of each run at the frequencies exp(``log_f``) (shape (f, run, t), one per sample), linear in
@@ -586,28 +603,30 @@ class _Model:
                            range(0, freqs.size, 4))
         return used, np.concatenate(parts, axis=1)
 
-    def profile_and_rivals(self, f_hz, zeta: float, shifts_m) -> tuple:
+    def profile_and_rivals(self, f_hz, zeta: float, shifts_m, rival_every: int = 1) -> tuple:
         """:meth:`misfits` for an array of frequencies at the current place, and the fits to all runs
-        at the places ``shifts_m`` (rounded as in :meth:`misfits_at_shifts`), from one response of
-        the axles' weight per frequency (and one of their dynamic loads per place).  Returns the
-        misfits here (frequency, weighting, 1 + run), the places used (m) and the equal-weight
-        misfits there, shape (n_shift, frequency)."""
+        at the places ``shifts_m`` (rounded as in :meth:`misfits_at_shifts`) on every
+        ``rival_every``-th of those frequencies, from one response of the axles' weight per
+        frequency (and one of their dynamic loads per place).  Returns the misfits here (frequency,
+        weighting, 1 + run), the places used (m) and the equal-weight misfits there, shape
+        (n_shift, n_frequency // rival_every rounded up)."""
         freqs = np.atleast_1d(np.asarray(f_hz, dtype=float))
         steps = self._steps(shifts_m)
         if not freqs.size:
             return (np.zeros((0, self.weights.shape[0], 1 + self.steps.size)), self.shift_m + steps * self.dx,
                     np.zeros((steps.size, 0)))
+        size = 4 * rival_every
 
         def batch(s):
-            f = freqs[s:s + 4]
+            f = freqs[s:s + size]
             full = self._columns(f, zeta)
-            every = np.unique(np.append(0, steps))                 # the current place once
-            cols = dict(zip(every.tolist(), self._columns_at(full, f, zeta, every)))
-            here = self._explain(cols[0], False)
-            there = np.array([self._explain(cols[int(k)], False, False)[:, 0, 0] for k in steps])
+            here = self._explain(self._columns_at(full, f, zeta, (0,))[0], False)
+            sub = np.arange(0, f.size, rival_every)
+            there = np.array([self._explain(cols, False, False)[:, 0, 0]
+                              for cols in self._columns_at(full[sub], f[sub], zeta, steps)])
             return here, there
 
-        parts = thread_map(batch, range(0, freqs.size, 4))
+        parts = thread_map(batch, range(0, freqs.size, size))
         return (np.concatenate([h for h, _ in parts]), self.shift_m + steps * self.dx,
                 np.concatenate([t for _, t in parts], axis=1))
 
@@ -927,8 +946,8 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
     # the profile at the estimate's place, with the fits to all runs at every place of the shift grid for
     # the distinctness test's rival (one response of the weight per frequency serves every place)
     def profile_and_rivals(z):
-        prof, places, there = model.profile_and_rivals(grid, z, np.append(shifts, model.shift_m))
-        return prof, (places, there)
+        prof, places, there = model.profile_and_rivals(grid, z, np.append(shifts, model.shift_m), RIVAL_EVERY)
+        return prof, (places, there, grid[::RIVAL_EVERY])
 
     if shifts.size > 1:                                   # at the refined place
         prof = profile(zeta)
@@ -945,16 +964,27 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
         prof = profile(zeta)
         i = int(np.argmin(prof[:, 0, 0]))
     f_hat, best = refine(0, i, zeta)
-    far = np.abs(np.log(grid / f_hat)) > np.log(1.1)
     # the best rival more than 10 % away, here or at any place the shift grid allows: a bridge elsewhere
     # within the GPS error at another frequency is as much a rival as one here
     second, second_f, second_shift = float("nan"), float("nan"), float("nan")
     if rivals is None:                                    # no place search: the rivals are here
-        rivals = ([model.shift_m], prof[None, :, 0, 0])
+        rivals = ([model.shift_m], prof[None, :, 0, 0], grid)
+    places, there, rival_grid = rivals
+    far = np.abs(np.log(rival_grid / f_hat)) > np.log(1.1)
     if far.any():
-        places, there = rivals[0], rivals[1][:, far]
-        j, k = np.unravel_index(int(np.argmin(there)), there.shape)
-        second, second_f, second_shift = float(there[j, k]), float(grid[far][k]), float(places[j])
+        j, k = np.unravel_index(int(np.argmin(there[:, far])), there[:, far].shape)
+        second, second_f, second_shift = float(there[j, far][k]), float(rival_grid[far][k]), float(places[j])
+        if rival_grid.size < grid.size:
+            # the rivals were scanned on a coarser grid: the best one's valley is refined at its place,
+            # one coarse step either side, keeping more than 10 % away from the estimate
+            lo, hi = second_f / (1.0 + step) ** RIVAL_EVERY, second_f * (1.0 + step) ** RIVAL_EVERY
+            lo, hi = (max(lo, 1.1 * f_hat), hi) if second_f > f_hat else (lo, min(hi, f_hat / 1.1))
+            here = model.shift_m
+            model.set_shift(second_shift)
+            f_r, m_r = golden_min(lambda f: model.misfits(f, zeta)[0, 0], lo, hi, 1e-3 * second_f)
+            model.set_shift(here)
+            if m_r < second:
+                second, second_f = float(m_r), float(f_r)
     # the noise's degrees of freedom: the effective sample count of what the best fit leaves
     n_run = model.steps.size
     left = model.misfits(f_hat, zeta, residual=True)
