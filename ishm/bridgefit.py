@@ -148,6 +148,10 @@ class BridgeFit:
     weight_only : BridgeFit or None
         With the dynamic loads: the fit of the axles' weight alone, made first (its bridge-induced
         response is taken out of the dynamic loads' stand-in); a second model of the same residuals.
+    bridge_response_m_s2 : ndarray
+        The fit's bridge-induced train-mean bogie acceleration per run fitted, before the
+        cancellation, on the campaign's position grid (``cc.x_m``; 0 outside the modelled
+        stretch), m/s²: what the estimate says the bridge added to each run.
     power_weighted_dof : float
         Degrees of freedom of a sum of squares weighted as the plain least squares' (Satterthwaite,
         from the equal-weight fit's residual at its estimate: the strongest runs' samples count).
@@ -179,6 +183,7 @@ class BridgeFit:
     second_shift_m: float = float("nan")
     dynamic_loads: bool = False
     weight_only: "BridgeFit | None" = field(repr=False, default=None)
+    bridge_response_m_s2: np.ndarray = field(repr=False, default=None)
 
 
 def _effective_samples(y: np.ndarray) -> float:
@@ -466,14 +471,23 @@ class _Model:
             parts.append(self._columns(f, zeta, self.dynamic_loads(0)[None], cancelled=False)[0, 0])
         return np.einsum("c,ckn->kn", coef, np.concatenate(parts, axis=0)[..., :self.n_x])
 
+    def on_xs(self, rows: np.ndarray) -> np.ndarray:
+        """Rows on the campaign's position grid (``cc.x_m``) cut to :attr:`xs`."""
+        return rows[:, self._lo:self._lo + self.n_x]
+
+    def on_campaign(self, rows: np.ndarray) -> np.ndarray:
+        """Rows on :attr:`xs` put on the campaign's position grid (``cc.x_m``), 0 beyond."""
+        full = np.zeros((rows.shape[0], self.accel_x.size))
+        full[:, self._lo:self._lo + self.n_x] = rows
+        return full
+
     def clean_dynamic_loads(self, response: np.ndarray) -> None:
         """Take the bridge out of the dynamic loads' stand-in: ``response`` (run, x on :attr:`xs`) is
         the bogies' bridge-induced acceleration (:meth:`fitted_response`); the other runs' share of it,
         through the cancellation's filters, leaves each run's prediction."""
         if self.G_dyn is None:
             return
-        full = np.zeros_like(self._predicted)
-        full[:, self._lo:self._lo + self.n_x] = response
+        full = self.on_campaign(response)
         n = full.shape[1]
         through = np.zeros_like(full)
         for t, tap in enumerate(self._taps):           # the filters read row l at i + tap
@@ -793,7 +807,8 @@ def _moving_mass_response(loads: np.ndarray, added: np.ndarray, steps_s: np.ndar
 def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6, step: float = 0.015,
                damping=DAMPING_GRID, rel_tol: float = 2e-4, max_shift_m: float = 4.0,
                shift_step_m: float = 1.0, axle_mass_ratio: float = 0.0, axle_mass_matrices=None,
-               scan_all_shifts: bool = False, dynamic_loads: bool = True) -> BridgeFit:
+               scan_all_shifts: bool = False, dynamic_loads: bool = True,
+               bridge_response_m_s2: np.ndarray | None = None) -> BridgeFit:
     """Fit the first bending mode's frequency to the cross-run residuals of :func:`cancel_track`.
 
     Parameters
@@ -847,6 +862,11 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
         module's description).  Where that prediction is zero (smooth rails: no cancellation)
         the term is left out and :attr:`BridgeFit.n_parameters` counts T's knots alone.  False:
         the axles' weight alone, as constant moving forces (a comparison).
+    bridge_response_m_s2 : ndarray or None
+        With the dynamic loads: the bogies' bridge-induced acceleration to take out of their
+        stand-in (another fit's :attr:`BridgeFit.bridge_response_m_s2` of the same campaign, e.g.
+        the moving-force fit's for the moving-mass one).  None: the fit of the weight alone is
+        made first for it (and returned as :attr:`BridgeFit.weight_only`).
     """
     if cc.filters is None or np.count_nonzero(cc.used) < 2:
         raise ParameterError("the bridge fit needs a cross-run cancellation of at least 2 runs")
@@ -870,14 +890,21 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
         return fit()
     # the dynamic loads' stand-in (the other runs' prediction) holds their bridge responses too, as
     # filtered for the run: with a free gain that part acts as a mass on the deck and trades off with
-    # the frequency (with 3 runs, 9 % low).  The fit of the weight alone models them; its fitted
-    # bridge-induced response leaves the stand-in, and the fit with the dynamic loads follows.
-    model.use_dynamic = False
-    weight_only = fit()
-    model.set_shift(weight_only.shift_m)
-    model.clean_dynamic_loads(model.fitted_response(weight_only.frequency_hz, weight_only.damping_ratio))
-    model.use_dynamic = True
-    model.set_shift(0.0)
+    # the frequency (with 3 runs, 9 % low).  The fit of the weight alone models them (unless another
+    # fit's response is given); the fitted bridge-induced response leaves the stand-in, and the fit
+    # with the dynamic loads follows.
+    weight_only = None
+    if bridge_response_m_s2 is None:
+        model.use_dynamic = False
+        weight_only = fit()
+        model.use_dynamic = True
+        model.set_shift(0.0)
+        bridge_response_m_s2 = weight_only.bridge_response_m_s2
+    response = np.asarray(bridge_response_m_s2, dtype=float)
+    if response.shape != (model.steps.size, cc.x_m.size) or not np.all(np.isfinite(response)):
+        raise ParameterError(f"bridge_response_m_s2 must be finite, one row per run fitted on the campaign's "
+                             f"position grid: shape {(model.steps.size, cc.x_m.size)}, not {response.shape}")
+    model.clean_dynamic_loads(model.on_xs(response))
     return dataclasses.replace(fit(), weight_only=weight_only)
 
 
@@ -1030,7 +1057,8 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
                      grid_step=h, power_weighted_hz=float(f_power),
                      power_weighted_jackknife_hz=jack_power, power_weighted_unexplained=float(best_power),
                      power_weighted_unexplained_at_estimate=power_at_estimate, power_weighted_dof=dof_power,
-                     curvature_rel_std=curvature_std, dynamic_loads=model.n_dynamic > 0)
+                     curvature_rel_std=curvature_std, dynamic_loads=model.n_dynamic > 0,
+                     bridge_response_m_s2=model.on_campaign(model.fitted_response(f_hat, zeta)))
 
 
 def better_fit_p_value(m_other: float, m_best: float, n_differ: int, n_parameters: int, dof: float) -> float:

@@ -1042,7 +1042,11 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     mass = ({"axle_mass_matrices": axle_mass_ratio} if isinstance(axle_mass_ratio, list)
             else {"axle_mass_ratio": axle_mass_ratio})
     try:
-        bf_u = fit_bridge(cc, crossings, span, band, scan_all_shifts=True, **mass)
+        # where the moving-force answer stands, its bridge response leaves the dynamic loads' stand-in (no
+        # weight-only fit again); a refused fit's response (its bridge can sit at the wrong place) is no
+        # evidence of what the bridge added: the moving-mass model then makes its own weight-only fit
+        response = bf.bridge_response_m_s2 if reason is None else None
+        bf_u = fit_bridge(cc, crossings, span, band, scan_all_shifts=True, bridge_response_m_s2=response, **mass)
     except ParameterError as exc:
         return dataclasses.replace(result, unloaded_method=MOVING_MASS, unloaded_reason=str(exc))
     unc_u, reason_u = _fit_verdict(bf_u, band, max_rel_uncertainty)

@@ -316,6 +316,46 @@ def test_the_dynamic_loads_stand_in_leaves_the_bridge_out(bridge_campaign, plain
     assert off(raw) > 0.45 and off(clean) < 0.65 * off(raw), (off(raw), off(clean))
 
 
+def test_the_fitted_bridge_response_is_what_the_bridge_added(bridge_campaign, plain_campaign):
+    # BridgeFit.bridge_response_m_s2 against the truth: the train-mean bogie acceleration over the bridge
+    # minus that over the rigid one (the same track, train, noise and alignment).  Near the bridge
+    # frequency (0.7-1.4 n1 in each run's time) the cancellation keeps what the fit needs, and the fits'
+    # responses are within 35 % rms of the truth (the slowest run's within 15 %); below that, e.g. the
+    # quasi-static ride into the deflection, the cancellation takes out what the fit would need and
+    # nothing is compared.  Given back to fit_bridge, a fit's response replaces the weight-only fit
+    from ishm.bridgefit import fit_bridge
+    from ishm.crossrun import _bogie_only, train_mean
+    from ishm.errors import ParameterError
+
+    cc = cancel_track(bridge_campaign, max_frequency_hz=30.0)
+    band = (3.0, 15.0)
+    bf = fit_bridge(cc, bridge_campaign, 17.0, band)
+    v = cc.speed_m_s
+
+    def means(campaign):
+        return np.nan_to_num([train_mean(_bogie_only(c, 30.0), v[j], b.entry_time_s + cc.offset_m[j] / v[j], cc.x_m)
+                              for j, (c, b) in enumerate(zip(campaign, bridge_campaign))])
+
+    truth = means(bridge_campaign) - means(plain_campaign)
+    x, dx = cc.x_m, cc.x_m[1] - cc.x_m[0]
+    window = (x >= cc.bridge_m[0] - 10.0) & (x <= cc.bridge_m[1] + 30.0)
+    taper = np.hanning(window.sum())
+    for response in (bf.weight_only.bridge_response_m_s2, bf.bridge_response_m_s2):
+        off, power = [], []
+        for k in range(len(v)):
+            f = np.fft.rfftfreq(window.sum(), dx / v[k])
+            near = (f >= 0.7 * N1_HZ) & (f <= 1.4 * N1_HZ)
+            a, b = (np.fft.rfft(r[k, window] * taper)[near] for r in (response, truth))
+            off.append(np.sum(np.abs(a - b) ** 2))
+            power.append(np.sum(np.abs(b) ** 2))
+        off, power = np.array(off), np.array(power)
+        assert np.sqrt(off.sum() / power.sum()) < 0.35 and np.sqrt(off[0] / power[0]) < 0.15, np.sqrt(off / power)
+    again = fit_bridge(cc, bridge_campaign, 17.0, band, bridge_response_m_s2=bf.weight_only.bridge_response_m_s2)
+    assert again.weight_only is None and again.frequency_hz == bf.frequency_hz
+    with pytest.raises(ParameterError, match="bridge_response_m_s2 must be finite"):
+        fit_bridge(cc, bridge_campaign, 17.0, band, bridge_response_m_s2=np.zeros((2, 3)))
+
+
 def test_a_mass_matrix_of_one_mass_per_axle_is_that_mass(bridge_campaign):
     # the matrix path with m·I at every frequency is the scalar path: the same added mass a(t) at whole
     # grid steps, and between them a(t) read between the neighbouring steps (the scalar path places
