@@ -44,7 +44,7 @@ residuals up to the vehicle's frequency response:
    the loaded reference against 0.55 % without the term).  The other
    runs' records on the bridge hold their bridge responses too, and these
    reach the prediction through the filters (with 3 runs a campaign was
-   answered 9 % low).  So the fit of the weight alone is made first, and
+   answered 9 % low; 5.6 % low after this, still wrong).  So the fit of the weight alone is made first, and
    its fitted bridge-induced response, through the same filters, is taken
    out of the prediction (:meth:`_Model.clean_dynamic_loads`).  On a seeded
    campaign that brings the stand-in from 52 % to 30 % rms off the
@@ -112,7 +112,8 @@ class BridgeFit:
     second_unexplained, second_frequency_hz, second_shift_m : float
         The least misfit of candidates more than 10 % away from the estimate, at the estimate's
         place or at any place of the shift grid (the bridge's place and its frequency trade off),
-        and where it is: its frequency (Hz) and place (m).
+        and where it is: its frequency (Hz) and place (m).  The places are scanned on every
+        :data:`RIVAL_EVERY`-th frequency of the grid, the best one's valley refined there.
     jackknife_hz : ndarray
         The estimate with each run's residual left out of the fit in turn.
     fit_length_m : float
@@ -148,10 +149,12 @@ class BridgeFit:
     weight_only : BridgeFit or None
         With the dynamic loads: the fit of the axles' weight alone, made first (its bridge-induced
         response is taken out of the dynamic loads' stand-in); a second model of the same residuals.
+        None without the dynamic loads, or when another fit's response was given to clean with.
     bridge_response_m_s2 : ndarray
-        The fit's bridge-induced train-mean bogie acceleration per run fitted, before the
-        cancellation, on the campaign's position grid (``cc.x_m``; 0 outside the modelled
-        stretch), m/s²: what the estimate says the bridge added to each run.
+        The fit's bridge-induced train-mean bogie acceleration, before the cancellation, one row
+        per run fitted (the runs ``cc.used`` marks, in order) on the campaign's position grid
+        (``cc.x_m``; 0 outside the modelled stretch), m/s²: what the estimate says the bridge
+        added to each run.
     power_weighted_dof : float
         Degrees of freedom of a sum of squares weighted as the plain least squares' (Satterthwaite,
         from the equal-weight fit's residual at its estimate: the strongest runs' samples count).
@@ -257,7 +260,9 @@ class _Model:
         # acceleration, T·gain taken as constant (the bridge passes its response near its resonance).
         # None where there is nothing to predict (smooth rails: no cancellation, the prediction is 0)
         self.accel_x = cc.x_m
-        self._predicted = np.nan_to_num(cc.mean[runs] - cc.residual[runs])
+        predicted = cc.mean[runs] - cc.residual[runs]
+        self._missing = np.isnan(predicted)
+        self._predicted = np.nan_to_num(predicted)
         self._scale = float(np.sqrt(np.mean(self._predicted[:, lo:hi] ** 2)))
         with_dynamic_loads = with_dynamic_loads and self._scale > 0
         self.accel = self._predicted / self._scale if with_dynamic_loads else None
@@ -497,6 +502,7 @@ class _Model:
             else:
                 shifted[:, -tap:] = full[:, :n + tap]
             through += self._filters[:, :, t] @ shifted
+        through[self._missing] = 0.0                    # no prediction there: nothing to clean
         self.accel = (self._predicted - through) / self._scale
         self._dyn_cache = {}
 
@@ -886,8 +892,14 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
         raise ParameterError("the cross-run residual is zero on the bridge: nothing to fit")
     fit = functools.partial(_fit, model, band_hz, n_knots=n_knots, step=step, damping=damping, rel_tol=rel_tol,
                             max_shift_m=max_shift_m, shift_step_m=shift_step_m, scan_all_shifts=scan_all_shifts)
+    if bridge_response_m_s2 is not None:
+        bridge_response_m_s2 = np.asarray(bridge_response_m_s2, dtype=float)
+        if bridge_response_m_s2.shape != (model.steps.size, cc.x_m.size) or not np.all(np.isfinite(bridge_response_m_s2)):
+            raise ParameterError(f"bridge_response_m_s2 must be finite, one row per run fitted on the campaign's "
+                                 f"position grid: shape {(model.steps.size, cc.x_m.size)}, not "
+                                 f"{bridge_response_m_s2.shape}")
     if not model.n_dynamic:
-        return fit()
+        return fit()                                     # (a given bridge response has nothing to clean)
     # the dynamic loads' stand-in (the other runs' prediction) holds their bridge responses too, as
     # filtered for the run: with a free gain that part acts as a mass on the deck and trades off with
     # the frequency (with 3 runs, 9 % low).  The fit of the weight alone models them (unless another
@@ -900,11 +912,7 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
         model.use_dynamic = True
         model.set_shift(0.0)
         bridge_response_m_s2 = weight_only.bridge_response_m_s2
-    response = np.asarray(bridge_response_m_s2, dtype=float)
-    if response.shape != (model.steps.size, cc.x_m.size) or not np.all(np.isfinite(response)):
-        raise ParameterError(f"bridge_response_m_s2 must be finite, one row per run fitted on the campaign's "
-                             f"position grid: shape {(model.steps.size, cc.x_m.size)}, not {response.shape}")
-    model.clean_dynamic_loads(model.on_xs(response))
+    model.clean_dynamic_loads(model.on_xs(bridge_response_m_s2))
     return dataclasses.replace(fit(), weight_only=weight_only)
 
 
@@ -997,21 +1005,29 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
     if rivals is None:                                    # no place search: the rivals are here
         rivals = ([model.shift_m], prof[None, :, 0, 0], grid)
     places, there, rival_grid = rivals
+    far_fine = np.abs(np.log(grid / f_hat)) > np.log(1.1)
     far = np.abs(np.log(rival_grid / f_hat)) > np.log(1.1)
     if far.any():
         j, k = np.unravel_index(int(np.argmin(there[:, far])), there[:, far].shape)
         second, second_f, second_shift = float(there[j, far][k]), float(rival_grid[far][k]), float(places[j])
         if rival_grid.size < grid.size:
-            # the rivals were scanned on a coarser grid: the best one's valley is refined at its place,
-            # one coarse step either side, keeping more than 10 % away from the estimate
-            lo, hi = second_f / (1.0 + step) ** RIVAL_EVERY, second_f * (1.0 + step) ** RIVAL_EVERY
-            lo, hi = (max(lo, 1.1 * f_hat), hi) if second_f > f_hat else (lo, min(hi, f_hat / 1.1))
+            # the rivals were scanned on a coarser grid: the best one's valley is refined at its place, one
+            # coarse step either side, within the grid's frequencies more than 10 % from the estimate (on the
+            # rival's side of it: not up the estimate's own flank) and inside the band
+            side = grid[far_fine & ((grid > f_hat) if second_f > f_hat else (grid < f_hat))]
+            lo = max(second_f / (1.0 + step) ** RIVAL_EVERY, float(side.min()))
+            hi = min(second_f * (1.0 + step) ** RIVAL_EVERY, float(side.max()))
             here = model.shift_m
             model.set_shift(second_shift)
             f_r, m_r = golden_min(lambda f: model.misfits(f, zeta)[0, 0], lo, hi, 1e-3 * second_f)
             model.set_shift(here)
             if m_r < second:
                 second, second_f = float(m_r), float(f_r)
+    if far_fine.any():
+        # at the estimate's place the profile is on the whole grid
+        k = int(np.argmin(prof[far_fine, 0, 0]))
+        if not float(prof[far_fine, 0, 0][k]) >= second:
+            second, second_f, second_shift = float(prof[far_fine, 0, 0][k]), float(grid[far_fine][k]), model.shift_m
     # the noise's degrees of freedom: the effective sample count of what the best fit leaves
     n_run = model.steps.size
     left = model.misfits(f_hat, zeta, residual=True)

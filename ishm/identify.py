@@ -1067,6 +1067,8 @@ def _model_dependence(bf, unc: float, band, max_rel_uncertainty) -> tuple:
     """
     f_hat = bf.frequency_hz
     bf_w = bf.weight_only
+    if bf_w is None:                                     # no second model fitted
+        return unc, None
     unc_w, reason_w = _fit_verdict(bf_w, band, max_rel_uncertainty)
     difference = abs(bf_w.frequency_hz - f_hat)
     if reason_w is not None or difference <= WEIGHTING_SIGMAS * np.hypot(unc, unc_w):

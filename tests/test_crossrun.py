@@ -352,8 +352,10 @@ def test_the_fitted_bridge_response_is_what_the_bridge_added(bridge_campaign, pl
         assert np.sqrt(off.sum() / power.sum()) < 0.35 and np.sqrt(off[0] / power[0]) < 0.15, np.sqrt(off / power)
     again = fit_bridge(cc, bridge_campaign, 17.0, band, bridge_response_m_s2=bf.weight_only.bridge_response_m_s2)
     assert again.weight_only is None and again.frequency_hz == bf.frequency_hz
-    with pytest.raises(ParameterError, match="bridge_response_m_s2 must be finite"):
-        fit_bridge(cc, bridge_campaign, 17.0, band, bridge_response_m_s2=np.zeros((2, 3)))
+    for dynamic_loads in (True, False):
+        with pytest.raises(ParameterError, match="bridge_response_m_s2 must be finite"):
+            fit_bridge(cc, bridge_campaign, 17.0, band, dynamic_loads=dynamic_loads,
+                       bridge_response_m_s2=np.zeros((2, 3)))
 
 
 def test_a_mass_matrix_of_one_mass_per_axle_is_that_mass(bridge_campaign):
