@@ -178,6 +178,23 @@ def test_on_rough_track_the_axles_dynamic_loads_keep_the_answer_honest(key):
         assert abs(r.frequency_hz / n1 - 1) < 0.01 and abs(r.frequency_hz - n1) <= 2 * r.uncertainty_hz
 
 
+@pytest.mark.xfail(strict=True, reason=(
+    "INACCURACY ishm/bridgefit.py dynamic loads: with 3 runs each run's dynamic-load stand-in comes "
+    "from 2 others; the 17 m, 7.32 Hz campaign (key 0) is answered 6.91 Hz (-5.6 % of n1) with a stated "
+    "0.9 %, where the weight-only fit refuses (p = 0.07) and a stand-in free of the bridge (predicted "
+    "from a rigid bridge's records) refuses too (candidate -3.0 %)"))
+def test_three_runs_give_no_confident_answer_more_than_5_percent_off():
+    # the generality stress test's one confident wrong answer, outside the benchmark's 6 runs
+    bench = _benchmark_module()
+    spec = {"kind": "bridge", "key": [9, 0], "span_m": 17.0, "level": "mid",
+            "n1_hz": bench.level_frequency(17.0, "mid"), "mu_kg_m": bench.mass_per_length(17.0),
+            "damping_ratio": 0.015, "n_modes": 5, "train": "articulated-004"}
+    with mock.patch.object(bench, "N_RUNS", 3):
+        crossings, _ = bench.simulate_campaign(spec, 1, 500.0, 2)
+    r = identify(crossings)
+    assert r.frequency_hz is None or abs(r.frequency_hz / spec["n1_hz"] - 1) <= 0.05, r.frequency_hz
+
+
 def test_an_answer_that_depends_on_the_model_of_the_axles_loads_is_refused():
     # the 17 m, 7.32 Hz campaign of the rough-track test on the benchmark's german-low track, with one
     # bogie instrumented (b2): with the axles' dynamic loads (that bogie's predicted acceleration standing
