@@ -83,7 +83,7 @@ import numpy as np
 from scipy.special import fdtrc
 
 from ishm._threads import thread_map
-from ishm.crossrun import _fast_length, golden_min
+from ishm.crossrun import _fast_length, _shifted, golden_min
 from ishm.errors import ParameterError
 
 __all__ = ["BridgeFit", "fit_bridge"]
@@ -467,10 +467,7 @@ class _Model:
         f = np.array([f_hz], dtype=float)
         full = self._columns(f, zeta)
         cols = self._columns_at(full, f, zeta, (0,))[0][0]                   # (column, run, sample)
-        gram = np.einsum("cks,dks,k->cd", cols, cols, self.weights[0])
-        rhs = np.einsum("cks,ks,k->c", cols, self.data2, self.weights[0])
-        gram = gram + 1e-10 * np.trace(gram) / gram.shape[0] * np.eye(gram.shape[0])
-        coef = np.linalg.solve(gram, rhs)
+        coef = self._all_runs_fit(cols[None])[0][0, 0]                     # every run counting equally
         parts = [self._columns(f, zeta, cancelled=False)[0]]
         if self.n_dynamic:
             parts.append(self._columns(f, zeta, self.dynamic_loads(0)[None], cancelled=False)[0, 0])
@@ -493,15 +490,9 @@ class _Model:
         if self.G_dyn is None:
             return
         full = self.on_campaign(response)
-        n = full.shape[1]
         through = np.zeros_like(full)
-        for t, tap in enumerate(self._taps):           # the filters read row l at i + tap
-            shifted = np.zeros_like(full)
-            if tap >= 0:
-                shifted[:, :n - tap] = full[:, tap:]
-            else:
-                shifted[:, -tap:] = full[:, :n + tap]
-            through += self._filters[:, :, t] @ shifted
+        for t, tap in enumerate(self._taps):           # the filters read row l at i + tap, as in _cancel
+            through += self._filters[:, :, t] @ _shifted(full, int(tap), 0.0)
         through[self._missing] = 0.0                    # no prediction there: nothing to clean
         self.accel = (self._predicted - through) / self._scale
         self._dyn_cache = {}
@@ -700,6 +691,19 @@ class _Model:
         stays inside the modelled stretch xs)."""
         return full[..., (np.arange(self.fit.start, self.fit.stop) - int(k)) % self.nfft]
 
+    def _all_runs_fit(self, cols: np.ndarray, gram: np.ndarray | None = None, rhs: np.ndarray | None = None) -> tuple:
+        """The fits to all runs of the columns ``cols`` (frequency, column, run, sample), one per
+        weighting of :attr:`weights`: the coefficients (frequency, weighting, column) and the normal
+        equations' right-hand sides (the same shape); ``gram`` and ``rhs`` per run if already made."""
+        if gram is None:
+            per_run = np.ascontiguousarray(cols.transpose(0, 2, 1, 3))         # (f, run, col, sample)
+            gram = np.matmul(per_run, per_run.transpose(0, 1, 3, 2))
+            rhs = np.matmul(per_run, self.data2[None, :, :, None])[..., 0]
+        A = np.einsum("wk,fkcd->fwcd", self.weights, gram)
+        b = np.einsum("wk,fkc->fwc", self.weights, rhs)
+        A = A + (1e-10 * np.trace(A, axis1=2, axis2=3) / A.shape[2])[..., None, None] * np.eye(A.shape[2])
+        return np.linalg.solve(A, b[..., None])[..., 0], b
+
     def _explain(self, cols: np.ndarray, residual: bool, leave_out: bool = True) -> np.ndarray:
         """Misfits (or, with ``residual``, the residuals of the equal-weight fit to all runs) of the
         model columns ``cols`` (frequency, column, run, sample) on the fitted stretch; without
@@ -711,10 +715,8 @@ class _Model:
         rhs = np.matmul(per_run, self.data2[None, :, :, None])[..., 0]         # (f, run, col)
         w = self.weights                                                       # (weighting, run)
         if not leave_out and not residual:
-            A = np.einsum("wk,fkcd->fwcd", w, gram)
-            b = np.einsum("wk,fkc->fwc", w, rhs)
-            A = A + (1e-10 * np.trace(A, axis1=2, axis2=3) / A.shape[2])[..., None, None] * np.eye(A.shape[2])
-            explained = np.sum(np.linalg.solve(A, b[..., None])[..., 0] * b, axis=2)
+            coef, b = self._all_runs_fit(cols, gram, rhs)
+            explained = np.sum(coef * b, axis=2)
             return (np.maximum(self.power[None] - explained, 0.0) / self.power[None])[..., None]
         leave = np.concatenate([np.zeros((w.shape[0], 1)), w], axis=1)         # what each fit leaves out
         share_A = np.einsum("wk,fkcd->fwkcd", w, gram)                          # (f, weighting, run, col, col)

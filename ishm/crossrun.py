@@ -264,13 +264,14 @@ def relative_offsets(means: np.ndarray, x_m: np.ndarray, mask: np.ndarray, max_l
     return offsets, corr
 
 
-def _shifted(x: np.ndarray, n: int) -> np.ndarray:
-    """x[i + n] at i (NaN beyond the ends)."""
-    out = np.full_like(x, np.nan)
+def _shifted(x: np.ndarray, n: int, fill: float = np.nan) -> np.ndarray:
+    """x[..., i + n] at i along the last axis (``fill`` beyond the ends)."""
+    out = np.full_like(x, fill)
+    m = x.shape[-1]
     if n >= 0:
-        out[:x.size - n] = x[n:]
+        out[..., :m - n] = x[..., n:]
     else:
-        out[-n:] = x[:x.size + n]
+        out[..., -n:] = x[..., :m + n]
     return out
 
 
