@@ -47,24 +47,25 @@ def test_modal_recursion_matches_the_ode():
 
 
 @pytest.mark.parametrize("zeta", [0.005, 0.04])
-def test_blocked_recursion_equals_the_direct_recursion(zeta):
-    # the blockwise complex recursion against the second-order recursion run sample by sample
-    from scipy.signal import lfilter
-
+def test_recursion_equals_the_convolution_with_the_impulse_response(zeta):
+    # the blockwise complex recursion against its definition, q[n] = Σ_{m<n} dt·h((n−m)·dt)·p[m] with
+    # h(t) = exp(−ζωt)·sin(ω_d t)/ω_d, summed directly (two of the runs share a step)
     from ishm.bridgefit import _modal_response
 
     rng = np.random.default_rng(3)
-    loads = rng.standard_normal((3, 1500))
-    steps = np.array([2e-3, 5e-3, 1.1e-2])
+    loads = rng.standard_normal((4, 1500))
+    steps = np.array([2e-3, 5e-3, 1.1e-2, 5e-3])
     freqs = np.array([2.0, 9.0, 30.0])
     q = _modal_response(loads, steps, freqs, zeta)
+    assert q.shape == (3, 4, 1500)
     for a, f in enumerate(freqs):
         w = 2 * np.pi * f
         wd = w * np.sqrt(1 - zeta ** 2)
         for k, dt in enumerate(steps):
-            r = np.exp(-zeta * w * dt)
-            ref = lfilter([0.0, dt * r * np.sin(wd * dt) / wd], [1.0, -2 * r * np.cos(wd * dt), r * r], loads[k])
-            assert np.max(np.abs(q[a, k] - ref)) < 1e-10 * np.max(np.abs(ref))
+            t = dt * np.arange(loads.shape[1])
+            h = dt * np.exp(-zeta * w * t) * np.sin(wd * t) / wd
+            ref = np.convolve(loads[k], h)[:loads.shape[1]]
+            assert np.max(np.abs(q[a, k] - ref)) < 1e-9 * np.max(np.abs(ref))
 
 
 def test_jackknife_keeps_the_estimates_minimum_unless_another_is_significantly_better():
