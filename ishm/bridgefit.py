@@ -575,20 +575,21 @@ class _Model:
         t = np.arange(self.added_nodes.shape[2])[None, None, :]
         return (1.0 - w) * self.added_nodes[j, run, t] + w * self.added_nodes[j + 1, run, t]
 
-    def misfits(self, f_hz, zeta: float, residual: bool = False) -> np.ndarray:
+    def misfits(self, f_hz, zeta: float, residual: bool = False, leave_out: bool = True) -> np.ndarray:
         """Unexplained share of the residual power for the candidate, per weighting of the runs.
 
         Shape (weighting, 1 + run): [all runs, run 1 left out, …] for each row of
         :attr:`weights` (row 0: every run counts equally; row 1: every run by its residual
         power).  For an array of frequencies, one such block per frequency, computed in
-        batches.  With ``residual`` (one frequency only): what the equal-weight fit to all runs
-        leaves of each run's data instead.
+        batches.  Without ``leave_out``, the fits to all runs only (last axis of size 1, the
+        same numbers for less: what a search needs).  With ``residual`` (one frequency only):
+        what the equal-weight fit to all runs leaves of each run's data instead.
         """
         if np.ndim(f_hz) and residual:
             raise ValueError("residual=True takes one frequency")
         if np.ndim(f_hz):
-            return self.misfits_at_shifts(f_hz, zeta, [self.shift_m])[1][0]
-        return self._misfits(np.array([f_hz], dtype=float), zeta, (0,), residual)[0][0]
+            return self.misfits_at_shifts(f_hz, zeta, [self.shift_m], leave_out=leave_out)[1][0]
+        return self._misfits(np.array([f_hz], dtype=float), zeta, (0,), residual, leave_out)[0][0]
 
     def misfits_at_shifts(self, f_hz, zeta: float, shifts_m, leave_out: bool = True) -> tuple:
         """:meth:`misfits` for an array of frequencies at several places of the bridge.
@@ -959,11 +960,11 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
     def at_shift(weighting, k, z):
         def fun(sh):
             model.set_shift(sh)
-            return model.misfits(grid[k], z)[weighting, 0]
+            return model.misfits(grid[k], z, leave_out=False)[weighting, 0]
         return fun
 
     def refine(weighting, k, z, half_width=1):
-        return golden_min(lambda f: model.misfits(f, z)[weighting, 0], grid[max(k - half_width, 0)],
+        return golden_min(lambda f: model.misfits(f, z, leave_out=False)[weighting, 0], grid[max(k - half_width, 0)],
                           grid[min(k + half_width, grid.size - 1)], rel_tol * grid[k])
 
     shift_p = 0.0
@@ -974,7 +975,7 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
     # the plain fit's damping and frequency at its own place
     if shift_p != shift_e:
         model.set_shift(shift_p)
-    trial_p = {z: model.misfits(grid[ip], z)[1, 0] for z in damping}
+    trial_p = {z: model.misfits(grid[ip], z, leave_out=False)[1, 0] for z in damping}
     zeta_p = min(trial_p, key=trial_p.get)
     f_power, best_power = refine(1, ip, zeta_p, half_width=3)
     prof_p = profile(zeta_p)[:, 1]                        # the plain fit's own profile, for its jackknife
@@ -989,7 +990,7 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
     if shifts.size > 1:                                   # at the refined place
         prof = profile(zeta)
         i = int(np.argmin(prof[:, 0, 0]))
-    trial = {z: model.misfits(grid[i], z)[0, 0] for z in damping}
+    trial = {z: model.misfits(grid[i], z, leave_out=False)[0, 0] for z in damping}
     best_zeta = min(trial, key=trial.get)
     rivals = None
     if shifts.size > 1:                                   # at the damping chosen, with the rivals (the costly part)
@@ -1021,7 +1022,7 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
             hi = min(second_f * (1.0 + step) ** RIVAL_EVERY, float(side.max()))
             here = model.shift_m
             model.set_shift(second_shift)
-            f_r, m_r = golden_min(lambda f: model.misfits(f, zeta)[0, 0], lo, hi, 1e-3 * second_f)
+            f_r, m_r = golden_min(lambda f: model.misfits(f, zeta, leave_out=False)[0, 0], lo, hi, 1e-3 * second_f)
             model.set_shift(here)
             if m_r < second:
                 second, second_f = float(m_r), float(f_r)
@@ -1047,7 +1048,7 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
     # the noise's precision of the estimate from the misfit's curvature, as in non-linear least
     # squares: var(log f) = 2·s² / m'' with s² = m / (dof − p) (m the unexplained share)
     h = float(np.log1p(step))
-    around = model.misfits(f_hat * np.exp(np.array([-h, 0.0, h])), zeta)
+    around = model.misfits(f_hat * np.exp(np.array([-h, 0.0, h])), zeta, leave_out=False)
     power_at_estimate = float(around[1, 1, 0])
     curvature = (around[0, 0, 0] - 2.0 * best + around[2, 0, 0]) / h ** 2
     n_parameters = 2 * (n_knots + model.n_dynamic)          # the complex knots of T and the dynamic loads' gain
