@@ -83,7 +83,7 @@ import numpy as np
 from scipy.special import fdtrc
 
 from ishm._threads import thread_map
-from ishm.crossrun import _fast_length, _shifted, golden_min
+from ishm.crossrun import _fast_length, _shifted
 from ishm.errors import ParameterError
 
 __all__ = ["BridgeFit", "fit_bridge"]
@@ -924,8 +924,8 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
     grid = np.exp(np.arange(np.log(band_hz[0]), np.log(band_hz[1]) + 1e-12, np.log1p(step)))
     zeta = float(np.median(damping))
 
-    def profile(z):
-        return model.misfits(grid, z)                                    # (n_grid, weighting, 1 + n_run)
+    def profile(z, leave_out=True):
+        return model.misfits(grid, z, leave_out=leave_out)               # (n_grid, weighting, 1 + n_run)
 
     # The bridge's place in the campaign frame (the error all runs share) and the frequency are
     # coupled: a place 2 m off can favour a frequency 15 % off, in a valley of its own.  With
@@ -948,14 +948,14 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
                                for w in (0, 1))
         i, ip = int(coarse[i]), int(coarse[ip])
     else:
-        prof = profile(zeta)
+        prof = profile(zeta, leave_out=shifts.size == 1)               # (with a place search, not the last)
         i, ip = int(np.argmin(prof[:, 0, 0])), int(np.argmin(prof[:, 1, 0]))
         # both weightings at their own optimum frequency
         shifts, scanned = model.misfits_at_shifts(np.array([grid[i], grid[ip]]), zeta, shifts, leave_out=False)
         j_e, j_p = int(np.argmin(scanned[:, 0, 0, 0])), int(np.argmin(scanned[:, 1, 1, 0]))
 
     def shift_search(fun, j):
-        return golden_min(fun, shifts[max(j - 1, 0)], shifts[min(j + 1, shifts.size - 1)], 0.05)[0]
+        return _bounded_min(fun, shifts[max(j - 1, 0)], shifts[min(j + 1, shifts.size - 1)], 0.05)[0]
 
     def at_shift(weighting, k, z):
         def fun(sh):
@@ -964,7 +964,7 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
         return fun
 
     def refine(weighting, k, z, half_width=1):
-        return golden_min(lambda f: model.misfits(f, z, leave_out=False)[weighting, 0], grid[max(k - half_width, 0)],
+        return _bounded_min(lambda f: model.misfits(f, z, leave_out=False)[weighting, 0], grid[max(k - half_width, 0)],
                           grid[min(k + half_width, grid.size - 1)], rel_tol * grid[k])
 
     shift_p = 0.0
@@ -988,7 +988,7 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
         return prof, (places, there, grid[::RIVAL_EVERY])
 
     if shifts.size > 1:                                   # at the refined place
-        prof = profile(zeta)
+        prof = profile(zeta, leave_out=False)
         i = int(np.argmin(prof[:, 0, 0]))
     trial = {z: model.misfits(grid[i], z, leave_out=False)[0, 0] for z in damping}
     best_zeta = min(trial, key=trial.get)
@@ -1022,7 +1022,7 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
             hi = min(second_f * (1.0 + step) ** RIVAL_EVERY, float(side.max()))
             here = model.shift_m
             model.set_shift(second_shift)
-            f_r, m_r = golden_min(lambda f: model.misfits(f, zeta, leave_out=False)[0, 0], lo, hi, 1e-3 * second_f)
+            f_r, m_r = _bounded_min(lambda f: model.misfits(f, zeta, leave_out=False)[0, 0], lo, hi, 1e-3 * second_f)
             model.set_shift(here)
             if m_r < second:
                 second, second_f = float(m_r), float(f_r)
@@ -1078,6 +1078,15 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
                      power_weighted_unexplained_at_estimate=power_at_estimate, power_weighted_dof=dof_power,
                      curvature_rel_std=curvature_std, dynamic_loads=model.n_dynamic > 0,
                      bridge_response_m_s2=model.on_campaign(model.fitted_response(f_hat, zeta)))
+
+
+def _bounded_min(fun, a: float, b: float, tol: float) -> tuple:
+    """The least value of ``fun`` on [a, b], located to ``tol`` by Brent's bounded method
+    (parabolic steps where the function is smooth, golden sections where not): (x, fun(x))."""
+    from scipy.optimize import minimize_scalar
+
+    res = minimize_scalar(fun, bounds=(a, b), method="bounded", options={"xatol": tol})
+    return float(res.x), float(res.fun)
 
 
 def better_fit_p_value(m_other: float, m_best: float, n_differ: int, n_parameters: int, dof: float) -> float:
