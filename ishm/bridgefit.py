@@ -582,7 +582,7 @@ class _Model:
         :attr:`weights` (row 0: every run counts equally; row 1: every run by its residual
         power).  For an array of frequencies, one such block per frequency, computed in
         batches.  Without ``leave_out``, the fits to all runs only (last axis of size 1, the
-        same numbers for less: what a search needs).  With ``residual`` (one frequency only):
+        same numbers up to rounding, for less: what a search needs).  With ``residual`` (one frequency only):
         what the equal-weight fit to all runs leaves of each run's data instead.
         """
         if np.ndim(f_hz) and residual:
@@ -925,7 +925,7 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
     zeta = float(np.median(damping))
 
     def profile(z, leave_out=True):
-        return model.misfits(grid, z, leave_out=leave_out)               # (n_grid, weighting, 1 + n_run)
+        return model.misfits(grid, z, leave_out=leave_out)     # (n_grid, weighting, 1 + n_run, or 1 without leave_out)
 
     # The bridge's place in the campaign frame (the error all runs share) and the frequency are
     # coupled: a place 2 m off can favour a frequency 15 % off, in a valley of its own.  With
@@ -940,6 +940,9 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
     # answer depends on the runs' strength: from the same start it gets its own place, damping,
     # frequency and profile.
     shifts = np.arange(-max_shift_m, max_shift_m + 1e-9, shift_step_m) if max_shift_m > 0 else np.zeros(1)
+    # the places the model can take (whole steps of its grid; places rounding alike count once): a place
+    # search narrower than half a step is none
+    shifts = model.shift_m + model._steps(shifts) * model.dx
     if scan_all_shifts and shifts.size > 1:
         coarse = np.arange(0, grid.size, 2)
         shifts, by_shift = model.misfits_at_shifts(grid[coarse], zeta, shifts, leave_out=False)
@@ -948,7 +951,7 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
                                for w in (0, 1))
         i, ip = int(coarse[i]), int(coarse[ip])
     else:
-        prof = profile(zeta, leave_out=shifts.size == 1)               # (with a place search, not the last)
+        prof = profile(zeta, leave_out=False)                             # (only where to start)
         i, ip = int(np.argmin(prof[:, 0, 0])), int(np.argmin(prof[:, 1, 0]))
         # both weightings at their own optimum frequency
         shifts, scanned = model.misfits_at_shifts(np.array([grid[i], grid[ip]]), zeta, shifts, leave_out=False)
@@ -997,7 +1000,7 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
         zeta = best_zeta
         prof, rivals = profile_and_rivals(zeta)
         i = int(np.argmin(prof[:, 0, 0]))
-    elif best_zeta != zeta:
+    else:                                                 # no place search: the profile at that damping
         zeta = best_zeta
         prof = profile(zeta)
         i = int(np.argmin(prof[:, 0, 0]))
@@ -1081,8 +1084,10 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
 
 
 def _bounded_min(fun, a: float, b: float, tol: float) -> tuple:
-    """The least value of ``fun`` on [a, b], located to ``tol`` by Brent's bounded method
-    (parabolic steps where the function is smooth, golden sections where not): (x, fun(x))."""
+    """The least value of ``fun`` in its valley on [a, b] (a local minimum: the callers bracket one
+    valley), located to ``tol`` (in the unit of x: m for a place, Hz for a frequency) by Brent's
+    bounded method (parabolic steps where the function is smooth, golden sections where not):
+    (x, fun(x))."""
     from scipy.optimize import minimize_scalar
 
     res = minimize_scalar(fun, bounds=(a, b), method="bounded", options={"xatol": tol})

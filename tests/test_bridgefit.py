@@ -49,7 +49,7 @@ def test_modal_recursion_matches_the_ode():
 @pytest.mark.parametrize("zeta", [0.005, 0.04])
 def test_recursion_equals_the_convolution_with_the_impulse_response(zeta):
     # the blockwise complex recursion against its definition, q[n] = Σ_{m<n} dt·h((n−m)·dt)·p[m] with
-    # h(t) = exp(−ζωt)·sin(ω_d t)/ω_d, summed directly (two of the runs share a step)
+    # h(t) = exp(−ζωt)·sin(ω_d t)/ω_d, summed directly
     from ishm.bridgefit import _modal_response
 
     rng = np.random.default_rng(3)
@@ -65,7 +65,7 @@ def test_recursion_equals_the_convolution_with_the_impulse_response(zeta):
             t = dt * np.arange(loads.shape[1])
             h = dt * np.exp(-zeta * w * t) * np.sin(wd * t) / wd
             ref = np.convolve(loads[k], h)[:loads.shape[1]]
-            assert np.max(np.abs(q[a, k] - ref)) < 1e-9 * np.max(np.abs(ref))
+            assert np.max(np.abs(q[a, k] - ref)) < 1e-11 * np.max(np.abs(ref))
 
 
 def test_jackknife_keeps_the_estimates_minimum_unless_another_is_significantly_better():

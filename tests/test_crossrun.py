@@ -125,6 +125,22 @@ def test_an_error_shared_by_all_runs_is_fitted(bridge_campaign):
     assert r.runs[0].details["bridge_shift_m"] == pytest.approx(-3.0, abs=1.0)
 
 
+def test_a_place_search_narrower_than_the_grid_step_is_none(bridge_campaign):
+    # places round to whole steps of the model's grid: a search within half a step is no search, and
+    # gives the fit without one (also with a damping grid whose median is in it, and the joint scan)
+    from ishm.bridgefit import fit_bridge
+
+    cc = cancel_track(bridge_campaign, max_frequency_hz=45.0)
+    half = 0.4 * float(cc.x_m[1] - cc.x_m[0])
+    damping = (0.01, 0.02, 0.04)
+    none = fit_bridge(cc, bridge_campaign, 17.0, (3.0, 15.0), max_shift_m=0.0, damping=damping)
+    for scan in (False, True):
+        bf = fit_bridge(cc, bridge_campaign, 17.0, (3.0, 15.0), max_shift_m=half, shift_step_m=half,
+                        damping=damping, scan_all_shifts=scan)
+        assert bf.frequency_hz == pytest.approx(none.frequency_hz, rel=1e-12)
+        np.testing.assert_allclose(bf.jackknife_hz, none.jackknife_hz, rtol=1e-12)
+
+
 def test_the_distinctness_rival_is_searched_at_every_place(bridge_campaign):
     # the best candidate more than 10 % away, over the place search as well as at the fitted place
     from ishm.bridgefit import fit_bridge
