@@ -761,7 +761,8 @@ def _modal_response(loads: np.ndarray, steps_s: np.ndarray, freqs_hz: np.ndarray
     p = p.reshape(loads.shape[0], n_blocks, block)
     i = np.arange(block)
     zi = np.exp(log_z[..., None] * i)                                           # z^i, (f, run, i)
-    local = np.cumsum(p[None] * np.exp(-log_z[..., None] * i)[:, :, None, :], axis=3)
+    local = p[None] * (1.0 / zi)[:, :, None, :]
+    np.cumsum(local, axis=3, out=local)
     local *= zi[:, :, None, :]                                                  # (f, run, block, i)
     zi1 = zi * np.exp(log_z)[..., None]
     carry = np.zeros(log_z.shape, dtype=complex)
@@ -802,8 +803,9 @@ def _moving_mass_response(loads: np.ndarray, added: np.ndarray, steps_s: np.ndar
     p = np.pad(loads[None] / one_a, ((0, 0), (0, 0), (0, pad)))
     shape = log_z.shape[:2] + (n_blocks, block)
     R = np.cumsum(log_z.reshape(shape), axis=3)                                 # Z_n − Z_(block start − 1)
-    local = np.cumsum(np.exp(-R) * p.reshape(p.shape[:2] + (n_blocks, block)), axis=3)
     growth = np.exp(R)
+    local = p.reshape(p.shape[:2] + (n_blocks, block)) / growth
+    np.cumsum(local, axis=3, out=local)
     carry = np.zeros(shape[:2], dtype=complex)
     for j in range(n_blocks):                   # s = exp(R)·(s at the end of block j−1 + Σ exp(−R_m)·p_m)
         local[:, :, j] = growth[:, :, j] * (local[:, :, j] + carry[..., None])
