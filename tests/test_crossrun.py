@@ -246,6 +246,11 @@ def test_a_place_k_grid_steps_on_is_the_contact_field_k_samples_on(bridge_campai
     # the fits to all runs alone, as in the full evaluation
     np.testing.assert_allclose(model.misfits_at_shifts(freqs, 0.015, wanted, leave_out=False)[1], scanned[..., :1],
                                rtol=0, atol=1e-12)
+    model.set_shift(start)
+    np.testing.assert_allclose(model.misfits(freqs, 0.015, leave_out=False), model.misfits(freqs, 0.015)[..., :1],
+                               rtol=0, atol=1e-12)
+    np.testing.assert_allclose(model.misfits(7.0, 0.015, leave_out=False), model.misfits(7.0, 0.015)[:, :1],
+                               rtol=0, atol=1e-12)
     # the final profile with its rivals: the full evaluation here, the fits to all runs at every place
     here, places, there = model.profile_and_rivals(freqs, 0.015, wanted)
     np.testing.assert_allclose(here, model.misfits(freqs, 0.015), rtol=0, atol=1e-12)
