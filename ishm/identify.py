@@ -1015,8 +1015,7 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     standard error from the misfit's curvature (the noise all runs share,
     which the jackknife cannot see).  With the axles' dynamic loads in the
     model, the fit with their weight alone is a second model: where it answers
-    too and the two differ by more than their combined uncertainties allow,
-    half the difference joins the uncertainty (:func:`_model_dependence`).
+    too, half the difference joins the uncertainty (:func:`_model_dependence`).
     """
 
     from ishm.bridgefit import fit_bridge
@@ -1057,11 +1056,14 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
 def _model_dependence(bf, unc: float, band, max_rel_uncertainty) -> tuple:
     """The answer of the fit with the axles' dynamic loads against the fit with their weight alone.
 
-    Two models of the same residuals: where the weight-only fit answers too and the two differ by
-    more than :data:`WEIGHTING_SIGMAS` of their combined uncertainties, the answer depends on
-    how the axles' loads are modelled (the dynamic loads stand in through the bogies' measured
-    acceleration, an approximation: one gain for every axle, the instrumented bogies for all),
-    and half the difference joins the uncertainty, as for the run weightings.  A refused
+    Two models of the same residuals: where the weight-only fit answers too, their difference is
+    how much the answer depends on how the axles' loads are modelled (the dynamic loads stand in
+    through the bogies' measured acceleration, an approximation: one gain for every axle, the
+    instrumented bogies for all), and half of it joins the uncertainty.  It is not tested against
+    the two fits' own uncertainties first: both fit the same residuals, so the noise moves them
+    together and their difference is mostly the models' (gated at twice their combined
+    uncertainties, as if independent, the loaded answers' 2σ coverage of the loaded reference over
+    the 126 benchmark campaigns was 68 %; without the gate 71 %, no answer lost).  A refused
     weight-only fit is no evidence either way (its candidate can sit in another valley).
     Returns the uncertainty (Hz) and the reason to refuse (or None).
     """
@@ -1071,7 +1073,7 @@ def _model_dependence(bf, unc: float, band, max_rel_uncertainty) -> tuple:
         return unc, None
     unc_w, reason_w = _fit_verdict(bf_w, band, max_rel_uncertainty)
     difference = abs(bf_w.frequency_hz - f_hat)
-    if reason_w is not None or difference <= WEIGHTING_SIGMAS * np.hypot(unc, unc_w):
+    if reason_w is not None:
         return unc, None
     unc = float(np.hypot(unc, difference / 2.0))
     if unc > max_rel_uncertainty * f_hat:

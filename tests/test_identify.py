@@ -259,3 +259,24 @@ def test_runs_far_apart_by_poor_gps_are_all_aligned():
     assert cc.used.all() and cc.match.min() > 0.9
     np.testing.assert_allclose(cc.offset_m, -(errors - errors.mean()), atol=0.1)
     assert not any("limit of the search" in note for note in cc.notes)
+
+
+def test_half_the_load_models_difference_joins_the_uncertainty(monkeypatch):
+    # the weight-only fit and the fit with the dynamic loads fit the same residuals: their difference,
+    # however small against their own uncertainties, is the models' and half of it joins the answer's
+    # uncertainty; a refused weight-only fit changes nothing
+    from types import SimpleNamespace
+
+    import ishm.identify as ident
+
+    bf = SimpleNamespace(frequency_hz=7.00, weight_only=SimpleNamespace(frequency_hz=7.02))
+    monkeypatch.setattr(ident, "_fit_verdict", lambda b, band, limit: (0.05, None))
+    unc, reason = ident._model_dependence(bf, 0.03, (3.0, 15.0), 0.025)
+    assert reason is None and unc == pytest.approx(np.hypot(0.03, 0.01), rel=1e-12)
+    monkeypatch.setattr(ident, "_fit_verdict", lambda b, band, limit: (0.05, "no distinct bridge frequency"))
+    assert ident._model_dependence(bf, 0.03, (3.0, 15.0), 0.025) == (0.03, None)
+    # a difference that makes the answer too uncertain refuses it, saying why
+    bf = SimpleNamespace(frequency_hz=7.00, weight_only=SimpleNamespace(frequency_hz=7.50))
+    monkeypatch.setattr(ident, "_fit_verdict", lambda b, band, limit: (0.05, None))
+    unc, reason = ident._model_dependence(bf, 0.03, (3.0, 15.0), 0.025)
+    assert unc == pytest.approx(np.hypot(0.03, 0.25)) and "depends on the model of the axles' loads" in reason
