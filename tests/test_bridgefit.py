@@ -115,6 +115,26 @@ def test_moving_mass_recursion_matches_the_ode():
     assert zero_crossings == pytest.approx(f, rel=0.01)
 
 
+def test_moving_mass_recursion_for_many_runs_and_frequencies():
+    # without mass the moving-mass recursion is the moving-force one (several runs, steps and frequencies
+    # at once), and one a(t) per frequency gives what each frequency's own call gives
+    from ishm.bridgefit import _modal_response, _moving_mass_response
+
+    rng = np.random.default_rng(7)
+    loads = rng.standard_normal((3, 900))
+    steps = np.array([3e-3, 6e-3, 9e-3])
+    freqs = np.array([3.0, 7.5, 12.0])
+    for zeta in (0.01, 0.04):
+        force = _modal_response(loads, steps, freqs, zeta)
+        np.testing.assert_allclose(_moving_mass_response(loads, np.zeros_like(loads), steps, freqs, zeta), force,
+                                   rtol=0, atol=1e-12 * np.abs(force).max())
+        added = 0.05 * rng.random((freqs.size,) + loads.shape)
+        each = np.concatenate([_moving_mass_response(loads, added[i], steps, freqs[i:i + 1], zeta)
+                               for i in range(freqs.size)])
+        np.testing.assert_allclose(_moving_mass_response(loads, added, steps, freqs, zeta), each,
+                                   rtol=0, atol=1e-12 * np.abs(each).max())
+
+
 def test_better_fit_p_value():
     # 1 % less misfit over 200 samples is noise for one differing parameter (p ≈ 0.17); 20 % less is not
     assert better_fit_p_value(0.101, 0.100, 1, 14, 200.0) > 0.1

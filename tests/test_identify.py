@@ -199,8 +199,8 @@ def test_an_answer_that_depends_on_the_model_of_the_axles_loads_is_refused():
     # the 17 m, 7.32 Hz campaign of the rough-track test on the benchmark's german-low track, with one
     # bogie instrumented (b2): with the axles' dynamic loads (that bogie's predicted acceleration standing
     # for all) the fit answers 7.69 Hz (+5.1 %) with a stated 0.2 %, with their weight alone 7.27 Hz
-    # (-0.6 %).  The two models disagree far beyond their uncertainties: half the difference joins the
-    # uncertainty and the answer is refused, naming both
+    # (-0.6 %).  The two models disagree by 0.42 Hz: half of it joins the uncertainty and the answer is
+    # refused, naming both
     bench = _benchmark_module()
     spec = {"kind": "bridge", "key": [9, 0], "span_m": 17.0, "level": "mid",
             "n1_hz": bench.level_frequency(17.0, "mid"), "mu_kg_m": bench.mass_per_length(17.0),
@@ -279,4 +279,6 @@ def test_half_the_load_models_difference_joins_the_uncertainty(monkeypatch):
     bf = SimpleNamespace(frequency_hz=7.00, weight_only=SimpleNamespace(frequency_hz=7.50))
     monkeypatch.setattr(ident, "_fit_verdict", lambda b, band, limit: (0.05, None))
     unc, reason = ident._model_dependence(bf, 0.03, (3.0, 15.0), 0.025)
-    assert unc == pytest.approx(np.hypot(0.03, 0.25)) and "depends on the model of the axles' loads" in reason
+    assert unc == pytest.approx(np.hypot(0.03, 0.25), rel=1e-12) and "depends on the model of the axles' loads" in reason
+    # no second model fitted: nothing to add
+    assert ident._model_dependence(SimpleNamespace(frequency_hz=7.0, weight_only=None), 0.03, (3.0, 15.0), 0.025) == (0.03, None)
