@@ -44,9 +44,9 @@ residuals up to the vehicle's frequency response:
    the loaded reference against 0.55 % without the term).  The other
    runs' records on the bridge hold their bridge responses too, and these
    reach the prediction through the filters (with 3 runs a campaign was
-   answered 9 % low; 5.6 % low after this, still wrong).  So the fit of the weight alone is made first, and
-   its fitted bridge-induced response, through the same filters, is taken
-   out of the prediction (:meth:`_Model.clean_dynamic_loads`).  On a seeded
+   answered 9 % low; 5.6 % low after this, still wrong).  So the fit of
+   the weight alone is made first, and its fitted bridge-induced response,
+   through the same filters, is taken out of the prediction (:meth:`_Model.clean_dynamic_loads`).  On a seeded
    campaign that brings the stand-in from 52 % to 30 % rms off the
    prediction made from a rigid bridge's records.  On the benchmark, against
    the loaded reference, it gave 114 answers against 111 (median 0.51 %
@@ -582,8 +582,8 @@ class _Model:
         :attr:`weights` (row 0: every run counts equally; row 1: every run by its residual
         power).  For an array of frequencies, one such block per frequency, computed in
         batches.  Without ``leave_out``, the fits to all runs only (last axis of size 1, the
-        same numbers up to rounding, for less: what a search needs).  With ``residual`` (one frequency only):
-        what the equal-weight fit to all runs leaves of each run's data instead.
+        same numbers up to rounding, for less: what a search needs).  With ``residual`` (one
+        frequency only): what the equal-weight fit to all runs leaves of each run's data instead.
         """
         if np.ndim(f_hz) and residual:
             raise ValueError("residual=True takes one frequency")
