@@ -150,6 +150,11 @@ class BridgeFit:
         With the dynamic loads: the fit of the axles' weight alone, made first (its bridge-induced
         response is taken out of the dynamic loads' stand-in); a second model of the same residuals.
         None without the dynamic loads, or when another fit's response was given to clean with.
+    transmissibility : ndarray
+        The fitted vehicle transmissibility at the estimate, complex, fitted to all runs and with each
+        run left out in turn (shape (1 + run,)), times the axles' load over the bridge's modal mass,
+        N/kg (:meth:`_Model.transmissibility`): with the train's own transmissibility and axle load it
+        weighs the bridge (:func:`ishm.loading.modal_mass_from_response`).
     bridge_response_m_s2 : ndarray
         The fit's bridge-induced train-mean bogie acceleration, before the cancellation, one row
         per run fitted (the runs ``cc.used`` marks, in order) on the campaign's position grid
@@ -187,6 +192,7 @@ class BridgeFit:
     dynamic_loads: bool = False
     weight_only: "BridgeFit | None" = field(repr=False, default=None)
     bridge_response_m_s2: np.ndarray = field(repr=False, default=None)
+    transmissibility: np.ndarray = field(repr=False, default=None)
 
 
 def _effective_samples(y: np.ndarray) -> float:
@@ -243,6 +249,7 @@ class _Model:
         phase = np.exp(2j * np.pi * kap[None, :] * cc.taps[:, None] * dx)
         mix = np.eye(n)[:, :, None] - np.einsum("klt,tq->klq", cc.filters[np.ix_(runs, runs)], phase)
         log_knots = np.linspace(np.log(band_hz[0] / 2.0), np.log(band_hz[1] * 1.5), n_knots)
+        self.log_knots = log_knots
         self.speeds = cc.speed_m_s[runs]
         # G[k, j, l, q]: residual of run k at wavenumber q from knot j of T acting on run l's contact input
         basis = np.array([-(2 * np.pi * v * kap) ** 2 * _hats(log_knots, v * kap) for v in self.speeds])
@@ -472,6 +479,26 @@ class _Model:
         if self.n_dynamic:
             parts.append(self._columns(f, zeta, self.dynamic_loads(0)[None], cancelled=False)[0, 0])
         return np.einsum("c,ckn->kn", coef, np.concatenate(parts, axis=0)[..., :self.n_x])
+
+    def transmissibility(self, f_hz: float, zeta: float) -> np.ndarray:
+        """The fitted T at ``f_hz`` of the equal-weight fit of the candidate (f, ζ) at the current place:
+        complex, shape (1 + run,), fitted to all runs and with each run left out in turn.
+
+        The model's loads are unit forces (N) on a unit modal mass (kg), so the fitted T carries the
+        response's level: the vehicle's transmissibility from contact displacement to bogie
+        acceleration over −ω², times the axles' load over the bridge's modal mass (N/kg)."""
+        f = np.array([f_hz], dtype=float)
+        cols = self._columns_at(self._columns(f, zeta), f, zeta, (0,))[0][0]          # (column, run, sample)
+        per_run = np.ascontiguousarray(cols.transpose(1, 0, 2))
+        gram = per_run @ per_run.transpose(0, 2, 1)                                   # (run, col, col)
+        rhs = (per_run @ self.data2[:, :, None])[..., 0]                              # (run, col)
+        w = self.weights[0]
+        keep = np.vstack([np.ones(w.size), 1.0 - np.eye(w.size)]) * w                 # all runs, each left out
+        A = np.einsum("ik,kcd->icd", keep, gram)
+        A = A + (1e-10 * np.trace(A, axis1=1, axis2=2) / A.shape[1])[:, None, None] * np.eye(A.shape[1])
+        coef = np.linalg.solve(A, (keep @ rhs)[..., None])[..., 0]                    # (1 + run, col)
+        k = self.n_knots
+        return (coef[:, :k] + 1j * coef[:, k:2 * k]) @ _hats(self.log_knots, f)[:, 0]
 
     def on_xs(self, rows: np.ndarray) -> np.ndarray:
         """Rows on the campaign's position grid (``cc.x_m``) cut to :attr:`xs`."""
@@ -1082,7 +1109,8 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
                      power_weighted_jackknife_hz=jack_power, power_weighted_unexplained=float(best_power),
                      power_weighted_unexplained_at_estimate=power_at_estimate, power_weighted_dof=dof_power,
                      curvature_rel_std=curvature_std, dynamic_loads=model.n_dynamic > 0,
-                     bridge_response_m_s2=model.on_campaign(model.fitted_response(f_hat, zeta)))
+                     bridge_response_m_s2=model.on_campaign(model.fitted_response(f_hat, zeta)),
+                     transmissibility=model.transmissibility(f_hat, zeta))
 
 
 def _bounded_min(fun, a: float, b: float, tol: float) -> tuple:

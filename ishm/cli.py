@@ -223,14 +223,17 @@ def _cmd_identify(args) -> int:
         raise IshmError(f"--max-uncertainty {args.max_uncertainty!r} must be a positive fraction (0.05 = 5 %)")
     if args.unsprung_mass is not None and args.train_model is not None:
         raise IshmError("give --unsprung-mass or --train-model for the unloaded estimate, not both")
-    if (args.unsprung_mass is None and args.train_model is None) != (args.bridge_mass is None):
-        raise IshmError("the unloaded estimate needs --unsprung-mass KG (per axle) or --train-model PRESET|FILE, and "
-                        "--bridge-mass KG_PER_M; give both or neither")
+    if args.unsprung_mass is None and args.train_model is None and args.bridge_mass is not None:
+        raise IshmError("--bridge-mass is for the unloaded estimate: give --unsprung-mass KG (per axle) or "
+                        "--train-model PRESET|FILE with it")
+    if args.unsprung_mass is not None and args.bridge_mass is None:
+        raise IshmError("--unsprung-mass needs --bridge-mass KG_PER_M too; or give --train-model PRESET|FILE "
+                        "instead, with which the bridge is weighed from its response when --bridge-mass is not given")
     if not (0.0 <= args.mass_uncertainty < 1.0):
         raise IshmError(f"--mass-uncertainty {args.mass_uncertainty!r} must be a fraction in [0, 1) (0.1 = 10 %)")
-    if args.mass_uncertainty and args.bridge_mass is None:
-        raise IshmError("--mass-uncertainty is the uncertainty of the masses: give --bridge-mass and --unsprung-mass "
-                        "or --train-model too")
+    if args.mass_uncertainty and args.unsprung_mass is None and args.train_model is None:
+        raise IshmError("--mass-uncertainty is the uncertainty of the masses: give --train-model, or "
+                        "--unsprung-mass with --bridge-mass, too")
     if args.train_model is not None:
         from ishm.loading import vehicle_model
 
@@ -330,13 +333,17 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--train-model", default=None, metavar="PRESET|FILE",
                    help="instead of --unsprung-mass: the model of the train that made the crossings (a preset or "
                         "train TOML file); the unloaded estimate then carries the train's apparent mass through "
-                        "its suspension (wheelsets, and the share of bogie frames and car bodies at the frequency)")
+                        "its suspension (wheelsets, and the share of bogie frames and car bodies at the frequency); "
+                        "without --bridge-mass the bridge is weighed from the level of its fitted response to the "
+                        "train's weight (cross-run-model), to about 25 %% (1 sigma)")
     s.add_argument("--bridge-mass", type=float, default=None, metavar="KG_PER_M",
-                   help="the bridge's mass per length, kg/m (with --unsprung-mass or --train-model)")
+                   help="the bridge's mass per length, kg/m (with --unsprung-mass, or with --train-model "
+                        "instead of weighing the bridge)")
     s.add_argument("--mass-uncertainty", type=float, default=0.0, metavar="FRACTION",
                    help="with the masses: the relative uncertainty (1 sigma) of the train's mass against the "
                         "bridge's, e.g. 0.1 for a bridge mass known to 10 %%; it joins the unloaded estimate's "
-                        "uncertainty (default 0: the masses taken as exact, and said so)")
+                        "uncertainty (default 0: the masses taken as exact, and said so; a weighed bridge's own "
+                        "uncertainty is always included)")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.add_argument("--plot", metavar="DIR", default=None, help="write figures to DIR")
     s.set_defaults(func=_cmd_identify)

@@ -50,9 +50,12 @@ The frequency refers to the **loaded** bridge as the bogies see it while the
 train is on the span (the train's mass lowers it by a few per cent; reference
 004 identified 4.38 Hz against 4.52 Hz measured unloaded).  An unloaded
 estimate needs the ratio of the train's to the bridge's modal mass, which
-the bogie data do not give (fitted as a free parameter, the misfit on long
-spans does not change with it): it is reported when the unsprung mass per
-axle and the bridge's mass per length are given.
+the bogie data alone do not give (fitted as a free parameter, the misfit on
+long spans does not change with it): it is reported when the unsprung mass
+per axle and the bridge's mass per length are given, or the train's model.
+With the train's model alone the bridge is weighed: the level of its fitted
+response to the train's weight, against what the train's suspension passes
+from rail to bogie, gives its modal mass (:func:`_weighed_moving_mass`).
 
 Search band: by default the EN 1991-2 (Fig. 6.10) band of first bending
 frequencies for the span, widened by a factor 1.25 on both sides; a
@@ -90,6 +93,8 @@ DISTINCT_LEVEL = 0.05
 #: How the unloaded estimate is made: the bridge model with the axles as moving masses too
 #: (cross-run-model), or the loaded answer corrected by the wheelsets' mean added mass (other methods).
 MOVING_MASS, MASS_CORRECTION = "moving-mass fit", "added-mass correction"
+#: Where the unloaded estimate's bridge mass came from when it was not given.
+WEIGHED = "weighed: the level of the fitted bridge response against the train model's transmissibility"
 #: The two run weightings of the bridge fit differ when their estimates are this many combined jackknife
 #: standard errors apart.
 WEIGHTING_SIGMAS = 2.0
@@ -178,6 +183,12 @@ class Identification:
     unloaded_mass_model: str | None = None
     #: The relative standard uncertainty of the masses' ratio that the unloaded uncertainty includes (0: none).
     mass_uncertainty: float = 0.0
+    #: The bridge's mass per length (kg/m) the unloaded estimate used: given, or weighed from the level of the
+    #: bridge's fitted response to the train's weight (:data:`WEIGHED`, :func:`ishm.loading.modal_mass_from_response`).
+    bridge_mass_kg_m: float | None = None
+    bridge_mass_from: str | None = None
+    #: The weighed mass's relative standard uncertainty (1σ; part of ``mass_uncertainty``).
+    bridge_mass_rel_uncertainty: float | None = None
 
     def to_dict(self) -> dict:
         return _json_safe({
@@ -198,6 +209,9 @@ class Identification:
                          "loaded_frequency_spread": self.loaded_frequency_spread,
                          "mass_model": self.unloaded_mass_model,
                          "mass_uncertainty": self.mass_uncertainty,
+                         "bridge_mass_kg_m": self.bridge_mass_kg_m,
+                         "bridge_mass_from": self.bridge_mass_from,
+                         "bridge_mass_rel_uncertainty": self.bridge_mass_rel_uncertainty,
                          "assumes": (None if self.unloaded_hz is None else
                                      _LOADING_ASSUMES if self.unloaded_mass_model == "wheelsets" else
                                      _LOADING_ASSUMES_MODEL),
@@ -225,7 +239,10 @@ class Identification:
                          "modal mass on average and the loaded "
                          f"frequency changes by {100 * self.loaded_frequency_spread:.1f} % (1σ) over the passage; "
                          + ("the masses' own uncertainty is not included)" if not self.mass_uncertainty else
-                            f"with the masses' ratio known to ±{100 * self.mass_uncertainty:g} % (1σ))"))
+                            f"with the masses' ratio known to ±{100 * self.mass_uncertainty:.3g} % (1σ))"))
+            if self.bridge_mass_from == WEIGHED:
+                lines.append(f"  the bridge weighed from its response to the train's weight: "
+                             f"{self.bridge_mass_kg_m:.0f} kg/m ± {100 * self.bridge_mass_rel_uncertainty:.0f} % (1σ)")
         elif self.added_mass_ratio is not None or self.unloaded_mass_model is not None:
             lines.append(f"unloaded estimate: none ({self.unloaded_reason})")
         lines.append(f"search band {self.band_hz[0]:.2f}-{self.band_hz[1]:.2f} Hz")
@@ -302,38 +319,47 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
         frequency; a larger one is reported as a refusal with the estimate in
         the reason.
     unsprung_mass_kg, bridge_mass_kg_m : float or None
-        Both or neither: the unsprung mass per axle (a wheelset with what moves
+        Both or neither (or the bridge's mass with ``train_model``): the unsprung mass per axle (a wheelset with what moves
         with it, kg) and the bridge's mass per length (kg/m).  With them the
         answer, a *loaded* frequency, is also given as an unloaded estimate:
         cross-run-model fits the bridge model again with the axles as moving
         masses (:func:`ishm.bridgefit.fit_bridge`), the other methods correct
         their answer by the wheelsets' mean added mass (:mod:`ishm.loading`).
     train_model : str, path or sim.Train, or None
-        Instead of ``unsprung_mass_kg``, with ``bridge_mass_kg_m``: the model of
-        the train that made the crossings (a preset name, a train TOML file or
-        a :class:`sim.train.Train`).  The axles then carry the train's apparent
+        Instead of ``unsprung_mass_kg``: the model of the train that made the
+        crossings (a preset name, a train TOML file or a
+        :class:`sim.train.Train`).  The axles then carry the train's apparent
         mass where the loaded bridge vibrates (:func:`ishm.loading.apparent_mass`):
         the wheelsets and the share of the bogie frames and car bodies that
-        their suspension passes on at that frequency.
+        their suspension passes on at that frequency.  Without
+        ``bridge_mass_kg_m`` (cross-run-model only) the bridge is weighed from
+        the level of its fitted response to the train's weight
+        (:func:`_weighed_moving_mass`; ``Identification.bridge_mass_kg_m``,
+        its relative uncertainty joining ``mass_uncertainty``).
     mass_uncertainty : float
         With the masses: the relative standard uncertainty (1σ) of the ratio
         of the train's mass to the bridge's (0.1: the bridge's mass per length
         known to 10 %).  The unloaded frequency scales with sqrt(1 + r), so it
         adds (f/2)·r/(1 + r)·mass_uncertainty to the unloaded estimate's
         uncertainty, r the mean added-mass ratio.  0 (default): the masses are
-        taken as exact, and the summary says so.
+        taken as exact, and the summary says so (a weighed bridge's own uncertainty is added
+        all the same).
     """
     if not (isinstance(mass_uncertainty, numbers.Real) and not isinstance(mass_uncertainty, bool)
             and 0.0 <= mass_uncertainty < 1.0):
         raise ParameterError(f"mass_uncertainty={mass_uncertainty!r} must be a fraction in [0, 1) (0.1 = 10 %)")
-    if mass_uncertainty and bridge_mass_kg_m is None:
+    if mass_uncertainty and unsprung_mass_kg is None and train_model is None:
         raise ParameterError("mass_uncertainty is the uncertainty of the masses of the unloaded estimate: give the "
                              "masses too (the unsprung mass or the train's model, and the bridge's mass per length)")
     if unsprung_mass_kg is not None and train_model is not None:
         raise ParameterError("give the unsprung mass per axle or the train's model for the unloaded estimate, not both")
-    if ((unsprung_mass_kg is None and train_model is None) != (bridge_mass_kg_m is None)):
-        raise ParameterError("the unloaded estimate needs the unsprung mass per axle (kg) or the train's model, and the "
+    if unsprung_mass_kg is None and train_model is None and bridge_mass_kg_m is not None:
+        raise ParameterError("the unloaded estimate needs the unsprung mass per axle (kg) or the train's model with the "
                              "bridge's mass per length (kg/m); give both or neither")
+    if unsprung_mass_kg is not None and bridge_mass_kg_m is None:
+        raise ParameterError("the unloaded estimate with the unsprung mass per axle (kg) needs the bridge's mass per "
+                             "length (kg/m) too; give both, or the train's model instead (the bridge is then weighed "
+                             "from its response)")
     if bridge_mass_kg_m is not None:
         masses = []
         for name, value in ((("unsprung_mass_kg", unsprung_mass_kg),) if train_model is None else ()) + (
@@ -349,7 +375,7 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
         if train_model is None:
             unsprung_mass_kg = masses[0]
     crossings = list(crossings)
-    axle_mass, mass_model = None, None
+    axle_mass, mass_model, mass_source = None, None, None
     if train_model is not None:
         from ishm.loading import axle_apparent_mass, vehicle_model
 
@@ -365,16 +391,27 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
             if key not in by_layout:
                 by_layout[key] = axle_apparent_mass(model, c.train)
             axle_mass.append(by_layout[key])
-        mass_model = f"train model {model.name}"
+        mass_model, mass_source = f"train model {model.name}", model
     elif unsprung_mass_kg is not None:
         axle_mass, mass_model = unsprung_mass_kg, "wheelsets"
     result = _identify(crossings, band_hz=band_hz, resolution_hz=resolution_hz, method=method, files=files,
                        max_chance=max_chance, max_spread=max_spread, max_rel_uncertainty=max_rel_uncertainty,
-                       masses=None if axle_mass is None else (axle_mass, bridge_mass_kg_m))
+                       masses=None if axle_mass is None else (axle_mass, bridge_mass_kg_m, mass_source))
     if axle_mass is None:
         return result
-    result = dataclasses.replace(result, unloaded_mass_model=mass_model, mass_uncertainty=float(mass_uncertainty))
-    return _with_unloaded(result, crossings, axle_mass, bridge_mass_kg_m, max_rel_uncertainty)
+    if bridge_mass_kg_m is not None:
+        result = dataclasses.replace(result, bridge_mass_kg_m=bridge_mass_kg_m, bridge_mass_from="given")
+    elif result.bridge_mass_kg_m is None:            # not weighed: the reason says why
+        why = result.unloaded_reason
+        if why == Identification.__dataclass_fields__["unloaded_reason"].default:     # no bridge fit was made
+            why = (f"the bridge's mass per length was not given, and without a bridge fit it was not weighed "
+                   f"({result.reason})")
+        return dataclasses.replace(result, unloaded_mass_model=mass_model, unloaded_hz=None,
+                                   unloaded_uncertainty_hz=None, unloaded_reason=why)
+    # the weighed mass's uncertainty joins the user's of the masses' ratio
+    total = float(np.hypot(mass_uncertainty, result.bridge_mass_rel_uncertainty or 0.0))
+    result = dataclasses.replace(result, unloaded_mass_model=mass_model, mass_uncertainty=total)
+    return _with_unloaded(result, crossings, axle_mass, result.bridge_mass_kg_m, max_rel_uncertainty)
 
 
 def _with_unloaded(result: Identification, crossings, axle_mass, bridge_mass_kg_m: float,
@@ -490,6 +527,14 @@ def _identify(crossings, *, band_hz, resolution_hz, method, files, max_chance, m
     # (the moving-mass fit)
     if masses is None:
         axle_mass_ratio = None
+    elif masses[1] is None:                       # the train's model without the bridge's mass: weigh it first
+        axle_mass_ratio = _WeighFirst(masses[0], masses[2])
+        if method != "cross-run-model":
+            return dataclasses.replace(
+                _identify(crossings, band_hz=band_hz, resolution_hz=resolution_hz, method=method, files=files,
+                          max_chance=max_chance, max_spread=max_spread, max_rel_uncertainty=max_rel_uncertainty),
+                unloaded_reason=f"the bridge's mass per length is needed: {method} does not weigh the bridge "
+                                "(cross-run-model does, from its fitted response)")
     elif isinstance(masses[0], list):
         modal = masses[1] * span / 2.0
         axle_mass_ratio = [lambda f, fun=fun: fun(f) / modal for fun in masses[0]]
@@ -1037,20 +1082,71 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     result = _with(result, reason=reason) if reason else _with(result, frequency_hz=f_hat, uncertainty_hz=unc)
     if axle_mass_ratio is None:
         return result
+    # where the moving-force answer stands, its bridge response leaves the dynamic loads' stand-in (no
+    # weight-only fit again); a refused fit's response (its bridge can sit at the wrong place) is no
+    # evidence of what the bridge added: the moving-mass model then makes its own weight-only fit
+    response = bf.bridge_response_m_s2 if reason is None else None
+    if isinstance(axle_mass_ratio, _WeighFirst):
+        return _weighed_moving_mass(result, bf, response, cc, crossings, span, band, max_rel_uncertainty,
+                                    axle_mass_ratio)
     # the axles as moving masses too: the unloaded frequency from the fit itself
     mass = ({"axle_mass_matrices": axle_mass_ratio} if isinstance(axle_mass_ratio, list)
             else {"axle_mass_ratio": axle_mass_ratio})
     try:
-        # where the moving-force answer stands, its bridge response leaves the dynamic loads' stand-in (no
-        # weight-only fit again); a refused fit's response (its bridge can sit at the wrong place) is no
-        # evidence of what the bridge added: the moving-mass model then makes its own weight-only fit
-        response = bf.bridge_response_m_s2 if reason is None else None
         bf_u = fit_bridge(cc, crossings, span, band, scan_all_shifts=True, bridge_response_m_s2=response, **mass)
     except ParameterError as exc:
         return dataclasses.replace(result, unloaded_method=MOVING_MASS, unloaded_reason=str(exc))
     unc_u, reason_u = _fit_verdict(bf_u, band, max_rel_uncertainty)
     return dataclasses.replace(result, unloaded_method=MOVING_MASS, unloaded_hz=bf_u.frequency_hz,
                                unloaded_uncertainty_hz=unc_u, unloaded_reason=reason_u)
+
+
+def _weighed_moving_mass(result, bf, response, cc, crossings, span, band, max_rel_uncertainty, weigh):
+    """The moving-mass fit with the bridge weighed from its own response (its mass per length not given).
+
+    The fitted level of the bridge's response to the train's weight, against the level the train's
+    model passes from rail to bogie, gives the modal mass (:func:`ishm.loading.modal_mass_from_response`),
+    and the moving-mass fit uses it.  The loaded fit weighs the bridge, and only where it answered:
+    a refused fit's level belongs to a candidate that may sit in another valley (on the benchmark such
+    levels were off by up to 10×; the moving-mass fit's own level, at another place, was no check
+    either: it disagreed with the loaded fit's by more than twice the weighing's uncertainty on a fifth
+    of the campaigns, answered or not).  The train's mass changes the level by about the added-mass
+    ratio, a few per cent, so the moving-force fit weighs the bridge as well as the moving-mass one
+    would.  The mass's uncertainty is the jackknife over runs combined with the weighing's model
+    uncertainty (:data:`ishm.loading.WEIGHING_MODEL_STD`); :func:`identify` adds it to the unloaded
+    estimate's.
+    """
+    from ishm.bridgefit import fit_bridge
+    from ishm.loading import WEIGHING_MODEL_STD, modal_mass_from_response
+
+    def refused(why):
+        return dataclasses.replace(result, unloaded_method=MOVING_MASS, unloaded_reason=why)
+
+    if response is None:
+        return refused("the bridge was not weighed (its mass per length was not given): the loaded fit, whose "
+                       "response weighs it, refused")
+    used = [c for c, u in zip(crossings, cc.used) if u]
+    try:
+        modal, jack = modal_mass_from_response(bf.transmissibility, used, weigh.train, bf.frequency_hz)
+        ratio = [lambda f, fun=fun: fun(f) / modal for fun in weigh.axle_mass]
+        bf_u = fit_bridge(cc, crossings, span, band, scan_all_shifts=True, bridge_response_m_s2=response,
+                          axle_mass_matrices=ratio)
+    except ParameterError as exc:
+        return refused(str(exc))
+    unc_u, reason_u = _fit_verdict(bf_u, band, max_rel_uncertainty)
+    return dataclasses.replace(result, unloaded_method=MOVING_MASS, unloaded_hz=bf_u.frequency_hz,
+                               unloaded_uncertainty_hz=unc_u, unloaded_reason=reason_u,
+                               bridge_mass_kg_m=2.0 * modal / span, bridge_mass_from=WEIGHED,
+                               bridge_mass_rel_uncertainty=float(np.hypot(jack, WEIGHING_MODEL_STD)))
+
+
+@dataclass(frozen=True)
+class _WeighFirst:
+    """The moving-mass fit's masses when the bridge's is not given: the axles' apparent mass (kg, per
+    crossing a function of frequency) and the train's model; the loaded fit weighs the bridge first."""
+
+    axle_mass: list
+    train: object
 
 
 def _model_dependence(bf, unc: float, band, max_rel_uncertainty) -> tuple:

@@ -22,6 +22,16 @@ wheelset; for the articulated train of reference 004 (bogie 4.7 Hz) it is
 the unloaded estimate uses A(ω); given only the unsprung mass per axle, it
 uses m_u·I, the wheelsets alone.
 
+Without the bridge's mass, the train's model weighs the bridge
+(:func:`modal_mass_from_response`): the bridge fit drives the first mode by
+unit forces on a unit modal mass and fits the vehicle's transmissibility
+freely, so its fitted level at the estimate is the vehicle's own times P/M
+(P the mean axle load, M the modal mass); the train's model gives the
+vehicle's own (:func:`bogie_transmissibility`), hence M.  On the benchmark's
+126 campaigns the weighed mass came out 6-10 % high (median) with a scatter
+of 0.18-0.20 in log (robust 1σ; 0.22-0.27 plain), so it carries
+:data:`WEIGHING_MODEL_STD` of model uncertainty besides its jackknife.
+
 The loaded frequency itself changes as axles come and go (on a 5 m span by
 about 2 %, on a 50 m span by 0.2-0.3 %): a single fitted loaded frequency is
 an average of it whose weights the fit does not state, so the spread of
@@ -43,8 +53,9 @@ import numpy as np
 
 from ishm.errors import ParameterError
 
-__all__ = ["added_mass_ratio", "apparent_mass", "axle_apparent_mass", "loaded_frequency_spread",
-           "unloaded_frequency", "vehicle_model"]
+__all__ = ["added_mass_ratio", "apparent_mass", "axle_apparent_mass", "bogie_transmissibility",
+           "loaded_frequency_spread", "modal_mass_from_response", "running_model", "unloaded_frequency",
+           "vehicle_model"]
 
 #: What the unloaded estimate assumes, for the JSON.
 ASSUMES = ("the wheelsets' unsprung mass moves with the deck and the suspended masses add nothing; "
@@ -54,6 +65,12 @@ ASSUMES_MODEL = ("the wheelsets move with the deck and the train's bodies add th
                  "frequency (the real part of the train's dynamic stiffness at the wheelsets over -omega^2, "
                  "frozen positions); axle positions from the train geometry; the bridge's first mode "
                  "sin(pi x/L) with modal mass mu L/2")
+
+
+#: Relative standard uncertainty (1σ) of the bridge's modal mass weighed from its fitted response
+#: (:func:`modal_mass_from_response`) that every run shares: the fitted level is the model's, whose
+#: errors (uniform axle loads, moving forces, a smooth T between knots) the spread over runs cannot show.
+WEIGHING_MODEL_STD = 0.25
 
 
 def added_mass_ratio(axle_distances_m, bogie_first_axles_m, span_m: float, unsprung_mass_kg: float,
@@ -150,6 +167,13 @@ def axle_apparent_mass(train, geometry):
     layout or the layout of the train running the other way round (last bogie first): the axle
     distances and, where the geometry names them, the bogie each axle belongs to.  A layout that
     reads the same both ways round is taken either way only if the two give the same masses."""
+    return lambda f_hz, c=running_model(train, geometry): np.real(apparent_mass(c, f_hz))
+
+
+def running_model(train, geometry):
+    """The train's model (:func:`vehicle_model`) the way round it ran in a crossing of ``geometry``
+    (:class:`ishm.crossing.TrainGeometry`): itself or reversed, whichever has the crossing's axle
+    distances and bogie labels (see :func:`axle_apparent_mass`)."""
     model = vehicle_model(train)
     d = np.asarray(geometry.axle_distances_m, dtype=float)
     labelled = any(b is not None for b in geometry.axle_bogies)
@@ -170,4 +194,71 @@ def axle_apparent_mass(train, geometry):
             raise ParameterError(f"the crossings' axle layout is the train model {model.name!r}'s either way round, "
                                  "but its masses are not: label the axles' bogies in the crossings' train geometry "
                                  "so that the direction can be told")
-    return lambda f_hz, c=matches[0]: np.real(apparent_mass(c, f_hz))
+    return matches[0]
+
+
+def bogie_transmissibility(train, channels, f_hz: float) -> complex:
+    """What the instrumented bogie frames' mean acceleration is of the rail's, at ``f_hz`` (Hz).
+
+    ``train`` is the model the way round it runs (:func:`running_model`) and ``channels`` the
+    crossing's bogie acceleration channels (:class:`ishm.crossing.Channel`: the bogie's label,
+    the sensor's offset from its centre, m, positive ahead).  Each bogie's own axles are moved by
+    a unit vertical displacement at angular frequency ω, every other axle held still, and the
+    sensor follows the bodies' forced motion u = −D_uu⁻¹·D_uw·w (D = K + iωC − ω²M): its
+    displacement per unit contact displacement, complex (the same as its acceleration per unit
+    contact acceleration), averaged over the channels as the train mean averages them.  Below
+    the bogie's bounce frequency about 1; a frame on a primary spring k and damper c alone gives
+    (k + iωc)/(k − ω²m + iωc).
+    """
+    f = float(f_hz)
+    if not (np.isfinite(f) and f > 0):
+        raise ParameterError(f"f_hz={f_hz!r} must be a positive frequency (Hz)")
+    m = train.matrices()
+    N, w = m.n_body_dofs, 2.0 * np.pi * f
+    D = m.stiffness + 1j * w * m.damping - w * w * m.mass
+    bogies = {b.index: b for b in train.bogies}
+    out = []
+    for ch in channels:
+        if ch.index not in bogies:
+            raise ParameterError(f"channel {ch.name!r} is on bogie {ch.index!r}, which the train model "
+                                 f"{train.name!r} does not have")
+        moved = np.array([1.0 if ws.bogie == ch.index else 0.0 for ws in train.wheelsets])
+        u = -np.linalg.solve(D[:N, :N], D[:N, N:] @ moved)
+        # the model measures offsets behind the centre, the crossing ahead of it
+        out.append(m.point_row(bogies[ch.index], -(ch.offset_m or 0.0)) @ u)
+    return complex(np.mean(out))
+
+
+def modal_mass_from_response(transmissibility, crossings, train, f_hz: float) -> tuple:
+    """The bridge's modal mass (kg) from the level of its fitted response to the train's weight.
+
+    The bridge fit (:func:`ishm.bridgefit.fit_bridge`) drives the first mode by unit forces on a
+    unit modal mass and fits the vehicle's transmissibility T freely, so the fitted T at the
+    estimate, ``transmissibility`` (N/kg; complex, fitted to all runs and with each run left out,
+    :attr:`ishm.bridgefit.BridgeFit.transmissibility`), is the vehicle's own times P/M: P the
+    mean static axle load (the train's weight over its axles, N) and M the modal mass.  The
+    train's model gives the vehicle's own (:func:`bogie_transmissibility`, averaged over the
+    runs' instrumented bogies the way round each ran), so M = P·|T_train|/|T_fitted|; magnitudes
+    only (the fitted phase trades with the bridge's place and the cancellation).
+
+    Returns the modal mass (kg) and the jackknife standard error of its logarithm over the runs
+    left out (the spread of independent evidence; the model's own error, which every run shares,
+    is not in it: see :data:`WEIGHING_MODEL_STD`).
+    """
+    from sim.train import GRAVITY_M_S2
+
+    t = np.asarray(transmissibility)
+    model = vehicle_model(train)
+    load_n = model.mass_kg * GRAVITY_M_S2 / len(model.wheelsets)
+    own = []
+    for c in crossings:
+        chans = [ch for ch in c.channels if ch.body == "bogie" and ch.quantity == "acceleration"
+                 and ch.index is not None]
+        own.append(abs(bogie_transmissibility(running_model(model, c.train), chans, f_hz)))
+    if not np.all(np.abs(t) > 0):
+        raise ParameterError("the fitted response has no level at the estimate: the bridge cannot be weighed")
+    masses = load_n * float(np.mean(own)) / np.abs(t)
+    logs = np.log(masses[1:])
+    n = logs.size
+    jack = float(np.sqrt((n - 1) / n * np.sum((logs - logs.mean()) ** 2))) if n > 1 else float("inf")
+    return float(masses[0]), jack

@@ -124,6 +124,12 @@ def test_identify_json_contract(capsys, tmp_path):
     doc = json.loads(out, parse_constant=lambda c: pytest.fail(f"{c} in the JSON"))   # strict JSON: no NaN
     assert {"frequency_hz", "uncertainty_hz", "runs", "method", "unloaded"} <= set(doc)
     assert doc["unloaded"]["frequency_hz"] is None and doc["unloaded"]["reason"]   # no masses given: says so
+    # the train's model without the bridge's mass: two runs make no bridge fit, so nothing weighs the bridge
+    code, out, err = run(capsys, "identify", *files, "--json", "--train-model", "articulated-004")
+    assert code == 0, err
+    unloaded = json.loads(out)["unloaded"]
+    assert unloaded["frequency_hz"] is None and unloaded["bridge_mass_kg_m"] is None
+    assert "not weighed" in unloaded["reason"] and "at least 3" in unloaded["reason"]
     assert len(doc["runs"]) == 2 and doc["runs"][0]["bogies"]
     if doc["frequency_hz"] is None:
         assert doc["reason"]                                   # a null always says why
@@ -142,7 +148,7 @@ def test_identify_bad_inputs(capsys, tmp_path):
     code, out, err = run(capsys, "identify", str(tmp_path))
     assert code == 2 and err.count("\n") == 1
     code, out, err = run(capsys, "identify", str(tmp_path / "plain.csv"), "--unsprung-mass", "1800")
-    assert code == 2 and err.count("\n") == 1 and "both" in err
+    assert code == 2 and err.count("\n") == 1 and "needs --bridge-mass" in err
     code, out, err = run(capsys, "identify", str(tmp_path / "plain.csv"), "--unsprung-mass", "-1",
                          "--bridge-mass", "9000")
     assert code == 2 and err.count("\n") == 1 and "positive mass" in err
@@ -150,8 +156,8 @@ def test_identify_bad_inputs(capsys, tmp_path):
                         (["--train-model", str(tmp_path / "none.toml"), "--bridge-mass", "9000"], "does not exist"),
                         (["--train-model", "shinkansen-8", "--unsprung-mass", "1800", "--bridge-mass", "9000"],
                          "not both"),
-                        (["--train-model", "shinkansen-8"], "give both or neither"),
-                        (["--mass-uncertainty", "0.1"], "give --bridge-mass"),
+                        (["--bridge-mass", "9000"], "give --unsprung-mass KG (per axle) or --train-model"),
+                        (["--mass-uncertainty", "0.1"], "give --train-model, or --unsprung-mass with --bridge-mass"),
                         (["--unsprung-mass", "1800", "--bridge-mass", "9000", "--mass-uncertainty", "-0.1"],
                          "fraction in [0, 1)")):
         code, out, err = run(capsys, "identify", str(tmp_path / "plain.csv"), *extra)

@@ -47,7 +47,7 @@ def test_bad_masses_are_refused(kw):
 def test_identify_wants_both_masses_or_neither():
     from ishm.identify import identify
 
-    with pytest.raises(ParameterError, match="give both or neither"):
+    with pytest.raises(ParameterError, match="needs the bridge's mass per length"):
         identify([], unsprung_mass_kg=1500.0)
     with pytest.raises(ParameterError, match="must be a positive mass"):
         identify([], unsprung_mass_kg=-1.0, bridge_mass_kg_m=8000.0)
@@ -277,7 +277,9 @@ def test_identify_takes_the_train_model_or_the_unsprung_mass():
     with pytest.raises(ParameterError, match="not both"):
         identify([], unsprung_mass_kg=1500.0, train_model="shinkansen-8", bridge_mass_kg_m=9000.0)
     with pytest.raises(ParameterError, match="give both or neither"):
-        identify([], train_model="shinkansen-8")
+        identify([], bridge_mass_kg_m=9000.0)
+    with pytest.raises(ParameterError, match="the bridge is then weighed"):
+        identify([], unsprung_mass_kg=1500.0)
     with pytest.raises(ParameterError, match="must be a positive mass"):
         identify([], train_model="shinkansen-8", bridge_mass_kg_m=-5.0)
 
@@ -288,7 +290,8 @@ def test_the_train_models_moving_mass_fit_finds_the_unloaded_frequency(n1_hz):
     # 6.3 Hz bounce.  The moving-mass fit with the wheelsets alone misses the frames' share and comes
     # out low (measured -0.49 % and -0.36 %); with the train's apparent mass it is within 0.06 %.
     import sim
-    from ishm.identify import identify
+    from ishm.identify import WEIGHED, identify
+    from ishm.loading import WEIGHING_MODEL_STD
     from sim.simulate import SimulationSettings, simulate
 
     mu = 12000.0
@@ -304,6 +307,18 @@ def test_the_train_models_moving_mass_fit_finds_the_unloaded_frequency(n1_hz):
     assert abs(model.unloaded_hz - n1_hz) <= 2 * model.unloaded_uncertainty_hz
     d = model.to_dict()["unloaded"]
     assert d["mass_model"] == "train model shinkansen-8" and "apparent mass" in d["assumes"]
+    assert d["bridge_mass_kg_m"] == mu and d["bridge_mass_from"] == "given"
+    # without the bridge's mass the level of its fitted response to the train's weight weighs it (measured
+    # +9 % and +7 % here), and the unloaded estimate follows within 0.3 % (measured −0.19 %, −0.05 %),
+    # its uncertainty counting the weighing's 25 %
+    weighed = identify(runs, train_model="shinkansen-8")
+    assert abs(weighed.bridge_mass_kg_m / mu - 1.0) < 0.15
+    assert weighed.bridge_mass_from == WEIGHED and weighed.bridge_mass_rel_uncertainty >= WEIGHING_MODEL_STD
+    assert abs(weighed.unloaded_hz / n1_hz - 1.0) < 0.003
+    assert weighed.unloaded_uncertainty_hz > model.unloaded_uncertainty_hz
+    assert abs(weighed.unloaded_hz - n1_hz) <= 2 * weighed.unloaded_uncertainty_hz
+    assert weighed.mass_uncertainty == pytest.approx(weighed.bridge_mass_rel_uncertainty)
+    assert "weighed from its response" in weighed.summary()
 
 
 def test_the_masses_uncertainty_joins_the_unloaded_uncertainty():
@@ -337,3 +352,57 @@ def test_the_masses_uncertainty_joins_the_unloaded_uncertainty():
             identify(runs, mass_uncertainty=bad, unsprung_mass_kg=1800.0, bridge_mass_kg_m=9000.0)
     with pytest.raises(ParameterError, match="give the masses too"):
         identify(runs, mass_uncertainty=0.1)
+
+
+def test_a_bogie_frame_on_its_primary_springs_follows_the_rail_as_one_mass_on_a_spring():
+    # One bogie frame (m = 3 t) on two wheelsets, each with k = 2 MN/m and c = 40 kN.s/m, no car body:
+    # with both axles moved together the frame bounces without pitching, so every sensor, centred or
+    # not, moves as (2k + 2iωc)/(2k − ω²m + 2iωc) of the rail
+    from sim.train import train_from_dict
+
+    from ishm.crossing import Channel
+    from ishm.loading import bogie_transmissibility
+
+    m, k, c = 3000.0, 2.0e6, 4.0e4
+    train = train_from_dict({"name": "one-bogie", "bogies": [
+        {"index": 1, "x_m": 2.0, "wheelbase_m": 2.5, "mass_kg": m, "pitch_inertia_kg_m2": 2500.0,
+         "wheelset_mass_kg": 1500.0, "primary_stiffness_n_m": k, "primary_damping_ns_m": c,
+         "sensor_offset_m": 1.0}]})
+    front = Channel("b1_front", "bogie", 1, "front", 1.0, "acceleration", "m/s2")
+    rear = Channel("b1_rear", "bogie", 1, "rear", -1.0, "acceleration", "m/s2")
+    for f in (1.0, 4.11, 9.0, 20.0):                    # below, at and above its 4.11 Hz bounce
+        w = 2 * np.pi * f
+        expected = (2 * k + 2j * w * c) / (2 * k - w * w * m + 2j * w * c)
+        for channels in ([front, rear], [front], [rear]):
+            assert abs(bogie_transmissibility(train, channels, f) - expected) <= 1e-12 * abs(expected)
+    with pytest.raises(ParameterError, match="does not have"):
+        bogie_transmissibility(train, [Channel("b2", "bogie", 2, "front", 1.0, "acceleration", "m/s2")], 4.0)
+
+
+def test_the_modal_mass_comes_back_from_a_response_level_of_load_over_mass():
+    # the fit's transmissibility at the estimate is the vehicle's own times P/M (unit forces on a unit
+    # modal mass in the model): a level made from a known M gives M back, and equal leave-one-out levels
+    # no spread; a level 10 % lower for one run left out moves the jackknife accordingly
+    import sim
+    from sim.simulate import SimulationSettings, simulate
+    from sim.train import GRAVITY_M_S2
+
+    from ishm.loading import bogie_transmissibility, modal_mass_from_response, running_model
+
+    train = sim.train_preset("shinkansen-8")
+    runs = simulate(sim.bridge_preset("fictitious-11"), train, [150.0],
+                    SimulationSettings(fs_hz=100.0, channels=("bogies",), lead_out_s=0.2))
+    c = runs[0]
+    chans = [ch for ch in c.channels if ch.body == "bogie"]
+    f = 10.0
+    own = bogie_transmissibility(running_model(train, c.train), chans, f)
+    load = train.mass_kg * GRAVITY_M_S2 / len(train.wheelsets)
+    modal = 60_000.0
+    level = own * load / modal * np.exp(0.7j)             # the phase is not used
+    m, jack = modal_mass_from_response(np.full(5, level), runs, train, f)
+    assert abs(m / modal - 1.0) < 1e-12 and jack < 1e-12
+    levels = np.full(5, level)
+    levels[2] *= 0.9
+    _, jack = modal_mass_from_response(levels, runs, train, f)
+    logs = np.log(np.where(np.arange(4) == 1, 1 / 0.9, 1.0))
+    assert abs(jack - np.sqrt(3 / 4 * np.sum((logs - logs.mean()) ** 2))) < 1e-12
