@@ -11,7 +11,9 @@ turned into an **unloaded** estimate with the masses a user would give
 mass per length, ``identify(..., unsprung_mass_kg=, bridge_mass_kg_m=)``), and with the train's model
 instead of the wheelset mass (``unloaded (train model)``: the nominal preset of the campaign's train, whose
 apparent mass through the suspension the axles carry, ``identify(..., train_model=, bridge_mass_kg_m=)``),
-plus a **naive** baseline (the
+and with the train's model alone (``unloaded (train model, bridge weighed)``: ``identify(..., train_model=)``,
+the bridge's mass weighed from the level of its fitted response; the weighed mass against the simulated μ
+is printed too), plus a **naive** baseline (the
 method of reference 004: the highest peak of bogie b2's on-bridge amplitude
 spectrum inside the EN 1991-2 band widened ×1.25, spectra averaged over the
 runs; it always answers), the error of the identified frequency against the
@@ -121,6 +123,8 @@ NAIVE = "naive"
 #: The default method's answer turned into the unloaded estimate, with the masses a user would give.
 UNLOADED = "unloaded (masses)"
 UNLOADED_MODEL = "unloaded (train model)"
+#: The train's model alone: the bridge weighed from the level of its fitted response.
+UNLOADED_WEIGHED = "unloaded (train model, bridge weighed)"
 TOLERANCES_PCT = (1.0, 2.0, 5.0)
 TARGETS = ("median |error| <= 1 %", ">= 90 % of bridge campaigns within 2 %",
            "no confident answer off by > 5 %", "null on plain track")
@@ -266,14 +270,15 @@ def run_method(method: str, crossings, spec: dict) -> dict:
     t0 = time.perf_counter()
     if method == NAIVE:
         out = naive_identify(crossings)
-    elif method in (UNLOADED, UNLOADED_MODEL):
-        given = (masses(spec) if method == UNLOADED else
-                 {"train_model": spec["train"], "bridge_mass_kg_m": spec["mu_kg_m"]})
+    elif method in (UNLOADED, UNLOADED_MODEL, UNLOADED_WEIGHED):
+        given = (masses(spec) if method == UNLOADED else {"train_model": spec["train"]} if method == UNLOADED_WEIGHED
+                 else {"train_model": spec["train"], "bridge_mass_kg_m": spec["mu_kg_m"]})
         try:
             r = identify(crossings, **given)
             out = {"frequency_hz": r.unloaded_hz, "uncertainty_hz": r.unloaded_uncertainty_hz,
                    "reason": r.reason or r.unloaded_reason, "added_mass_ratio": r.added_mass_ratio,
-                   "loaded_frequency_spread": r.loaded_frequency_spread}
+                   "loaded_frequency_spread": r.loaded_frequency_spread, "bridge_mass_kg_m": r.bridge_mass_kg_m,
+                   "bridge_mass_rel_uncertainty": r.bridge_mass_rel_uncertainty}
         except ParameterError as exc:   # as for the other methods: a refused input is a null
             out = {"frequency_hz": None, "uncertainty_hz": None, "reason": f"ParameterError: {exc}"}
     else:
@@ -340,7 +345,8 @@ def candidate_rows(campaigns: list, methods: list) -> list:
         if not cands:
             continue
         e = np.array([x[0] for x in cands])
-        what = "answered estimates" if m in (UNLOADED, UNLOADED_MODEL) else "estimates (answered or refused)"
+        what = ("answered estimates" if m in (UNLOADED, UNLOADED_MODEL, UNLOADED_WEIGHED)
+                else "estimates (answered or refused)")
         lines.append(f"{m}: {what} in {len(cands)} of {len(bridges)} bridge campaigns: "
                      f"median |error| {100 * np.median(e):.2f} %, within 2 % {100 * np.mean(e <= 0.02):.0f} %, "
                      f"within 5 % {100 * np.mean(e <= 0.05):.0f} %; median stated uncertainty "
@@ -392,6 +398,24 @@ def loaded_reference_rows(campaigns: list, method: str = DEFAULT_METHOD, referen
     return lines
 
 
+def weighing_rows(campaigns: list) -> list:
+    """How well the bridge was weighed (``unloaded (train model, bridge weighed)``): the weighed mass per
+    length against the simulated μ, and how often its stated uncertainty (1σ, relative) covers that
+    at 2σ in log."""
+    pairs = [(c["methods"][UNLOADED_WEIGHED]["bridge_mass_kg_m"] / c["mu_kg_m"],
+              c["methods"][UNLOADED_WEIGHED]["bridge_mass_rel_uncertainty"])
+             for c in campaigns if c["kind"] == "bridge"
+             and c["methods"][UNLOADED_WEIGHED].get("bridge_mass_kg_m") is not None]
+    if not pairs:
+        return []
+    q = np.log([p for p, _ in pairs])
+    mad = 1.4826 * float(np.median(np.abs(q - np.median(q))))
+    return [f"{UNLOADED_WEIGHED}: weighed in {len(pairs)} of {sum(c['kind'] == 'bridge' for c in campaigns)} bridge "
+            f"campaigns; weighed/true mass per length median {np.exp(np.median(q)):.2f}, spread of its log "
+            f"{q.std():.2f} (1σ; {mad:.2f} robust), largest ×{np.exp(np.abs(q).max()):.2f}; "
+            f"within 2σ of the stated uncertainty in {100 * np.mean([abs(x) <= 2 * u for x, (_, u) in zip(q, pairs)]):.0f} %"]
+
+
 def _median_pct(values) -> str:
     v = [x for x in values if x is not None]
     return "—" if not v else f"{100 * np.median(v):.1f} %"
@@ -438,7 +462,7 @@ def main(argv=None):
     args = p.parse_args(argv)
     mode = "quick" if args.quick else "full" if args.full else "default"
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="ishm-identify-accuracy-")) / "results.json"
-    methods = list(METHODS) + [UNLOADED, UNLOADED_MODEL, NAIVE]
+    methods = list(METHODS) + [UNLOADED, UNLOADED_MODEL, UNLOADED_WEIGHED, NAIVE]
     grid = campaign_grid(mode)
     n_bridge = sum(c["kind"] == "bridge" for c in grid)
 
@@ -490,7 +514,9 @@ def main(argv=None):
     total = time.perf_counter() - t_start
     print()
     print(format_table(table))
-    for line in candidate_rows(campaigns, list(METHODS) + [UNLOADED, UNLOADED_MODEL]):
+    for line in candidate_rows(campaigns, list(METHODS) + [UNLOADED, UNLOADED_MODEL, UNLOADED_WEIGHED]):
+        print(line)
+    for line in weighing_rows(campaigns):
         print(line)
     for reference in (UNLOADED, UNLOADED_MODEL):
         for line in loaded_reference_rows(campaigns, reference=reference):
