@@ -425,13 +425,14 @@ def format_table(table: dict) -> str:
     def pct(x):
         return "   —" if x is None else f"{100 * x:4.0f}"
 
-    head = (f"{'method':<20} {'median|err|':>11} {'≤1%':>5} {'≤2%':>5} {'≤5%':>5} {'null':>5} "
+    w = max([20] + [len(m) for m in table])
+    head = (f"{'method':<{w}} {'median|err|':>11} {'≤1%':>5} {'≤2%':>5} {'≤5%':>5} {'null':>5} "
             f"{'wrong>5%':>8} {'plain ans.':>10}  targets")
     lines = [head, "-" * len(head)]
     for m, r in table.items():
         med = "—" if r["median_abs_error_pct"] is None else f"{r['median_abs_error_pct']:.2f} %"
         met = "".join("✓" if ok else "✗" for ok in r["targets_met"])
-        lines.append(f"{m:<20} {med:>11} {pct(r['within_1_pct']):>5} {pct(r['within_2_pct']):>5} "
+        lines.append(f"{m:<{w}} {med:>11} {pct(r['within_1_pct']):>5} {pct(r['within_2_pct']):>5} "
                      f"{pct(r['within_5_pct']):>5} {pct(r['null_share']):>5} {r['confident_wrong']:>8d} "
                      f"{pct(r['plain_answered_share']):>10}  {met}")
     lines.append("(shares in % of the bridge campaigns; median over answered bridge campaigns; wrong>5% counts "

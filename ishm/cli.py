@@ -343,7 +343,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="with the masses: the relative uncertainty (1 sigma) of the train's mass against the "
                         "bridge's, e.g. 0.1 for a bridge mass known to 10 %%; it joins the unloaded estimate's "
                         "uncertainty (default 0: the masses taken as exact, and said so; a weighed bridge's own "
-                        "uncertainty is always included)")
+                        "uncertainty is always included, and this adds to it)")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.add_argument("--plot", metavar="DIR", default=None, help="write figures to DIR")
     s.set_defaults(func=_cmd_identify)

@@ -27,9 +27,10 @@ residual power on the bridge exceeds the control window's (F test at
   difference to the plain least-squares estimate (runs weighted by their
   residual power) when that fit significantly prefers its own (the strongest
   runs telling another story than the rest).  Given the masses (the unsprung
-  mass per axle, or the train's model for its apparent mass, and the
-  bridge's mass per length), the fit is repeated with the axles as moving
-  masses for the unloaded frequency.
+  mass per axle and the bridge's mass per length, or the train's model for
+  its apparent mass, with the bridge's mass or weighing the bridge from its
+  response), the fit is repeated with the axles as moving masses for the
+  unloaded frequency.
 * ``cross-run-spectrum``: the peak of the sum of the evidence runs'
   residual power spectra on the bridge; jackknife over runs.
 
@@ -176,8 +177,8 @@ class Identification:
     added_mass_ratio: float | None = None
     loaded_frequency_spread: float | None = None
     unloaded_method: str | None = None
-    unloaded_reason: str | None = ("give the unsprung mass per axle (or the train's model) and the bridge's mass per "
-                                   "length for an unloaded estimate")
+    unloaded_reason: str | None = ("give the train's model (or the unsprung mass per axle with the bridge's mass per "
+                                   "length) for an unloaded estimate")
     #: What carries the train's mass in the unloaded estimate: "wheelsets" (the unsprung mass per axle) or
     #: "train model <name>" (its apparent mass through the suspension).
     unloaded_mass_model: str | None = None
@@ -240,11 +241,11 @@ class Identification:
                          f"frequency changes by {100 * self.loaded_frequency_spread:.1f} % (1σ) over the passage; "
                          + ("the masses' own uncertainty is not included)" if not self.mass_uncertainty else
                             f"with the masses' ratio known to ±{100 * self.mass_uncertainty:.3g} % (1σ))"))
-            if self.bridge_mass_from == WEIGHED:
-                lines.append(f"  the bridge weighed from its response to the train's weight: "
-                             f"{self.bridge_mass_kg_m:.0f} kg/m ± {100 * self.bridge_mass_rel_uncertainty:.0f} % (1σ)")
         elif self.added_mass_ratio is not None or self.unloaded_mass_model is not None:
             lines.append(f"unloaded estimate: none ({self.unloaded_reason})")
+        if self.bridge_mass_from == WEIGHED:
+            lines.append(f"  the bridge weighed from its response to the train's weight: "
+                         f"{self.bridge_mass_kg_m:.0f} kg/m ± {100 * self.bridge_mass_rel_uncertainty:.0f} % (1σ)")
         lines.append(f"search band {self.band_hz[0]:.2f}-{self.band_hz[1]:.2f} Hz")
         for r in self.runs:
             pk = "—" if r.peak_hz is None else f"{r.peak_hz:.2f} Hz"      # cross-run: the residual's own peak
@@ -342,20 +343,22 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
         known to 10 %).  The unloaded frequency scales with sqrt(1 + r), so it
         adds (f/2)·r/(1 + r)·mass_uncertainty to the unloaded estimate's
         uncertainty, r the mean added-mass ratio.  0 (default): the masses are
-        taken as exact, and the summary says so (a weighed bridge's own uncertainty is added
-        all the same).
+        taken as exact, and the summary says so.  With a weighed bridge (the train's model
+        alone) its own uncertainty is always added, and ``mass_uncertainty`` is an extra one of
+        the ratio (e.g. of the train model's masses against its suspension; the train's overall
+        mass cancels, as the weighing scales with the axle load).
     """
     if not (isinstance(mass_uncertainty, numbers.Real) and not isinstance(mass_uncertainty, bool)
             and 0.0 <= mass_uncertainty < 1.0):
         raise ParameterError(f"mass_uncertainty={mass_uncertainty!r} must be a fraction in [0, 1) (0.1 = 10 %)")
     if mass_uncertainty and unsprung_mass_kg is None and train_model is None:
         raise ParameterError("mass_uncertainty is the uncertainty of the masses of the unloaded estimate: give the "
-                             "masses too (the unsprung mass or the train's model, and the bridge's mass per length)")
+                             "masses too (the train's model, or the unsprung mass with the bridge's mass per length)")
     if unsprung_mass_kg is not None and train_model is not None:
         raise ParameterError("give the unsprung mass per axle or the train's model for the unloaded estimate, not both")
     if unsprung_mass_kg is None and train_model is None and bridge_mass_kg_m is not None:
-        raise ParameterError("the unloaded estimate needs the unsprung mass per axle (kg) or the train's model with the "
-                             "bridge's mass per length (kg/m); give both or neither")
+        raise ParameterError("the bridge's mass per length (kg/m) is for the unloaded estimate: give the unsprung mass "
+                             "per axle (kg) or the train's model with it")
     if unsprung_mass_kg is not None and bridge_mass_kg_m is None:
         raise ParameterError("the unloaded estimate with the unsprung mass per axle (kg) needs the bridge's mass per "
                              "length (kg/m) too; give both, or the train's model instead (the bridge is then weighed "
@@ -404,10 +407,10 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
     elif result.bridge_mass_kg_m is None:            # not weighed: the reason says why
         why = result.unloaded_reason
         if why == Identification.__dataclass_fields__["unloaded_reason"].default:     # no bridge fit was made
-            why = (f"the bridge's mass per length was not given, and without a bridge fit it was not weighed "
-                   f"({result.reason})")
+            why = f"the bridge's mass per length was not given, and without a bridge fit it was not weighed: {result.reason}"
         return dataclasses.replace(result, unloaded_mass_model=mass_model, unloaded_hz=None,
-                                   unloaded_uncertainty_hz=None, unloaded_reason=why)
+                                   unloaded_uncertainty_hz=None, unloaded_reason=why,
+                                   mass_uncertainty=float(mass_uncertainty))
     # the weighed mass's uncertainty joins the user's of the masses' ratio
     total = float(np.hypot(mass_uncertainty, result.bridge_mass_rel_uncertainty or 0.0))
     result = dataclasses.replace(result, unloaded_mass_model=mass_model, mass_uncertainty=total)
@@ -1110,34 +1113,34 @@ def _weighed_moving_mass(result, bf, response, cc, crossings, span, band, max_re
     a refused fit's level belongs to a candidate that may sit in another valley (on the benchmark such
     levels were off by up to 10×; the moving-mass fit's own level, at another place, was no check
     either: it disagreed with the loaded fit's by more than twice the weighing's uncertainty on a fifth
-    of the campaigns, answered or not).  The train's mass changes the level by about the added-mass
-    ratio, a few per cent, so the moving-force fit weighs the bridge as well as the moving-mass one
-    would.  The mass's uncertainty is the jackknife over runs combined with the weighing's model
-    uncertainty (:data:`ishm.loading.WEIGHING_MODEL_STD`); :func:`identify` adds it to the unloaded
-    estimate's.
+    of the campaigns, answered or not).  The moving-force fit's level is that of the loaded mode,
+    P/(M + m_a), and the weighing takes the train's added modal mass m_a off.  The mass's uncertainty
+    is the jackknife over runs combined with the weighing's model uncertainty
+    (:data:`ishm.loading.WEIGHING_MODEL_STD`); :func:`identify` adds it to the unloaded estimate's.
     """
     from ishm.bridgefit import fit_bridge
     from ishm.loading import WEIGHING_MODEL_STD, modal_mass_from_response
 
-    def refused(why):
-        return dataclasses.replace(result, unloaded_method=MOVING_MASS, unloaded_reason=why)
-
     if response is None:
-        return refused("the bridge was not weighed (its mass per length was not given): the loaded fit, whose "
-                       "response weighs it, refused")
+        return dataclasses.replace(result, unloaded_reason="the bridge was not weighed (its mass per length was not "
+                                                           "given): the loaded fit, whose response weighs it, refused")
     used = [c for c, u in zip(crossings, cc.used) if u]
     try:
         modal, jack = modal_mass_from_response(bf.transmissibility, used, weigh.train, bf.frequency_hz)
-        ratio = [lambda f, fun=fun: fun(f) / modal for fun in weigh.axle_mass]
+    except ParameterError as exc:
+        return dataclasses.replace(result, unloaded_reason=f"the bridge was not weighed: {exc}")
+    result = dataclasses.replace(result, unloaded_method=MOVING_MASS, bridge_mass_kg_m=2.0 * modal / span,
+                                 bridge_mass_from=WEIGHED,
+                                 bridge_mass_rel_uncertainty=float(np.hypot(jack, WEIGHING_MODEL_STD)))
+    ratio = [lambda f, fun=fun: fun(f) / modal for fun in weigh.axle_mass]
+    try:
         bf_u = fit_bridge(cc, crossings, span, band, scan_all_shifts=True, bridge_response_m_s2=response,
                           axle_mass_matrices=ratio)
     except ParameterError as exc:
-        return refused(str(exc))
+        return dataclasses.replace(result, unloaded_reason=str(exc))
     unc_u, reason_u = _fit_verdict(bf_u, band, max_rel_uncertainty)
-    return dataclasses.replace(result, unloaded_method=MOVING_MASS, unloaded_hz=bf_u.frequency_hz,
-                               unloaded_uncertainty_hz=unc_u, unloaded_reason=reason_u,
-                               bridge_mass_kg_m=2.0 * modal / span, bridge_mass_from=WEIGHED,
-                               bridge_mass_rel_uncertainty=float(np.hypot(jack, WEIGHING_MODEL_STD)))
+    return dataclasses.replace(result, unloaded_hz=bf_u.frequency_hz, unloaded_uncertainty_hz=unc_u,
+                               unloaded_reason=reason_u)
 
 
 @dataclass(frozen=True)

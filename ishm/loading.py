@@ -27,9 +27,11 @@ Without the bridge's mass, the train's model weighs the bridge
 unit forces on a unit modal mass and fits the vehicle's transmissibility
 freely, so its fitted level at the estimate is the vehicle's own times P/M
 (P the mean axle load, M the modal mass); the train's model gives the
-vehicle's own (:func:`bogie_transmissibility`), hence M.  On the benchmark's
-126 campaigns the weighed mass came out 6-10 % high (median) with a scatter
-of 0.18-0.20 in log (robust 1σ; 0.22-0.27 plain), so it carries
+vehicle's own (:func:`bogie_transmissibility`), hence M (less the train's
+added modal mass: the moving-force fit's level is the loaded mode's).  On the
+benchmark (seeds 1-3, 42 bridge campaigns each, 114 of them weighed) the
+weighed mass came out 4-9 % high (median per seed) with a spread of
+0.23-0.28 in log (1σ; 0.17-0.22 robust), at most ×2.1, so it carries
 :data:`WEIGHING_MODEL_STD` of model uncertainty besides its jackknife.
 
 The loaded frequency itself changes as axles come and go (on a 5 m span by
@@ -235,29 +237,42 @@ def modal_mass_from_response(transmissibility, crossings, train, f_hz: float) ->
     The bridge fit (:func:`ishm.bridgefit.fit_bridge`) drives the first mode by unit forces on a
     unit modal mass and fits the vehicle's transmissibility T freely, so the fitted T at the
     estimate, ``transmissibility`` (N/kg; complex, fitted to all runs and with each run left out,
-    :attr:`ishm.bridgefit.BridgeFit.transmissibility`), is the vehicle's own times P/M: P the
-    mean static axle load (the train's weight over its axles, N) and M the modal mass.  The
-    train's model gives the vehicle's own (:func:`bogie_transmissibility`, averaged over the
-    runs' instrumented bogies the way round each ran), so M = P·|T_train|/|T_fitted|; magnitudes
-    only (the fitted phase trades with the bridge's place and the cancellation).
+    :attr:`ishm.bridgefit.BridgeFit.transmissibility`), is the vehicle's own times P/(M + m_a):
+    P the mean static axle load (the train's weight and any applied axle loads over its axles, N),
+    M the modal mass and m_a the train's mean added modal mass (a moving-force fit at the loaded
+    frequency is the loaded mode, (M + m_a)·q'' + … = P·φ, divided by M + m_a).  The train's model
+    gives the vehicle's own (:func:`bogie_transmissibility`, averaged over the runs' instrumented
+    bogies the way round each ran) and m_a (its apparent mass at ``f_hz``, Hz, averaged over the
+    instrumented bogies' passage as :func:`added_mass_ratio` does), so
+    M = P·|T_train|/|T_fitted| − m_a; magnitudes only (the fitted phase trades with the bridge's
+    place and the cancellation).
 
     Returns the modal mass (kg) and the jackknife standard error of its logarithm over the runs
     left out (the spread of independent evidence; the model's own error, which every run shares,
     is not in it: see :data:`WEIGHING_MODEL_STD`).
     """
-    from sim.train import GRAVITY_M_S2
-
-    t = np.asarray(transmissibility)
+    t = np.abs(np.asarray(transmissibility))
     model = vehicle_model(train)
-    load_n = model.mass_kg * GRAVITY_M_S2 / len(model.wheelsets)
-    own = []
+    m = model.matrices()
+    load_n = float(m.load_n.sum()) / m.n_wheelsets
+    own, added = [], []
     for c in crossings:
         chans = [ch for ch in c.channels if ch.body == "bogie" and ch.quantity == "acceleration"
                  and ch.index is not None]
-        own.append(abs(bogie_transmissibility(running_model(model, c.train), chans, f_hz)))
-    if not np.all(np.abs(t) > 0):
-        raise ParameterError("the fitted response has no level at the estimate: the bridge cannot be weighed")
-    masses = load_n * float(np.mean(own)) / np.abs(t)
+        if not chans:
+            continue
+        running = running_model(model, c.train)
+        own.append(abs(bogie_transmissibility(running, chans, f_hz)))
+        firsts = [float(c.train.axle_distances_m[c.train.axles_of_bogie(b)[0]]) for b in {ch.index for ch in chans}]
+        # with a unit mass per length over 2/L the ratio is the added modal mass itself, kg
+        added.append(added_mass_ratio(c.train.axle_distances_m, firsts, c.span_m,
+                                      np.real(apparent_mass(running, f_hz)), 2.0 / c.span_m))
+    if not own:
+        raise ParameterError("no crossing has a bogie acceleration channel: the bridge cannot be weighed")
+    masses = load_n * float(np.mean(own)) / np.where(t > 0, t, np.nan) - float(np.mean(added))
+    if not np.all(np.isfinite(masses) & (masses > 0)):
+        raise ParameterError("the fitted response's level gives no positive modal mass (with every run or with one "
+                             "left out): the bridge cannot be weighed")
     logs = np.log(masses[1:])
     n = logs.size
     jack = float(np.sqrt((n - 1) / n * np.sum((logs - logs.mean()) ** 2))) if n > 1 else float("inf")

@@ -276,7 +276,7 @@ def test_identify_takes_the_train_model_or_the_unsprung_mass():
 
     with pytest.raises(ParameterError, match="not both"):
         identify([], unsprung_mass_kg=1500.0, train_model="shinkansen-8", bridge_mass_kg_m=9000.0)
-    with pytest.raises(ParameterError, match="give both or neither"):
+    with pytest.raises(ParameterError, match="is for the unloaded estimate"):
         identify([], bridge_mass_kg_m=9000.0)
     with pytest.raises(ParameterError, match="the bridge is then weighed"):
         identify([], unsprung_mass_kg=1500.0)
@@ -309,7 +309,7 @@ def test_the_train_models_moving_mass_fit_finds_the_unloaded_frequency(n1_hz):
     assert d["mass_model"] == "train model shinkansen-8" and "apparent mass" in d["assumes"]
     assert d["bridge_mass_kg_m"] == mu and d["bridge_mass_from"] == "given"
     # without the bridge's mass the level of its fitted response to the train's weight weighs it (measured
-    # +9 % and +7 % here), and the unloaded estimate follows within 0.3 % (measured −0.19 %, −0.05 %),
+    # +6 % and +4 % here), and the unloaded estimate follows within 0.3 % (measured −0.14 %, +0.00 %),
     # its uncertainty counting the weighing's 25 %
     weighed = identify(runs, train_model="shinkansen-8")
     assert abs(weighed.bridge_mass_kg_m / mu - 1.0) < 0.15
@@ -380,9 +380,10 @@ def test_a_bogie_frame_on_its_primary_springs_follows_the_rail_as_one_mass_on_a_
 
 
 def test_the_modal_mass_comes_back_from_a_response_level_of_load_over_mass():
-    # the fit's transmissibility at the estimate is the vehicle's own times P/M (unit forces on a unit
-    # modal mass in the model): a level made from a known M gives M back, and equal leave-one-out levels
-    # no spread; a level 10 % lower for one run left out moves the jackknife accordingly
+    # the fit's transmissibility at the estimate is the vehicle's own times P/(M + m_a) (unit forces on a
+    # unit modal mass, fitted at the loaded frequency): a level made from a known M and the train's added
+    # modal mass m_a gives M back, and equal leave-one-out levels no spread; a level 10 % lower for one
+    # run left out moves the jackknife accordingly
     import sim
     from sim.simulate import SimulationSettings, simulate
     from sim.train import GRAVITY_M_S2
@@ -395,14 +396,21 @@ def test_the_modal_mass_comes_back_from_a_response_level_of_load_over_mass():
     c = runs[0]
     chans = [ch for ch in c.channels if ch.body == "bogie"]
     f = 10.0
-    own = bogie_transmissibility(running_model(train, c.train), chans, f)
-    load = train.mass_kg * GRAVITY_M_S2 / len(train.wheelsets)
+    running = running_model(train, c.train)
+    own = bogie_transmissibility(running, chans, f)
+    load = train.mass_kg * GRAVITY_M_S2 / len(train.wheelsets)        # no applied axle loads in the preset
+    firsts = [float(c.train.axle_distances_m[c.train.axles_of_bogie(b)[0]]) for b in {ch.index for ch in chans}]
     modal = 60_000.0
-    level = own * load / modal * np.exp(0.7j)             # the phase is not used
+    added = modal * added_mass_ratio(c.train.axle_distances_m, firsts, c.span_m, apparent_mass_real(running, f),
+                                     2.0 * modal / c.span_m)
+    assert 0.01 < added / modal < 0.2
+    level = own * load / (modal + added) * np.exp(0.7j)             # the phase is not used
     m, jack = modal_mass_from_response(np.full(5, level), runs, train, f)
     assert abs(m / modal - 1.0) < 1e-12 and jack < 1e-12
     levels = np.full(5, level)
-    levels[2] *= 0.9
+    levels[2] /= 1.1                                                   # M + m_a 10 % more with run 2 left out
     _, jack = modal_mass_from_response(levels, runs, train, f)
-    logs = np.log(np.where(np.arange(4) == 1, 1 / 0.9, 1.0))
-    assert abs(jack - np.sqrt(3 / 4 * np.sum((logs - logs.mean()) ** 2))) < 1e-12
+    left = np.log(np.where(np.arange(4) == 1, (1.1 * (modal + added) - added) / modal, 1.0))
+    assert abs(jack - np.sqrt(3 / 4 * np.sum((left - left.mean()) ** 2))) < 1e-12
+    with pytest.raises(ParameterError, match="cannot be weighed"):
+        modal_mass_from_response(np.full(5, level * 1e6), runs, train, f)        # M + m_a below m_a
