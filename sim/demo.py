@@ -6,7 +6,9 @@ paper's Salzburg direction, with track irregularity (German high-speed
 spectrum, low interference), wheel roughness, 3 % bogie scatter and sensor
 noise.  The crossings are written as crossing CSVs and read back as a user's
 files would be; then the bridge frequency is identified blind from the bogie
-channels, the run speeds are checked against resonance and cancellation
+channels (with its unloaded estimate from the train's model and the deck's
+mass, and again from the train's model alone, the deck weighed from its
+response), the run speeds are checked against resonance and cancellation
 speeds, and the figures are written.
 """
 
@@ -59,6 +61,9 @@ def run_demo(out, *, workers=None, progress=None) -> str:
     result = identify(crossings, files=[f.name for f in files], train_model="articulated-004",
                       bridge_mass_kg_m=bridge.mass_per_length_kg_m)
     (out / "identification.json").write_text(json.dumps(result.to_dict(), indent=1))
+    # and with the train's model alone: the deck weighed from the level of its response to the train's weight
+    weighed = identify(crossings, files=[f.name for f in files], train_model="articulated-004")
+    (out / "identification_weighed.json").write_text(json.dumps(weighed.to_dict(), indent=1))
     plot_identification(result).savefig(out / "identification.png", dpi=120)
 
     c135 = crossings[DEMO_SPEEDS_KMH.index(135.0)]
@@ -89,5 +94,11 @@ def run_demo(out, *, workers=None, progress=None) -> str:
     lines = [f"demo: {len(crossings)} crossings of bridge steel-33 (n1 = {bridge.frequency_hz:.2f} Hz unloaded, "
              f"by design) at {DEMO_SPEEDS_KMH[0]:.0f}-{DEMO_SPEEDS_KMH[-1]:.0f} km/h, track irregularity, "
              f"wheel roughness, bogie scatter and noise on; files in {folder}", result.summary(),
-             f"figures and identification.json in {out}"]
+             "with the train's model alone, the deck's mass not given: "
+             + (f"unloaded estimate {weighed.unloaded_hz:.3f} ± {weighed.unloaded_uncertainty_hz:.3f} Hz"
+                if weighed.unloaded_hz is not None else f"no unloaded estimate ({weighed.unloaded_reason})")
+             + ("" if weighed.bridge_mass_kg_m is None else
+                f", the deck weighed at {weighed.bridge_mass_kg_m:.0f} kg/m ± "
+                f"{100 * weighed.bridge_mass_rel_uncertainty:.0f} % (design {bridge.mass_per_length_kg_m:.0f} kg/m)"),
+             f"figures, identification.json and identification_weighed.json in {out}"]
     return "\n".join(lines)

@@ -112,6 +112,12 @@ def test_demo_runs_end_to_end(capsys, tmp_path):
     # n1 (4.52 Hz) within 1 % (measured 4.520 Hz)
     assert doc["unloaded"]["frequency_hz"] == pytest.approx(sim.bridge_preset("steel-33").frequency_hz, rel=0.01)
     assert doc["unloaded"]["mass_model"] == "train model articulated-004"
+    # and with the train's model alone the deck is weighed from its response (measured 7934 kg/m against
+    # the design's 7188, +10 %) and the unloaded estimate stays within 1 % (measured 4.517 Hz)
+    weighed = json.loads((tmp_path / "identification_weighed.json").read_text())["unloaded"]
+    assert weighed["bridge_mass_from"].startswith("weighed")
+    assert weighed["bridge_mass_kg_m"] == pytest.approx(sim.bridge_preset("steel-33").mass_per_length_kg_m, rel=0.3)
+    assert weighed["frequency_hz"] == pytest.approx(sim.bridge_preset("steel-33").frequency_hz, rel=0.01)
 
 
 def test_identify_json_contract(capsys, tmp_path):
