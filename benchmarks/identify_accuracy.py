@@ -55,7 +55,7 @@ Modes (wall times measured on 2 cores with 500 Hz; 1 kHz costs more):
   (about 2½ minutes, estimated from the default run);
 * default: 7 spans × 3 levels, one damping class per bridge (Latin square:
   every span and every level meets every class), both trains → 42 bridge
-  campaigns + 4 plain-track (7-8½ minutes);
+  campaigns + 4 plain-track (7½-8 minutes, with the weighed row);
 * ``--full``: 7 spans × 3 levels × 3 damping classes × 2 trains → 126 bridge
   campaigns + 6 plain-track (about 25 minutes, estimated from the default run).
 
@@ -410,10 +410,11 @@ def weighing_rows(campaigns: list) -> list:
         return []
     q = np.log([p for p, _ in pairs])
     mad = 1.4826 * float(np.median(np.abs(q - np.median(q))))
+    covered = 100 * np.mean([abs(x) <= 2 * u for x, (_, u) in zip(q, pairs)])
     return [f"{UNLOADED_WEIGHED}: weighed in {len(pairs)} of {sum(c['kind'] == 'bridge' for c in campaigns)} bridge "
             f"campaigns; weighed/true mass per length median {np.exp(np.median(q)):.2f}, spread of its log "
             f"{q.std():.2f} (1σ; {mad:.2f} robust), largest ×{np.exp(np.abs(q).max()):.2f}; "
-            f"within 2σ of the stated uncertainty in {100 * np.mean([abs(x) <= 2 * u for x, (_, u) in zip(q, pairs)]):.0f} %"]
+            f"within 2σ of the stated uncertainty in {covered:.0f} %"]
 
 
 def _median_pct(values) -> str:

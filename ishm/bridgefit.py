@@ -152,9 +152,10 @@ class BridgeFit:
         None without the dynamic loads, or when another fit's response was given to clean with.
     transmissibility : ndarray
         The fitted vehicle transmissibility at the estimate, complex, fitted to all runs and with each
-        run left out in turn (shape (1 + run,)), times the axles' load over the bridge's modal mass,
-        N/kg (:meth:`_Model.transmissibility`): with the train's own transmissibility and axle load it
-        weighs the bridge (:func:`ishm.loading.modal_mass_from_response`).
+        run left out in turn (shape (1 + run,)), times the axles' load over the loaded modal mass
+        (the bridge's and the train's added), N/kg (:meth:`_Model.transmissibility`): with the train's
+        own transmissibility, axle load and added mass it weighs the bridge
+        (:func:`ishm.loading.modal_mass_from_response`).
     bridge_response_m_s2 : ndarray
         The fit's bridge-induced train-mean bogie acceleration, before the cancellation, one row
         per run fitted (the runs ``cc.used`` marks, in order) on the campaign's position grid
@@ -486,7 +487,8 @@ class _Model:
 
         The model's loads are unit forces (N) on a unit modal mass (kg), so the fitted T carries the
         response's level: the vehicle's transmissibility from contact displacement to bogie
-        acceleration over −ω², times the axles' load over the bridge's modal mass (N/kg)."""
+        acceleration over −ω², times the axles' load over the modal mass (N/kg; with moving forces at
+        the loaded frequency, the loaded mode's: the bridge's and the train's added mass)."""
         f = np.array([f_hz], dtype=float)
         cols = self._columns_at(self._columns(f, zeta), f, zeta, (0,))[0][0]          # (column, run, sample)
         per_run = np.ascontiguousarray(cols.transpose(1, 0, 2))

@@ -94,6 +94,9 @@ DISTINCT_LEVEL = 0.05
 #: How the unloaded estimate is made: the bridge model with the axles as moving masses too
 #: (cross-run-model), or the loaded answer corrected by the wheelsets' mean added mass (other methods).
 MOVING_MASS, MASS_CORRECTION = "moving-mass fit", "added-mass correction"
+#: Why there is no unloaded estimate when no masses were given (the default reason).
+NO_MASSES = ("give the train's model (or the unsprung mass per axle with the bridge's mass per length) for an "
+             "unloaded estimate")
 #: Where the unloaded estimate's bridge mass came from when it was not given.
 WEIGHED = "weighed: the level of the fitted bridge response against the train model's transmissibility"
 #: The two run weightings of the bridge fit differ when their estimates are this many combined jackknife
@@ -177,8 +180,7 @@ class Identification:
     added_mass_ratio: float | None = None
     loaded_frequency_spread: float | None = None
     unloaded_method: str | None = None
-    unloaded_reason: str | None = ("give the train's model (or the unsprung mass per axle with the bridge's mass per "
-                                   "length) for an unloaded estimate")
+    unloaded_reason: str | None = NO_MASSES
     #: What carries the train's mass in the unloaded estimate: "wheelsets" (the unsprung mass per axle) or
     #: "train model <name>" (its apparent mass through the suspension).
     unloaded_mass_model: str | None = None
@@ -320,8 +322,9 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
         frequency; a larger one is reported as a refusal with the estimate in
         the reason.
     unsprung_mass_kg, bridge_mass_kg_m : float or None
-        Both or neither (or the bridge's mass with ``train_model``): the unsprung mass per axle (a wheelset with what moves
-        with it, kg) and the bridge's mass per length (kg/m).  With them the
+        Both or neither (or the bridge's mass with ``train_model``): the unsprung
+        mass per axle (a wheelset with what moves with it, kg) and the bridge's
+        mass per length (kg/m).  With them the
         answer, a *loaded* frequency, is also given as an unloaded estimate:
         cross-run-model fits the bridge model again with the axles as moving
         masses (:func:`ishm.bridgefit.fit_bridge`), the other methods correct
@@ -406,8 +409,9 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
         result = dataclasses.replace(result, bridge_mass_kg_m=bridge_mass_kg_m, bridge_mass_from="given")
     elif result.bridge_mass_kg_m is None:            # not weighed: the reason says why
         why = result.unloaded_reason
-        if why == Identification.__dataclass_fields__["unloaded_reason"].default:     # no bridge fit was made
-            why = f"the bridge's mass per length was not given, and without a bridge fit it was not weighed: {result.reason}"
+        if why == NO_MASSES:                           # no bridge fit was made
+            why = ("the bridge's mass per length was not given, and without a bridge fit it was not weighed"
+                   + (f": {result.reason}" if result.reason else ""))
         return dataclasses.replace(result, unloaded_mass_model=mass_model, unloaded_hz=None,
                                    unloaded_uncertainty_hz=None, unloaded_reason=why,
                                    mass_uncertainty=float(mass_uncertainty))

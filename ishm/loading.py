@@ -25,10 +25,10 @@ uses m_u·I, the wheelsets alone.
 Without the bridge's mass, the train's model weighs the bridge
 (:func:`modal_mass_from_response`): the bridge fit drives the first mode by
 unit forces on a unit modal mass and fits the vehicle's transmissibility
-freely, so its fitted level at the estimate is the vehicle's own times P/M
-(P the mean axle load, M the modal mass); the train's model gives the
-vehicle's own (:func:`bogie_transmissibility`), hence M (less the train's
-added modal mass: the moving-force fit's level is the loaded mode's).  On the
+freely, so its fitted level at the estimate is the vehicle's own times
+P/(M + m_a) (P the mean axle load, M the modal mass, m_a the train's added
+modal mass: the moving-force fit is of the loaded mode); the train's model
+gives the vehicle's own (:func:`bogie_transmissibility`) and m_a, hence M.  On the
 benchmark (seeds 1-3, 42 bridge campaigns each, 114 of them weighed) the
 weighed mass came out 4-9 % high (median per seed) with a spread of
 0.23-0.28 in log (1σ; 0.17-0.22 robust), at most ×2.1, so it carries
@@ -169,7 +169,8 @@ def axle_apparent_mass(train, geometry):
     layout or the layout of the train running the other way round (last bogie first): the axle
     distances and, where the geometry names them, the bogie each axle belongs to.  A layout that
     reads the same both ways round is taken either way only if the two give the same masses."""
-    return lambda f_hz, c=running_model(train, geometry): np.real(apparent_mass(c, f_hz))
+    running = running_model(train, geometry)
+    return lambda f_hz: np.real(apparent_mass(running, f_hz))
 
 
 def running_model(train, geometry):
@@ -215,6 +216,8 @@ def bogie_transmissibility(train, channels, f_hz: float) -> complex:
     f = float(f_hz)
     if not (np.isfinite(f) and f > 0):
         raise ParameterError(f"f_hz={f_hz!r} must be a positive frequency (Hz)")
+    if not channels:
+        raise ParameterError("no bogie channel given: the bogie frames' transmissibility needs the sensors")
     m = train.matrices()
     N, w = m.n_body_dofs, 2.0 * np.pi * f
     D = m.stiffness + 1j * w * m.damping - w * w * m.mass
@@ -247,9 +250,11 @@ def modal_mass_from_response(transmissibility, crossings, train, f_hz: float) ->
     M = P·|T_train|/|T_fitted| − m_a; magnitudes only (the fitted phase trades with the bridge's
     place and the cancellation).
 
-    Returns the modal mass (kg) and the jackknife standard error of its logarithm over the runs
-    left out (the spread of independent evidence; the model's own error, which every run shares,
-    is not in it: see :data:`WEIGHING_MODEL_STD`).
+    ``crossings`` (the runs fitted) supply the train's geometry, its instrumented bogies and the
+    span; the levels' entries after the first are the leave-one-out fits, however many.  Returns
+    the modal mass (kg) and the jackknife standard error of its logarithm over the runs left out
+    (the spread of independent evidence; the model's own error, which every run shares, is not
+    in it: see :data:`WEIGHING_MODEL_STD`).
     """
     t = np.abs(np.asarray(transmissibility))
     model = vehicle_model(train)

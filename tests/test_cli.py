@@ -109,7 +109,7 @@ def test_demo_runs_end_to_end(capsys, tmp_path):
     doc = json.loads((tmp_path / "identification.json").read_text())
     assert "frequency_hz" in doc and (doc["frequency_hz"] is not None or doc["reason"])
     # the demo gives the train's model and the deck's mass: its unloaded estimate is the bridge's design
-    # n1 (4.52 Hz) within 1 % (measured 4.520 Hz)
+    # n1 (4.52 Hz) within 1 % (measured 4.521 Hz)
     assert doc["unloaded"]["frequency_hz"] == pytest.approx(sim.bridge_preset("steel-33").frequency_hz, rel=0.01)
     assert doc["unloaded"]["mass_model"] == "train model articulated-004"
     # and with the train's model alone the deck is weighed from its response (measured 7934 kg/m against

@@ -382,8 +382,8 @@ def test_a_bogie_frame_on_its_primary_springs_follows_the_rail_as_one_mass_on_a_
 def test_the_modal_mass_comes_back_from_a_response_level_of_load_over_mass():
     # the fit's transmissibility at the estimate is the vehicle's own times P/(M + m_a) (unit forces on a
     # unit modal mass, fitted at the loaded frequency): a level made from a known M and the train's added
-    # modal mass m_a gives M back, and equal leave-one-out levels no spread; a level 10 % lower for one
-    # run left out moves the jackknife accordingly
+    # modal mass m_a gives M back, and equal leave-one-out levels no spread; a level for M + m_a 10 % more
+    # with one run left out moves the jackknife accordingly
     import sim
     from sim.simulate import SimulationSettings, simulate
     from sim.train import GRAVITY_M_S2
