@@ -414,3 +414,23 @@ def test_the_modal_mass_comes_back_from_a_response_level_of_load_over_mass():
     assert abs(jack - np.sqrt(3 / 4 * np.sum((left - left.mean()) ** 2))) < 1e-12
     with pytest.raises(ParameterError, match="cannot be weighed"):
         modal_mass_from_response(np.full(5, level * 1e6), runs, train, f)        # M + m_a below m_a
+
+
+def test_nothing_is_weighed_without_a_loaded_answer_or_with_another_method():
+    # the weighing needs the loaded fit's answer: a refused fit (no response to weigh with) weighs nothing and
+    # says so; methods other than cross-run-model do not weigh at all
+    import sim
+    from sim.simulate import SimulationSettings, simulate
+
+    from ishm.identify import Identification, _weighed_moving_mass, identify
+
+    empty = Identification(None, None, "refused", "cross-run-model", (5.0, 20.0), (), 0, 0)
+    out = _weighed_moving_mass(empty, None, None, None, [], 11.0, (5.0, 20.0), 0.025, None)
+    assert out.bridge_mass_kg_m is None and out.unloaded_hz is None and "not weighed" in out.unloaded_reason
+    runs = simulate(sim.bridge_preset("fictitious-11"), sim.train_preset("articulated-004"), [120.0, 150.0],
+                    SimulationSettings(fs_hz=100.0, channels=("bogies",), lead_out_s=0.2))
+    r = identify(runs, method="cross-run-spectrum", train_model="articulated-004", mass_uncertainty=0.1)
+    assert r.unloaded_hz is None and r.bridge_mass_kg_m is None and "does not weigh" in r.unloaded_reason
+    assert r.mass_uncertainty == 0.1 and r.unloaded_mass_model == "train model articulated-004"
+    d = r.to_dict()["unloaded"]
+    assert d["bridge_mass_from"] is None and d["frequency_hz"] is None
