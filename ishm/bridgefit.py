@@ -490,15 +490,9 @@ class _Model:
         acceleration over −ω², times the axles' load over the modal mass (N/kg; with moving forces at
         the loaded frequency, the loaded mode's: the bridge's and the train's added mass)."""
         f = np.array([f_hz], dtype=float)
-        cols = self._columns_at(self._columns(f, zeta), f, zeta, (0,))[0][0]          # (column, run, sample)
-        per_run = np.ascontiguousarray(cols.transpose(1, 0, 2))
-        gram = per_run @ per_run.transpose(0, 2, 1)                                   # (run, col, col)
-        rhs = (per_run @ self.data2[:, :, None])[..., 0]                              # (run, col)
-        w = self.weights[0]
-        keep = np.vstack([np.ones(w.size), 1.0 - np.eye(w.size)]) * w                 # all runs, each left out
-        A = np.einsum("ik,kcd->icd", keep, gram)
-        A = A + (1e-10 * np.trace(A, axis1=1, axis2=2) / A.shape[1])[:, None, None] * np.eye(A.shape[1])
-        coef = np.linalg.solve(A, (keep @ rhs)[..., None])[..., 0]                    # (1 + run, col)
+        cols = self._columns_at(self._columns(f, zeta), f, zeta, (0,))[0]             # (1, column, run, sample)
+        _, gram, rhs = self._normal_equations(cols)
+        coef = self._leave_one_out_fits(gram, rhs)[0][0, 0]                           # equal weights: (1 + run, col)
         k = self.n_knots
         return (coef[:, :k] + 1j * coef[:, k:2 * k]) @ _hats(self.log_knots, f)[:, 0]
 
@@ -726,37 +720,47 @@ class _Model:
         weighting of :attr:`weights`: the coefficients (frequency, weighting, column) and the normal
         equations' right-hand sides (the same shape); ``gram`` and ``rhs`` per run if already made."""
         if gram is None:
-            per_run = np.ascontiguousarray(cols.transpose(0, 2, 1, 3))         # (f, run, col, sample)
-            gram = np.matmul(per_run, per_run.transpose(0, 1, 3, 2))
-            rhs = np.matmul(per_run, self.data2[None, :, :, None])[..., 0]
+            _, gram, rhs = self._normal_equations(cols)
         A = np.einsum("wk,fkcd->fwcd", self.weights, gram)
         b = np.einsum("wk,fkc->fwc", self.weights, rhs)
         A = A + (1e-10 * np.trace(A, axis1=2, axis2=3) / A.shape[2])[..., None, None] * np.eye(A.shape[2])
+        return np.linalg.solve(A, b[..., None])[..., 0], b
+
+    def _normal_equations(self, cols: np.ndarray) -> tuple:
+        """Each run's normal equations for the columns ``cols`` (frequency, column, run, sample): the
+        columns per run (f, run, col, sample), their Gram matrices (f, run, col, col) and right-hand
+        sides (f, run, col).  A weighted fit is the weighted sum of the runs' shares."""
+        per_run = np.ascontiguousarray(cols.transpose(0, 2, 1, 3))
+        gram = np.matmul(per_run, per_run.transpose(0, 1, 3, 2))
+        rhs = np.matmul(per_run, self.data2[None, :, :, None])[..., 0]
+        return per_run, gram, rhs
+
+    def _leave_one_out_fits(self, gram: np.ndarray, rhs: np.ndarray) -> tuple:
+        """For every weighting of :attr:`weights`, the fit to all runs and with each run left out (the sum
+        of the runs' shares minus the run's): the coefficients and the right-hand sides, shapes
+        (f, weighting, 1 + run, col)."""
+        w = self.weights
+        share_A = np.einsum("wk,fkcd->fwkcd", w, gram)                          # (f, weighting, run, col, col)
+        share_b = np.einsum("wk,fkc->fwkc", w, rhs)
+        A = share_A.sum(2, keepdims=True) - np.concatenate([np.zeros_like(share_A[:, :, :1]), share_A], axis=2)
+        b = share_b.sum(2, keepdims=True) - np.concatenate([np.zeros_like(share_b[:, :, :1]), share_b], axis=2)
+        ridge = 1e-10 * np.trace(A, axis1=3, axis2=4) / A.shape[3]
+        A = A + ridge[..., None, None] * np.eye(A.shape[3])
         return np.linalg.solve(A, b[..., None])[..., 0], b
 
     def _explain(self, cols: np.ndarray, residual: bool, leave_out: bool = True) -> np.ndarray:
         """Misfits (or, with ``residual``, the residuals of the equal-weight fit to all runs) of the
         model columns ``cols`` (frequency, column, run, sample) on the fitted stretch; without
         ``leave_out`` only the fits to all runs (shape (frequency, weighting, 1))."""
-        # per-run normal equations: a weighted fit is the weighted sum of the runs' shares, and the
-        # fit with a run left out is that sum minus the run's share
-        per_run = np.ascontiguousarray(cols.transpose(0, 2, 1, 3))             # (f, run, col, sample)
-        gram = np.matmul(per_run, per_run.transpose(0, 1, 3, 2))               # (f, run, col, col)
-        rhs = np.matmul(per_run, self.data2[None, :, :, None])[..., 0]         # (f, run, col)
+        per_run, gram, rhs = self._normal_equations(cols)
         w = self.weights                                                       # (weighting, run)
         if not leave_out and not residual:
             coef, b = self._all_runs_fit(cols, gram, rhs)
             explained = np.sum(coef * b, axis=2)
             return (np.maximum(self.power[None] - explained, 0.0) / self.power[None])[..., None]
         leave = np.concatenate([np.zeros((w.shape[0], 1)), w], axis=1)         # what each fit leaves out
-        share_A = np.einsum("wk,fkcd->fwkcd", w, gram)                          # (f, weighting, run, col, col)
-        share_b = np.einsum("wk,fkc->fwkc", w, rhs)
-        A = share_A.sum(2, keepdims=True) - np.concatenate([np.zeros_like(share_A[:, :, :1]), share_A], axis=2)
-        b = share_b.sum(2, keepdims=True) - np.concatenate([np.zeros_like(share_b[:, :, :1]), share_b], axis=2)
         yy = self.power[:, None] - leave * np.concatenate([[0.0], self.run_power])[None, :]   # (weighting, 1 + run)
-        ridge = 1e-10 * np.trace(A, axis1=3, axis2=4) / A.shape[3]
-        A = A + ridge[..., None, None] * np.eye(A.shape[3])
-        coef = np.linalg.solve(A, b[..., None])[..., 0]                        # (f, weighting, 1 + run, col)
+        coef, b = self._leave_one_out_fits(gram, rhs)                           # (f, weighting, 1 + run, col)
         if residual:
             return self.data2[None] - np.einsum("fc,fkci->fki", coef[:, 0, 0], per_run)
         explained = np.sum(coef * b, axis=3)
@@ -956,7 +960,7 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
     zeta = float(np.median(damping))
 
     def profile(z, leave_out=True):
-        return model.misfits(grid, z, leave_out=leave_out)     # (n_grid, weighting, 1 + n_run, or 1 without leave_out)
+        return model.misfits(grid, z, leave_out=leave_out)   # (n_grid, weighting, 1 + n_run; 1 without leave_out)
 
     # The bridge's place in the campaign frame (the error all runs share) and the frequency are
     # coupled: a place 2 m off can favour a frequency 15 % off, in a valley of its own.  With
@@ -998,8 +1002,8 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
         return fun
 
     def refine(weighting, k, z, half_width=1):
-        return _bounded_min(lambda f: model.misfits(f, z, leave_out=False)[weighting, 0], grid[max(k - half_width, 0)],
-                          grid[min(k + half_width, grid.size - 1)], rel_tol * grid[k])
+        return _bounded_min(lambda f: model.misfits(f, z, leave_out=False)[weighting, 0],
+                            grid[max(k - half_width, 0)], grid[min(k + half_width, grid.size - 1)], rel_tol * grid[k])
 
     shift_p = 0.0
     if shifts.size > 1:
