@@ -437,8 +437,10 @@ def _with_unloaded(result: Identification, crossings, axle_mass, bridge_mass_kg_
     loaded fit answered (a refused one's candidate can sit in another valley), with
     the loaded frequency's spread over the passage (the size of the mass effect the models
     describe) and the masses' own uncertainty (``result.mass_uncertainty``, relative, of their
-    ratio: (f/2)·r/(1 + r) per unit).  Other methods: the correction itself, with that spread and
-    the masses' uncertainty.
+    ratio: (f/2)·r/(1 + r) per unit).  Only the evidence — the fit's own uncertainty and the two
+    models' difference — is held against ``max_rel_uncertainty``: the spread and the masses' doubt
+    widen the answer's uncertainty without refusing it, as they do for the other methods, whose
+    answer is the correction itself.
     """
     from ishm.loading import added_mass_ratio, loaded_frequency_spread, unloaded_frequency
 
@@ -486,23 +488,26 @@ def _with_unloaded(result: Identification, crossings, axle_mass, bridge_mass_kg_
                                        unloaded_reason=f"the moving-mass fit: {result.unloaded_reason}")
         # the loaded answer corrected is a second model of the mass effect; a refused loaded fit is no
         # such model (its candidate may sit in another valley, at another place) and the moving-mass
-        # fit stands on its own tests
+        # fit stands on its own tests and on the masses' own evidence (:func:`_masses_decide`)
         if result.frequency_hz is None:
-            models, second = 0.0, "the loaded fit refused, so no second model; "
+            models, second = 0.0, "the loaded fit refused, so there is no second model"
         else:
             corrected = result.frequency_hz * scale
             models = (f_u - corrected) / 2.0
             whose = "train's" if isinstance(axle_mass, list) else "wheelsets'"
-            second = f"the loaded answer corrected by the {whose} added mass gives {corrected:.2f} Hz, and "
-        # the model of the mass effect (frozen positions, constant loads) is uncertain by about the change
-        # of frequency it makes over the passage
-        unc = float(np.sqrt(unc_u ** 2 + models ** 2 + (spread * f_u) ** 2 + (masses_rel * f_u) ** 2))
-        if unc > max_rel_uncertainty * f_u:
-            masses = (f"; the masses' uncertainty adds {100 * masses_rel:.2f} %" if masses_rel else "")
-            reason = (f"the moving-mass fit's {f_u:.2f} ± {unc_u:.2f} Hz is uncertain by {unc:.2f} Hz "
-                      f"({100 * unc / f_u:.1f} %, more than {100 * max_rel_uncertainty:g} %): {second}the loaded "
-                      f"frequency changes by {100 * spread:.1f} % (1σ) over the passage{masses}")
+            second = f"the loaded answer corrected by the {whose} added mass gives {corrected:.2f} Hz"
+        # the evidence: the fit's spread over runs and the two models' disagreement.  Too much of it is
+        # a refusal, as for the loaded answer
+        evidence = float(np.hypot(unc_u, models))
+        if evidence > max_rel_uncertainty * f_u:
+            reason = (f"the moving-mass fit's {f_u:.2f} ± {unc_u:.2f} Hz is uncertain by {evidence:.2f} Hz "
+                      f"({100 * evidence / f_u:.1f} %, more than {100 * max_rel_uncertainty:g} %) with its second "
+                      f"model of the mass effect: {second}")
             return dataclasses.replace(result, unloaded_hz=None, unloaded_uncertainty_hz=None, unloaded_reason=reason)
+        # the correction's own doubts widen the answer but are not weak evidence (as with the other
+        # methods' correction): the model of the mass effect (frozen positions, constant loads) is
+        # uncertain by about the change of frequency it makes over the passage, and the masses by theirs
+        unc = float(np.sqrt(evidence ** 2 + (spread * f_u) ** 2 + (masses_rel * f_u) ** 2))
         return dataclasses.replace(result, unloaded_uncertainty_hz=unc)
     if result.frequency_hz is None:
         return dataclasses.replace(result, unloaded_reason="no loaded frequency was identified")
@@ -1104,8 +1109,37 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     except ParameterError as exc:
         return dataclasses.replace(result, unloaded_method=MOVING_MASS, unloaded_reason=str(exc))
     unc_u, reason_u = _fit_verdict(bf_u, band, max_rel_uncertainty)
+    if reason is not None and reason_u is None:
+        reason_u = _masses_decide(bf_u, cc, crossings, span, band)
     return dataclasses.replace(result, unloaded_method=MOVING_MASS, unloaded_hz=bf_u.frequency_hz,
                                unloaded_uncertainty_hz=unc_u, unloaded_reason=reason_u)
+
+
+def _masses_decide(bf_u, cc, crossings, span, band):
+    """Why a moving-mass answer cannot stand where the loaded fit refused (or None when it can).
+
+    The two fits see the same residuals with nearly the same model; the masses add no free
+    parameter.  So where the loaded fit could not tell the bridge (a rival as good, runs that
+    disagree), the moving-mass fit settles it only if the masses themselves explain the residuals
+    significantly better than the same fit without them (F test at :data:`DISTINCT_LEVEL` with all
+    the fit's parameters in the numerator, the distinctness test's conservative count) — as on short spans, where the loaded
+    frequency swings over the passage.  Otherwise its answer is the loaded fit's ambiguity
+    resolved by chance: on campaigns outside the benchmark's grid such answers were off by up to
+    14 % with a stated 0.7 %.
+    """
+    from ishm.bridgefit import better_fit_p_value, fit_bridge
+
+    try:
+        bf_0 = fit_bridge(cc, crossings, span, band, scan_all_shifts=True)
+    except ParameterError as exc:
+        return f"the loaded fit refused, and the same fit without the masses, to test theirs, failed: {exc}"
+    p = bf_u.n_parameters + 2                          # as for distinctness: all the parameters, conservative
+    p_value = better_fit_p_value(bf_0.unexplained, bf_u.unexplained, p, p, bf_u.dof)
+    if p_value <= DISTINCT_LEVEL:
+        return None
+    return (f"the loaded fit refused, and the moving-mass fit's {bf_u.frequency_hz:.2f} Hz leaves "
+            f"{100 * bf_u.unexplained:.0f} % of the residual unexplained against {100 * bf_0.unexplained:.0f} % "
+            f"without the masses (p = {p_value:.2f}): the masses do not decide what the loaded fit could not")
 
 
 def _weighed_moving_mass(result, bf, response, cc, crossings, span, band, max_rel_uncertainty, weigh):

@@ -128,11 +128,13 @@ def _benchmark_module():
     return module
 
 
-def test_a_place_frequency_trade_off_is_refused_and_the_moving_mass_fit_finds_the_bridge():
+def test_a_place_frequency_trade_off_is_refused_and_the_masses_do_not_settle_it():
     # a benchmark campaign the method was not developed on (seed 2: 8 m, n1 14.14 Hz, Shinkansen, GPS-level
     # errors): at the fitted place the best bridge is at 11.94 Hz (-15.6 %), but one 2.5 m further on explains
-    # more at 13.9 Hz.  The answer is refused and the rival named (within 3 % of n1); given the masses, the
-    # moving-mass fit (place searched jointly) finds the bridge within 1 %, inside its 2-sigma interval
+    # more at 13.9 Hz.  The answer is refused and the rival named (within 3 % of n1).  Given the masses, the
+    # moving-mass fit (place searched jointly) lands within 1 % of n1, but the masses explain no more than
+    # the same fit without them (p ~ 0.99): it is the joint place search that moved it, and that search
+    # put campaigns off the benchmark's grid 14 % off with a stated 0.7 %.  So it is refused, and says why
     import re
 
     bench = _benchmark_module()
@@ -145,6 +147,23 @@ def test_a_place_frequency_trade_off_is_refused_and_the_moving_mass_fit_finds_th
     rival = float(re.search(r"\(([0-9.]+) Hz with the bridge", r.reason).group(1))
     assert abs(rival / n1 - 1) < 0.03
     u = identify(crossings, **bench.masses(spec))
+    assert u.unloaded_hz is None and "the masses do not decide what the loaded fit could not" in u.unloaded_reason
+    p = float(re.search(r"without the masses \(p = ([0-9.]+)\)", u.unloaded_reason).group(1))
+    assert p > 0.5
+
+
+def test_on_a_short_span_the_masses_settle_what_the_loaded_fit_could_not():
+    # the benchmark's seed-1 campaign on 5 m (n1 21.33 Hz, Shinkansen): the loaded frequency swings by
+    # about 2 % (1 sigma) as axles come and go, the moving-force fit refuses, and the moving-mass fit
+    # explains the residuals far better than the same fit without the masses (p ~ 1e-58): it answers
+    # within 1 % of n1, inside its 2-sigma interval
+    bench = _benchmark_module()
+    spec = bench.campaign_grid("default")[3]
+    assert spec["span_m"] == 5.0 and spec["train"] == "shinkansen-8"
+    crossings, _ = bench.simulate_campaign(spec, 1, 500.0, 2)
+    n1 = spec["n1_hz"]
+    u = identify(crossings, **bench.masses(spec))
+    assert u.frequency_hz is None
     assert u.unloaded_hz is not None, u.unloaded_reason
     assert abs(u.unloaded_hz / n1 - 1) < 0.01 and abs(u.unloaded_hz - n1) <= 2 * u.unloaded_uncertainty_hz
 

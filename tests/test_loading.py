@@ -109,7 +109,40 @@ def test_moving_mass_answer_carries_both_models_and_the_spread():
     vague = _with_unloaded(dataclasses.replace(fit, frequency_hz=None, uncertainty_hz=None, reason="no distinct",
                                                candidate_hz=8.0, unloaded_uncertainty_hz=0.3), runs, 1800.0, 9000.0,
                            0.025)
-    assert vague.unloaded_hz is None and "the loaded fit refused, so no second model" in vague.unloaded_reason
+    assert vague.unloaded_hz is None and "the loaded fit refused, so there is no second model" in vague.unloaded_reason
+    # the correction's own doubts (here the masses', stated large) widen the answer past the threshold
+    # without refusing it: only the evidence is held against it
+    doubtful = _with_unloaded(dataclasses.replace(fit, mass_uncertainty=3.0), runs, 1800.0, 9000.0, 0.025)
+    masses_rel = 0.5 * r / (1.0 + r) * 3.0
+    assert doubtful.unloaded_hz == 10.2 and doubtful.unloaded_uncertainty_hz > 0.025 * 10.2
+    assert doubtful.unloaded_uncertainty_hz == pytest.approx(np.hypot(expected, masses_rel * 10.2), rel=1e-12)
+
+
+def test_where_the_loaded_fit_refused_the_masses_must_explain_more_than_the_fit_without_them(monkeypatch):
+    # the F test of the moving-mass fit against the same fit without the masses, all the fit's
+    # parameters in the numerator (n + 2: T's knots, the loads' gain, f and zeta), at DISTINCT_LEVEL
+    import types
+
+    import ishm.bridgefit as bridgefit
+    from ishm.bridgefit import better_fit_p_value
+    from ishm.identify import DISTINCT_LEVEL, _masses_decide
+
+    bf_u = types.SimpleNamespace(frequency_hz=3.40, unexplained=0.50, n_parameters=6, dof=330.0)
+    for without, decides in ((0.51, False), (0.70, True)):
+        monkeypatch.setattr(bridgefit, "fit_bridge", lambda *a, without=without, **k: types.SimpleNamespace(
+            unexplained=without))
+        p = better_fit_p_value(without, 0.50, 8, 8, 330.0)
+        assert (p <= DISTINCT_LEVEL) == decides
+        reason = _masses_decide(bf_u, None, None, 30.0, (2.0, 8.0))
+        if decides:
+            assert reason is None
+        else:
+            assert "3.40 Hz" in reason and "50 %" in reason and "51 %" in reason and f"p = {p:.2f}" in reason
+
+    def fails(*a, **k):
+        raise ParameterError("no track")
+    monkeypatch.setattr(bridgefit, "fit_bridge", fails)
+    assert "without the masses" in _masses_decide(bf_u, None, None, 30.0, (2.0, 8.0))
 
 
 # ------------------------------------------------------------------ the train's apparent mass
