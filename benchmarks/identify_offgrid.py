@@ -1,0 +1,224 @@
+"""Benchmark: blind identification on campaigns drawn off the accuracy benchmark's grid.
+
+    python benchmarks/identify_offgrid.py [--n 60] [--seed N] [--out results.json]
+
+Why
+---
+``identify_accuracy.py`` measures the method on a fixed grid (seven spans, three
+frequency levels, a mass per length tied to the span, German low-interference
+track, six runs, 500 Hz, two trains).  A user's campaign sits anywhere.  Here
+every campaign's bridge, train, track, run count and recording are drawn at
+random, so no choice of the grid can flatter the method:
+
+* span log-uniform in 5-50 m; n1 log-uniform inside the EN 1991-2 band
+  (``en1991_frequency_band``, 2 % in from either limit); mass per length uniform
+  in 6-22 t/m, drawn apart from the span; damping uniform in 0.5-3 %; 5 modes;
+* train ``articulated-004``, ``shinkansen-8`` or ``regional-4``
+  (``benchmarks/trains/regional-4.toml``: a 4-coach regional EMU made up for
+  this benchmark, never used in developing the method), bogie scatter uniform
+  in 0-5 %;
+* track ``german-low``, ``german-high``, ``fra-5`` or ``fra-6`` (wavelengths
+  1-80 m), wheel roughness uniform in 0-0.2;
+* 4-8 runs at distinct random speeds in 80-200 km/h, one direction per
+  campaign; sampling 250, 500 or 1000 Hz; noise 0.0049 m/s² rms; bogie
+  channels only;
+* GPS-level metadata errors as in the grid benchmark: entry position
+  N(0, 3 m), speed ×(1 + 0.5 %·N(0, 1));
+* one campaign in twelve (on average) is plain track (a 20 m "bridge" at 20×
+  the band's upper limit, μ = 1e6 kg/m, 1 mode): any number there is wrong.
+
+What it prints
+--------------
+For the default (no masses: the loaded frequency), the train's model alone
+(the bridge weighed: the unloaded estimate) and the train's model with the
+bridge's mass (the unloaded estimate): campaigns answered, median |error|
+against the unloaded n1, shares within 1, 2 and 5 %, answers off by more than
+5 %, the 2σ coverage of the stated uncertainty, and plain-track answers.  The
+default is also compared with what it refers to, the loaded frequency
+n1/sqrt(1 + r), r the train's mean added-mass ratio over the passage (from the
+train's model and the true μ).  Then the refusals by reason, and every answer
+off by more than 2 %.  About 8 minutes on 2 cores for 60 campaigns.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+import sim
+from ishm.errors import ParameterError
+from ishm.identify import en1991_frequency_band, identify
+from sim.bridge import Bridge
+from sim.simulate import Irregularity, SimulationSettings, simulate
+
+HERE = Path(__file__).resolve().parent
+TRAINS = ("articulated-004", "shinkansen-8", str(HERE / "trains" / "regional-4.toml"))
+TRACKS = ("german-low", "german-high", "fra-5", "fra-6")
+SAMPLING_HZ = (250.0, 500.0, 1000.0)
+SPAN_RANGE_M = (5.0, 50.0)
+MU_RANGE_KG_M = (6000.0, 22000.0)
+DAMPING_RANGE = (0.005, 0.03)
+RUNS_RANGE = (4, 8)
+SPEED_RANGE_KMH = (80.0, 200.0)
+SCATTER_MAX = 0.05
+ROUGHNESS_MAX = 0.2
+PLAIN_SHARE = 1.0 / 12.0
+NOISE_RMS_M_S2 = 0.0049
+ENTRY_POSITION_STD_M = 3.0
+SPEED_REL_STD = 0.005
+ROWS = ("default (loaded)", "train model alone (weighed)", "train model + bridge mass")
+
+
+def draw(seed: int, k: int) -> dict:
+    """Campaign ``k``'s bridge, train, track and recording (its draws depend on ``seed`` and ``k`` only)."""
+    rng = np.random.default_rng([seed, k])
+    span = float(np.exp(rng.uniform(*np.log(SPAN_RANGE_M))))
+    lo, hi = en1991_frequency_band(span)
+    spec = {"k": k, "plain": bool(rng.random() < PLAIN_SHARE), "span_m": span,
+            "n1_hz": float(np.exp(rng.uniform(np.log(1.02 * lo), np.log(0.98 * hi)))),
+            "mu_kg_m": float(rng.uniform(*MU_RANGE_KG_M)), "damping_ratio": float(rng.uniform(*DAMPING_RANGE)),
+            "train": TRAINS[int(rng.integers(len(TRAINS)))], "track": TRACKS[int(rng.integers(len(TRACKS)))],
+            "scatter": float(rng.uniform(0.0, SCATTER_MAX)), "wheel_roughness": float(rng.uniform(0.0, ROUGHNESS_MAX)),
+            "fs_hz": float(rng.choice(SAMPLING_HZ)), "direction": "forward" if rng.random() < 0.5 else "reverse"}
+    n_runs = int(rng.integers(RUNS_RANGE[0], RUNS_RANGE[1] + 1))
+    speeds = set()
+    while len(speeds) < n_runs:
+        speeds.add(round(float(rng.uniform(*SPEED_RANGE_KMH)), 1))
+    spec["speeds_kmh"] = sorted(speeds)
+    spec["seeds"] = [int(s) for s in rng.integers(0, 2**31 - 1, 3)]           # scatter, track, noise
+    spec["entry_position_error_m"] = (ENTRY_POSITION_STD_M * rng.standard_normal(n_runs)).tolist()
+    spec["speed_error_rel"] = (SPEED_REL_STD * rng.standard_normal(n_runs)).tolist()
+    return spec
+
+
+def crossings_of(spec: dict) -> list:
+    """The campaign's simulated crossings, with the GPS-level errors in their metadata."""
+    if spec["plain"]:
+        bridge = Bridge.from_frequency(20.0, 20.0 * en1991_frequency_band(20.0)[1], 1.0e6, 0.015, n_modes=1)
+    else:
+        bridge = Bridge.from_frequency(spec["span_m"], spec["n1_hz"], spec["mu_kg_m"], spec["damping_ratio"],
+                                       n_modes=5)
+    scatter_seed, track_seed, noise_seed = spec["seeds"]
+    train = sim.train_from(spec["train"]).with_scatter(spec["scatter"], seed=scatter_seed)
+    irregularity = Irregularity(spec["track"], (1.0, 80.0), wheel_roughness=spec["wheel_roughness"], seed=track_seed)
+    settings = SimulationSettings(fs_hz=spec["fs_hz"], irregularity=irregularity, channels=("bogies",),
+                                  noise_rms_m_s2=NOISE_RMS_M_S2, seed=noise_seed, direction=spec["direction"])
+    out = []
+    for c, e, r in zip(simulate(bridge, train, spec["speeds_kmh"], settings), spec["entry_position_error_m"],
+                       spec["speed_error_rel"]):
+        out.append(c.replace(entry_time_s=c.entry_time_s + e / (c.speed_kmh / 3.6), speed_kmh=c.speed_kmh * (1.0 + r),
+                             note=f"benchmark: entry position {e:+.2f} m, speed {100 * r:+.2f} %"))
+    return out
+
+
+def identify_rows(crossings, spec: dict) -> dict:
+    given = {ROWS[0]: {}, ROWS[1]: {"train_model": spec["train"]},
+             ROWS[2]: {"train_model": spec["train"], "bridge_mass_kg_m": spec["mu_kg_m"]}}
+    out = {}
+    for row, kw in given.items():
+        try:
+            r = identify(crossings, **kw)
+        except ParameterError as exc:          # a refused input is a null, as in the grid benchmark
+            out[row] = {"frequency_hz": None, "uncertainty_hz": None, "reason": f"ParameterError: {exc}"}
+            continue
+        if row == ROWS[0]:
+            out[row] = {"frequency_hz": r.frequency_hz, "uncertainty_hz": r.uncertainty_hz, "reason": r.reason}
+        else:
+            out[row] = {"frequency_hz": r.unloaded_hz, "uncertainty_hz": r.unloaded_uncertainty_hz,
+                        "reason": r.unloaded_reason,
+                        "added_mass_ratio": r.added_mass_ratio, "bridge_mass_kg_m": r.bridge_mass_kg_m}
+    return out
+
+
+def summary_lines(campaigns: list) -> list:
+    bridges = [c for c in campaigns if not c["plain"]]
+    plains = [c for c in campaigns if c["plain"]]
+    n = len(bridges)
+    lines = [f"{n} bridge campaigns, {len(plains)} plain-track; errors against the UNLOADED n1",
+             f"{'row':30s} {'answered':>9s} {'median':>7s} {'<=1 %':>6s} {'<=2 %':>6s} {'<=5 %':>6s} "
+             f"{'off>5 %':>7s} {'2σ cover':>8s} {'plain answered':>14s}"]
+    for row in ROWS:
+        errors, covered = [], []
+        for c in bridges:
+            r = c["rows"][row]
+            if r["frequency_hz"] is not None:
+                errors.append(100.0 * (r["frequency_hz"] / c["n1_hz"] - 1.0))
+                covered.append(abs(r["frequency_hz"] - c["n1_hz"]) <= 2.0 * r["uncertainty_hz"])
+        e = np.abs(errors)
+        plain = sum(c["rows"][row]["frequency_hz"] is not None for c in plains)
+        median = f"{np.median(e):.2f} %" if e.size else "—"
+        cover = f"{100 * np.mean(covered):.0f} %" if covered else "—"
+        lines.append(f"{row:30s} {e.size:>5d}/{n:<3d} {median:>7s} {100 * np.sum(e <= 1) / n:>5.0f}% "
+                     f"{100 * np.sum(e <= 2) / n:>5.0f}% {100 * np.sum(e <= 5) / n:>5.0f}% {int(np.sum(e > 5)):>7d} "
+                     f"{cover:>8s} {plain:>8d}/{len(plains)}")
+    errors, covered = [], []
+    for c in bridges:
+        d, ratio = c["rows"][ROWS[0]], c["rows"][ROWS[2]].get("added_mass_ratio")
+        if d["frequency_hz"] is not None and ratio is not None:
+            ref = c["n1_hz"] / np.sqrt(1.0 + ratio)
+            errors.append(100.0 * (d["frequency_hz"] / ref - 1.0))
+            covered.append(abs(d["frequency_hz"] - ref) <= 2.0 * d["uncertainty_hz"])
+    if errors:
+        e = np.abs(errors)
+        lines.append(f"default against the loaded frequency n1/sqrt(1 + r) (r from the train's model): "
+                     f"{e.size} campaigns, median {np.median(e):.2f} %, {100 * np.mean(e <= 2):.0f} % within 2 %, "
+                     f"{int(np.sum(e > 5))} off by > 5 %, 2σ coverage {100 * np.mean(covered):.0f} %")
+    tally = Counter(c["rows"][ROWS[0]]["reason"].split(":")[0] for c in bridges
+                    if c["rows"][ROWS[0]]["frequency_hz"] is None)
+    lines.append("default refusals: " + ("; ".join(f"{k}× {r}" for r, k in tally.most_common()) or "none"))
+    for c in bridges:
+        for row in ROWS:
+            r = c["rows"][row]
+            if r["frequency_hz"] is not None and abs(r["frequency_hz"] / c["n1_hz"] - 1.0) > 0.02:
+                lines.append(f"  off by > 2 %: #{c['k']} {row}: {100 * (r['frequency_hz'] / c['n1_hz'] - 1):+.1f} % "
+                             f"± {100 * r['uncertainty_hz'] / c['n1_hz']:.1f} % (L {c['span_m']:.1f} m, n1 "
+                             f"{c['n1_hz']:.2f} Hz, μ {c['mu_kg_m']:.0f} kg/m, {Path(c['train']).stem}, {c['track']}, "
+                             f"{len(c['speeds_kmh'])} runs, {c['fs_hz']:g} Hz)")
+    return lines
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--n", type=int, default=60, help="number of campaigns (default 60)")
+    p.add_argument("--seed", type=int, default=1, help="seed of every random draw (default 1)")
+    p.add_argument("--out", default=None, help="JSON of all per-campaign results (default: in a temporary folder)")
+    args = p.parse_args(argv)
+    if args.n < 1:
+        p.error("--n must be at least 1")
+    out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="ishm-identify-offgrid-")) / "results.json"
+    print(f"identify off-grid benchmark: {args.n} campaigns drawn at random, seed {args.seed}")
+    sys.stdout.flush()
+    campaigns, t_start = [], time.perf_counter()
+    for k in range(args.n):
+        spec = draw(args.seed, k)
+        t0 = time.perf_counter()
+        crossings = crossings_of(spec)
+        t1 = time.perf_counter()
+        rows = identify_rows(crossings, spec)
+        campaigns.append({**spec, "rows": rows, "simulation_s": t1 - t0, "identification_s": time.perf_counter() - t1})
+        label = ("plain track" if spec["plain"] else
+                 f"L {spec['span_m']:.1f} m, n1 {spec['n1_hz']:.2f} Hz, μ {spec['mu_kg_m']:.0f} kg/m")
+        answers = ", ".join(f"{row.split(' (')[0]} {'—' if r['frequency_hz'] is None else format(r['frequency_hz'], '.3f')}"
+                            for row, r in rows.items())
+        print(f"[{k + 1}/{args.n}] {label}, {Path(spec['train']).stem}, {spec['track']}, {len(spec['speeds_kmh'])} runs, "
+              f"{spec['fs_hz']:g} Hz: {answers}; {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
+    print()
+    for line in summary_lines(campaigns):
+        print(line)
+    total = time.perf_counter() - t_start
+    print(f"time: {total:.0f} s")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({"format": "ishm-identify-offgrid", "version": 1, "seed": args.seed,
+                               "time_s": total, "campaigns": campaigns}, indent=1))
+    print(f"per-campaign results: {out}")
+
+
+if __name__ == "__main__":
+    main()
