@@ -35,8 +35,11 @@ bridge's mass (the unloaded estimate): campaigns answered, median |error|
 against the unloaded n1, shares within 1, 2 and 5 %, answers off by more than
 5 %, the 2σ coverage of the stated uncertainty, and plain-track answers.  The
 default is also compared with what it refers to, the loaded frequency
-n1/sqrt(1 + r), r the train's mean added-mass ratio over the passage (from the
-train's model and the true μ).  Then the refusals by reason, and every answer
+n1/sqrt(1 + r), r the train's mean added-mass ratio over the passage that the
+third row reports (the train's apparent mass and the true μ, where the loaded
+bridge vibrates: the model its correction uses, not a separate truth; as in
+``identify_accuracy.py``), with the coverage of the default's stated
+uncertainty against it (the table leaves that column empty for the default).  Then the refusals by reason, and every answer
 off by more than 2 %.  About 8 minutes on 2 cores for 60 campaigns.
 """
 
@@ -59,7 +62,9 @@ from sim.bridge import Bridge
 from sim.simulate import Irregularity, SimulationSettings, simulate
 
 HERE = Path(__file__).resolve().parent
-TRAINS = ("articulated-004", "shinkansen-8", str(HERE / "trains" / "regional-4.toml"))
+#: presets by name; a train file of this folder by its stem (``train_source`` gives what to load)
+TRAINS = ("articulated-004", "shinkansen-8", "regional-4")
+TRAIN_FILES = {"regional-4": HERE / "trains" / "regional-4.toml"}
 TRACKS = ("german-low", "german-high", "fra-5", "fra-6")
 SAMPLING_HZ = (250.0, 500.0, 1000.0)
 SPAN_RANGE_M = (5.0, 50.0)
@@ -70,10 +75,19 @@ SPEED_RANGE_KMH = (80.0, 200.0)
 SCATTER_MAX = 0.05
 ROUGHNESS_MAX = 0.2
 PLAIN_SHARE = 1.0 / 12.0
+PLAIN_SPAN_M = 20.0
+PLAIN_FACTOR = 20.0              # n1 = 20x the EN 1991-2 band's upper limit: nothing of it in the search band
+PLAIN_MU_KG_M = 1.0e6
+PLAIN_DAMPING = 0.015
 NOISE_RMS_M_S2 = 0.0049
 ENTRY_POSITION_STD_M = 3.0
 SPEED_REL_STD = 0.005
 ROWS = ("default (loaded)", "train model alone (weighed)", "train model + bridge mass")
+
+
+def train_source(name: str) -> str:
+    """What :func:`sim.train_from` and ``identify(train_model=)`` load for a train of :data:`TRAINS`."""
+    return str(TRAIN_FILES[name]) if name in TRAIN_FILES else name
 
 
 def draw(seed: int, k: int) -> dict:
@@ -95,18 +109,18 @@ def draw(seed: int, k: int) -> dict:
     spec["seeds"] = [int(s) for s in rng.integers(0, 2**31 - 1, 3)]           # scatter, track, noise
     spec["entry_position_error_m"] = (ENTRY_POSITION_STD_M * rng.standard_normal(n_runs)).tolist()
     spec["speed_error_rel"] = (SPEED_REL_STD * rng.standard_normal(n_runs)).tolist()
+    if spec["plain"]:               # what is simulated there (the draws above stay, so k's others do not move)
+        spec.update(span_m=PLAIN_SPAN_M, n1_hz=PLAIN_FACTOR * en1991_frequency_band(PLAIN_SPAN_M)[1],
+                    mu_kg_m=PLAIN_MU_KG_M, damping_ratio=PLAIN_DAMPING)
     return spec
 
 
 def crossings_of(spec: dict) -> list:
     """The campaign's simulated crossings, with the GPS-level errors in their metadata."""
-    if spec["plain"]:
-        bridge = Bridge.from_frequency(20.0, 20.0 * en1991_frequency_band(20.0)[1], 1.0e6, 0.015, n_modes=1)
-    else:
-        bridge = Bridge.from_frequency(spec["span_m"], spec["n1_hz"], spec["mu_kg_m"], spec["damping_ratio"],
-                                       n_modes=5)
+    bridge = Bridge.from_frequency(spec["span_m"], spec["n1_hz"], spec["mu_kg_m"], spec["damping_ratio"],
+                                   n_modes=1 if spec["plain"] else 5)
     scatter_seed, track_seed, noise_seed = spec["seeds"]
-    train = sim.train_from(spec["train"]).with_scatter(spec["scatter"], seed=scatter_seed)
+    train = sim.train_from(train_source(spec["train"])).with_scatter(spec["scatter"], seed=scatter_seed)
     irregularity = Irregularity(spec["track"], (1.0, 80.0), wheel_roughness=spec["wheel_roughness"], seed=track_seed)
     settings = SimulationSettings(fs_hz=spec["fs_hz"], irregularity=irregularity, channels=("bogies",),
                                   noise_rms_m_s2=NOISE_RMS_M_S2, seed=noise_seed, direction=spec["direction"])
@@ -119,8 +133,9 @@ def crossings_of(spec: dict) -> list:
 
 
 def identify_rows(crossings, spec: dict) -> dict:
-    given = {ROWS[0]: {}, ROWS[1]: {"train_model": spec["train"]},
-             ROWS[2]: {"train_model": spec["train"], "bridge_mass_kg_m": spec["mu_kg_m"]}}
+    model = train_source(spec["train"])
+    given = {ROWS[0]: {}, ROWS[1]: {"train_model": model},
+             ROWS[2]: {"train_model": model, "bridge_mass_kg_m": spec["mu_kg_m"]}}
     out = {}
     for row, kw in given.items():
         try:
@@ -141,6 +156,10 @@ def summary_lines(campaigns: list) -> list:
     bridges = [c for c in campaigns if not c["plain"]]
     plains = [c for c in campaigns if c["plain"]]
     n = len(bridges)
+    if n == 0:
+        return [f"no bridge campaigns; plain track answered in "
+                f"{', '.join(str(sum(c['rows'][row]['frequency_hz'] is not None for c in plains)) for row in ROWS)} "
+                f"of {len(plains)} ({', '.join(ROWS)})"]
     lines = [f"{n} bridge campaigns, {len(plains)} plain-track; errors against the UNLOADED n1",
              f"{'row':30s} {'answered':>9s} {'median':>7s} {'<=1 %':>6s} {'<=2 %':>6s} {'<=5 %':>6s} "
              f"{'off>5 %':>7s} {'2σ cover':>8s} {'plain answered':>14s}"]
@@ -154,7 +173,8 @@ def summary_lines(campaigns: list) -> list:
         e = np.abs(errors)
         plain = sum(c["rows"][row]["frequency_hz"] is not None for c in plains)
         median = f"{np.median(e):.2f} %" if e.size else "—"
-        cover = f"{100 * np.mean(covered):.0f} %" if covered else "—"
+        # the loaded answer is below n1 by design: its coverage is the loaded reference's, below
+        cover = f"{100 * np.mean(covered):.0f} %" if covered and row != ROWS[0] else "—"
         lines.append(f"{row:30s} {e.size:>5d}/{n:<3d} {median:>7s} {100 * np.sum(e <= 1) / n:>5.0f}% "
                      f"{100 * np.sum(e <= 2) / n:>5.0f}% {100 * np.sum(e <= 5) / n:>5.0f}% {int(np.sum(e > 5)):>7d} "
                      f"{cover:>8s} {plain:>8d}/{len(plains)}")
@@ -179,7 +199,7 @@ def summary_lines(campaigns: list) -> list:
             if r["frequency_hz"] is not None and abs(r["frequency_hz"] / c["n1_hz"] - 1.0) > 0.02:
                 lines.append(f"  off by > 2 %: #{c['k']} {row}: {100 * (r['frequency_hz'] / c['n1_hz'] - 1):+.1f} % "
                              f"± {100 * r['uncertainty_hz'] / c['n1_hz']:.1f} % (L {c['span_m']:.1f} m, n1 "
-                             f"{c['n1_hz']:.2f} Hz, μ {c['mu_kg_m']:.0f} kg/m, {Path(c['train']).stem}, {c['track']}, "
+                             f"{c['n1_hz']:.2f} Hz, μ {c['mu_kg_m']:.0f} kg/m, {c['train']}, {c['track']}, "
                              f"{len(c['speeds_kmh'])} runs, {c['fs_hz']:g} Hz)")
     return lines
 
@@ -207,7 +227,7 @@ def main(argv=None):
                  f"L {spec['span_m']:.1f} m, n1 {spec['n1_hz']:.2f} Hz, μ {spec['mu_kg_m']:.0f} kg/m")
         answers = ", ".join(f"{row.split(' (')[0]} {'—' if r['frequency_hz'] is None else format(r['frequency_hz'], '.3f')}"
                             for row, r in rows.items())
-        print(f"[{k + 1}/{args.n}] {label}, {Path(spec['train']).stem}, {spec['track']}, {len(spec['speeds_kmh'])} runs, "
+        print(f"[{k + 1}/{args.n}] {label}, {spec['train']}, {spec['track']}, {len(spec['speeds_kmh'])} runs, "
               f"{spec['fs_hz']:g} Hz: {answers}; {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
     print()
     for line in summary_lines(campaigns):

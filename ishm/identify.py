@@ -320,7 +320,11 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
     max_rel_uncertainty : float
         cross-run: the largest accepted uncertainty as a fraction of the
         frequency; a larger one is reported as a refusal with the estimate in
-        the reason.
+        the reason.  For the moving-mass unloaded estimate only its evidence
+        (the fit's own uncertainty and half its difference from the loaded
+        answer corrected) is held against it: the loaded frequency's spread
+        over the passage and the masses' uncertainty widen the stated
+        uncertainty, which may then exceed it (see :func:`_with_unloaded`).
     unsprung_mass_kg, bridge_mass_kg_m : float or None
         Both or neither (or the bridge's mass with ``train_model``): the unsprung
         mass per axle (a wheelset with what moves with it, kg) and the bridge's
@@ -500,9 +504,10 @@ def _with_unloaded(result: Identification, crossings, axle_mass, bridge_mass_kg_
         # a refusal, as for the loaded answer
         evidence = float(np.hypot(unc_u, models))
         if evidence > max_rel_uncertainty * f_u:
+            with_second = (f" with its second model of the mass effect: {second}" if result.frequency_hz is not None
+                           else f" ({second})")
             reason = (f"the moving-mass fit's {f_u:.2f} ± {unc_u:.2f} Hz is uncertain by {evidence:.2f} Hz "
-                      f"({100 * evidence / f_u:.1f} %, more than {100 * max_rel_uncertainty:g} %) with its second "
-                      f"model of the mass effect: {second}")
+                      f"({100 * evidence / f_u:.1f} %, more than {100 * max_rel_uncertainty:g} %){with_second}")
             return dataclasses.replace(result, unloaded_hz=None, unloaded_uncertainty_hz=None, unloaded_reason=reason)
         # the correction's own doubts widen the answer but are not weak evidence (as with the other
         # methods' correction): the model of the mass effect (frozen positions, constant loads) is
@@ -1138,7 +1143,7 @@ def _masses_decide(bf_u, cc, crossings, span, band):
     if p_value <= DISTINCT_LEVEL:
         return None
     return (f"the loaded fit refused, and the moving-mass fit's {bf_u.frequency_hz:.2f} Hz leaves "
-            f"{100 * bf_u.unexplained:.0f} % of the residual unexplained against {100 * bf_0.unexplained:.0f} % "
+            f"{100 * bf_u.unexplained:.1f} % of the residual unexplained against {100 * bf_0.unexplained:.1f} % "
             f"without the masses (p = {p_value:.2f}): the masses do not decide what the loaded fit could not")
 
 

@@ -76,7 +76,8 @@ def test_each_crossing_adds_its_own_trains_mass():
 def test_moving_mass_answer_carries_both_models_and_the_spread():
     # the unloaded answer of the moving-mass fit: its uncertainty joins half the difference from the
     # loaded answer corrected by the mean added mass (when the loaded fit answered) and the loaded
-    # frequency's spread; when that exceeds the limit the unloaded estimate is refused with the numbers
+    # frequency's spread; when the evidence (the fit's own and half that difference) exceeds the limit
+    # the unloaded estimate is refused with the numbers
     import dataclasses
 
     import sim
@@ -119,25 +120,33 @@ def test_moving_mass_answer_carries_both_models_and_the_spread():
 
 
 def test_where_the_loaded_fit_refused_the_masses_must_explain_more_than_the_fit_without_them(monkeypatch):
-    # the F test of the moving-mass fit against the same fit without the masses, all the fit's
-    # parameters in the numerator (n + 2: T's knots, the loads' gain, f and zeta), at DISTINCT_LEVEL
+    # the F test of the moving-mass fit against the same fit without the masses (place searched over the
+    # whole grid, its own weight-only first stage), all the fit's parameters in the numerator (n + 2:
+    # T's knots, the loads' gain, f and zeta), at DISTINCT_LEVEL; p here from scipy's F distribution
     import types
 
+    from scipy.stats import f as f_distribution
+
     import ishm.bridgefit as bridgefit
-    from ishm.bridgefit import better_fit_p_value
     from ishm.identify import DISTINCT_LEVEL, _masses_decide
 
     bf_u = types.SimpleNamespace(frequency_hz=3.40, unexplained=0.50, n_parameters=6, dof=330.0)
+    calls = []
     for without, decides in ((0.51, False), (0.70, True)):
-        monkeypatch.setattr(bridgefit, "fit_bridge", lambda *a, without=without, **k: types.SimpleNamespace(
-            unexplained=without))
-        p = better_fit_p_value(without, 0.50, 8, 8, 330.0)
+        def fit(*args, without=without, **kw):
+            calls.append((args, kw))
+            return types.SimpleNamespace(unexplained=without)
+        monkeypatch.setattr(bridgefit, "fit_bridge", fit)
+        p = float(f_distribution.sf(((without - 0.50) / 8) / (0.50 / (330.0 - 8)), 8, 330.0 - 8))
         assert (p <= DISTINCT_LEVEL) == decides
-        reason = _masses_decide(bf_u, None, None, 30.0, (2.0, 8.0))
+        reason = _masses_decide(bf_u, "cc", "crossings", 30.0, (2.0, 8.0))
         if decides:
             assert reason is None
         else:
-            assert "3.40 Hz" in reason and "50 %" in reason and "51 %" in reason and f"p = {p:.2f}" in reason
+            assert "3.40 Hz" in reason and "50.0 %" in reason and "51.0 %" in reason and f"p = {p:.2f}" in reason
+    # the fit without the masses: same residuals, span and band, the whole place grid, nothing else
+    assert all(args == ("cc", "crossings", 30.0, (2.0, 8.0)) and kw == {"scan_all_shifts": True}
+               for args, kw in calls)
 
     def fails(*a, **k):
         raise ParameterError("no track")
