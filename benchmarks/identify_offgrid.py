@@ -39,8 +39,9 @@ n1/sqrt(1 + r), r the train's mean added-mass ratio over the passage that the
 third row reports (the train's apparent mass and the true μ, where the loaded
 bridge vibrates: the model its correction uses, not a separate truth; as in
 ``identify_accuracy.py``), with the coverage of the default's stated
-uncertainty against it (the table leaves that column empty for the default).  Then the refusals by reason, and every answer
-off by more than 2 %.  About 8 minutes on 2 cores for 60 campaigns.
+uncertainty against it (the table leaves that column empty for the default).
+Then the refusals by reason, and every answer off by more than 2 %.  About
+6½ minutes on 2 cores for 60 campaigns (380 s with ``--seed 1``).
 """
 
 from __future__ import annotations
@@ -225,7 +226,8 @@ def main(argv=None):
         campaigns.append({**spec, "rows": rows, "simulation_s": t1 - t0, "identification_s": time.perf_counter() - t1})
         label = ("plain track" if spec["plain"] else
                  f"L {spec['span_m']:.1f} m, n1 {spec['n1_hz']:.2f} Hz, μ {spec['mu_kg_m']:.0f} kg/m")
-        answers = ", ".join(f"{row.split(' (')[0]} {'—' if r['frequency_hz'] is None else format(r['frequency_hz'], '.3f')}"
+        answers = ", ".join(f"{row.split(' (')[0]} "
+                            f"{'—' if r['frequency_hz'] is None else format(r['frequency_hz'], '.3f')}"
                             for row, r in rows.items())
         print(f"[{k + 1}/{args.n}] {label}, {spec['train']}, {spec['track']}, {len(spec['speeds_kmh'])} runs, "
               f"{spec['fs_hz']:g} Hz: {answers}; {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)

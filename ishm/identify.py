@@ -1126,11 +1126,11 @@ def _masses_decide(bf_u, cc, crossings, span, band):
     The two fits see the same residuals with nearly the same model; the masses add no free
     parameter.  So where the loaded fit could not tell the bridge (a rival as good, runs that
     disagree), the moving-mass fit settles it only if the masses themselves explain the residuals
-    significantly better than the same fit without them (F test at :data:`DISTINCT_LEVEL` with all
-    the fit's parameters in the numerator, the distinctness test's conservative count) — as on short spans, where the loaded
-    frequency swings over the passage.  Otherwise its answer is the loaded fit's ambiguity
-    resolved by chance: on campaigns outside the benchmark's grid such answers were off by up to
-    14 % with a stated 0.7 %.
+    significantly better than the same fit without them (F test at :data:`DISTINCT_LEVEL` with
+    all the fit's parameters in the numerator, the distinctness test's conservative count), as
+    on short spans, where the loaded frequency swings over the passage.  Otherwise its answer is
+    the loaded fit's ambiguity resolved by chance: on campaigns outside the benchmark's grid
+    (``benchmarks/identify_offgrid.py``) such answers were off by up to 14 % with a stated 0.7 %.
     """
     from ishm.bridgefit import better_fit_p_value, fit_bridge
 
