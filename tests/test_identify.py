@@ -116,13 +116,13 @@ def test_fit_verdict_weighs_the_plain_fit_only_on_evidence():
     assert "(6.10 Hz; p = " in reason
 
 
-def _benchmark_module():
-    """benchmarks/identify_accuracy.py, for its campaign generator (the campaigns of the benchmark)."""
+def _benchmark_module(name: str = "identify_accuracy"):
+    """A benchmark script of benchmarks/ (default identify_accuracy.py), for its campaign generator."""
     import importlib.util
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "identify_accuracy.py"
-    spec = importlib.util.spec_from_file_location("identify_accuracy", path)
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
@@ -150,6 +150,33 @@ def test_a_place_frequency_trade_off_is_refused_and_the_masses_do_not_settle_it(
     assert u.unloaded_hz is None and "the masses do not decide what the loaded fit could not" in u.unloaded_reason
     p = float(re.search(r"without the masses \(p = ([0-9.]+)\)", u.unloaded_reason).group(1))
     assert p > 0.5
+
+
+def test_off_the_grid_a_moving_mass_answer_the_masses_do_not_decide_is_refused():
+    # a campaign of the off-grid development sweep: 30.4 m, n1 3.93 Hz, a light deck (8.5 t/m), the
+    # regional EMU, german-high track, 5 runs (3 with bridge evidence), GPS errors.  The loaded fit
+    # refuses (3.57 Hz against a rival at 3.97 Hz, 4.7 m back).  Given the train's model and the
+    # deck's mass, the moving-mass fit answered 3.40 Hz (-13.6 % against n1) with a stated 0.7 %;
+    # the masses leave 49.8 % unexplained against 51.1 % without them (p ~ 0.93), so it is refused
+    import re
+
+    offgrid = _benchmark_module("identify_offgrid")
+    spec = {"plain": False, "span_m": 30.39049058509044, "n1_hz": 3.9340983394134987,
+            "mu_kg_m": 8471.599019251951, "damping_ratio": 0.018457089842954147, "train": "regional-4",
+            "track": "german-high", "scatter": 0.03444109492254572, "wheel_roughness": 0.14583269731957652,
+            "fs_hz": 1000.0, "direction": "reverse", "speeds_kmh": [81.9, 83.6, 84.0, 158.1, 179.6],
+            "seeds": [263926706, 430529022, 353438062],
+            "entry_position_error_m": [3.6483386830935167, 5.6448905669618155, -0.6903589275235211,
+                                       2.3721280031514644, -1.2893494888522963],
+            "speed_error_rel": [0.003783130843349611, 0.0010930032091005129, 0.003006487714219547,
+                                6.535639608305065e-05, 0.0012955702440002486]}
+    crossings = offgrid.crossings_of(spec)
+    r = identify(crossings, train_model=offgrid.train_source("regional-4"), bridge_mass_kg_m=spec["mu_kg_m"])
+    assert r.frequency_hz is None and "no distinct bridge frequency" in r.reason
+    assert r.unloaded_hz is None and "the masses do not decide what the loaded fit could not" in r.unloaded_reason
+    refused = float(re.search(r"the moving-mass fit's ([0-9.]+) Hz", r.unloaded_reason).group(1))
+    assert refused / spec["n1_hz"] - 1 < -0.10                      # the answer it would have given, far off
+    assert float(re.search(r"\(p = ([0-9.]+)\)", r.unloaded_reason).group(1)) > 0.5
 
 
 def test_on_a_short_span_the_masses_settle_what_the_loaded_fit_could_not():
