@@ -262,8 +262,7 @@ def modal_mass_from_response(transmissibility, crossings, train, f_hz: float) ->
     load_n = float(m.load_n.sum()) / m.n_wheelsets
     own, added = [], []
     for c in crossings:
-        chans = [ch for ch in c.channels if ch.body == "bogie" and ch.quantity == "acceleration"
-                 and ch.index is not None]
+        chans = [ch for ch in c.find_channels(body="bogie", quantity="acceleration") if ch.index is not None]
         if not chans:
             continue
         running = running_model(model, c.train)
