@@ -80,7 +80,7 @@ import functools
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.special import fdtrc
+from scipy.special import fdtrc, fdtri
 
 from ishm._threads import thread_map
 from ishm.crossrun import _fast_length, _shifted
@@ -93,6 +93,9 @@ JACKKNIFE_LEVEL = 0.05
 #: The rivals of the distinctness test are scanned at every place on every RIVAL_EVERY-th frequency of the
 #: grid (the best one's valley then refined): valleys are wider than two grid steps.
 RIVAL_EVERY = 2
+#: Level of the F test by which a bridge elsewhere within the place search, at another frequency within
+#: 10 %, fits as well as the estimate (:attr:`BridgeFit.place_rel_std`): the distinctness test's.
+PLACE_LEVEL = 0.05
 #: Damping ratios searched (the misfit is flat in ζ compared with f; a coarse set suffices).
 DAMPING_GRID = (0.005, 0.01, 0.02, 0.04)
 
@@ -143,6 +146,15 @@ class BridgeFit:
         Relative standard error of the estimate from the misfit's curvature and the noise left
         (non-linear least squares: var(log f) = 2·s²/m'', s² = m/(dof − p)); inf if the misfit
         is not convex there.
+    place_rel_std : float
+        Relative standard uncertainty the bridge's place adds (its error is common to all runs, so
+        the jackknife over runs cannot see it): the frequencies within 10 % of the estimate that a
+        bridge at any place of the place search fits not significantly worse than the best fit
+        there (the distinctness test's F test, at :data:`PLACE_LEVEL`) can reach farther from it than
+        those at the fitted place alone; each farthest end taken as 2σ, the excess is
+        sqrt(d_free² − d_here²)/2 of the estimate.  0 without a place search.
+    place_range_hz : (float, float)
+        The range of those frequencies with the place free, Hz.
     dynamic_loads : bool
         The axles' dynamic loads were in the model (False: their weight alone, by choice or as
         nothing was predicted).
@@ -188,6 +200,8 @@ class BridgeFit:
     power_weighted_unexplained_at_estimate: float = float("nan")
     power_weighted_dof: float = 0.0
     curvature_rel_std: float = float("inf")
+    place_rel_std: float = 0.0
+    place_range_hz: tuple = (float("nan"), float("nan"))
     second_frequency_hz: float = float("nan")
     second_shift_m: float = float("nan")
     dynamic_loads: bool = False
@@ -1093,6 +1107,9 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
     n_par = n_parameters + 2
     curvature_std = (float(np.sqrt(2.0 * best / (dof - n_par) / curvature)) if curvature > 0 and dof > n_par
                      else float("inf"))
+    place_std, place_range = 0.0, (float(f_hat), float(f_hat))
+    if shifts.size > 1 and dof > n_par + 1:
+        place_std, place_range = _place_doubt(model, band_hz, f_hat, zeta, best, shifts, h, n_par, dof)
     # jackknife: the best of the misfit with each run left out, refined by a parabola in log f
     # each weighting from its own minimum, on its own profile
     profiles = (prof[:, 0], prof_p)
@@ -1114,9 +1131,55 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
                      grid_step=h, power_weighted_hz=float(f_power),
                      power_weighted_jackknife_hz=jack_power, power_weighted_unexplained=float(best_power),
                      power_weighted_unexplained_at_estimate=power_at_estimate, power_weighted_dof=dof_power,
-                     curvature_rel_std=curvature_std, dynamic_loads=model.n_dynamic > 0,
+                     curvature_rel_std=curvature_std, place_rel_std=place_std, place_range_hz=place_range,
+                     dynamic_loads=model.n_dynamic > 0,
                      bridge_response_m_s2=model.on_campaign(model.fitted_response(f_hat, zeta)),
                      transmissibility=model.transmissibility(f_hat, zeta))
+
+
+def _place_doubt(model, band_hz, f_hat: float, zeta: float, best: float, shifts, h: float, n_par: int,
+                 dof: float) -> tuple:
+    """The uncertainty the bridge's place adds to the estimate ``f_hat`` (:attr:`BridgeFit.place_rel_std`).
+
+    The fit's misfit is scanned within 10 % of ``f_hat`` (on a grid three times finer than the
+    search's, log step ``h / 3``), at the fitted place and at every place of the place search (its
+    range ``shifts`` at half its step).  The frequencies whose best fit is not significantly worse than
+    the least misfit found (F test at :data:`PLACE_LEVEL`, all the ``n_par`` parameters in the numerator,
+    as the distinctness test) span a range, its ends interpolated; with the place free the range can
+    be wider (a bridge 1.3 m back at a frequency 4 % lower fitting as well: the place and the
+    frequency trade off).  The farthest end of each range from ``f_hat`` taken as 2σ (the estimate
+    need not lie in its middle), the excess sqrt(d_free² − d_here²)/2 is the place's part.  Returns
+    it relative to ``f_hat`` and the range with the place free (Hz).
+    """
+    fine = f_hat * np.exp(np.arange(-np.ceil(3 * np.log(1.1) / h), np.ceil(3 * np.log(1.1) / h) + 1) * h / 3)
+    fine = fine[np.abs(np.log(fine / f_hat)) <= np.log(1.1)]
+    fine = fine[(fine >= band_hz[0]) & (fine <= band_hz[1])]
+    here = model.shift_m
+    step = 0.5 * float(shifts[1] - shifts[0]) if shifts.size > 1 else 0.0
+    places = np.append(np.arange(shifts[0], shifts[-1] + 1e-9, step), here)
+    used, scanned = model.misfits_at_shifts(fine, zeta, places, leave_out=False)
+    scanned = scanned[:, :, 0, 0]                                       # (place, frequency)
+    at_here = scanned[int(np.argmin(np.abs(used - here)))]
+    free = scanned.min(axis=0)
+    least = min(float(free.min()), float(best))
+    level = least * (1.0 + n_par * fdtri(n_par, dof - n_par, 1.0 - PLACE_LEVEL) / (dof - n_par))
+
+    def width(m):
+        inside = np.flatnonzero(m < level)
+        if not inside.size:
+            return f_hat, f_hat
+        a, b = inside[0], inside[-1]
+
+        def end(i, j):                                  # between j (inside) and i (outside, if any)
+            if i < 0 or i >= m.size:
+                return float(fine[j])
+            return float(fine[j] + (level - m[j]) / (m[i] - m[j]) * (fine[i] - fine[j]))
+        return min(end(a - 1, a), f_hat), max(end(b + 1, b), f_hat)
+
+    lo_h, hi_h = width(at_here)
+    lo_f, hi_f = width(free)
+    reach_here, reach_free = max(hi_h - f_hat, f_hat - lo_h), max(hi_f - f_hat, f_hat - lo_f)
+    return float(np.sqrt(max(0.0, reach_free ** 2 - reach_here ** 2)) / 2.0 / f_hat), (lo_f, hi_f)
 
 
 def _bounded_min(fun, a: float, b: float, tol: float) -> tuple:

@@ -1255,6 +1255,9 @@ def _fit_verdict(bf, band, max_rel_uncertainty) -> tuple:
     convex = bool(np.isfinite(bf.curvature_rel_std))
     if convex:
         unc = float(np.hypot(unc, bf.curvature_rel_std * f_hat))
+    # and the bridge's place: its error is common to all runs (the jackknife cannot see it either)
+    unc_place = bf.place_rel_std * f_hat
+    unc = float(np.hypot(unc, unc_place))
     unc = max(unc, 0.1 * bf.grid_step * f_hat)           # a tenth of the searched grid's step at least
     dof = bf.dof
     explained, other = 1.0 - bf.unexplained, 1.0 - bf.second_unexplained
@@ -1283,6 +1286,13 @@ def _fit_verdict(bf, band, max_rel_uncertainty) -> tuple:
                      f"the residual on the bridge, the best one more than 10 % away {100 * other:.0f} % "
                      f"({where}p = {p_value:.2f})")
     if unc > max_rel_uncertainty * f_hat:
+        if unc_place > unc / np.sqrt(2.0):
+            lo, hi = bf.place_range_hz
+            return unc, (f"the bridge's place is uncertain: with the bridge anywhere within the place search, "
+                         f"frequencies from {lo:.2f} to {hi:.2f} Hz fit about as well as {f_hat:.2f} Hz at the fitted "
+                         f"place, and the estimate's uncertainty "
+                         f"is {unc:.2f} Hz ({100 * unc / f_hat:.1f} %, more than {100 * max_rel_uncertainty:g} %; "
+                         "the entry times' common GPS error places the bridge)")
         if weightings_differ:
             how = (f"every run weighted equally; {bf.power_weighted_hz:.2f} ± {unc_power:.2f} Hz weighted by "
                    "residual power")

@@ -155,3 +155,43 @@ def test_a_place_search_needs_a_step_within_its_range(max_shift_m, shift_step_m)
     cc = types.SimpleNamespace(filters=np.zeros((2, 2, 1)), used=np.array([True, True]))
     with pytest.raises(ParameterError, match="shift_step_m"):
         fit_bridge(cc, [], 10.0, (5.0, 10.0), max_shift_m=max_shift_m, shift_step_m=shift_step_m)
+
+
+def _two_valleys(f0, a, offset):
+    """A stub model whose misfit has a valley at f0 at its place (0 m) and one 4 % lower, 1.5 m back,
+    ``offset`` higher: m = 0.1 + a·log²(f/f_valley) (+ offset)."""
+    import types
+
+    def misfits_at_shifts(f, zeta, places, leave_out=True):
+        places = np.round(np.asarray(places, dtype=float) / 0.1) * 0.1         # a 0.1 m grid
+        here = 0.1 + a * np.log(f / f0) ** 2
+        back = 0.1 + offset + a * np.log(f / (0.96 * f0)) ** 2
+        m = np.array([here if abs(p) < 0.05 else back if abs(p + 1.5) < 0.05 else here + 1.0 for p in places])
+        return places, m[:, :, None, None]
+
+    return types.SimpleNamespace(shift_m=0.0, misfits_at_shifts=misfits_at_shifts)
+
+
+def test_the_place_adds_the_range_a_bridge_elsewhere_fits_as_well():
+    # two parabolic valleys: at the fitted place around 5 Hz, 1.5 m back around 4.8 Hz.  The frequencies
+    # not significantly worse than the least misfit (F test, 14 parameters, 400 effective samples) lie
+    # where m < level; at the place alone one interval, with the place free the union of both.  Each
+    # farthest end from the estimate as 2σ, the place adds sqrt(d_free² − d_here²)/2; the ends are
+    # interpolated on a grid of 0.5 % steps (to 0.1 % here)
+    from scipy.special import fdtri
+
+    from ishm.bridgefit import _place_doubt
+
+    f0, a, p, dof = 5.0, 4.0, 14, 400.0
+    shifts = np.arange(-4.0, 4.01, 1.0)
+    level = 0.1 * (1 + p * fdtri(p, dof - p, 0.95) / (dof - p))
+    half = np.sqrt((level - 0.1) / a)                                     # each valley's half-width in log f
+    std, (lo, hi) = _place_doubt(_two_valleys(f0, a, 0.0), (2.0, 9.0), f0, 0.0, 0.1, shifts, np.log1p(0.015), p, dof)
+    assert lo == pytest.approx(0.96 * f0 * np.exp(-half), rel=1e-3) and hi == pytest.approx(f0 * np.exp(half), rel=1e-3)
+    reach_here = f0 * (np.exp(half) - 1)                                  # the farthest end from f0, here
+    assert std == pytest.approx(np.sqrt((f0 - lo) ** 2 - reach_here ** 2) / 2 / f0, rel=0.01)
+    assert 0.031 < std < 0.035                                            # about 3.3 % of the frequency
+    # the valley back is significantly worse (its floor above the level): nothing added
+    std, (lo, hi) = _place_doubt(_two_valleys(f0, a, 2 * (level - 0.1)), (2.0, 9.0), f0, 0.0, 0.1, shifts,
+                                 np.log1p(0.015), p, dof)
+    assert std == 0.0 and lo == pytest.approx(f0 * np.exp(-half), rel=1e-3)

@@ -89,7 +89,8 @@ def test_fit_verdict_weighs_the_plain_fit_only_on_evidence():
                     power_weighted_jackknife_hz=np.array([5.4, 5.41, 5.39]), power_weighted_hz=5.4, n_parameters=12,
                     power_weighted_unexplained=0.10, power_weighted_unexplained_at_estimate=0.10,
                     power_weighted_dof=100.0, curvature_rel_std=0.002, grid_step=0.015, dof=200.0, unexplained=0.2,
-                    second_unexplained=0.6, second_frequency_hz=6.5, second_shift_m=0.0, shift_m=0.0, at_edge=False)
+                    second_unexplained=0.6, second_frequency_hz=6.5, second_shift_m=0.0, shift_m=0.0, at_edge=False,
+                    place_rel_std=0.0, place_range_hz=(5.0, 5.0))
         return types.SimpleNamespace(**{**base, **kw})
 
     jack = np.sqrt(2 / 3 * 2 * 0.01 ** 2)                     # the equal-weight jackknife's standard error
@@ -100,6 +101,10 @@ def test_fit_verdict_weighs_the_plain_fit_only_on_evidence():
     unc, reason = _fit_verdict(fit(power_weighted_unexplained_at_estimate=0.15), (3.0, 8.0), 0.025)
     assert unc == pytest.approx(np.hypot(np.hypot(jack, 0.2), 0.002 * 5.0), rel=1e-9)
     assert "weighted by residual power" in reason and "5.40" in reason
+    # a bridge elsewhere fits as well down to 4.6 Hz: the place's 3 % joins, and as the largest part it is named
+    unc, reason = _fit_verdict(fit(place_rel_std=0.03, place_range_hz=(4.6, 5.05)), (3.0, 8.0), 0.025)
+    assert unc == pytest.approx(np.hypot(np.hypot(jack, 0.002 * 5.0), 0.15), rel=1e-9)
+    assert reason.startswith("the bridge's place is uncertain") and "from 4.60 to 5.05 Hz" in reason
     # a misfit not convex at the estimate: said so, with the jackknife's uncertainty alone
     unc, reason = _fit_verdict(fit(curvature_rel_std=float("inf")), (3.0, 8.0), 0.025)
     assert "not convex" in reason and unc == pytest.approx(jack, rel=1e-9)
@@ -284,6 +289,26 @@ def test_a_run_far_off_by_gps_is_realigned_where_it_lies():
     assert r.frequency_hz is not None, r.reason
     ratio = identify(crossings, **bench.masses(spec)).added_mass_ratio
     assert abs(r.frequency_hz / (spec["n1_hz"] / np.sqrt(1.0 + ratio)) - 1) < 0.02
+
+
+def test_the_bridges_place_is_in_the_uncertainty():
+    # a benchmark campaign (seed 2: 35 m, n1 6.30 Hz, Shinkansen, ζ 1.5 %): the runs' reported entries are
+    # 1.3 m off in their mean, the error all runs share, which no cross-run alignment can see.  At the
+    # reported place the fit answered +1.6 % of n1 with a stated 0.2 %; with every entry corrected by that
+    # mean, -2.7 %.  Place and frequency trade off: a bridge 1.5 m back fits about as well at frequencies
+    # 4 % lower.  With the place free, the range of frequencies that fit not significantly worse is in
+    # the uncertainty, and it covers the answer at the true place at 2σ
+    bench = _benchmark_module()
+    spec = next(c for c in bench.campaign_grid("default") if c["kind"] == "bridge" and c["span_m"] == 35.0
+                and c["level"] == "high" and c["train"] == "shinkansen-8")
+    crossings, record = bench.simulate_campaign(spec, 2, 500.0, 2)
+    common = float(np.mean([run["entry_position_error_m"] for run in record["runs"]]))
+    assert 1.0 < common < 1.5
+    r = identify(crossings)
+    placed = identify([c.replace(entry_time_s=c.entry_time_s - common / (c.speed_kmh / 3.6)) for c in crossings])
+    assert r.frequency_hz is not None and placed.frequency_hz is not None, (r.reason, placed.reason)
+    assert abs(r.frequency_hz / placed.frequency_hz - 1) > 0.03
+    assert abs(r.frequency_hz - placed.frequency_hz) <= 2 * r.uncertainty_hz
 
 
 def test_runs_far_apart_by_poor_gps_are_all_aligned():
