@@ -147,14 +147,17 @@ class BridgeFit:
         (non-linear least squares: var(log f) = 2·s²/m'', s² = m/(dof − p)); inf if the misfit
         is not convex there.
     place_rel_std : float
-        Relative standard uncertainty the bridge's place adds (its error is common to all runs, so
-        the jackknife over runs cannot see it): the frequencies within 10 % of the estimate that a
-        bridge at any place of the place search fits not significantly worse than the best fit
-        there (the distinctness test's F test, at :data:`PLACE_LEVEL`) can reach farther from it than
-        those at the fitted place alone; each farthest end taken as 2σ, the excess is
-        sqrt(d_free² − d_here²)/2 of the estimate.  0 without a place search.
+        Relative uncertainty the bridge's place adds (its error is common to all runs, so the
+        jackknife over runs cannot see it): the frequencies within 10 % of the estimate that a
+        bridge at any place of the place search fits not significantly worse than the least misfit
+        found (the distinctness test's F test, at :data:`PLACE_LEVEL`) can reach farther from it
+        than those at the fitted place alone; each farthest reach d taken as two of this
+        uncertainty, the excess sqrt(d_free² − d_here²)/2, relative to the estimate (see
+        :func:`_place_doubt` for how conservative that is).  0 without a place search or with too
+        few degrees of freedom.
     place_range_hz : (float, float)
-        The range of those frequencies with the place free, Hz.
+        From the lowest to the highest of those frequencies with the place free, Hz (there can be
+        gaps between; the estimate always within; cut at 10 % from it and at the band's edges).
     dynamic_loads : bool
         The axles' dynamic loads were in the model (False: their weight alone, by choice or as
         nothing was predicted).
@@ -1146,16 +1149,27 @@ def _place_doubt(model, band_hz, f_hat: float, zeta: float, best: float, shifts,
     range ``shifts`` at half its step).  The frequencies whose best fit is not significantly worse than
     the least misfit found (F test at :data:`PLACE_LEVEL`, all the ``n_par`` parameters in the numerator,
     as the distinctness test) span a range, its ends interpolated; with the place free the range can
-    be wider (a bridge 1.3 m back at a frequency 4 % lower fitting as well: the place and the
-    frequency trade off).  The farthest end of each range from ``f_hat`` taken as 2σ (the estimate
-    need not lie in its middle), the excess sqrt(d_free² − d_here²)/2 is the place's part.  Returns
-    it relative to ``f_hat`` and the range with the place free (Hz).
+    be wider (on a 35 m benchmark campaign a bridge 1.5 m back fits about as well 4 % lower: the
+    place and the frequency trade off).  The farthest end of each range from ``f_hat`` taken as 2σ
+    (the estimate need not lie in its middle), the excess sqrt(d_free² − d_here²)/2 is the place's
+    part.  Returns it relative to ``f_hat`` and the range with the place free (Hz).
+
+    How conservative: were the misfit's differences the noise alone, the ends of such a range at
+    the fitted place would lie at sqrt(n_par·F) ≈ 5 of the curvature's standard errors, not 2
+    (the F test counts all the fit's parameters, as the distinctness test does), and the place's
+    part would be about 2.5 times a profile interval's.  The differences are mostly the model's
+    error, not noise: without this part the answers covered their loaded reference at 2σ on only
+    68-77 % of the benchmark's campaigns (seeds 1-3; 71-82 % against the train model's reference),
+    with it 78-84 % (83-89 %), so it is kept as the distinctness test has it, measured rather than
+    derived.
     """
+    if shifts.size < 2:
+        return 0.0, (float(f_hat), float(f_hat))
     fine = f_hat * np.exp(np.arange(-np.ceil(3 * np.log(1.1) / h), np.ceil(3 * np.log(1.1) / h) + 1) * h / 3)
     fine = fine[np.abs(np.log(fine / f_hat)) <= np.log(1.1)]
     fine = fine[(fine >= band_hz[0]) & (fine <= band_hz[1])]
     here = model.shift_m
-    step = 0.5 * float(shifts[1] - shifts[0]) if shifts.size > 1 else 0.0
+    step = 0.5 * float(shifts[1] - shifts[0])
     places = np.append(np.arange(shifts[0], shifts[-1] + 1e-9, step), here)
     used, scanned = model.misfits_at_shifts(fine, zeta, places, leave_out=False)
     scanned = scanned[:, :, 0, 0]                                       # (place, frequency)

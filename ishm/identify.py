@@ -23,7 +23,9 @@ residual power on the bridge exceeds the control window's (F test at
   residuals distinctly better than any candidate more than 10 % away, with
   the bridge at its fitted place or anywhere the GPS error allows (F test
   at :data:`DISTINCT_LEVEL`); the uncertainty combines the jackknife over
-  runs with the precision of the misfit's curvature, and with half the
+  runs with the precision of the misfit's curvature, with the doubt of the
+  bridge's place (the frequencies a bridge anywhere the GPS error allows fits
+  as well, :attr:`ishm.bridgefit.BridgeFit.place_rel_std`), and with half the
   difference to the plain least-squares estimate (runs weighted by their
   residual power) when that fit significantly prefers its own (the strongest
   runs telling another story than the rest).  Given the masses (the unsprung
@@ -1075,7 +1077,9 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     at :data:`DISTINCT_LEVEL`) and the two differ by more than
     :data:`WEIGHTING_SIGMAS` of their combined jackknife errors, and with the
     standard error from the misfit's curvature (the noise all runs share,
-    which the jackknife cannot see).  With the axles' dynamic loads in the
+    which the jackknife cannot see) and with the doubt of the bridge's place
+    (its error is shared too: :attr:`ishm.bridgefit.BridgeFit.place_rel_std`).
+    With the axles' dynamic loads in the
     model, the fit with their weight alone is a second model: where it answers
     too, half the difference joins the uncertainty (:func:`_model_dependence`).
     """
@@ -1267,7 +1271,7 @@ def _fit_verdict(bf, band, max_rel_uncertainty) -> tuple:
                      "with --band if the bridge may lie outside)")
     if not convex:
         return unc, (f"the misfit is not convex at the estimate {f_hat:.2f} Hz: the precision the noise allows "
-                     "cannot be stated (the uncertainty given is the jackknife's alone)")
+                     "cannot be stated (the uncertainty given leaves it out)")
     if not np.isfinite(other):
         return unc, (f"the search band {band[0]:.2f}-{band[1]:.2f} Hz is too narrow to test that the estimate is "
                      "distinct (no candidate more than 10 % away): widen it")
@@ -1291,13 +1295,15 @@ def _fit_verdict(bf, band, max_rel_uncertainty) -> tuple:
             return unc, (f"the bridge's place is uncertain: with the bridge anywhere within the place search, "
                          f"frequencies from {lo:.2f} to {hi:.2f} Hz fit about as well as {f_hat:.2f} Hz at the fitted "
                          f"place, and the estimate's uncertainty "
-                         f"is {unc:.2f} Hz ({100 * unc / f_hat:.1f} %, more than {100 * max_rel_uncertainty:g} %; "
-                         "the entry times' common GPS error places the bridge)")
+                         f"is {unc:.2f} Hz ({100 * unc / f_hat:.1f} %, more than {100 * max_rel_uncertainty:g} %): "
+                         "the runs' common GPS error in their entry times leaves the bridge's place uncertain")
         if weightings_differ:
             how = (f"every run weighted equally; {bf.power_weighted_hz:.2f} ± {unc_power:.2f} Hz weighted by "
                    "residual power")
         else:
             how = "the jackknife over runs with the misfit's curvature"
+        if unc_place > 0.0:
+            how += " and the bridge's place"
         return unc, (f"the runs disagree: the estimate {f_hat:.2f} Hz ({how}) has an uncertainty of {unc:.2f} Hz "
                      f"({100 * unc / f_hat:.1f} %, more than {100 * max_rel_uncertainty:g} %)")
     return unc, None

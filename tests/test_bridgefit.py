@@ -185,6 +185,7 @@ def test_the_place_adds_the_range_a_bridge_elsewhere_fits_as_well():
     f0, a, p, dof = 5.0, 4.0, 14, 400.0
     shifts = np.arange(-4.0, 4.01, 1.0)
     level = 0.1 * (1 + p * fdtri(p, dof - p, 0.95) / (dof - p))
+    assert better_fit_p_value(level, 0.1, p, p, dof) == pytest.approx(0.05, rel=1e-6)   # where the test rejects
     half = np.sqrt((level - 0.1) / a)                                     # each valley's half-width in log f
     std, (lo, hi) = _place_doubt(_two_valleys(f0, a, 0.0), (2.0, 9.0), f0, 0.0, 0.1, shifts, np.log1p(0.015), p, dof)
     assert lo == pytest.approx(0.96 * f0 * np.exp(-half), rel=1e-3) and hi == pytest.approx(f0 * np.exp(half), rel=1e-3)

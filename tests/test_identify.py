@@ -105,6 +105,10 @@ def test_fit_verdict_weighs_the_plain_fit_only_on_evidence():
     unc, reason = _fit_verdict(fit(place_rel_std=0.03, place_range_hz=(4.6, 5.05)), (3.0, 8.0), 0.025)
     assert unc == pytest.approx(np.hypot(np.hypot(jack, 0.002 * 5.0), 0.15), rel=1e-9)
     assert reason.startswith("the bridge's place is uncertain") and "from 4.60 to 5.05 Hz" in reason
+    # the place the smaller part of a refusal: the runs' disagreement is named, the place with it
+    unc, reason = _fit_verdict(fit(place_rel_std=0.01, curvature_rel_std=0.03), (3.0, 8.0), 0.025)
+    assert unc == pytest.approx(np.hypot(np.hypot(jack, 0.15), 0.05), rel=1e-9)
+    assert reason.startswith("the runs disagree") and "and the bridge's place" in reason
     # a misfit not convex at the estimate: said so, with the jackknife's uncertainty alone
     unc, reason = _fit_verdict(fit(curvature_rel_std=float("inf")), (3.0, 8.0), 0.025)
     assert "not convex" in reason and unc == pytest.approx(jack, rel=1e-9)
@@ -296,8 +300,10 @@ def test_the_bridges_place_is_in_the_uncertainty():
     # 1.3 m off in their mean, the error all runs share, which no cross-run alignment can see.  At the
     # reported place the fit answered +1.6 % of n1 with a stated 0.2 %; with every entry corrected by that
     # mean, -2.7 %.  Place and frequency trade off: a bridge 1.5 m back fits about as well at frequencies
-    # 4 % lower.  With the place free, the range of frequencies that fit not significantly worse is in
-    # the uncertainty, and it covers the answer at the true place at 2σ
+    # 4 % lower.  With the place free, the range of frequencies that fit not significantly worse reaches
+    # the answer at the true place, and the uncertainty holds it: no confident answer excludes it at 2σ
+    from ishm.crossrun import cancel_track
+
     bench = _benchmark_module()
     spec = next(c for c in bench.campaign_grid("default") if c["kind"] == "bridge" and c["span_m"] == 35.0
                 and c["level"] == "high" and c["train"] == "shinkansen-8")
@@ -306,9 +312,17 @@ def test_the_bridges_place_is_in_the_uncertainty():
     assert 1.0 < common < 1.5
     r = identify(crossings)
     placed = identify([c.replace(entry_time_s=c.entry_time_s - common / (c.speed_kmh / 3.6)) for c in crossings])
-    assert r.frequency_hz is not None and placed.frequency_hz is not None, (r.reason, placed.reason)
-    assert abs(r.frequency_hz / placed.frequency_hz - 1) > 0.03
-    assert abs(r.frequency_hz - placed.frequency_hz) <= 2 * r.uncertainty_hz
+    assert placed.frequency_hz is not None, placed.reason
+    assert abs(r.candidate_hz / placed.frequency_hz - 1) > 0.03
+    lo, hi = en1991_frequency_band(35.0)
+    band = (lo / 1.25, hi * 1.25)
+    bf = fit_bridge(cancel_track(crossings, max_frequency_hz=3.0 * band[1]), crossings, 35.0, band)
+    assert bf.frequency_hz == pytest.approx(r.candidate_hz, rel=1e-9)
+    assert bf.place_range_hz[0] < placed.frequency_hz < bf.place_range_hz[1]
+    if r.frequency_hz is None:
+        assert r.reason.startswith("the bridge's place is uncertain"), r.reason
+    else:
+        assert abs(r.frequency_hz - placed.frequency_hz) <= 2 * r.uncertainty_hz
 
 
 def test_runs_far_apart_by_poor_gps_are_all_aligned():
