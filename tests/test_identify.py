@@ -236,7 +236,7 @@ def test_on_rough_track_the_axles_dynamic_loads_keep_the_answer_honest(key):
 @pytest.mark.xfail(strict=True, reason=(
     "INACCURACY ishm/bridgefit.py dynamic loads: with 3 runs each run's dynamic-load stand-in comes "
     "from 2 others; the 17 m, 7.32 Hz campaign (key 0) is answered 6.91 Hz (-5.6 % of n1) with a stated "
-    "0.9 %, where the weight-only fit refuses (p = 0.07) and a stand-in free of the bridge (predicted "
+    "1.9 % (0.9 % before the bridge's place joined the uncertainty), where the weight-only fit refuses (p = 0.07) and a stand-in free of the bridge (predicted "
     "from a rigid bridge's records) refuses too (candidate -3.0 %)"))
 def test_three_runs_give_no_confident_answer_more_than_5_percent_off():
     # the generality stress test's one confident wrong answer, outside the benchmark's 6 runs
