@@ -1110,9 +1110,7 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
     n_par = n_parameters + 2
     curvature_std = (float(np.sqrt(2.0 * best / (dof - n_par) / curvature)) if curvature > 0 and dof > n_par
                      else float("inf"))
-    place_std, place_range = 0.0, (float(f_hat), float(f_hat))
-    if shifts.size > 1 and dof > n_par + 1:
-        place_std, place_range = _place_doubt(model, band_hz, f_hat, zeta, best, shifts, h, n_par, dof)
+    place_std, place_range = _place_doubt(model, band_hz, f_hat, zeta, best, shifts, h, n_par, dof)
     # jackknife: the best of the misfit with each run left out, refined by a parabola in log f
     # each weighting from its own minimum, on its own profile
     profiles = (prof[:, 0], prof_p)
@@ -1152,7 +1150,8 @@ def _place_doubt(model, band_hz, f_hat: float, zeta: float, best: float, shifts,
     be wider (on a 35 m benchmark campaign a bridge 1.5 m back fits about as well 4 % lower: the
     place and the frequency trade off).  The farthest end of each range from ``f_hat`` taken as 2σ
     (the estimate need not lie in its middle), the excess sqrt(d_free² − d_here²)/2 is the place's
-    part.  Returns it relative to ``f_hat`` and the range with the place free (Hz).
+    part.  Returns it relative to ``f_hat`` and the range with the place free (Hz); 0 and
+    (``f_hat``, ``f_hat``) without a place search or with too few degrees of freedom for the test.
 
     How conservative: were the misfit's differences the noise alone, the ends of such a range at
     the fitted place would lie at sqrt(n_par·F) ≈ 5 of the curvature's standard errors, not 2
@@ -1163,9 +1162,10 @@ def _place_doubt(model, band_hz, f_hat: float, zeta: float, best: float, shifts,
     with it 78-84 % (83-89 %), so it is kept as the distinctness test has it, measured rather than
     derived.
     """
-    if shifts.size < 2:
+    if shifts.size < 2 or dof <= n_par + 1:
         return 0.0, (float(f_hat), float(f_hat))
-    fine = f_hat * np.exp(np.arange(-np.ceil(3 * np.log(1.1) / h), np.ceil(3 * np.log(1.1) / h) + 1) * h / 3)
+    k = np.ceil(3 * np.log(1.1) / h)
+    fine = f_hat * np.exp(np.arange(-k, k + 1) * h / 3)
     fine = fine[np.abs(np.log(fine / f_hat)) <= np.log(1.1)]
     fine = fine[(fine >= band_hz[0]) & (fine <= band_hz[1])]
     here = model.shift_m

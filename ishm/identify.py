@@ -1295,8 +1295,8 @@ def _fit_verdict(bf, band, max_rel_uncertainty) -> tuple:
             return unc, (f"the bridge's place is uncertain: with the bridge anywhere within the place search, "
                          f"frequencies from {lo:.2f} to {hi:.2f} Hz fit about as well as {f_hat:.2f} Hz at the fitted "
                          f"place, and the estimate's uncertainty "
-                         f"is {unc:.2f} Hz ({100 * unc / f_hat:.1f} %, more than {100 * max_rel_uncertainty:g} %): "
-                         "the runs' common GPS error in their entry times leaves the bridge's place uncertain")
+                         f"is {unc:.2f} Hz ({100 * unc / f_hat:.1f} %, more than {100 * max_rel_uncertainty:g} %; "
+                         "the runs share the GPS error of their entry times)")
         if weightings_differ:
             how = (f"every run weighted equally; {bf.power_weighted_hz:.2f} ± {unc_power:.2f} Hz weighted by "
                    "residual power")
