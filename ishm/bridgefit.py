@@ -154,10 +154,11 @@ class BridgeFit:
         than those at the fitted place alone; each farthest reach d taken as two of this
         uncertainty, the excess sqrt(d_free² − d_here²)/2, relative to the estimate (see
         :func:`_place_doubt` for how conservative that is).  0 without a place search or with too
-        few degrees of freedom.
+        few degrees of freedom; NaN if not computed (:func:`fit_bridge`'s ``place_doubt``).
     place_range_hz : (float, float)
         From the lowest to the highest of those frequencies with the place free, Hz (there can be
-        gaps between; the estimate always within; cut at 10 % from it and at the band's edges).
+        gaps between; the estimate always within; cut at 10 % from it and at the band's edges);
+        NaN if not computed.
     dynamic_loads : bool
         The axles' dynamic loads were in the model (False: their weight alone, by choice or as
         nothing was predicted).
@@ -869,7 +870,7 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
                damping=DAMPING_GRID, rel_tol: float = 2e-4, max_shift_m: float = 4.0,
                shift_step_m: float = 1.0, axle_mass_ratio: float = 0.0, axle_mass_matrices=None,
                scan_all_shifts: bool = False, dynamic_loads: bool = True,
-               bridge_response_m_s2: np.ndarray | None = None) -> BridgeFit:
+               bridge_response_m_s2: np.ndarray | None = None, place_doubt: bool = True) -> BridgeFit:
     """Fit the first bending mode's frequency to the cross-run residuals of :func:`cancel_track`.
 
     Parameters
@@ -928,6 +929,10 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
         stand-in (another fit's :attr:`BridgeFit.bridge_response_m_s2` of the same campaign, e.g.
         the moving-force fit's for the moving-mass one).  None: the fit of the weight alone is
         made first for it (and returned as :attr:`BridgeFit.weight_only`).
+    place_doubt : bool
+        Scan the place's uncertainty (:attr:`BridgeFit.place_rel_std`, about a sixth of the fit's
+        time).  False, for a fit only its misfit is wanted from: ``place_rel_std`` and
+        ``place_range_hz`` are then NaN (not computed).
     """
     if cc.filters is None or np.count_nonzero(cc.used) < 2:
         raise ParameterError("the bridge fit needs a cross-run cancellation of at least 2 runs")
@@ -946,7 +951,8 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     if model.run_power.sum() <= 0:
         raise ParameterError("the cross-run residual is zero on the bridge: nothing to fit")
     fit = functools.partial(_fit, model, band_hz, n_knots=n_knots, step=step, damping=damping, rel_tol=rel_tol,
-                            max_shift_m=max_shift_m, shift_step_m=shift_step_m, scan_all_shifts=scan_all_shifts)
+                            max_shift_m=max_shift_m, shift_step_m=shift_step_m, scan_all_shifts=scan_all_shifts,
+                            place_doubt=place_doubt)
     if bridge_response_m_s2 is not None:
         bridge_response_m_s2 = np.asarray(bridge_response_m_s2, dtype=float)
         if bridge_response_m_s2.shape != (model.steps.size, cc.x_m.size) or not np.all(np.isfinite(bridge_response_m_s2)):
@@ -971,7 +977,8 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     return dataclasses.replace(fit(), weight_only=weight_only)
 
 
-def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_step_m, scan_all_shifts) -> BridgeFit:
+def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_step_m, scan_all_shifts,
+         place_doubt=True) -> BridgeFit:
     """The fit of :func:`fit_bridge` with the model as it stands (its place at 0)."""
     grid = np.exp(np.arange(np.log(band_hz[0]), np.log(band_hz[1]) + 1e-12, np.log1p(step)))
     zeta = float(np.median(damping))
@@ -1110,7 +1117,8 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
     n_par = n_parameters + 2
     curvature_std = (float(np.sqrt(2.0 * best / (dof - n_par) / curvature)) if curvature > 0 and dof > n_par
                      else float("inf"))
-    place_std, place_range = _place_doubt(model, band_hz, f_hat, zeta, best, shifts, h, n_par, dof)
+    place_std, place_range = (_place_doubt(model, band_hz, f_hat, zeta, best, shifts, h, n_par, dof) if place_doubt
+                              else (float("nan"), (float("nan"), float("nan"))))
     # jackknife: the best of the misfit with each run left out, refined by a parabola in log f
     # each weighting from its own minimum, on its own profile
     profiles = (prof[:, 0], prof_p)
@@ -1142,8 +1150,8 @@ def _place_doubt(model, band_hz, f_hat: float, zeta: float, best: float, shifts,
                  dof: float) -> tuple:
     """The uncertainty the bridge's place adds to the estimate ``f_hat`` (:attr:`BridgeFit.place_rel_std`).
 
-    The fit's misfit is scanned within 10 % of ``f_hat`` (on a grid three times finer than the
-    search's, log step ``h / 3``), at the fitted place and at every place of the place search (its
+    The fit's misfit is scanned within 10 % of ``f_hat`` (on the search's grid, log step ``h``, then
+    three times finer next to where the ranges end), at the fitted place and at every place of the place search (its
     range ``shifts`` at half its step).  The frequencies whose best fit is not significantly worse than
     the least misfit found (F test at :data:`PLACE_LEVEL`, all the ``n_par`` parameters in the numerator,
     as the distinctness test) span a range, its ends interpolated; with the place free the range can
@@ -1164,19 +1172,45 @@ def _place_doubt(model, band_hz, f_hat: float, zeta: float, best: float, shifts,
     """
     if shifts.size < 2 or dof <= n_par + 1:
         return 0.0, (float(f_hat), float(f_hat))
-    k = np.ceil(3 * np.log(1.1) / h)
-    fine = f_hat * np.exp(np.arange(-k, k + 1) * h / 3)
-    fine = fine[np.abs(np.log(fine / f_hat)) <= np.log(1.1)]
-    fine = fine[(fine >= band_hz[0]) & (fine <= band_hz[1])]
+    # the fine grid's steps from f_hat, within 10 % and the band
+    k = int(np.ceil(3 * np.log(1.1) / h))
+    steps = np.arange(-k, k + 1)
+    steps = steps[np.abs(steps * h / 3) <= np.log(1.1)]
+    steps = steps[(f_hat * np.exp(steps * h / 3) >= band_hz[0]) & (f_hat * np.exp(steps * h / 3) <= band_hz[1])]
     here = model.shift_m
     step = 0.5 * float(shifts[1] - shifts[0])
     places = np.append(np.arange(shifts[0], shifts[-1] + 1e-9, step), here)
-    used, scanned = model.misfits_at_shifts(fine, zeta, places, leave_out=False)
-    scanned = scanned[:, :, 0, 0]                                       # (place, frequency)
-    at_here = scanned[int(np.argmin(np.abs(used - here)))]
-    free = scanned.min(axis=0)
-    least = min(float(free.min()), float(best))
-    level = least * (1.0 + n_par * fdtri(n_par, dof - n_par, 1.0 - PLACE_LEVEL) / (dof - n_par))
+    level_factor = 1.0 + n_par * fdtri(n_par, dof - n_par, 1.0 - PLACE_LEVEL) / (dof - n_par)
+
+    def scan(s):                                        # (place, frequency) at the fine steps s
+        used, m = model.misfits_at_shifts(f_hat * np.exp(s * h / 3), zeta, places, leave_out=False)
+        return used, m[:, :, 0, 0]
+
+    def profiles(m):                                    # at the fitted place, the place free, the level
+        free = m.min(axis=0)
+        return m[int(np.argmin(np.abs(used - here)))], free, min(float(free.min()), float(best)) * level_factor
+
+    # every third step (the search's own grid) first, then the fine steps only next to where either
+    # range ends (the ends are interpolated between the steps either side; a dip narrower than the
+    # search's step outside an end is missed, as by the search itself)
+    done = steps[steps % 3 == 0]
+    used, scanned = scan(done)
+    at_here, free, level = profiles(scanned)
+    more = set()
+    for m in (at_here, free):
+        inside = np.flatnonzero(m < level)
+        for a, b in ((inside[:1] - 1, inside[:1]), (inside[-1:], inside[-1:] + 1)) if inside.size else ():
+            lo_s = done[a[0]] if a[0] >= 0 else steps[0] - 1
+            hi_s = done[b[0]] if b[0] < done.size else steps[-1] + 1
+            more.update(int(s) for s in steps[(steps > lo_s) & (steps < hi_s)] if s % 3)
+    if more:
+        extra = np.array(sorted(more))
+        _, scanned_more = scan(extra)
+        done = np.concatenate([done, extra])
+        order = np.argsort(done)
+        done, scanned = done[order], np.concatenate([scanned, scanned_more], axis=1)[:, order]
+    fine = f_hat * np.exp(done * h / 3)
+    at_here, free, level = profiles(scanned)
 
     def width(m):
         inside = np.flatnonzero(m < level)

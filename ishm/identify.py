@@ -1139,7 +1139,7 @@ def _masses_decide(bf_u, cc, crossings, span, band):
     from ishm.bridgefit import better_fit_p_value, fit_bridge
 
     try:
-        bf_0 = fit_bridge(cc, crossings, span, band, scan_all_shifts=True)
+        bf_0 = fit_bridge(cc, crossings, span, band, scan_all_shifts=True, place_doubt=False)  # its misfit alone
     except ParameterError as exc:
         return f"the loaded fit refused, and the same fit without the masses, to test theirs, failed: {exc}"
     p = bf_u.n_parameters + 2                          # as for distinctness: all the parameters, conservative
