@@ -930,8 +930,8 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
         the moving-force fit's for the moving-mass one).  None: the fit of the weight alone is
         made first for it (and returned as :attr:`BridgeFit.weight_only`).
     place_doubt : bool
-        Scan the place's uncertainty (:attr:`BridgeFit.place_rel_std`, about a sixth of the fit's
-        time).  False, for a fit only its misfit is wanted from: ``place_rel_std`` and
+        Scan the place's uncertainty (:attr:`BridgeFit.place_rel_std`; about a tenth of an
+        identification's time on the benchmark's campaigns).  False, for a fit only its misfit is wanted from: ``place_rel_std`` and
         ``place_range_hz`` are then NaN (not computed).
     """
     if cc.filters is None or np.count_nonzero(cc.used) < 2:
@@ -1150,9 +1150,10 @@ def _place_doubt(model, band_hz, f_hat: float, zeta: float, best: float, shifts,
                  dof: float) -> tuple:
     """The uncertainty the bridge's place adds to the estimate ``f_hat`` (:attr:`BridgeFit.place_rel_std`).
 
-    The fit's misfit is scanned within 10 % of ``f_hat`` (on the search's grid, log step ``h``, then
-    three times finer next to where the ranges end), at the fitted place and at every place of the place search (its
-    range ``shifts`` at half its step).  The frequencies whose best fit is not significantly worse than
+    The fit's misfit is scanned within 10 % of ``f_hat`` (at the search's step, log step ``h``, then
+    three times finer beside where the ranges end and around every valley that may reach into them),
+    at the fitted place and at every place of the place search (its range ``shifts`` at half its
+    step).  The frequencies whose best fit is not significantly worse than
     the least misfit found (F test at :data:`PLACE_LEVEL`, all the ``n_par`` parameters in the numerator,
     as the distinctness test) span a range, its ends interpolated; with the place free the range can
     be wider (on a 35 m benchmark campaign a bridge 1.5 m back fits about as well 4 % lower: the
@@ -1190,27 +1191,47 @@ def _place_doubt(model, band_hz, f_hat: float, zeta: float, best: float, shifts,
         free = m.min(axis=0)
         return m[int(np.argmin(np.abs(used - here)))], free, min(float(free.min()), float(best)) * level_factor
 
-    # every third step (the search's own grid) first, then the fine steps only next to where either
-    # range ends (the ends are interpolated between the steps either side; a dip narrower than the
-    # search's step outside an end is missed, as by the search itself)
-    done = steps[steps % 3 == 0]
+    def floors(x, m):
+        """Each point's valley floor at each place (rows of m): at an interior point lowest of its
+        three, the least of the parabola through them; at an end lower than its neighbour, its own
+        value; elsewhere inf."""
+        d1 = np.diff(m[:, :-1], axis=1) / np.diff(x[:-1])
+        d2 = np.diff(m[:, 1:], axis=1) / np.diff(x[1:])
+        a = (d2 - d1) / (x[2:] - x[:-2])
+        b = (d1 * (x[2:] - x[1:-1]) + d2 * (x[1:-1] - x[:-2])) / (x[2:] - x[:-2])
+        low = (d1 <= 0) & (d2 >= 0) & (a > 0)
+        inner = np.where(low, m[:, 1:-1] - b ** 2 / (4 * np.where(low, a, 1.0)), np.inf)
+        first = np.where(m[:, :1] < m[:, 1:2], m[:, :1], np.inf)
+        last = np.where(m[:, -1:] < m[:, -2:-1], m[:, -1:], np.inf)
+        return np.concatenate([first, inner, last], axis=1)
+
+    # the search's step first (every third fine step, and the grid's two ends), then, until none is
+    # left, the fine steps beside where either range ends (outside it: the ends are interpolated
+    # between the steps either side) and either side of every valley low enough to reach the level
+    # between its points, at any place (a point there can sit a·(h/2)² above the floor of a valley of
+    # curvature a in log f, nine times what the fine grid's can: the floor is the parabola's through
+    # the valley's three points, within a second F margin of the level low enough)
+    done = steps[(steps % 3 == 0) | (steps == steps[0]) | (steps == steps[-1])]
     used, scanned = scan(done)
-    at_here, free, level = profiles(scanned)
-    more = set()
-    for m in (at_here, free):
-        inside = np.flatnonzero(m < level)
-        for a, b in ((inside[:1] - 1, inside[:1]), (inside[-1:], inside[-1:] + 1)) if inside.size else ():
-            lo_s = done[a[0]] if a[0] >= 0 else steps[0] - 1
-            hi_s = done[b[0]] if b[0] < done.size else steps[-1] + 1
-            more.update(int(s) for s in steps[(steps > lo_s) & (steps < hi_s)] if s % 3)
-    if more:
-        extra = np.array(sorted(more))
-        _, scanned_more = scan(extra)
-        done = np.concatenate([done, extra])
+    while True:
+        at_here, free, level = profiles(scanned)
+        between = []                                    # (lo, hi) of the steps to add, exclusive
+        for m in (at_here, free):
+            inside = np.flatnonzero(m < level)
+            if inside.size:
+                a, b = inside[0], inside[-1]
+                between += [(done[max(a - 1, 0)], done[a]), (done[b], done[min(b + 1, done.size - 1)])]
+        if done.size > 2:                               # each place's valleys, not only the envelope's
+            for i in np.flatnonzero((floors(done.astype(float), scanned) < level * level_factor).any(axis=0)):
+                between.append((done[max(i - 1, 0)], done[min(i + 1, done.size - 1)]))
+        more = np.setdiff1d(np.concatenate([steps[(steps > lo) & (steps < hi)] for lo, hi in between] or [[]]), done)
+        if not more.size:
+            break
+        _, scanned_more = scan(more)
+        done = np.concatenate([done, more])
         order = np.argsort(done)
         done, scanned = done[order], np.concatenate([scanned, scanned_more], axis=1)[:, order]
     fine = f_hat * np.exp(done * h / 3)
-    at_here, free, level = profiles(scanned)
 
     def width(m):
         inside = np.flatnonzero(m < level)

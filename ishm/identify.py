@@ -1241,6 +1241,9 @@ def _fit_verdict(bf, band, max_rel_uncertainty) -> tuple:
     """Uncertainty of a :class:`~ishm.bridgefit.BridgeFit` estimate, Hz, and the reason to refuse it (or None)."""
     from ishm.bridgefit import better_fit_p_value
 
+    if not np.isfinite(bf.place_rel_std):
+        raise ValueError("a bridge fit made without its place scan (fit_bridge(place_doubt=False)) has no "
+                         "uncertainty to judge: fit it with place_doubt=True")
     f_hat = bf.frequency_hz
     # the estimate weighs every run equally; weighted by their residual power the strongest runs decide.
     # Where the two differ by more than both jackknifes allow, the runs do not tell one story: half the

@@ -157,15 +157,18 @@ def test_a_place_search_needs_a_step_within_its_range(max_shift_m, shift_step_m)
         fit_bridge(cc, [], 10.0, (5.0, 10.0), max_shift_m=max_shift_m, shift_step_m=shift_step_m)
 
 
-def _two_valleys(f0, a, offset):
-    """A stub model whose misfit has a valley at f0 at its place (0 m) and one 4 % lower, 1.5 m back,
-    ``offset`` higher: m = 0.1 + a·log²(f/f_valley) (+ offset)."""
+def _two_valleys(f0, a, offset, back_at=0.96, a_back=None):
+    """A stub model whose misfit has a valley at f0 at its place (0 m) and one at ``back_at``·f0
+    (4 % lower), 1.5 m back, ``offset`` higher: m = 0.1 + a·log²(f/f_valley) (+ offset; the one back
+    of curvature ``a_back``, default ``a``)."""
     import types
+
+    a_back = a if a_back is None else a_back
 
     def misfits_at_shifts(f, zeta, places, leave_out=True):
         places = np.round(np.asarray(places, dtype=float) / 0.1) * 0.1         # a 0.1 m grid
         here = 0.1 + a * np.log(f / f0) ** 2
-        back = 0.1 + offset + a * np.log(f / (0.96 * f0)) ** 2
+        back = 0.1 + offset + a_back * np.log(f / (back_at * f0)) ** 2
         m = np.array([here if abs(p) < 0.05 else back if abs(p + 1.5) < 0.05 else here + 1.0 for p in places])
         return places, m[:, :, None, None]
 
@@ -196,3 +199,32 @@ def test_the_place_adds_the_range_a_bridge_elsewhere_fits_as_well():
     std, (lo, hi) = _place_doubt(_two_valleys(f0, a, 2 * (level - 0.1)), (2.0, 9.0), f0, 0.0, 0.1, shifts,
                                  np.log1p(0.015), p, dof)
     assert std == 0.0 and lo == pytest.approx(f0 * np.exp(-half), rel=1e-3)
+
+
+def test_the_place_scan_finds_a_narrow_valley_between_the_searchs_steps_and_one_at_its_edge():
+    # the scan starts at the search's step h and refines by three only where it can matter: a
+    # narrow valley elsewhere, its floor below the level but half a step h from the nearest coarse
+    # frequency (there 0.0055 above its floor), and a valley reaching into the scan only at its
+    # lowest frequency (10 % below the estimate), must still join the range with the place free
+    from scipy.special import fdtri
+
+    from ishm.bridgefit import _place_doubt
+
+    f0, p, dof, h = 5.0, 14, 400.0, np.log1p(0.015)
+    shifts = np.arange(-4.0, 4.01, 1.0)
+    level = 0.1 * (1 + p * fdtri(p, dof - p, 0.95) / (dof - p))
+    reach_here = f0 * (np.exp(np.sqrt((level - 0.1) / 4.0)) - 1)        # the wide valley here, a = 4
+    # narrow (a = 100), centred 4.5 search steps below f0 (6.5 %), its floor 80 % of the way to the level
+    centre = np.exp(-4.5 * h)
+    floor = 0.1 + 0.8 * (level - 0.1)
+    std, (lo, hi) = _place_doubt(_two_valleys(f0, 4.0, floor - 0.1, back_at=centre, a_back=100.0), (2.0, 9.0), f0,
+                                 0.0, 0.1, shifts, h, p, dof)
+    expected_lo = centre * f0 * np.exp(-np.sqrt((level - floor) / 100.0))
+    assert lo == pytest.approx(expected_lo, rel=1e-3)
+    assert std == pytest.approx(np.sqrt((f0 - expected_lo) ** 2 - reach_here ** 2) / 2 / f0, rel=0.02)
+    # at the scan's edge: a valley centred 9.5 % below, inside the level only beyond 9.3 % (the last
+    # multiple of the search's step); the range then reaches the scan's end, 10 % below within a fine step
+    std, (lo, hi) = _place_doubt(_two_valleys(f0, 4.0, 0.0, back_at=0.905, a_back=100.0), (2.0, 9.0), f0, 0.0, 0.1,
+                                 shifts, h, p, dof)
+    assert lo == pytest.approx(f0 / 1.1, rel=h / 3)
+    assert std == pytest.approx(np.sqrt((f0 - f0 / 1.1) ** 2 - reach_here ** 2) / 2 / f0, rel=0.1)
