@@ -931,8 +931,8 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
         made first for it (and returned as :attr:`BridgeFit.weight_only`).
     place_doubt : bool
         Scan the place's uncertainty (:attr:`BridgeFit.place_rel_std`; about a tenth of an
-        identification's time on the benchmark's campaigns).  False, for a fit only its misfit is wanted from: ``place_rel_std`` and
-        ``place_range_hz`` are then NaN (not computed).
+        identification's time on the benchmark's campaigns).  False, for a fit only its misfit
+        is wanted from: ``place_rel_std`` and ``place_range_hz`` are then NaN (not computed).
     """
     if cc.filters is None or np.count_nonzero(cc.used) < 2:
         raise ParameterError("the bridge fit needs a cross-run cancellation of at least 2 runs")
@@ -1192,17 +1192,18 @@ def _place_doubt(model, band_hz, f_hat: float, zeta: float, best: float, shifts,
         return m[int(np.argmin(np.abs(used - here)))], free, min(float(free.min()), float(best)) * level_factor
 
     def floors(x, m):
-        """Each point's valley floor at each place (rows of m): at an interior point lowest of its
-        three, the least of the parabola through them; at an end lower than its neighbour, its own
-        value; elsewhere inf."""
-        d1 = np.diff(m[:, :-1], axis=1) / np.diff(x[:-1])
-        d2 = np.diff(m[:, 1:], axis=1) / np.diff(x[1:])
-        a = (d2 - d1) / (x[2:] - x[:-2])
-        b = (d1 * (x[2:] - x[1:-1]) + d2 * (x[1:-1] - x[:-2])) / (x[2:] - x[:-2])
-        low = (d1 <= 0) & (d2 >= 0) & (a > 0)
-        inner = np.where(low, m[:, 1:-1] - b ** 2 / (4 * np.where(low, a, 1.0)), np.inf)
-        first = np.where(m[:, :1] < m[:, 1:2], m[:, :1], np.inf)
-        last = np.where(m[:, -1:] < m[:, -2:-1], m[:, -1:], np.inf)
+        """Each point's valley floor at each place (rows of m): at a point lowest of its three, the
+        least of the parabola through them; at an end lower than its neighbour, the lesser of its
+        own value and the least of the parabola through it and the next two; elsewhere inf."""
+        with np.errstate(invalid="ignore", divide="ignore"):
+            d1 = np.diff(m[:, :-1], axis=1) / np.diff(x[:-1])
+            d2 = np.diff(m[:, 1:], axis=1) / np.diff(x[1:])
+            a = (d2 - d1) / (x[2:] - x[:-2])
+            b = (d1 * (x[2:] - x[1:-1]) + d2 * (x[1:-1] - x[:-2])) / (x[2:] - x[:-2])
+            vertex = np.where(a > 0, m[:, 1:-1] - b ** 2 / (4 * np.where(a > 0, a, 1.0)), np.inf)
+        inner = np.where((d1 <= 0) & (d2 >= 0), vertex, np.inf)
+        first = np.where(m[:, :1] < m[:, 1:2], np.minimum(m[:, :1], vertex[:, :1]), np.inf)
+        last = np.where(m[:, -1:] < m[:, -2:-1], np.minimum(m[:, -1:], vertex[:, -1:]), np.inf)
         return np.concatenate([first, inner, last], axis=1)
 
     # the search's step first (every third fine step, and the grid's two ends), then, until none is
@@ -1210,8 +1211,10 @@ def _place_doubt(model, band_hz, f_hat: float, zeta: float, best: float, shifts,
     # between the steps either side) and either side of every valley low enough to reach the level
     # between its points, at any place (a point there can sit a·(h/2)² above the floor of a valley of
     # curvature a in log f, nine times what the fine grid's can: the floor is the parabola's through
-    # the valley's three points, within a second F margin of the level low enough)
-    done = steps[(steps % 3 == 0) | (steps == steps[0]) | (steps == steps[-1])]
+    # the valley's three points, low enough within three F margins of the level, which also takes in
+    # valleys sharper than a parabola down to a half-width of about a search step and a quarter)
+    near = level_factor - 1.0
+    done = steps if steps.size <= 4 else steps[(steps % 3 == 0) | (steps == steps[0]) | (steps == steps[-1])]
     used, scanned = scan(done)
     while True:
         at_here, free, level = profiles(scanned)
@@ -1222,7 +1225,7 @@ def _place_doubt(model, band_hz, f_hat: float, zeta: float, best: float, shifts,
                 a, b = inside[0], inside[-1]
                 between += [(done[max(a - 1, 0)], done[a]), (done[b], done[min(b + 1, done.size - 1)])]
         if done.size > 2:                               # each place's valleys, not only the envelope's
-            for i in np.flatnonzero((floors(done.astype(float), scanned) < level * level_factor).any(axis=0)):
+            for i in np.flatnonzero((floors(done.astype(float), scanned) < level * (1.0 + 3.0 * near)).any(axis=0)):
                 between.append((done[max(i - 1, 0)], done[min(i + 1, done.size - 1)]))
         more = np.setdiff1d(np.concatenate([steps[(steps > lo) & (steps < hi)] for lo, hi in between] or [[]]), done)
         if not more.size:

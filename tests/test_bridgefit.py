@@ -204,8 +204,9 @@ def test_the_place_adds_the_range_a_bridge_elsewhere_fits_as_well():
 def test_the_place_scan_finds_a_narrow_valley_between_the_searchs_steps_and_one_at_its_edge():
     # the scan starts at the search's step h and refines by three only where it can matter: a
     # narrow valley elsewhere, its floor below the level but half a step h from the nearest coarse
-    # frequency (there 0.0055 above its floor), and a valley reaching into the scan only at its
-    # lowest frequency (10 % below the estimate), must still join the range with the place free
+    # frequency (there 0.0055 above its floor), a valley reaching into the scan only at its lowest
+    # frequency, and one between the first two coarse frequencies where the band cuts the scan, must
+    # all still join the range with the place free, as a scan of every fine step has them
     from scipy.special import fdtri
 
     from ishm.bridgefit import _place_doubt
@@ -222,9 +223,18 @@ def test_the_place_scan_finds_a_narrow_valley_between_the_searchs_steps_and_one_
     expected_lo = centre * f0 * np.exp(-np.sqrt((level - floor) / 100.0))
     assert lo == pytest.approx(expected_lo, rel=1e-3)
     assert std == pytest.approx(np.sqrt((f0 - expected_lo) ** 2 - reach_here ** 2) / 2 / f0, rel=0.02)
-    # at the scan's edge: a valley centred 9.5 % below, inside the level only beyond 9.3 % (the last
-    # multiple of the search's step); the range then reaches the scan's end, 10 % below within a fine step
+    # at the scan's edge: the scan reaches log(1.1) below log f0, its last fine step 19·h/3 below, the
+    # last at the search's step 18·h/3; a valley centred at 0.905·f0 is inside the level only at the
+    # last fine step, where the range with the place free then ends
+    last = np.floor(3 * np.log(1.1) / h)
     std, (lo, hi) = _place_doubt(_two_valleys(f0, 4.0, 0.0, back_at=0.905, a_back=100.0), (2.0, 9.0), f0, 0.0, 0.1,
                                  shifts, h, p, dof)
-    assert lo == pytest.approx(f0 / 1.1, rel=h / 3)
-    assert std == pytest.approx(np.sqrt((f0 - f0 / 1.1) ** 2 - reach_here ** 2) / 2 / f0, rel=0.1)
+    assert lo == pytest.approx(f0 * np.exp(-last * h / 3), rel=1e-9)
+    assert std == pytest.approx(np.sqrt((f0 - lo) ** 2 - reach_here ** 2) / 2 / f0, rel=2e-3)
+    # where the band cuts the scan: its first fine step 17·h/3 below, the next at the search's step
+    # 15·h/3; a narrow valley (a = 1000) centred 16.2·h/3 below is inside the level only at 16·h/3
+    band = (f0 * np.exp(-17.2 * h / 3), 9.0)
+    std, (lo, hi) = _place_doubt(_two_valleys(f0, 4.0, floor - 0.1, back_at=np.exp(-16.2 * h / 3), a_back=1000.0),
+                                 band, f0, 0.0, 0.1, shifts, h, p, dof)
+    assert f0 * np.exp(-17 * h / 3) < lo < f0 * np.exp(-16 * h / 3) * (1 + 1e-9)
+    assert std == pytest.approx(np.sqrt((f0 - lo) ** 2 - reach_here ** 2) / 2 / f0, rel=2e-3) and std > 0.03
