@@ -158,7 +158,7 @@ class BridgeFit:
     place_range_hz : (float, float)
         From the lowest to the highest of those frequencies with the place free, Hz (there can be
         gaps between; the estimate always within; cut at 10 % from it and at the band's edges);
-        NaN if not computed.
+        (NaN, NaN) if not computed.
     dynamic_loads : bool
         The axles' dynamic loads were in the model (False: their weight alone, by choice or as
         nothing was predicted).
@@ -930,9 +930,9 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
         the moving-force fit's for the moving-mass one).  None: the fit of the weight alone is
         made first for it (and returned as :attr:`BridgeFit.weight_only`).
     place_doubt : bool
-        Scan the place's uncertainty (:attr:`BridgeFit.place_rel_std`; about a tenth of an
-        identification's time on the benchmark's campaigns).  False, for a fit only its misfit
-        is wanted from: ``place_rel_std`` and ``place_range_hz`` are then NaN (not computed).
+        Scan the place's uncertainty (:attr:`BridgeFit.place_rel_std`; about 0.6 s of CPU per
+        identification on nine of the benchmark's campaigns).  False when only the fit's misfit is
+        needed: ``place_rel_std`` is then NaN and ``place_range_hz`` (NaN, NaN) (not computed).
     """
     if cc.filters is None or np.count_nonzero(cc.used) < 2:
         raise ParameterError("the bridge fit needs a cross-run cancellation of at least 2 runs")
@@ -1150,12 +1150,15 @@ def _place_doubt(model, band_hz, f_hat: float, zeta: float, best: float, shifts,
                  dof: float) -> tuple:
     """The uncertainty the bridge's place adds to the estimate ``f_hat`` (:attr:`BridgeFit.place_rel_std`).
 
-    The fit's misfit is scanned within 10 % of ``f_hat`` (at the search's step, log step ``h``, then
-    three times finer beside where the ranges end and around every valley that may reach into them),
-    at the fitted place and at every place of the place search (its range ``shifts`` at half its
-    step).  The frequencies whose best fit is not significantly worse than
-    the least misfit found (F test at :data:`PLACE_LEVEL`, all the ``n_par`` parameters in the numerator,
-    as the distinctness test) span a range, its ends interpolated; with the place free the range can
+    The fit's misfit is scanned within 10 % of ``f_hat``, at the fitted place and at every place of
+    the place search (its range ``shifts`` at half its step): at the search's step (log step ``h``)
+    and the grid's two ends first, then three times finer beside where the ranges end and around
+    every valley, at any place, that may reach into them (a grid of four fine steps or fewer is
+    scanned whole).  That finds the ranges a scan of every fine step finds, but for valleys of
+    half-width below about 1.25 search steps (1.0 for Gaussian dips), which it can miss.  The
+    frequencies whose best fit is not significantly worse than the least misfit found (F test at
+    :data:`PLACE_LEVEL`, all the ``n_par`` parameters in the numerator, as the distinctness test)
+    span a range, its ends interpolated; with the place free the range can
     be wider (on a 35 m benchmark campaign a bridge 1.5 m back fits about as well 4 % lower: the
     place and the frequency trade off).  The farthest end of each range from ``f_hat`` taken as 2σ
     (the estimate need not lie in its middle), the excess sqrt(d_free² − d_here²)/2 is the place's
@@ -1206,7 +1209,8 @@ def _place_doubt(model, band_hz, f_hat: float, zeta: float, best: float, shifts,
         last = np.where(m[:, -1:] < m[:, -2:-1], np.minimum(m[:, -1:], vertex[:, -1:]), np.inf)
         return np.concatenate([first, inner, last], axis=1)
 
-    # the search's step first (every third fine step, and the grid's two ends), then, until none is
+    # the search's step first (every third fine step, and the grid's two ends; a grid of four steps
+    # or fewer whole), then, until none is
     # left, the fine steps beside where either range ends (outside it: the ends are interpolated
     # between the steps either side) and either side of every valley low enough to reach the level
     # between its points, at any place (a point there can sit a·(h/2)² above the floor of a valley of

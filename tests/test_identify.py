@@ -123,6 +123,9 @@ def test_fit_verdict_weighs_the_plain_fit_only_on_evidence():
     unc, reason = _fit_verdict(fit(second_unexplained=0.19, second_frequency_hz=6.1, second_shift_m=0.0,
                                    shift_m=0.0), (3.0, 8.0), 0.025)
     assert "(6.10 Hz; p = " in reason
+    # a fit made without its place scan has no uncertainty to judge: an error, not a NaN accepted
+    with pytest.raises(ValueError, match="without its place scan"):
+        _fit_verdict(fit(place_rel_std=float("nan"), place_range_hz=(float("nan"), float("nan"))), (3.0, 8.0), 0.025)
 
 
 def _benchmark_module(name: str = "identify_accuracy"):
