@@ -978,7 +978,7 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
 
 
 def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_step_m, scan_all_shifts,
-         place_doubt=True) -> BridgeFit:
+         place_doubt) -> BridgeFit:
     """The fit of :func:`fit_bridge` with the model as it stands (its place at 0)."""
     grid = np.exp(np.arange(np.log(band_hz[0]), np.log(band_hz[1]) + 1e-12, np.log1p(step)))
     zeta = float(np.median(damping))
@@ -1179,8 +1179,8 @@ def _place_doubt(model, band_hz, f_hat: float, zeta: float, best: float, shifts,
     # the fine grid's steps from f_hat, within 10 % and the band
     k = int(np.ceil(3 * np.log(1.1) / h))
     steps = np.arange(-k, k + 1)
-    steps = steps[np.abs(steps * h / 3) <= np.log(1.1)]
-    steps = steps[(f_hat * np.exp(steps * h / 3) >= band_hz[0]) & (f_hat * np.exp(steps * h / 3) <= band_hz[1])]
+    f = f_hat * np.exp(steps * h / 3)
+    steps = steps[(np.abs(steps * h / 3) <= np.log(1.1)) & (f >= band_hz[0]) & (f <= band_hz[1])]
     here = model.shift_m
     step = 0.5 * float(shifts[1] - shifts[0])
     places = np.append(np.arange(shifts[0], shifts[-1] + 1e-9, step), here)
@@ -1192,7 +1192,7 @@ def _place_doubt(model, band_hz, f_hat: float, zeta: float, best: float, shifts,
 
     def profiles(m):                                    # at the fitted place, the place free, the level
         free = m.min(axis=0)
-        return m[int(np.argmin(np.abs(used - here)))], free, min(float(free.min()), float(best)) * level_factor
+        return m[i_here], free, min(float(free.min()), float(best)) * level_factor
 
     def floors(x, m):
         """Each point's valley floor at each place (rows of m): at a point lowest of its three, the
@@ -1210,16 +1210,17 @@ def _place_doubt(model, band_hz, f_hat: float, zeta: float, best: float, shifts,
         return np.concatenate([first, inner, last], axis=1)
 
     # the search's step first (every third fine step, and the grid's two ends; a grid of four steps
-    # or fewer whole), then, until none is
-    # left, the fine steps beside where either range ends (outside it: the ends are interpolated
-    # between the steps either side) and either side of every valley low enough to reach the level
-    # between its points, at any place (a point there can sit a·(h/2)² above the floor of a valley of
-    # curvature a in log f, nine times what the fine grid's can: the floor is the parabola's through
-    # the valley's three points, low enough within three F margins of the level, which also takes in
-    # valleys sharper than a parabola down to a half-width of about a search step and a quarter)
-    near = level_factor - 1.0
+    # or fewer whole), then, until none is left, the fine steps beside where either range ends
+    # (outside it: the ends are interpolated between the steps either side) and either side of
+    # every valley low enough to reach the level between its points, at any place (a point there
+    # can sit a·(h/2)² above the floor of a valley of curvature a in log f, nine times what the fine
+    # grid's can: the floor is the parabola's through the valley's three points, low enough within
+    # three F margins of the level, which also takes in valleys sharper than a parabola down to a
+    # half-width of about a search step and a quarter)
     done = steps if steps.size <= 4 else steps[(steps % 3 == 0) | (steps == steps[0]) | (steps == steps[-1])]
     used, scanned = scan(done)
+    i_here = int(np.argmin(np.abs(used - here)))
+    low_enough = 1.0 + 3.0 * (level_factor - 1.0)
     while True:
         at_here, free, level = profiles(scanned)
         between = []                                    # (lo, hi) of the steps to add, exclusive
@@ -1229,7 +1230,7 @@ def _place_doubt(model, band_hz, f_hat: float, zeta: float, best: float, shifts,
                 a, b = inside[0], inside[-1]
                 between += [(done[max(a - 1, 0)], done[a]), (done[b], done[min(b + 1, done.size - 1)])]
         if done.size > 2:                               # each place's valleys, not only the envelope's
-            for i in np.flatnonzero((floors(done.astype(float), scanned) < level * (1.0 + 3.0 * near)).any(axis=0)):
+            for i in np.flatnonzero((floors(done.astype(float), scanned) < level * low_enough).any(axis=0)):
                 between.append((done[max(i - 1, 0)], done[min(i + 1, done.size - 1)]))
         more = np.setdiff1d(np.concatenate([steps[(steps > lo) & (steps < hi)] for lo, hi in between] or [[]]), done)
         if not more.size:
