@@ -23,6 +23,7 @@ Conventions
 from __future__ import annotations
 
 import dataclasses
+import json
 from dataclasses import dataclass, field
 from typing import Iterable, Mapping
 
@@ -122,12 +123,20 @@ class TrainGeometry:
         frequencies v·i/s; ``None`` if not defined.
     name : str or None
         Train name, for the record.
+    model : dict or None
+        The train's description in the train-file schema (README, "Train
+        files"): its nominal design — masses, suspension, axle loads — as
+        known to whoever ran it, not the particular vehicles' scattered
+        values.  :func:`ishm.identify.identify` weighs the train's mass with it
+        for the unloaded estimate when no other masses are given; ``None``
+        when the crossing does not say.
     """
 
     axle_distances_m: np.ndarray
     axle_bogies: tuple = ()
     bogie_spacing_m: float | None = None
     name: str | None = None
+    model: dict | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
         d = np.asarray(self.axle_distances_m, dtype=float)
@@ -146,6 +155,15 @@ class TrainGeometry:
         object.__setattr__(self, "axle_bogies", bogies)
         if self.bogie_spacing_m is not None and not self.bogie_spacing_m > 0:
             raise ParameterError(f"train geometry: bogie_spacing_m={self.bogie_spacing_m!r} must be > 0")
+        if self.model is not None:
+            if not isinstance(self.model, Mapping):
+                raise ParameterError("train geometry: model must be a train description (a table in the train-file "
+                                     f"schema), not {type(self.model).__name__}")
+            try:            # a JSON-ready copy: the metadata are written as JSON
+                model = json.loads(json.dumps(dict(self.model), allow_nan=False))
+            except (TypeError, ValueError) as exc:
+                raise ParameterError(f"train geometry: model is not JSON-ready ({exc})") from None
+            object.__setattr__(self, "model", model)
 
     @property
     def n_axles(self) -> int:
@@ -180,11 +198,12 @@ class TrainGeometry:
             "axle_distances_m": [float(x) for x in self.axle_distances_m],
             "axle_bogies": list(self.axle_bogies),
             "bogie_spacing_m": self.bogie_spacing_m,
+            **({} if self.model is None else {"model": self.model}),
         }
 
     @classmethod
     def from_dict(cls, d: Mapping) -> "TrainGeometry":
-        unknown = set(d) - {"name", "axle_distances_m", "axle_bogies", "bogie_spacing_m"}
+        unknown = set(d) - {"name", "axle_distances_m", "axle_bogies", "bogie_spacing_m", "model"}
         if unknown:
             raise ParameterError(f"train geometry: unknown keys {sorted(unknown)}")
         return cls(
@@ -192,6 +211,7 @@ class TrainGeometry:
             axle_bogies=tuple(d.get("axle_bogies") or ()),
             bogie_spacing_m=d.get("bogie_spacing_m"),
             name=d.get("name"),
+            model=d.get("model"),
         )
 
 

@@ -104,7 +104,8 @@ def axle_layout(spec: dict, source: str = "<train>") -> list:
 
 
 def train_geometry(train: str, *, direction: str = "forward") -> TrainGeometry:
-    """Axle geometry of a preset name or train TOML file, in arrival order for ``direction``."""
+    """Axle geometry of a preset name or train TOML file, in arrival order for ``direction``; it carries
+    the train's description as its ``model`` (the unloaded estimate weighs the train with it)."""
     if direction not in ("forward", "reverse"):
         raise ParameterError(f"direction={direction!r} must be 'forward' or 'reverse'")
     spec, source = load_train_spec(train) if Path(str(train)).suffix.lower() == ".toml" else train_spec(train)
@@ -118,4 +119,4 @@ def train_geometry(train: str, *, direction: str = "forward") -> TrainGeometry:
         bogies = bogies[::-1]
         name += " (reversed)"
     return TrainGeometry(axle_distances_m=x - x[0], axle_bogies=tuple(bogies),
-                         bogie_spacing_m=spec.get("bogie_spacing_m"), name=name)
+                         bogie_spacing_m=spec.get("bogie_spacing_m"), name=name, model=spec)

@@ -110,6 +110,9 @@ class Train:
     bogie_spacing_m: float | None = None
     description: str = ""
     reversed: bool = False
+    #: The train-file description the train was built from (:func:`train_from_dict`), or None.  It is the
+    #: nominal design: :meth:`with_scatter` keeps it, and :meth:`geometry` passes it on to the crossings.
+    spec: dict | None = field(default=None, repr=False, compare=False)
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self):
@@ -161,13 +164,15 @@ class Train:
         return np.array([w.x_m for w in self.wheelsets])
 
     def geometry(self) -> TrainGeometry:
-        """Axle layout in arrival order, as stored in a crossing."""
+        """Axle layout in arrival order, as stored in a crossing, with the train's nominal description
+        (:attr:`spec`) as its ``model``."""
         x = self.axle_x_m
         return TrainGeometry(
             axle_distances_m=x - x[0],
             axle_bogies=tuple(w.bogie for w in self.wheelsets),
             bogie_spacing_m=self.bogie_spacing_m,
             name=self.name + (" (reversed)" if self.reversed else ""),
+            model=self.spec,
         )
 
     def reverse(self) -> "Train":
@@ -193,6 +198,7 @@ class Train:
         Each body mass and pitch inertia and each spring's stiffness and damping
         is multiplied by an independent factor 1 + ``relative_std``·N(0, 1)
         (seeded), as the bogies of one real train differ by a few per cent.
+        The copy keeps :attr:`spec`, the nominal design that the varied train was built to.
         """
         if not (0 <= relative_std <= 0.2):
             raise ParameterError(f"relative_std={relative_std!r} must be in [0, 0.2] (0.03 means 3 %)")
@@ -423,7 +429,7 @@ def train_from_dict(spec: dict, *, source: str = "<train>") -> Train:
                               float(e.get(c_key, 0.0)), "primary"))
     return Train(str(spec.get("name", Path(source).stem)), tuple(bodies), tuple(ws_objs), tuple(springs),
                  length_m=spec.get("length_m"), bogie_spacing_m=spec.get("bogie_spacing_m"),
-                 description=str(spec.get("description", "")))
+                 description=str(spec.get("description", "")), spec=spec)
 
 
 def load_train(path) -> Train:

@@ -146,3 +146,29 @@ def test_windows_and_old_mac_line_ends_read_the_same(simulated, tmp_path, newlin
     other = tmp_path / "other.csv"
     other.write_bytes(path.read_text().replace("\n", newline).encode())
     assert read_crossing(other).equals(read_crossing(path))
+
+
+def test_a_simulated_crossing_carries_its_trains_nominal_design(tmp_path):
+    # the train's description rides in the train metadata, through CSV and .npz; with scatter it is the
+    # nominal design (what whoever ran the train knows), not the scattered bogies
+    from ishm.io import write_crossing_npz
+    from ishm.trains import train_spec
+
+    nominal = sim.train_preset("shinkansen-8")
+    scattered = nominal.with_scatter(0.05, seed=2)
+    assert scattered.bodies[0].mass_kg != nominal.bodies[0].mass_kg
+    st = SimulationSettings(fs_hz=100.0, channels=("bogies",), lead_out_s=0.2)
+    c = simulate(sim.bridge_preset("fictitious-11"), scattered, [150.0], st)[0]
+    spec = train_spec("shinkansen-8")[0]
+    assert c.train.model == json.loads(json.dumps(spec))
+    for back in (read_crossing(write_crossing(c, tmp_path / "c.csv")),
+                 read_crossing(write_crossing_npz(c, tmp_path / "c.npz"))):
+        assert back.train.model == c.train.model
+        assert sim.train.train_from_dict(back.train.model).bodies[0].mass_kg == nominal.bodies[0].mass_kg
+    # a train built without a description (moving forces) says nothing, and the header has no model
+    forces = sim.train.moving_forces([0.0, 2.5], 1e5)
+    bare = simulate(sim.bridge_preset("fictitious-11"), forces, [150.0],
+                    SimulationSettings(fs_hz=100.0, channels=("bridge",), lead_out_s=0.2))[0]
+    assert bare.train.model is None and "model" not in bare.train.to_dict()
+    with pytest.raises(ParameterError, match="model must be a train description"):
+        TrainGeometry([0.0, 2.5], model=[1, 2])
