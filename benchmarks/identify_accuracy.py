@@ -5,15 +5,17 @@
 
 What it measures
 ----------------
-For every method in ``ishm.identify.METHODS``, the default method's answer
-turned into an **unloaded** estimate with the masses a user would give
-(``unloaded (masses)``: the nominal wheelset mass per axle and the bridge's
-mass per length, ``identify(..., unsprung_mass_kg=, bridge_mass_kg_m=)``), and with the train's model
-instead of the wheelset mass (``unloaded (train model)``: the nominal preset of the campaign's train, whose
-apparent mass through the suspension the axles carry, ``identify(..., train_model=, bridge_mass_kg_m=)``),
-and with the train's model alone (``unloaded (train model, bridge weighed)``: ``identify(..., train_model=)``,
-the bridge's mass weighed from the level of its fitted response; the weighed mass against the simulated μ
-is printed too), plus a **naive** baseline (the
+For every method in ``ishm.identify.METHODS`` its answer as ``identify(crossings, method=M)`` gives
+it; for the default method (``cross-run-model``) that is its **unloaded** estimate: the crossings
+carry the nominal design of their train (the preset the campaign's scattered train was made from,
+as ``ishm simulate`` writes it), so the default weighs the bridge from the level of its fitted
+response and takes the train's apparent mass out (the weighed mass against the simulated μ is
+printed too); its loaded answer is the row ``cross-run-model, loaded answer``.  Then the default
+given more: the masses a user might know (``unloaded (masses)``: the nominal wheelset mass per axle
+and the bridge's mass per length, ``identify(..., unsprung_mass_kg=, bridge_mass_kg_m=)``), and
+the bridge's mass with the train's model (``unloaded (train model)``: whose apparent mass through
+the suspension the axles carry, ``identify(..., train_model=, bridge_mass_kg_m=)``); plus a
+**naive** baseline (the
 method of reference 004: the highest peak of bogie b2's on-bridge amplitude
 spectrum inside the EN 1991-2 band widened ×1.25, spectra averaged over the
 runs; it always answers), the error of the identified frequency against the
@@ -55,7 +57,7 @@ Modes (wall times measured on 2 cores with 500 Hz; 1 kHz costs more):
   (about 2½ minutes, estimated from the default run);
 * default: 7 spans × 3 levels, one damping class per bridge (Latin square:
   every span and every level meets every class), both trains → 42 bridge
-  campaigns + 4 plain-track (7½-8½ minutes, with the weighed row);
+  campaigns + 4 plain-track (11-13 minutes);
 * ``--full``: 7 spans × 3 levels × 3 damping classes × 2 trains → 126 bridge
   campaigns + 6 plain-track (about 25 minutes, estimated from the default run).
 
@@ -123,8 +125,8 @@ NAIVE = "naive"
 #: The default method's answer turned into the unloaded estimate, with the masses a user would give.
 UNLOADED = "unloaded (masses)"
 UNLOADED_MODEL = "unloaded (train model)"
-#: The train's model alone: the bridge weighed from the level of its fitted response.
-UNLOADED_WEIGHED = "unloaded (train model, bridge weighed)"
+#: The default method's loaded answer (its top-level ``frequency_hz``), against the unloaded n1 too.
+LOADED = f"{DEFAULT_METHOD}, loaded answer"
 TOLERANCES_PCT = (1.0, 2.0, 5.0)
 TARGETS = ("median |error| <= 1 %", ">= 90 % of bridge campaigns within 2 %",
            "no confident answer off by > 5 %", "null on plain track")
@@ -270,9 +272,9 @@ def run_method(method: str, crossings, spec: dict) -> dict:
     t0 = time.perf_counter()
     if method == NAIVE:
         out = naive_identify(crossings)
-    elif method in (UNLOADED, UNLOADED_MODEL, UNLOADED_WEIGHED):
-        given = (masses(spec) if method == UNLOADED else {"train_model": spec["train"]} if method == UNLOADED_WEIGHED
-                 else {"train_model": spec["train"], "bridge_mass_kg_m": spec["mu_kg_m"]})
+    elif method in (UNLOADED, UNLOADED_MODEL):
+        given = (masses(spec) if method == UNLOADED else
+                 {"train_model": spec["train"], "bridge_mass_kg_m": spec["mu_kg_m"]})
         try:
             r = identify(crossings, **given)
             out = {"frequency_hz": r.unloaded_hz, "uncertainty_hz": r.unloaded_uncertainty_hz,
@@ -288,6 +290,19 @@ def run_method(method: str, crossings, spec: dict) -> dict:
                    "n_evidence": r.n_evidence, "n_consistent": r.n_consistent,
                    "run_peaks_hz": [run.peak_hz for run in r.runs], "search_band_hz": list(r.band_hz),
                    "candidate_hz": r.candidate_hz, "candidate_uncertainty_hz": r.candidate_uncertainty_hz}
+            if method == DEFAULT_METHOD:
+                # its answer is the unloaded n1: the crossings carry their train's nominal design and the
+                # bridge is weighed; its loaded answer is the LOADED row
+                ld = r.loaded
+                out.update(loaded={"frequency_hz": ld["frequency_hz"], "uncertainty_hz": ld["uncertainty_hz"],
+                                   "reason": ld["reason"], "candidate_hz": ld["candidate_hz"],
+                                   "candidate_uncertainty_hz": ld["candidate_uncertainty_hz"]},
+                           refers_to=r.refers_to, mass_model=r.unloaded_mass_model,
+                           added_mass_ratio=r.added_mass_ratio, loaded_frequency_spread=r.loaded_frequency_spread,
+                           bridge_mass_kg_m=r.bridge_mass_kg_m,
+                           bridge_mass_rel_uncertainty=r.bridge_mass_rel_uncertainty)
+                if r.unloaded_mass_model is None:
+                    raise RuntimeError(f"the default found no train model in the crossings: {r.unloaded_reason}")
         except ParameterError as exc:   # a refusal of the input counts as a null (other errors are bugs: raise)
             out = {"frequency_hz": None, "uncertainty_hz": None, "reason": f"ParameterError: {exc}"}
     out["time_s"] = time.perf_counter() - t0
@@ -345,7 +360,7 @@ def candidate_rows(campaigns: list, methods: list) -> list:
         if not cands:
             continue
         e = np.array([x[0] for x in cands])
-        what = ("answered estimates" if m in (UNLOADED, UNLOADED_MODEL, UNLOADED_WEIGHED)
+        what = ("answered estimates" if m in (UNLOADED, UNLOADED_MODEL, DEFAULT_METHOD)
                 else "estimates (answered or refused)")
         lines.append(f"{m}: {what} in {len(cands)} of {len(bridges)} bridge campaigns: "
                      f"median |error| {100 * np.median(e):.2f} %, within 2 % {100 * np.mean(e <= 0.02):.0f} %, "
@@ -355,7 +370,7 @@ def candidate_rows(campaigns: list, methods: list) -> list:
     return lines
 
 
-def loaded_reference_rows(campaigns: list, method: str = DEFAULT_METHOD, reference: str = UNLOADED) -> list:
+def loaded_reference_rows(campaigns: list, method: str = LOADED, reference: str = UNLOADED) -> list:
     """The loaded answer of ``method`` against what it refers to: the loaded frequency.
 
     The reference is n1/sqrt(1 + r), r the added modal mass over μL/2 averaged over the instrumented
@@ -398,20 +413,19 @@ def loaded_reference_rows(campaigns: list, method: str = DEFAULT_METHOD, referen
     return lines
 
 
-def weighing_rows(campaigns: list) -> list:
-    """How well the bridge was weighed (``unloaded (train model, bridge weighed)``): the weighed mass per
-    length against the simulated μ, and how often its stated uncertainty (1σ, relative) covers that
-    at 2σ in log."""
-    pairs = [(c["methods"][UNLOADED_WEIGHED]["bridge_mass_kg_m"] / c["mu_kg_m"],
-              c["methods"][UNLOADED_WEIGHED]["bridge_mass_rel_uncertainty"])
+def weighing_rows(campaigns: list, method: str = DEFAULT_METHOD) -> list:
+    """How well the default weighed the bridge: the weighed mass per length against the simulated μ,
+    and how often its stated uncertainty (1σ, relative) covers that at 2σ in log."""
+    pairs = [(c["methods"][method]["bridge_mass_kg_m"] / c["mu_kg_m"],
+              c["methods"][method]["bridge_mass_rel_uncertainty"])
              for c in campaigns if c["kind"] == "bridge"
-             and c["methods"][UNLOADED_WEIGHED].get("bridge_mass_kg_m") is not None]
+             and c["methods"][method].get("bridge_mass_kg_m") is not None]
     if not pairs:
         return []
     q = np.log([p for p, _ in pairs])
     mad = 1.4826 * float(np.median(np.abs(q - np.median(q))))
     covered = 100 * np.mean([abs(x) <= 2 * u for x, (_, u) in zip(q, pairs)])
-    return [f"{UNLOADED_WEIGHED}: weighed in {len(pairs)} of {sum(c['kind'] == 'bridge' for c in campaigns)} bridge "
+    return [f"{method}: the bridge weighed in {len(pairs)} of {sum(c['kind'] == 'bridge' for c in campaigns)} bridge "
             f"campaigns; weighed/true mass per length median {np.exp(np.median(q)):.2f}, spread of its log "
             f"{q.std():.2f} (1σ; {mad:.2f} robust), largest ×{np.exp(np.abs(q).max()):.2f}; "
             f"within 2σ of the stated uncertainty in {covered:.0f} %"]
@@ -464,7 +478,7 @@ def main(argv=None):
     args = p.parse_args(argv)
     mode = "quick" if args.quick else "full" if args.full else "default"
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="ishm-identify-accuracy-")) / "results.json"
-    methods = list(METHODS) + [UNLOADED, UNLOADED_MODEL, UNLOADED_WEIGHED, NAIVE]
+    methods = list(METHODS) + [LOADED, UNLOADED, UNLOADED_MODEL, NAIVE]
     grid = campaign_grid(mode)
     n_bridge = sum(c["kind"] == "bridge" for c in grid)
 
@@ -490,7 +504,9 @@ def main(argv=None):
         t0 = time.perf_counter()
         crossings, record = simulate_campaign(spec, args.seed, args.fs, args.workers)
         t1 = time.perf_counter()
-        results = {m: run_method(m, crossings, spec) for m in methods}
+        results = {m: run_method(m, crossings, spec) for m in methods if m != LOADED}
+        results[LOADED] = results[DEFAULT_METHOD].get("loaded") or dict(results[DEFAULT_METHOD])
+        results = {m: results[m] for m in methods}
         t2 = time.perf_counter()
         t_sim += t1 - t0
         t_id += t2 - t1
@@ -516,7 +532,7 @@ def main(argv=None):
     total = time.perf_counter() - t_start
     print()
     print(format_table(table))
-    for line in candidate_rows(campaigns, list(METHODS) + [UNLOADED, UNLOADED_MODEL, UNLOADED_WEIGHED]):
+    for line in candidate_rows(campaigns, list(METHODS) + [UNLOADED, UNLOADED_MODEL]):
         print(line)
     for line in weighing_rows(campaigns):
         print(line)

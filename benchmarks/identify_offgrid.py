@@ -29,7 +29,8 @@ random, so no choice of the grid can flatter the method:
 
 What it prints
 --------------
-For the default (no masses: the loaded frequency), the train's model alone
+For the default with no masses (``train_model=None``: the loaded frequency; the crossings here
+carry their train's description, so the default itself answers as the next row), the train's model alone
 (the bridge weighed: the unloaded estimate) and the train's model with the
 bridge's mass (the unloaded estimate): campaigns answered, median |error|
 against the unloaded n1, shares within 1, 2 and 5 %, answers off by more than
@@ -135,7 +136,7 @@ def crossings_of(spec: dict) -> list:
 
 def identify_rows(crossings, spec: dict) -> dict:
     model = train_source(spec["train"])
-    given = {ROWS[0]: {}, ROWS[1]: {"train_model": model},
+    given = {ROWS[0]: {"train_model": None}, ROWS[1]: {"train_model": model},
              ROWS[2]: {"train_model": model, "bridge_mass_kg_m": spec["mu_kg_m"]}}
     out = {}
     for row, kw in given.items():

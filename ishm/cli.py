@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
 from pathlib import Path
 
@@ -217,29 +218,29 @@ def _read_inputs(args):
 
 
 def _cmd_identify(args) -> int:
-    from ishm.identify import identify
+    from ishm.identify import FROM_CROSSINGS, identify
 
     if not (args.max_uncertainty > 0):
         raise IshmError(f"--max-uncertainty {args.max_uncertainty!r} must be a positive fraction (0.05 = 5 %)")
-    if args.unsprung_mass is not None and args.train_model is not None:
+    no_model = args.train_model is not None and args.train_model.lower() == "none"
+    if args.unsprung_mass is not None and args.train_model is not None and not no_model:
         raise IshmError("give --unsprung-mass or --train-model for the unloaded estimate, not both")
-    if args.unsprung_mass is None and args.train_model is None and args.bridge_mass is not None:
-        raise IshmError("--bridge-mass is for the unloaded estimate: give --unsprung-mass KG (per axle) or "
-                        "--train-model PRESET|FILE with it")
     if args.unsprung_mass is not None and args.bridge_mass is None:
         raise IshmError("--unsprung-mass needs --bridge-mass KG_PER_M too; or give --train-model PRESET|FILE "
                         "instead, with which the bridge is weighed from its response when --bridge-mass is not given")
     if not (0.0 <= args.mass_uncertainty < 1.0):
         raise IshmError(f"--mass-uncertainty {args.mass_uncertainty!r} must be a fraction in [0, 1) (0.1 = 10 %)")
-    if args.mass_uncertainty and args.unsprung_mass is None and args.train_model is None:
-        raise IshmError("--mass-uncertainty is the uncertainty of the masses: give --train-model, or "
-                        "--unsprung-mass with --bridge-mass, too")
-    if args.train_model is not None:
+    if no_model and args.unsprung_mass is None and (args.bridge_mass is not None or args.mass_uncertainty):
+        raise IshmError("--bridge-mass and --mass-uncertainty are for the unloaded estimate, which --train-model none "
+                        "turns off: give --unsprung-mass KG (per axle) with them, or drop --train-model none")
+    if no_model:
+        train_model = None
+    elif args.train_model is not None:
         from ishm.loading import vehicle_model
 
         train_model = vehicle_model(args.train_model)         # an unknown preset or unreadable file fails first
     else:
-        train_model = None
+        train_model = FROM_CROSSINGS                           # the crossings' own, if they describe their train
     for flag, value in (("--unsprung-mass", args.unsprung_mass), ("--bridge-mass", args.bridge_mass)):
         if value is not None and not (value > 0 and value < float("inf")):
             raise IshmError(f"{flag} {value!r} must be a positive mass (kg per axle, kg/m)")
@@ -330,9 +331,11 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--unsprung-mass", type=float, default=None, metavar="KG",
                    help="unsprung mass per axle (a wheelset and what moves with it), kg; with --bridge-mass the "
                         "loaded answer is also given as an unloaded estimate")
-    s.add_argument("--train-model", default=None, metavar="PRESET|FILE",
+    s.add_argument("--train-model", default=None, metavar="PRESET|FILE|none",
                    help="instead of --unsprung-mass: the model of the train that made the crossings (a preset or "
-                        "train TOML file); the unloaded estimate then carries the train's apparent mass through "
+                        "train TOML file; default: the train the crossings' metadata describe, as ishm simulate and "
+                        "a column map's train or train_file give it; 'none': no model, no unloaded estimate "
+                        "without --unsprung-mass); the unloaded estimate then carries the train's apparent mass through "
                         "its suspension (wheelsets, and the share of bogie frames and car bodies at the frequency); "
                         "without --bridge-mass the bridge is weighed from the level of its fitted response to the "
                         "train's weight (cross-run-model), to about 25 %% (1 sigma)")
@@ -402,12 +405,16 @@ def main(argv=None) -> int:
     except IshmError as exc:
         print(f"ishm: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:            # the reader stopped (`ishm ... | head`): not an error of ours
+        try:                           # and no second complaint when Python flushes stdout at exit
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+        return 0
     except OSError as exc:
         where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
         print(f"ishm: error:{where} {exc.strerror or exc}", file=sys.stderr)
         return 2
-    except BrokenPipeError:
-        return 0
     except KeyboardInterrupt:
         print("ishm: interrupted", file=sys.stderr)
         return 130

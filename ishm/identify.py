@@ -68,7 +68,9 @@ frequencies for the span, widened by a factor 1.25 on both sides; a
 from __future__ import annotations
 
 import dataclasses
+import json
 import numbers
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -82,9 +84,9 @@ from ishm.spectral import fourier, peak_frequency
 from ishm.speeds import speed_report
 from ishm.windows import approach_window, bogie_window
 
-__all__ = ["identify", "Identification", "en1991_frequency_band", "METHODS"]
+__all__ = ["identify", "Identification", "en1991_frequency_band", "METHODS", "FROM_CROSSINGS"]
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2         # 2: frequency_hz is the unloaded n1 when the masses are at hand; "loaded" added
 #: Level of the test that a run shows bridge-induced power at all (aligned-residual).
 SIGNIFICANCE = 0.01
 #: Level of the per-run test that the cross-run residual on the bridge exceeds its control floor.
@@ -97,6 +99,12 @@ DISTINCT_LEVEL = 0.05
 #: (cross-run-model), or the loaded answer corrected by the wheelsets' mean added mass (other methods).
 MOVING_MASS, MASS_CORRECTION = "moving-mass fit", "added-mass correction"
 #: Why there is no unloaded estimate when no masses were given (the default reason).
+#: What ``Identification.frequency_hz`` is: the loaded frequency (no masses for the unloaded estimate) ...
+LOADED = "loaded bridge frequency seen by the bogies while the train is on the span"
+#: ... or the unloaded n1, when the masses are at hand (given, or the train's model with the bridge weighed).
+UNLOADED = "unloaded first bending frequency n1: the train's added mass taken out"
+#: ``identify(train_model=FROM_CROSSINGS)`` (the default): the train's model from the crossings' metadata.
+FROM_CROSSINGS = "from-crossings"
 NO_MASSES = ("give the train's model (or the unsprung mass per axle with the bridge's mass per length) for an "
              "unloaded estimate")
 #: Where the unloaded estimate's bridge mass came from when it was not given.
@@ -174,7 +182,7 @@ class Identification:
     n_consistent: int
     spectrum_f_hz: np.ndarray = field(repr=False, default=None)
     spectrum: np.ndarray = field(repr=False, default=None)
-    refers_to: str = "loaded bridge frequency seen by the bogies while the train is on the span"
+    refers_to: str = LOADED
     candidate_hz: float | None = None
     candidate_uncertainty_hz: float | None = None
     unloaded_hz: float | None = None
@@ -194,8 +202,28 @@ class Identification:
     bridge_mass_from: str | None = None
     #: The weighed mass's relative standard uncertainty (1σ; part of ``mass_uncertainty``).
     bridge_mass_rel_uncertainty: float | None = None
+    #: When ``frequency_hz`` is the unloaded n1 (``refers_to`` is :data:`UNLOADED`): the loaded answer, its
+    #: uncertainty, why it was refused and the refused candidate (Hz); None when ``frequency_hz`` is the
+    #: loaded answer itself (:attr:`loaded` gives it either way).
+    loaded_hz: float | None = None
+    loaded_uncertainty_hz: float | None = None
+    loaded_reason: str | None = None
+    loaded_candidate_hz: float | None = None
+    loaded_candidate_uncertainty_hz: float | None = None
+
+    @property
+    def loaded(self) -> dict:
+        """The loaded answer, whichever frequency ``frequency_hz`` is: ``{"frequency_hz",
+        "uncertainty_hz", "reason", "candidate_hz", "candidate_uncertainty_hz"}`` (Hz)."""
+        if self.refers_to != UNLOADED:
+            return {"frequency_hz": self.frequency_hz, "uncertainty_hz": self.uncertainty_hz, "reason": self.reason,
+                    "candidate_hz": self.candidate_hz, "candidate_uncertainty_hz": self.candidate_uncertainty_hz}
+        return {"frequency_hz": self.loaded_hz, "uncertainty_hz": self.loaded_uncertainty_hz,
+                "reason": self.loaded_reason, "candidate_hz": self.loaded_candidate_hz,
+                "candidate_uncertainty_hz": self.loaded_candidate_uncertainty_hz}
 
     def to_dict(self) -> dict:
+        loaded = self.loaded
         return _json_safe({
             "format": "ishm-identification",
             "version": FORMAT_VERSION,
@@ -208,6 +236,11 @@ class Identification:
             "evidence": {"independent": self.n_evidence, "consistent": self.n_consistent},
             "candidate": (None if self.candidate_hz is None or self.frequency_hz is not None else
                           {"frequency_hz": self.candidate_hz, "uncertainty_hz": self.candidate_uncertainty_hz}),
+            "loaded": {"frequency_hz": loaded["frequency_hz"], "uncertainty_hz": loaded["uncertainty_hz"],
+                       "reason": loaded["reason"], "refers_to": LOADED,
+                       "candidate": (None if loaded["candidate_hz"] is None or loaded["frequency_hz"] is not None
+                                     else {"frequency_hz": loaded["candidate_hz"],
+                                           "uncertainty_hz": loaded["candidate_uncertainty_hz"]})},
             "unloaded": {"frequency_hz": self.unloaded_hz, "uncertainty_hz": self.unloaded_uncertainty_hz,
                          "method": self.unloaded_method,
                          "added_mass_ratio": self.added_mass_ratio,
@@ -237,15 +270,28 @@ class Identification:
                        else f"{self.n_consistent} of {self.n_evidence} pieces of evidence agree")
             lines.append(f"bridge frequency: {self.frequency_hz:.3f} ± {self.uncertainty_hz:.3f} Hz "
                          f"({self.refers_to}; method {self.method}, {support})")
+        if self.refers_to == UNLOADED:
+            loaded = self.loaded
+            if loaded["frequency_hz"] is not None:
+                lines.append(f"loaded: {loaded['frequency_hz']:.3f} ± {loaded['uncertainty_hz']:.3f} Hz ({LOADED})")
+            else:
+                lines.append(f"loaded: not identified — {loaded['reason']}" + (
+                    "" if loaded["candidate_hz"] is None else
+                    f" (refused candidate {loaded['candidate_hz']:.3f} ± {loaded['candidate_uncertainty_hz']:.3f} Hz)"))
         if self.unloaded_hz is not None:
-            lines.append(f"unloaded estimate: {self.unloaded_hz:.3f} ± {self.unloaded_uncertainty_hz:.3f} Hz "
-                         f"({self.unloaded_method}; the {'wheelsets add' if self.unloaded_mass_model == 'wheelsets' else 'train adds'} "
+            what = "unloaded by" if self.refers_to == UNLOADED else (
+                f"unloaded estimate: {self.unloaded_hz:.3f} ± {self.unloaded_uncertainty_hz:.3f} Hz (")
+            lines.append(f"{what}{'' if self.refers_to != UNLOADED else ' the'} {self.unloaded_method}"
+                         + ("" if self.unloaded_mass_model in (None, "wheelsets") else f" with the {self.unloaded_mass_model}")
+                         + f"; the {'wheelsets add' if self.unloaded_mass_model == 'wheelsets' else 'train adds'} "
                          f"{100 * self.added_mass_ratio:.1f} % of the "
                          "modal mass on average and the loaded "
                          f"frequency changes by {100 * self.loaded_frequency_spread:.1f} % (1σ) over the passage; "
-                         + ("the masses' own uncertainty is not included)" if not self.mass_uncertainty else
-                            f"with the masses' ratio known to ±{100 * self.mass_uncertainty:.3g} % (1σ))"))
-        elif self.added_mass_ratio is not None or self.unloaded_mass_model is not None:
+                         + ("the masses' own uncertainty is not included" if not self.mass_uncertainty else
+                            f"with the masses' ratio known to ±{100 * self.mass_uncertainty:.3g} % (1σ)")
+                         + ("" if self.refers_to == UNLOADED else ")"))
+        elif ((self.added_mass_ratio is not None or self.unloaded_mass_model is not None)
+              and str(self.unloaded_reason) not in (self.reason or "")):
             lines.append(f"unloaded estimate: none ({self.unloaded_reason})")
         if self.bridge_mass_from == WEIGHED:
             lines.append(f"  the bridge weighed from its response to the train's weight: "
@@ -297,7 +343,7 @@ def _summed_power(segments, fs: float, nfft: int, f_grid: np.ndarray) -> np.ndar
 def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: str = DEFAULT_METHOD,
              files=None, max_chance: float = 0.05, max_spread: float = 0.5,
              max_rel_uncertainty: float = 0.025, unsprung_mass_kg: float | None = None,
-             bridge_mass_kg_m: float | None = None, train_model=None,
+             bridge_mass_kg_m: float | None = None, train_model=FROM_CROSSINGS,
              mass_uncertainty: float = 0.0) -> Identification:
     """Identify the bridge frequency from bogie channels of crossings of one bridge.
 
@@ -335,10 +381,16 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
         cross-run-model fits the bridge model again with the axles as moving
         masses (:func:`ishm.bridgefit.fit_bridge`), the other methods correct
         their answer by the wheelsets' mean added mass (:mod:`ishm.loading`).
-    train_model : str, path or sim.Train, or None
+    train_model : str, path, mapping, sim.Train, FROM_CROSSINGS or None
         Instead of ``unsprung_mass_kg``: the model of the train that made the
-        crossings (a preset name, a train TOML file or a
-        :class:`sim.train.Train`).  The axles then carry the train's apparent
+        crossings (a preset name, a train TOML file, a train description in
+        the train-file schema or a :class:`sim.train.Train`).  By default
+        (:data:`FROM_CROSSINGS`) the crossings' own: the description their train
+        geometry carries (``TrainGeometry.model``: ``ishm simulate`` writes the
+        train's nominal design, and a column map's ``train`` or ``train_file``
+        gives the file's), when every crossing carries the same one and
+        ``unsprung_mass_kg`` is not given; without one there is no unloaded
+        estimate, and ``unloaded_reason`` says so.  ``None``: no model.  The axles then carry the train's apparent
         mass where the loaded bridge vibrates (:func:`ishm.loading.apparent_mass`):
         the wheelsets and the share of the bogie frames and car bodies that
         their suspension passes on at that frequency.  Without
@@ -357,9 +409,26 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
         the ratio (e.g. of the train model's masses against its suspension; the train's overall
         mass cancels, as the weighing scales with the axle load).
     """
+    return _headline(_identify_masses(crossings, band_hz=band_hz, resolution_hz=resolution_hz, method=method,
+                                      files=files, max_chance=max_chance, max_spread=max_spread,
+                                      max_rel_uncertainty=max_rel_uncertainty, unsprung_mass_kg=unsprung_mass_kg,
+                                      bridge_mass_kg_m=bridge_mass_kg_m, train_model=train_model,
+                                      mass_uncertainty=mass_uncertainty))
+
+
+def _identify_masses(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: str = DEFAULT_METHOD,
+             files=None, max_chance: float = 0.05, max_spread: float = 0.5,
+             max_rel_uncertainty: float = 0.025, unsprung_mass_kg: float | None = None,
+             bridge_mass_kg_m: float | None = None, train_model=FROM_CROSSINGS,
+             mass_uncertainty: float = 0.0) -> Identification:
+    """:func:`identify` with the loaded answer as ``frequency_hz`` and the unloaded estimate beside it."""
     if not (isinstance(mass_uncertainty, numbers.Real) and not isinstance(mass_uncertainty, bool)
             and 0.0 <= mass_uncertainty < 1.0):
         raise ParameterError(f"mass_uncertainty={mass_uncertainty!r} must be a fraction in [0, 1) (0.1 = 10 %)")
+    crossings = list(crossings)
+    no_model_why = None
+    if isinstance(train_model, str) and train_model == FROM_CROSSINGS:
+        train_model, no_model_why = (None, None) if unsprung_mass_kg is not None else _crossings_model(crossings)
     if mass_uncertainty and unsprung_mass_kg is None and train_model is None:
         raise ParameterError("mass_uncertainty is the uncertainty of the masses of the unloaded estimate: give the "
                              "masses too (the train's model, or the unsprung mass with the bridge's mass per length)")
@@ -367,7 +436,8 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
         raise ParameterError("give the unsprung mass per axle or the train's model for the unloaded estimate, not both")
     if unsprung_mass_kg is None and train_model is None and bridge_mass_kg_m is not None:
         raise ParameterError("the bridge's mass per length (kg/m) is for the unloaded estimate: give the unsprung mass "
-                             "per axle (kg) or the train's model with it")
+                             "per axle (kg) or the train's model with it"
+                             + (f" ({no_model_why})" if no_model_why else ""))
     if unsprung_mass_kg is not None and bridge_mass_kg_m is None:
         raise ParameterError("the unloaded estimate with the unsprung mass per axle (kg) needs the bridge's mass per "
                              "length (kg/m) too; give both, or the train's model instead (the bridge is then weighed "
@@ -386,11 +456,11 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
         bridge_mass_kg_m = masses[-1]
         if train_model is None:
             unsprung_mass_kg = masses[0]
-    crossings = list(crossings)
     axle_mass, mass_model, mass_source = None, None, None
     if train_model is not None:
         from ishm.loading import axle_apparent_mass, vehicle_model
 
+        from_crossings = isinstance(train_model, Mapping)
         model = vehicle_model(train_model)
         by_layout = {}
         axle_mass = []
@@ -403,14 +473,15 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
             if key not in by_layout:
                 by_layout[key] = axle_apparent_mass(model, c.train)
             axle_mass.append(by_layout[key])
-        mass_model, mass_source = f"train model {model.name}", model
+        mass_model, mass_source = f"train model {model.name}" + (" from the crossings" if from_crossings else ""), model
     elif unsprung_mass_kg is not None:
         axle_mass, mass_model = unsprung_mass_kg, "wheelsets"
     result = _identify(crossings, band_hz=band_hz, resolution_hz=resolution_hz, method=method, files=files,
                        max_chance=max_chance, max_spread=max_spread, max_rel_uncertainty=max_rel_uncertainty,
                        masses=None if axle_mass is None else (axle_mass, bridge_mass_kg_m, mass_source))
     if axle_mass is None:
-        return result
+        return result if no_model_why is None else dataclasses.replace(
+            result, unloaded_reason=f"{no_model_why}; {NO_MASSES}")
     if bridge_mass_kg_m is not None:
         result = dataclasses.replace(result, bridge_mass_kg_m=bridge_mass_kg_m, bridge_mass_from="given")
     elif result.bridge_mass_kg_m is None:            # not weighed: the reason says why
@@ -425,6 +496,45 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
     total = float(np.hypot(mass_uncertainty, result.bridge_mass_rel_uncertainty or 0.0))
     result = dataclasses.replace(result, unloaded_mass_model=mass_model, mass_uncertainty=total)
     return _with_unloaded(result, crossings, axle_mass, result.bridge_mass_kg_m, max_rel_uncertainty)
+
+
+def _headline(result: Identification) -> Identification:
+    """``result`` with the unloaded n1 as its answer (``frequency_hz``, ``refers_to`` :data:`UNLOADED`)
+    when its masses were at hand — the bridge's mass given or weighed — and the loaded answer kept
+    beside it; otherwise ``result`` as it is, the loaded answer (and why there is no unloaded one).
+
+    The unloaded n1 is the bridge's own frequency, whatever train measured it, and the one a design
+    or an earlier campaign states; the loaded one moves with the train's mass.  A refused unloaded
+    estimate makes the answer null even where the loaded one stands: the reason says both."""
+    if result.unloaded_mass_model is None or result.bridge_mass_kg_m is None:
+        return result
+    if result.unloaded_hz is not None:
+        reason = None
+    elif result.frequency_hz is None:
+        reason = result.reason if result.reason else f"the unloaded estimate: {result.unloaded_reason}"
+    else:
+        reason = (f"the loaded frequency {result.frequency_hz:.3f} ± {result.uncertainty_hz:.3f} Hz stands, but not "
+                  f"the unloaded one: {result.unloaded_reason}")
+    return dataclasses.replace(
+        result, frequency_hz=result.unloaded_hz, uncertainty_hz=result.unloaded_uncertainty_hz, reason=reason,
+        refers_to=UNLOADED, candidate_hz=None, candidate_uncertainty_hz=None,
+        loaded_hz=result.frequency_hz, loaded_uncertainty_hz=result.uncertainty_hz, loaded_reason=result.reason,
+        loaded_candidate_hz=result.candidate_hz, loaded_candidate_uncertainty_hz=result.candidate_uncertainty_hz)
+
+
+def _crossings_model(crossings) -> tuple:
+    """The train description every crossing's geometry carries (``TrainGeometry.model``), or None with
+    why not: ``(model, None)`` or ``(None, reason)``."""
+    models = [None if c.train is None else c.train.model for c in crossings]
+    if not models or any(m is None for m in models):
+        missing = sum(m is None for m in models)
+        return None, ("the crossings do not describe their train" if missing == len(models) else
+                      f"{missing} of {len(models)} crossings do not describe their train")
+    first = json.dumps(models[0], sort_keys=True)
+    if any(json.dumps(m, sort_keys=True) != first for m in models[1:]):
+        names = sorted({str(m.get("name")) for m in models})
+        return None, f"the crossings describe different trains ({', '.join(names)})"
+    return models[0], None
 
 
 def _with_unloaded(result: Identification, crossings, axle_mass, bridge_mass_kg_m: float,

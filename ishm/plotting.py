@@ -185,7 +185,10 @@ __all__.append("plot_speed_frequency_map")
 
 
 def plot_identification(result, *, ax=None):
-    """The campaign evidence spectrum of an :class:`ishm.identify.Identification`, with the estimate."""
+    """The campaign evidence spectrum of an :class:`ishm.identify.Identification`, with the estimate
+    (the loaded answer on the spectrum of the loaded bridge, and the unloaded n1 when that is the answer)."""
+    from ishm.identify import LOADED
+
     fig, ax = _axes(ax)
     f, y = result.spectrum_f_hz, result.spectrum
     model = result.method == "cross-run-model"
@@ -198,16 +201,24 @@ def plot_identification(result, *, ax=None):
         for r in result.runs:
             if r.peak_hz is not None:
                 ax.axvline(r.peak_hz, color="tab:green" if r.consistent else "tab:grey", lw=0.8, ls=":")
-    if result.frequency_hz is not None:
-        ax.axvspan(result.frequency_hz - result.uncertainty_hz, result.frequency_hz + result.uncertainty_hz,
+    # the spectrum is of the loaded bridge: its answer is marked there, and an unloaded n1 beside it
+    ld = result.loaded
+    if ld["frequency_hz"] is not None:
+        ax.axvspan(ld["frequency_hz"] - ld["uncertainty_hz"], ld["frequency_hz"] + ld["uncertainty_hz"],
                    color="tab:red", alpha=0.3,
-                   label=f"{result.frequency_hz:.3f} ± {result.uncertainty_hz:.3f} Hz")
-        title = f"identified {result.frequency_hz:.3f} Hz ({result.method})"
+                   label=f"{'loaded ' if result.refers_to != LOADED else ''}{ld['frequency_hz']:.3f} ± "
+                         f"{ld['uncertainty_hz']:.3f} Hz")
+    elif ld["candidate_hz"] is not None and ld["candidate_uncertainty_hz"] is not None:
+        ax.axvspan(ld["candidate_hz"] - ld["candidate_uncertainty_hz"],
+                   ld["candidate_hz"] + ld["candidate_uncertainty_hz"], color="tab:grey", alpha=0.25,
+                   label=f"refused candidate {ld['candidate_hz']:.2f} ± {ld['candidate_uncertainty_hz']:.2f} Hz")
+    if result.refers_to != LOADED and result.frequency_hz is not None:
+        ax.axvline(result.frequency_hz, color="tab:blue", lw=1.5, ls="--",
+                   label=f"unloaded n1 {result.frequency_hz:.3f} ± {result.uncertainty_hz:.3f} Hz")
+    if result.frequency_hz is not None:
+        title = (f"identified {result.frequency_hz:.3f} Hz"
+                 f"{'' if result.refers_to == LOADED else ' unloaded'} ({result.method})")
     else:
-        if result.candidate_hz is not None and result.candidate_uncertainty_hz is not None:
-            ax.axvspan(result.candidate_hz - result.candidate_uncertainty_hz,
-                       result.candidate_hz + result.candidate_uncertainty_hz, color="tab:grey", alpha=0.25,
-                       label=f"refused candidate {result.candidate_hz:.2f} ± {result.candidate_uncertainty_hz:.2f} Hz")
         reason = result.reason if len(result.reason) <= 110 else result.reason[:107] + "…"
         title = f"not identified: {reason}"
     ax.set_xlim(0, hi * 1.15)
@@ -250,6 +261,7 @@ def write_identification_figures(result, crossings, folder, *, files=None, fmax_
 
     from ishm.maps import speed_frequency_map
     from ishm.spectral import amplitude_spectrum, scalogram
+    from ishm.identify import LOADED
     from ishm.windows import approach_window, bogie_window
 
     folder = Path(folder)
@@ -288,8 +300,10 @@ def write_identification_figures(result, crossings, folder, *, files=None, fmax_
                 curves.append((f, a, label, style))
         if curves:
             lines = []
-            if result.frequency_hz is not None:
-                lines.append((result.frequency_hz, f"identified {result.frequency_hz:.2f} Hz", "k"))
+            seen = result.loaded["frequency_hz"]          # what the bogies see: the loaded bridge
+            if seen is not None:
+                lines.append((seen, f"identified {seen:.2f} Hz{'' if result.refers_to == LOADED else ' (loaded)'}",
+                              "k"))
             s = c.train.bogie_spacing_m if c.train is not None else None
             if s and c.speed_m_s:
                 lines += [(i * c.speed_m_s / s, "v·i/s" if i == 1 else None, "tab:orange")

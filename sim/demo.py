@@ -61,8 +61,9 @@ def run_demo(out, *, workers=None, progress=None) -> str:
     result = identify(crossings, files=[f.name for f in files], train_model="articulated-004",
                       bridge_mass_kg_m=bridge.mass_per_length_kg_m)
     (out / "identification.json").write_text(json.dumps(result.to_dict(), indent=1))
-    # and with the train's model alone: the deck weighed from the level of its response to the train's weight
-    weighed = identify(crossings, files=[f.name for f in files], train_model="articulated-004")
+    # and as `ishm identify` does by default: the train's model from the crossings (ishm simulate writes
+    # the nominal design), the deck weighed from the level of its response to the train's weight
+    weighed = identify(crossings, files=[f.name for f in files])
     (out / "identification_weighed.json").write_text(json.dumps(weighed.to_dict(), indent=1))
     plot_identification(result).savefig(out / "identification.png", dpi=120)
 
@@ -94,7 +95,7 @@ def run_demo(out, *, workers=None, progress=None) -> str:
     lines = [f"demo: {len(crossings)} crossings of bridge steel-33 (n1 = {bridge.frequency_hz:.2f} Hz unloaded, "
              f"by design) at {DEMO_SPEEDS_KMH[0]:.0f}-{DEMO_SPEEDS_KMH[-1]:.0f} km/h, track irregularity, "
              f"wheel roughness, bogie scatter and noise on; files in {folder}", result.summary(),
-             "with the train's model alone, the deck's mass not given: "
+             "by default (the train's model from the crossings, the deck's mass not given): "
              + (f"unloaded estimate {weighed.unloaded_hz:.3f} ± {weighed.unloaded_uncertainty_hz:.3f} Hz"
                 if weighed.unloaded_hz is not None else f"no unloaded estimate ({weighed.unloaded_reason})")
              + ("" if weighed.bridge_mass_kg_m is None else

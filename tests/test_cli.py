@@ -112,9 +112,14 @@ def test_demo_runs_end_to_end(capsys, tmp_path):
     # n1 (4.52 Hz) within 1 % (measured 4.521 Hz)
     assert doc["unloaded"]["frequency_hz"] == pytest.approx(sim.bridge_preset("steel-33").frequency_hz, rel=0.01)
     assert doc["unloaded"]["mass_model"] == "train model articulated-004"
-    # and with the train's model alone the deck is weighed from its response (measured 7934 kg/m against
-    # the design's 7188, +10 %) and the unloaded estimate stays within 1 % (measured 4.517 Hz)
-    weighed = json.loads((tmp_path / "identification_weighed.json").read_text())["unloaded"]
+    assert doc["frequency_hz"] == doc["unloaded"]["frequency_hz"]           # the answer is the unloaded n1
+    # and by default, the train's model from the crossings and no deck mass, the deck is weighed from its
+    # response (measured 7934 kg/m against the design's 7188, +10 %) and the unloaded estimate stays within
+    # 1 % (measured 4.517 Hz)
+    default = json.loads((tmp_path / "identification_weighed.json").read_text())
+    assert default["frequency_hz"] == default["unloaded"]["frequency_hz"]
+    weighed = default["unloaded"]
+    assert weighed["mass_model"] == "train model articulated-004 from the crossings"
     assert weighed["bridge_mass_from"].startswith("weighed")
     assert weighed["bridge_mass_kg_m"] == pytest.approx(sim.bridge_preset("steel-33").mass_per_length_kg_m, rel=0.3)
     assert weighed["frequency_hz"] == pytest.approx(sim.bridge_preset("steel-33").frequency_hz, rel=0.01)
@@ -129,8 +134,10 @@ def test_identify_json_contract(capsys, tmp_path):
     assert code == 0, err
     doc = json.loads(out, parse_constant=lambda c: pytest.fail(f"{c} in the JSON"))   # strict JSON: no NaN
     assert {"frequency_hz", "uncertainty_hz", "runs", "method", "unloaded"} <= set(doc)
-    assert doc["unloaded"]["frequency_hz"] is None and doc["unloaded"]["reason"]   # no masses given: says so
-    # the train's model without the bridge's mass: two runs make no bridge fit, so nothing weighs the bridge
+    assert doc["unloaded"]["frequency_hz"] is None and doc["unloaded"]["reason"]   # not weighed: says so
+    assert doc["version"] == 2 and doc["refers_to"] == doc["loaded"]["refers_to"]  # so the answer is the loaded one
+    # the train's model (the crossings' own, or named) without the bridge's mass: two runs make no bridge fit,
+    # so nothing weighs the bridge
     code, out, err = run(capsys, "identify", *files, "--json", "--train-model", "articulated-004")
     assert code == 0, err
     unloaded = json.loads(out)["unloaded"]
@@ -162,8 +169,8 @@ def test_identify_bad_inputs(capsys, tmp_path):
                         (["--train-model", str(tmp_path / "none.toml"), "--bridge-mass", "9000"], "does not exist"),
                         (["--train-model", "shinkansen-8", "--unsprung-mass", "1800", "--bridge-mass", "9000"],
                          "not both"),
-                        (["--bridge-mass", "9000"], "give --unsprung-mass KG (per axle) or --train-model"),
-                        (["--mass-uncertainty", "0.1"], "give --train-model, or --unsprung-mass with --bridge-mass"),
+                        (["--train-model", "none", "--bridge-mass", "9000"], "which --train-model none turns off"),
+                        (["--train-model", "None", "--mass-uncertainty", "0.1"], "which --train-model none turns off"),
                         (["--unsprung-mass", "1800", "--bridge-mass", "9000", "--mass-uncertainty", "-0.1"],
                          "fraction in [0, 1)")):
         code, out, err = run(capsys, "identify", str(tmp_path / "plain.csv"), *extra)

@@ -202,8 +202,9 @@ def test_on_a_short_span_the_masses_settle_what_the_loaded_fit_could_not():
     crossings, _ = bench.simulate_campaign(spec, 1, 500.0, 2)
     n1 = spec["n1_hz"]
     u = identify(crossings, **bench.masses(spec))
-    assert u.frequency_hz is None
+    assert u.loaded["frequency_hz"] is None
     assert u.unloaded_hz is not None, u.unloaded_reason
+    assert u.frequency_hz == u.unloaded_hz and u.reason is None              # the answer: the unloaded n1
     assert abs(u.unloaded_hz / n1 - 1) < 0.01 and abs(u.unloaded_hz - n1) <= 2 * u.unloaded_uncertainty_hz
 
 
@@ -223,10 +224,11 @@ def test_on_rough_track_the_axles_dynamic_loads_keep_the_answer_honest(key):
     with mock.patch.object(bench, "IRREGULARITY_PSD", "fra-4"):
         crossings, _ = bench.simulate_campaign(spec, 1, 500.0, 2)
     n1 = spec["n1_hz"]
+    # the loaded fit's own answers (train_model=None: the crossings' train model not used)
     with mock.patch("ishm.bridgefit.fit_bridge", functools.partial(fit_bridge, dynamic_loads=False)):
-        static = identify(crossings)
+        static = identify(crossings, train_model=None)
     assert static.candidate_hz / n1 - 1 > 0.10
-    r = identify(crossings)
+    r = identify(crossings, train_model=None)
     if key == 0:
         assert static.frequency_hz is not None
         assert r.frequency_hz is None and r.reason.startswith("no distinct bridge frequency"), r.reason
@@ -236,21 +238,40 @@ def test_on_rough_track_the_axles_dynamic_loads_keep_the_answer_honest(key):
         assert abs(r.frequency_hz / n1 - 1) < 0.01 and abs(r.frequency_hz - n1) <= 2 * r.uncertainty_hz
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "INACCURACY ishm/bridgefit.py dynamic loads: with 3 runs each run's dynamic-load stand-in comes "
-    "from 2 others; the 17 m, 7.32 Hz campaign (key 0) is answered 6.91 Hz (-5.6 % of n1) with a stated "
-    "1.9 % (0.9 % before the bridge's place joined the uncertainty), where the weight-only fit refuses (p = 0.07) and a stand-in free of the bridge (predicted "
-    "from a rigid bridge's records) refuses too (candidate -3.0 %)"))
-def test_three_runs_give_no_confident_answer_more_than_5_percent_off():
-    # the generality stress test's one confident wrong answer, outside the benchmark's 6 runs
+@functools.lru_cache(maxsize=1)
+def _three_run_campaign():
     bench = _benchmark_module()
     spec = {"kind": "bridge", "key": [9, 0], "span_m": 17.0, "level": "mid",
             "n1_hz": bench.level_frequency(17.0, "mid"), "mu_kg_m": bench.mass_per_length(17.0),
             "damping_ratio": 0.015, "n_modes": 5, "train": "articulated-004"}
     with mock.patch.object(bench, "N_RUNS", 3):
         crossings, _ = bench.simulate_campaign(spec, 1, 500.0, 2)
+    return crossings, spec
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "INACCURACY ishm/bridgefit.py dynamic loads: with 3 runs each run's dynamic-load stand-in comes "
+    "from 2 others; the 17 m, 7.32 Hz campaign (key 0) is answered 6.91 Hz loaded (-5.6 % of n1) with a stated "
+    "1.9 % (0.9 % before the bridge's place joined the uncertainty), where the weight-only fit refuses (p = 0.07) "
+    "and a stand-in free of the bridge (predicted from a rigid bridge's records) refuses too (candidate -3.0 %); "
+    "the default's answer, the unloaded n1, refuses it (the next test)"))
+def test_three_runs_give_no_confident_loaded_answer_more_than_5_percent_off():
+    # the generality stress test's one confident wrong loaded answer, outside the benchmark's 6 runs
+    crossings, spec = _three_run_campaign()
+    r = identify(crossings, train_model=None)
+    assert r.frequency_hz is None or abs(r.frequency_hz / spec["n1_hz"] - 1) <= 0.05, r.frequency_hz
+
+
+def test_three_runs_the_defaults_unloaded_answer_refuses_what_the_loaded_fit_got_wrong():
+    # the same campaign by default (the train's model from the crossings, the bridge weighed): the
+    # moving-mass fit finds no distinct frequency there (a bridge at 8.03 Hz 0.3 m back explains nearly
+    # as much, p = 0.09), so the answer is null, and the reason names the loaded answer that stands
+    crossings, spec = _three_run_campaign()
     r = identify(crossings)
     assert r.frequency_hz is None or abs(r.frequency_hz / spec["n1_hz"] - 1) <= 0.05, r.frequency_hz
+    if r.frequency_hz is None:
+        assert r.reason.startswith("the loaded frequency") and "not the unloaded one" in r.reason, r.reason
+        assert r.loaded["frequency_hz"] is not None
 
 
 def test_an_answer_that_depends_on_the_model_of_the_axles_loads_is_refused():
@@ -313,8 +334,9 @@ def test_the_bridges_place_is_in_the_uncertainty():
     crossings, record = bench.simulate_campaign(spec, 2, 500.0, 2)
     common = float(np.mean([run["entry_position_error_m"] for run in record["runs"]]))
     assert 1.0 < common < 1.5
-    r = identify(crossings)
-    placed = identify([c.replace(entry_time_s=c.entry_time_s - common / (c.speed_kmh / 3.6)) for c in crossings])
+    r = identify(crossings, train_model=None)                    # the loaded fit's own answer
+    placed = identify([c.replace(entry_time_s=c.entry_time_s - common / (c.speed_kmh / 3.6)) for c in crossings],
+                      train_model=None)
     assert placed.frequency_hz is not None, placed.reason
     assert abs(r.candidate_hz / placed.frequency_hz - 1) > 0.03
     lo, hi = en1991_frequency_band(35.0)
@@ -370,3 +392,41 @@ def test_half_the_load_models_difference_joins_the_uncertainty(monkeypatch):
     assert unc == pytest.approx(np.hypot(0.03, 0.25), rel=1e-12) and "depends on the model of the axles' loads" in reason
     # no second model fitted: nothing to add
     assert ident._model_dependence(SimpleNamespace(frequency_hz=7.0, weight_only=None), 0.03, (3.0, 15.0), 0.025) == (0.03, None)
+
+
+def test_the_default_answers_the_unloaded_n1_with_the_train_the_crossings_describe():
+    # ishm simulate writes the train's nominal design into every crossing; by default identify weighs the
+    # train with it, weighs the bridge from its response, and answers the unloaded n1 (smooth rails,
+    # fictitious-11, 6 runs: measured +0.25 % of n1 ± 1.3 %, the loaded answer -1.1 %, the deck weighed
+    # at 7204 kg/m against 7253).  Without a description, or
+    # with two trains described, the answer is the loaded frequency and the reason says why not more
+    import dataclasses
+
+    from ishm.identify import LOADED, UNLOADED
+
+    b = sim.bridge_preset("fictitious-11")
+    st = SimulationSettings(fs_hz=400.0, channels=("bogies",), noise_rms_m_s2=0.0049, seed=3)
+    runs = simulate(b, sim.train_preset("articulated-004").with_scatter(0.03, seed=4),
+                    [90.0, 115.0, 135.0, 155.0, 175.0, 195.0], st, workers=2)
+    n1 = b.frequency_hz
+    r = identify(runs)
+    assert r.refers_to == UNLOADED and r.unloaded_mass_model == "train model articulated-004 from the crossings"
+    assert r.bridge_mass_from.startswith("weighed") and r.frequency_hz == r.unloaded_hz, r.reason
+    assert abs(r.frequency_hz / n1 - 1) < 0.01 and abs(r.frequency_hz - n1) <= 2 * r.uncertainty_hz
+    loaded = r.loaded["frequency_hz"]
+    assert loaded < r.frequency_hz and abs(loaded / n1 - 1) < 0.02
+    doc = r.to_dict()
+    assert doc["loaded"]["frequency_hz"] == loaded and doc["loaded"]["refers_to"] == LOADED
+    # the loaded answer alone: asked for, or when the crossings do not say which train ran
+    plain = identify(runs, train_model=None)
+    assert plain.refers_to == LOADED and plain.frequency_hz == loaded and plain.loaded["frequency_hz"] == loaded
+    bare = [c.replace(train=dataclasses.replace(c.train, model=None)) for c in runs]
+    r = identify(bare)
+    assert r.refers_to == LOADED and r.frequency_hz == loaded
+    assert r.unloaded_reason.startswith("the crossings do not describe their train"), r.unloaded_reason
+    other = sim.train_preset("articulated-004").spec | {"name": "another"}
+    mixed = runs[:3] + [c.replace(train=dataclasses.replace(c.train, model=other)) for c in runs[3:]]
+    r = identify(mixed)
+    assert r.refers_to == LOADED and "describe different trains (another, articulated-004)" in r.unloaded_reason
+    with pytest.raises(ParameterError, match="do not describe their train"):
+        identify(bare, bridge_mass_kg_m=9000.0)

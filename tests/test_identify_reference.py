@@ -1,17 +1,17 @@
 """End to end on the three reference bridges with smooth rails: identify n1 within 2 %.
 
 Eight crossings (80-200 km/h) of the articulated train, bogie channels with
-sensor noise, no track irregularity.  The default method must answer, within
-2 % of the unloaded n1 and not above it by more than 0.2 %: the train's mass
-on the span lowers the frequency the bogies see.  Given the wheelset mass and
-the bridge's mass per length, the unloaded estimate must be within 1 %.
+sensor noise, no track irregularity.  The default method's loaded answer must be
+within 2 % of the unloaded n1 and not above it by more than 0.2 %: the train's
+mass on the span lowers the frequency the bogies see.  Given the wheelset mass
+and the bridge's mass per length, the answer is the unloaded estimate, within 1 %.
 """
 
 import numpy as np
 import pytest
 
 import sim
-from ishm.identify import identify
+from ishm.identify import UNLOADED, identify
 from sim.simulate import SimulationSettings, simulate
 
 SPEEDS_KMH = [80.0, 100.0, 115.0, 130.0, 145.0, 160.0, 180.0, 200.0]
@@ -25,18 +25,20 @@ def test_reference_bridge_smooth_rails(bridge):
     runs = simulate(b, train, SPEEDS_KMH, st, workers=2)
     wheelset_kg = float(np.mean([w.mass_kg for w in train.wheelsets]))
     r = identify(runs, unsprung_mass_kg=wheelset_kg, bridge_mass_kg_m=b.mass_per_length_kg_m)
-    assert r.frequency_hz is not None, r.reason
+    loaded = r.loaded
+    assert loaded["frequency_hz"] is not None, loaded["reason"]
     n1 = b.frequency_hz
-    assert abs(r.frequency_hz - n1) / n1 < 0.02
-    assert r.frequency_hz < 1.002 * n1                      # loaded: not above the unloaded frequency
-    assert 0 < r.uncertainty_hz < 0.02 * n1
+    assert abs(loaded["frequency_hz"] - n1) / n1 < 0.02
+    assert loaded["frequency_hz"] < 1.002 * n1              # loaded: not above the unloaded frequency
+    assert 0 < loaded["uncertainty_hz"] < 0.02 * n1
     assert r.method == "cross-run-model" and r.n_evidence == len(SPEEDS_KMH)
-    # with the masses, the unloaded estimate of the moving-mass fit: within 1 % (measured +0.05 %,
-    # +0.16 %, +0.20 %; loaded -1.3 %, -1.0 %, -0.6 %), its 2-sigma interval covering n1
+    # with the masses, the answer is the unloaded estimate of the moving-mass fit: within 1 % (measured
+    # +0.05 %, +0.16 %, +0.20 %; loaded -1.3 %, -1.0 %, -0.6 %), its 2-sigma interval covering n1
+    assert r.refers_to == UNLOADED and r.frequency_hz == r.unloaded_hz, r.reason
     assert r.unloaded_method == "moving-mass fit"
     assert abs(r.unloaded_hz - n1) / n1 < 0.01
     assert abs(r.unloaded_hz - n1) <= 2 * r.unloaded_uncertainty_hz
-    assert abs(r.unloaded_hz - n1) < abs(r.frequency_hz - n1)
+    assert abs(r.unloaded_hz - n1) < abs(loaded["frequency_hz"] - n1)
 
 
 def test_runs_near_a_resonance_speed_do_not_decide_alone():
@@ -58,7 +60,7 @@ def test_runs_near_a_resonance_speed_do_not_decide_alone():
     st = SimulationSettings(fs_hz=500.0, channels=("bogies", "bridge"), noise_rms_m_s2=0.0049, direction="reverse",
                             seed=1, irregularity=Irregularity("german-low", (1.0, 80.0), wheel_roughness=0.1, seed=1))
     runs = simulate(b, train, DEMO_SPEEDS_KMH, st, workers=2)          # the demo's noise draws need all 21
-    r = identify([c for c in runs if c.speed_kmh <= 155.0])
+    r = identify([c for c in runs if c.speed_kmh <= 155.0], train_model=None)     # the loaded fit's own answer
     n1 = b.frequency_hz
     assert abs(r.candidate_hz - n1) / n1 < 0.02                      # the equal-weight estimate: the bridge
     if r.frequency_hz is None:

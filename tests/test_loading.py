@@ -394,7 +394,7 @@ def test_the_masses_uncertainty_joins_the_unloaded_uncertainty():
         with pytest.raises(ParameterError, match="mass_uncertainty"):
             identify(runs, mass_uncertainty=bad, unsprung_mass_kg=1800.0, bridge_mass_kg_m=9000.0)
     with pytest.raises(ParameterError, match="give the masses too"):
-        identify(runs, mass_uncertainty=0.1)
+        identify(runs, mass_uncertainty=0.1, train_model=None)
 
 
 def test_a_bogie_frame_on_its_primary_springs_follows_the_rail_as_one_mass_on_a_spring():
