@@ -9,8 +9,10 @@ For every method in ``ishm.identify.METHODS`` its answer as ``identify(crossings
 it; for the default method (``cross-run-model``) that is its **unloaded** estimate: the crossings
 carry the nominal design of their train (the preset the campaign's scattered train was made from,
 as ``ishm simulate`` writes it), so the default weighs the bridge from the level of its fitted
-response and takes the train's apparent mass out (the weighed mass against the simulated μ is
-printed too); its loaded answer is the row ``cross-run-model, loaded answer``.  Then the default
+response and takes the train's apparent mass out: by the moving-mass fit where the loaded
+frequency changes by more than 1 % over the passage, by the added-mass correction elsewhere (the
+weighed mass against the simulated μ is printed too, and how often each way was taken); its
+loaded answer is the row ``cross-run-model, loaded answer``.  Then the default
 given more: the masses a user might know (``unloaded (masses)``: the nominal wheelset mass per axle
 and the bridge's mass per length, ``identify(..., unsprung_mass_kg=, bridge_mass_kg_m=)``), and
 the bridge's mass with the train's model (``unloaded (train model)``: whose apparent mass through
@@ -294,7 +296,8 @@ def run_method(method: str, crossings, spec: dict) -> dict:
                 # its answer is the unloaded n1: the crossings carry their train's nominal design and the
                 # bridge is weighed; its loaded answer is the LOADED row
                 ld = r.loaded
-                out.update(loaded={"frequency_hz": ld["frequency_hz"], "uncertainty_hz": ld["uncertainty_hz"],
+                out.update(unloaded_method=r.unloaded_method,
+                           loaded={"frequency_hz": ld["frequency_hz"], "uncertainty_hz": ld["uncertainty_hz"],
                                    "reason": ld["reason"], "candidate_hz": ld["candidate_hz"],
                                    "candidate_uncertainty_hz": ld["candidate_uncertainty_hz"]},
                            refers_to=r.refers_to, mass_model=r.unloaded_mass_model,
@@ -341,7 +344,8 @@ def summarise(campaigns: list, methods: list) -> dict:
 
 def candidate_rows(campaigns: list, methods: list) -> list:
     """Per method with candidates: the estimate it answered *or refused for too large an uncertainty*
-    (the unloaded estimate: answered ones only, it keeps no candidate).
+    (the unloaded estimate: answered ones only, it keeps no candidate; the default's refusals keep the
+    loaded fit's candidate when the bridge could not be weighed).
 
     Shows how far the refused estimates are from n1 and whether the stated
     uncertainty covers the error (|error| ≤ 2·uncertainty, against the
@@ -360,7 +364,8 @@ def candidate_rows(campaigns: list, methods: list) -> list:
         if not cands:
             continue
         e = np.array([x[0] for x in cands])
-        what = ("answered estimates" if m in (UNLOADED, UNLOADED_MODEL, DEFAULT_METHOD)
+        what = ("answered estimates" if m in (UNLOADED, UNLOADED_MODEL) else
+                "estimates (answered: the unloaded n1; refused: the loaded fit's candidate)" if m == DEFAULT_METHOD
                 else "estimates (answered or refused)")
         lines.append(f"{m}: {what} in {len(cands)} of {len(bridges)} bridge campaigns: "
                      f"median |error| {100 * np.median(e):.2f} %, within 2 % {100 * np.mean(e <= 0.02):.0f} %, "
@@ -425,7 +430,10 @@ def weighing_rows(campaigns: list, method: str = DEFAULT_METHOD) -> list:
     q = np.log([p for p, _ in pairs])
     mad = 1.4826 * float(np.median(np.abs(q - np.median(q))))
     covered = 100 * np.mean([abs(x) <= 2 * u for x, (_, u) in zip(q, pairs)])
-    return [f"{method}: the bridge weighed in {len(pairs)} of {sum(c['kind'] == 'bridge' for c in campaigns)} bridge "
+    ways = Counter(c["methods"][method].get("unloaded_method") for c in campaigns if c["kind"] == "bridge"
+                   and c["methods"][method].get("bridge_mass_kg_m") is not None)
+    return [f"{method}: unloaded by " + ", ".join(f"the {w} in {n}" for w, n in sorted(ways.items(), key=str)),
+            f"{method}: the bridge weighed in {len(pairs)} of {sum(c['kind'] == 'bridge' for c in campaigns)} bridge "
             f"campaigns; weighed/true mass per length median {np.exp(np.median(q)):.2f}, spread of its log "
             f"{q.std():.2f} (1σ; {mad:.2f} robust), largest ×{np.exp(np.abs(q).max()):.2f}; "
             f"within 2σ of the stated uncertainty in {covered:.0f} %"]

@@ -84,7 +84,7 @@ PLAIN_DAMPING = 0.015
 NOISE_RMS_M_S2 = 0.0049
 ENTRY_POSITION_STD_M = 3.0
 SPEED_REL_STD = 0.005
-ROWS = ("default (loaded)", "train model alone (weighed)", "train model + bridge mass")
+ROWS = ("no masses (loaded)", "train model alone (weighed)", "train model + bridge mass")
 
 
 def train_source(name: str) -> str:

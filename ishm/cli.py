@@ -226,8 +226,9 @@ def _cmd_identify(args) -> int:
     if args.unsprung_mass is not None and args.train_model is not None and not no_model:
         raise IshmError("give --unsprung-mass or --train-model for the unloaded estimate, not both")
     if args.unsprung_mass is not None and args.bridge_mass is None:
-        raise IshmError("--unsprung-mass needs --bridge-mass KG_PER_M too; or give --train-model PRESET|FILE "
-                        "instead, with which the bridge is weighed from its response when --bridge-mass is not given")
+        raise IshmError("--unsprung-mass needs --bridge-mass KG_PER_M too; or drop it for the train model the "
+                        "crossings describe (or --train-model PRESET|FILE), with which the bridge is weighed from its "
+                        "response when --bridge-mass is not given")
     if not (0.0 <= args.mass_uncertainty < 1.0):
         raise IshmError(f"--mass-uncertainty {args.mass_uncertainty!r} must be a fraction in [0, 1) (0.1 = 10 %)")
     if no_model and args.unsprung_mass is None and (args.bridge_mass is not None or args.mass_uncertainty):
@@ -330,7 +331,7 @@ def _parser() -> argparse.ArgumentParser:
                         "the candidate")
     s.add_argument("--unsprung-mass", type=float, default=None, metavar="KG",
                    help="unsprung mass per axle (a wheelset and what moves with it), kg; with --bridge-mass the "
-                        "loaded answer is also given as an unloaded estimate")
+                        "answer is the unloaded n1 with these masses (instead of the train model's)")
     s.add_argument("--train-model", default=None, metavar="PRESET|FILE|none",
                    help="instead of --unsprung-mass: the model of the train that made the crossings (a preset or "
                         "train TOML file; default: the train the crossings' metadata describe, as ishm simulate and "
@@ -340,8 +341,8 @@ def _parser() -> argparse.ArgumentParser:
                         "without --bridge-mass the bridge is weighed from the level of its fitted response to the "
                         "train's weight (cross-run-model), to about 25 %% (1 sigma)")
     s.add_argument("--bridge-mass", type=float, default=None, metavar="KG_PER_M",
-                   help="the bridge's mass per length, kg/m (with --unsprung-mass, or with --train-model "
-                        "instead of weighing the bridge)")
+                   help="the bridge's mass per length, kg/m (with --unsprung-mass, or with the train's model, "
+                        "the crossings' own or --train-model, instead of weighing the bridge)")
     s.add_argument("--mass-uncertainty", type=float, default=0.0, metavar="FRACTION",
                    help="with the masses: the relative uncertainty (1 sigma) of the train's mass against the "
                         "bridge's, e.g. 0.1 for a bridge mass known to 10 %%; it joins the unloaded estimate's "

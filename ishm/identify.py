@@ -30,9 +30,11 @@ residual power on the bridge exceeds the control window's (F test at
   residual power) when that fit significantly prefers its own (the strongest
   runs telling another story than the rest).  Given the masses (the unsprung
   mass per axle and the bridge's mass per length, or the train's model for
-  its apparent mass, with the bridge's mass or weighing the bridge from its
-  response), the fit is repeated with the axles as moving masses for the
-  unloaded frequency.
+  its apparent mass, with the bridge's mass), the fit is repeated with the
+  axles as moving masses for the unloaded frequency; with the bridge weighed
+  from its response, too where the loaded frequency changes by more than
+  :data:`CORRECTION_SPREAD` over the passage, and elsewhere the loaded answer
+  is corrected by the train's mean added mass.
 * ``cross-run-spectrum``: the peak of the sum of the evidence runs'
   residual power spectra on the bridge; jackknife over runs.
 
@@ -49,16 +51,19 @@ speed, scatter and presence off the bridge).
 
 Measured accuracy: ``benchmarks/identify_accuracy.py`` (see the README).
 
-The frequency refers to the **loaded** bridge as the bogies see it while the
-train is on the span (the train's mass lowers it by a few per cent; reference
-004 identified 4.38 Hz against 4.52 Hz measured unloaded).  An unloaded
-estimate needs the ratio of the train's to the bridge's modal mass, which
-the bogie data alone do not give (fitted as a free parameter, the misfit on
-long spans does not change with it): it is reported when the unsprung mass
-per axle and the bridge's mass per length are given, or the train's model.
-With the train's model alone the bridge is weighed: the level of its fitted
-response to the train's weight, against what the train's suspension passes
-from rail to bogie, gives its modal mass (:func:`_weighed_moving_mass`).
+The bogies see the **loaded** bridge while the train is on the span (the
+train's mass lowers its frequency by a few per cent; reference 004
+identified 4.38 Hz against 4.52 Hz measured unloaded).  The unloaded n1
+needs the ratio of the train's to the bridge's modal mass, which the bogie
+data alone do not give (fitted as a free parameter, the misfit on long spans
+does not change with it): the train's model (by default the one the
+crossings describe, :data:`FROM_CROSSINGS`) or the unsprung mass per axle,
+with the bridge's mass per length given or, with the train's model, weighed:
+the level of the bridge's fitted response to the train's weight, against
+what the train's suspension passes from rail to bogie, gives its modal mass
+(:func:`_weighed_moving_mass`).  With them the answer is the unloaded n1 and
+the loaded one is kept beside it; without, the answer is the loaded frequency
+(``Identification.refers_to`` says which).
 
 Search band: by default the EN 1991-2 (Fig. 6.10) band of first bending
 frequencies for the span, widened by a factor 1.25 on both sides; a
@@ -70,7 +75,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import numbers
-from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -84,7 +88,7 @@ from ishm.spectral import fourier, peak_frequency
 from ishm.speeds import speed_report
 from ishm.windows import approach_window, bogie_window
 
-__all__ = ["identify", "Identification", "en1991_frequency_band", "METHODS", "FROM_CROSSINGS"]
+__all__ = ["identify", "Identification", "en1991_frequency_band", "METHODS", "FROM_CROSSINGS", "LOADED", "UNLOADED"]
 
 FORMAT_VERSION = 2         # 2: frequency_hz is the unloaded n1 when the masses are at hand; "loaded" added
 #: Level of the test that a run shows bridge-induced power at all (aligned-residual).
@@ -96,17 +100,26 @@ DEFAULT_METHOD = "cross-run-model"
 #: Level of the test that the best bridge model explains the residuals better than any other >10 % away.
 DISTINCT_LEVEL = 0.05
 #: How the unloaded estimate is made: the bridge model with the axles as moving masses too
-#: (cross-run-model), or the loaded answer corrected by the wheelsets' mean added mass (other methods).
+#: (cross-run-model; with the bridge weighed, where the loaded frequency moves over the passage), or the
+#: loaded answer corrected by the axles' mean added mass (the other methods, and a weighed bridge's
+#: loaded frequency that stays put).
 MOVING_MASS, MASS_CORRECTION = "moving-mass fit", "added-mass correction"
-#: Why there is no unloaded estimate when no masses were given (the default reason).
+#: With the bridge weighed: below this spread of the loaded frequency over the passage (1σ, relative;
+#: :func:`ishm.loading.loaded_frequency_spread`) the unloaded estimate is the loaded answer corrected by
+#: the train's mean added mass, above it the moving-mass fit, which models the change and costs more
+#: than the loaded fit (the README gives the figures, measured on the benchmark).
+CORRECTION_SPREAD = 0.01
 #: What ``Identification.frequency_hz`` is: the loaded frequency (no masses for the unloaded estimate) ...
 LOADED = "loaded bridge frequency seen by the bogies while the train is on the span"
 #: ... or the unloaded n1, when the masses are at hand (given, or the train's model with the bridge weighed).
 UNLOADED = "unloaded first bending frequency n1: the train's added mass taken out"
 #: ``identify(train_model=FROM_CROSSINGS)`` (the default): the train's model from the crossings' metadata.
 FROM_CROSSINGS = "from-crossings"
+#: Why there is no unloaded estimate when no masses were given (the default reason).
 NO_MASSES = ("give the train's model (or the unsprung mass per axle with the bridge's mass per length) for an "
              "unloaded estimate")
+#: Why the added-mass correction made no unloaded estimate.
+NO_LOADED = "no loaded frequency was identified"
 #: Where the unloaded estimate's bridge mass came from when it was not given.
 WEIGHED = "weighed: the level of the fitted bridge response against the train model's transmissibility"
 #: The two run weightings of the bridge fit differ when their estimates are this many combined jackknife
@@ -192,7 +205,8 @@ class Identification:
     unloaded_method: str | None = None
     unloaded_reason: str | None = NO_MASSES
     #: What carries the train's mass in the unloaded estimate: "wheelsets" (the unsprung mass per axle) or
-    #: "train model <name>" (its apparent mass through the suspension).
+    #: "train model <name>" (its apparent mass through the suspension; "... from the crossings" when the
+    #: crossings' own description was used).
     unloaded_mass_model: str | None = None
     #: The relative standard uncertainty of the masses' ratio that the unloaded uncertainty includes (0: none).
     mass_uncertainty: float = 0.0
@@ -210,6 +224,10 @@ class Identification:
     loaded_reason: str | None = None
     loaded_candidate_hz: float | None = None
     loaded_candidate_uncertainty_hz: float | None = None
+    #: A refused moving-mass estimate and its uncertainty (Hz): the answer's candidate when the answer is the
+    #: unloaded n1.
+    unloaded_candidate_hz: float | None = None
+    unloaded_candidate_uncertainty_hz: float | None = None
 
     @property
     def loaded(self) -> dict:
@@ -274,7 +292,7 @@ class Identification:
             loaded = self.loaded
             if loaded["frequency_hz"] is not None:
                 lines.append(f"loaded: {loaded['frequency_hz']:.3f} ± {loaded['uncertainty_hz']:.3f} Hz ({LOADED})")
-            else:
+            elif not (self.reason or "").startswith(str(loaded["reason"])):
                 lines.append(f"loaded: not identified — {loaded['reason']}" + (
                     "" if loaded["candidate_hz"] is None else
                     f" (refused candidate {loaded['candidate_hz']:.3f} ± {loaded['candidate_uncertainty_hz']:.3f} Hz)"))
@@ -347,6 +365,13 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
              mass_uncertainty: float = 0.0) -> Identification:
     """Identify the bridge frequency from bogie channels of crossings of one bridge.
 
+    The answer, ``frequency_hz``, is the bridge's unloaded first bending frequency n1 when the
+    masses for it are at hand: the train's model (by default the one the crossings describe) or
+    the unsprung mass per axle, with the bridge's mass per length given or (``cross-run-model``,
+    the train's model) weighed from its response.  Otherwise it is the loaded frequency the
+    bogies see.  ``refers_to`` says which (:data:`UNLOADED`, :data:`LOADED`);
+    :attr:`Identification.loaded` gives the loaded answer either way.
+
     Parameters
     ----------
     crossings : sequence of Crossing
@@ -376,11 +401,11 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
     unsprung_mass_kg, bridge_mass_kg_m : float or None
         Both or neither (or the bridge's mass with ``train_model``): the unsprung
         mass per axle (a wheelset with what moves with it, kg) and the bridge's
-        mass per length (kg/m).  With them the
-        answer, a *loaded* frequency, is also given as an unloaded estimate:
-        cross-run-model fits the bridge model again with the axles as moving
-        masses (:func:`ishm.bridgefit.fit_bridge`), the other methods correct
-        their answer by the wheelsets' mean added mass (:mod:`ishm.loading`).
+        mass per length (kg/m).  With them the answer is the unloaded n1 (the
+        loaded one kept beside it): cross-run-model fits the bridge model again
+        with the axles as moving masses (:func:`ishm.bridgefit.fit_bridge`), the
+        other methods correct their loaded answer by the wheelsets' mean added
+        mass (:mod:`ishm.loading`).
     train_model : str, path, mapping, sim.Train, FROM_CROSSINGS or None
         Instead of ``unsprung_mass_kg``: the model of the train that made the
         crossings (a preset name, a train TOML file, a train description in
@@ -389,15 +414,17 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
         geometry carries (``TrainGeometry.model``: ``ishm simulate`` writes the
         train's nominal design, and a column map's ``train`` or ``train_file``
         gives the file's), when every crossing carries the same one and
-        ``unsprung_mass_kg`` is not given; without one there is no unloaded
-        estimate, and ``unloaded_reason`` says so.  ``None``: no model.  The axles then carry the train's apparent
-        mass where the loaded bridge vibrates (:func:`ishm.loading.apparent_mass`):
-        the wheelsets and the share of the bogie frames and car bodies that
-        their suspension passes on at that frequency.  Without
-        ``bridge_mass_kg_m`` (cross-run-model only) the bridge is weighed from
-        the level of its fitted response to the train's weight
-        (:func:`_weighed_moving_mass`; ``Identification.bridge_mass_kg_m``,
-        its relative uncertainty joining ``mass_uncertainty``).
+        ``unsprung_mass_kg`` is not given; without one (or with one that is no
+        full model: a geometry alone) there is no unloaded estimate, and
+        ``unloaded_reason`` says why.  With a model the axles carry the train's
+        apparent mass where the loaded bridge vibrates
+        (:func:`ishm.loading.apparent_mass`): the wheelsets and the share of the
+        bogie frames and car bodies that their suspension passes on at that
+        frequency.  Without ``bridge_mass_kg_m`` (cross-run-model only) the
+        bridge is weighed from the level of its fitted response to the train's
+        weight (:func:`_weighed_moving_mass`; ``Identification.bridge_mass_kg_m``,
+        its relative uncertainty joining ``mass_uncertainty``).  ``None``: no
+        model (the loaded answer, unless ``unsprung_mass_kg`` is given).
     mass_uncertainty : float
         With the masses: the relative standard uncertainty (1σ) of the ratio
         of the train's mass to the bridge's (0.1: the bridge's mass per length
@@ -426,12 +453,22 @@ def _identify_masses(crossings, *, band_hz=None, resolution_hz: float = 0.05, me
             and 0.0 <= mass_uncertainty < 1.0):
         raise ParameterError(f"mass_uncertainty={mass_uncertainty!r} must be a fraction in [0, 1) (0.1 = 10 %)")
     crossings = list(crossings)
-    no_model_why = None
+    no_model_why, from_crossings = None, False
     if isinstance(train_model, str) and train_model == FROM_CROSSINGS:
         train_model, no_model_why = (None, None) if unsprung_mass_kg is not None else _crossings_model(crossings)
+        from_crossings = train_model is not None
+        if from_crossings:
+            from ishm.loading import vehicle_model
+
+            try:
+                train_model = vehicle_model(train_model)
+            except ParameterError as exc:       # e.g. a column map's train file that gives the geometry alone
+                train_model, from_crossings = None, False
+                no_model_why = f"the crossings' train description is no full model of the train ({exc})"
     if mass_uncertainty and unsprung_mass_kg is None and train_model is None:
         raise ParameterError("mass_uncertainty is the uncertainty of the masses of the unloaded estimate: give the "
-                             "masses too (the train's model, or the unsprung mass with the bridge's mass per length)")
+                             "masses too (the train's model, or the unsprung mass with the bridge's mass per length)"
+                             + (f" ({no_model_why})" if no_model_why else ""))
     if unsprung_mass_kg is not None and train_model is not None:
         raise ParameterError("give the unsprung mass per axle or the train's model for the unloaded estimate, not both")
     if unsprung_mass_kg is None and train_model is None and bridge_mass_kg_m is not None:
@@ -460,7 +497,6 @@ def _identify_masses(crossings, *, band_hz=None, resolution_hz: float = 0.05, me
     if train_model is not None:
         from ishm.loading import axle_apparent_mass, vehicle_model
 
-        from_crossings = isinstance(train_model, Mapping)
         model = vehicle_model(train_model)
         by_layout = {}
         axle_mass = []
@@ -511,13 +547,16 @@ def _headline(result: Identification) -> Identification:
     if result.unloaded_hz is not None:
         reason = None
     elif result.frequency_hz is None:
-        reason = result.reason if result.reason else f"the unloaded estimate: {result.unloaded_reason}"
+        reason = result.reason + (f"; and the unloaded estimate: {result.unloaded_reason}"
+                                  if result.unloaded_reason and result.unloaded_reason != NO_LOADED else "")
     else:
         reason = (f"the loaded frequency {result.frequency_hz:.3f} ± {result.uncertainty_hz:.3f} Hz stands, but not "
                   f"the unloaded one: {result.unloaded_reason}")
+    refused = result.unloaded_hz is None and result.unloaded_candidate_hz is not None
     return dataclasses.replace(
         result, frequency_hz=result.unloaded_hz, uncertainty_hz=result.unloaded_uncertainty_hz, reason=reason,
-        refers_to=UNLOADED, candidate_hz=None, candidate_uncertainty_hz=None,
+        refers_to=UNLOADED, candidate_hz=result.unloaded_candidate_hz if refused else None,
+        candidate_uncertainty_hz=result.unloaded_candidate_uncertainty_hz if refused else None,
         loaded_hz=result.frequency_hz, loaded_uncertainty_hz=result.uncertainty_hz, loaded_reason=result.reason,
         loaded_candidate_hz=result.candidate_hz, loaded_candidate_uncertainty_hz=result.candidate_uncertainty_hz)
 
@@ -535,6 +574,31 @@ def _crossings_model(crossings) -> tuple:
         names = sorted({str(m.get("name")) for m in models})
         return None, f"the crossings describe different trains ({', '.join(names)})"
     return models[0], None
+
+
+def _passage(crossings, axle_mass, bridge_mass_kg_m: float, f_hz: float) -> tuple:
+    """Per crossing with an instrumented bogie, the added-mass ratio and the loaded frequency's spread
+    over the passage (:func:`ishm.loading.added_mass_ratio`, :func:`ishm.loading.loaded_frequency_spread`)
+    with the axles' mass ``axle_mass`` (kg per axle, or per crossing a function of frequency, Hz, taken
+    at ``f_hz``) on a bridge of ``bridge_mass_kg_m`` (kg/m): two lists."""
+    from ishm.loading import added_mass_ratio, loaded_frequency_spread
+
+    ratios, spreads = [], []
+    for i, c in enumerate(crossings):
+        firsts = []
+        for b in _bogie_channels(c):
+            try:
+                axles = c.train.axles_of_bogie(b)
+            except IshmError:
+                continue
+            if axles.size:
+                firsts.append(float(c.train.axle_distances_m[axles[0]]))
+        if firsts:
+            mass = axle_mass[i](f_hz) if isinstance(axle_mass, list) else axle_mass
+            geometry = (c.train.axle_distances_m, firsts, c.span_m, mass, bridge_mass_kg_m)
+            ratios.append(added_mass_ratio(*geometry))
+            spreads.append(loaded_frequency_spread(*geometry))
+    return ratios, spreads
 
 
 def _with_unloaded(result: Identification, crossings, axle_mass, bridge_mass_kg_m: float,
@@ -558,7 +622,7 @@ def _with_unloaded(result: Identification, crossings, axle_mass, bridge_mass_kg_
     widen the answer's uncertainty without refusing it, as they do for the other methods, whose
     answer is the correction itself.
     """
-    from ishm.loading import added_mass_ratio, loaded_frequency_spread, unloaded_frequency
+    from ishm.loading import unloaded_frequency
 
     at_hz = next((f for f in (result.unloaded_hz, result.frequency_hz, result.candidate_hz) if f is not None), None)
     if isinstance(axle_mass, list) and at_hz is None:
@@ -567,22 +631,7 @@ def _with_unloaded(result: Identification, crossings, axle_mass, bridge_mass_kg_
                                                    "apparent mass")
 
     def passage(f_hz):
-        ratios, spreads = [], []
-        for i, c in enumerate(crossings):
-            firsts = []
-            for b in _bogie_channels(c):
-                try:
-                    axles = c.train.axles_of_bogie(b)
-                except IshmError:
-                    continue
-                if axles.size:
-                    firsts.append(float(c.train.axle_distances_m[axles[0]]))
-            if firsts:
-                mass = axle_mass[i](f_hz) if isinstance(axle_mass, list) else axle_mass
-                geometry = (c.train.axle_distances_m, firsts, c.span_m, mass, bridge_mass_kg_m)
-                ratios.append(added_mass_ratio(*geometry))
-                spreads.append(loaded_frequency_spread(*geometry))
-        return ratios, spreads
+        return _passage(crossings, axle_mass, bridge_mass_kg_m, f_hz)
 
     ratios, spreads = passage(at_hz)
     if ratios and isinstance(axle_mass, list) and result.unloaded_hz is not None:
@@ -601,6 +650,7 @@ def _with_unloaded(result: Identification, crossings, axle_mass, bridge_mass_kg_
         f_u, unc_u = result.unloaded_hz, result.unloaded_uncertainty_hz
         if f_u is None or result.unloaded_reason is not None:
             return dataclasses.replace(result, unloaded_hz=None, unloaded_uncertainty_hz=None,
+                                       unloaded_candidate_hz=f_u, unloaded_candidate_uncertainty_hz=unc_u,
                                        unloaded_reason=f"the moving-mass fit: {result.unloaded_reason}")
         # the loaded answer corrected is a second model of the mass effect; a refused loaded fit is no
         # such model (its candidate may sit in another valley, at another place) and the moving-mass
@@ -620,14 +670,15 @@ def _with_unloaded(result: Identification, crossings, axle_mass, bridge_mass_kg_
                            else f" ({second})")
             reason = (f"the moving-mass fit's {f_u:.2f} ± {unc_u:.2f} Hz is uncertain by {evidence:.2f} Hz "
                       f"({100 * evidence / f_u:.1f} %, more than {100 * max_rel_uncertainty:g} %){with_second}")
-            return dataclasses.replace(result, unloaded_hz=None, unloaded_uncertainty_hz=None, unloaded_reason=reason)
+            return dataclasses.replace(result, unloaded_hz=None, unloaded_uncertainty_hz=None, unloaded_reason=reason,
+                                       unloaded_candidate_hz=f_u, unloaded_candidate_uncertainty_hz=evidence)
         # the correction's own doubts widen the answer but are not weak evidence (as with the other
         # methods' correction): the model of the mass effect (frozen positions, constant loads) is
         # uncertain by about the change of frequency it makes over the passage, and the masses by theirs
         unc = float(np.sqrt(evidence ** 2 + (spread * f_u) ** 2 + (masses_rel * f_u) ** 2))
         return dataclasses.replace(result, unloaded_uncertainty_hz=unc)
     if result.frequency_hz is None:
-        return dataclasses.replace(result, unloaded_reason="no loaded frequency was identified")
+        return dataclasses.replace(result, unloaded_reason=NO_LOADED)
     # the loaded frequency's own change over the passage is the correction's model error
     unloaded = result.frequency_hz * scale
     uncertainty = float(np.sqrt((result.uncertainty_hz * scale) ** 2 + (spread * unloaded) ** 2
@@ -1289,6 +1340,12 @@ def _weighed_moving_mass(result, bf, response, cc, crossings, span, band, max_re
     result = dataclasses.replace(result, unloaded_method=MOVING_MASS, bridge_mass_kg_m=2.0 * modal / span,
                                  bridge_mass_from=WEIGHED,
                                  bridge_mass_rel_uncertainty=float(np.hypot(jack, WEIGHING_MODEL_STD)))
+    # where the loaded frequency stays put over the passage, the loaded answer corrected by the train's
+    # mean added mass describes the mass effect as well as the fit that models its change, for a
+    # fraction of the cost (:func:`_with_unloaded` makes it)
+    _, spreads = _passage(crossings, weigh.axle_mass, result.bridge_mass_kg_m, bf.frequency_hz)
+    if spreads and float(np.mean(spreads)) < CORRECTION_SPREAD:
+        return dataclasses.replace(result, unloaded_method=MASS_CORRECTION)
     ratio = [lambda f, fun=fun: fun(f) / modal for fun in weigh.axle_mass]
     try:
         bf_u = fit_bridge(cc, crossings, span, band, scan_all_shifts=True, bridge_response_m_s2=response,

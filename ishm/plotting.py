@@ -302,8 +302,8 @@ def write_identification_figures(result, crossings, folder, *, files=None, fmax_
             lines = []
             seen = result.loaded["frequency_hz"]          # what the bogies see: the loaded bridge
             if seen is not None:
-                lines.append((seen, f"identified {seen:.2f} Hz{'' if result.refers_to == LOADED else ' (loaded)'}",
-                              "k"))
+                lines.append((seen, f"identified {seen:.2f} Hz" if result.refers_to == LOADED else
+                              f"loaded {seen:.2f} Hz", "k"))
             s = c.train.bogie_spacing_m if c.train is not None else None
             if s and c.speed_m_s:
                 lines += [(i * c.speed_m_s / s, "v·i/s" if i == 1 else None, "tab:orange")

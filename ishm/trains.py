@@ -113,10 +113,11 @@ def train_geometry(train: str, *, direction: str = "forward") -> TrainGeometry:
     x = np.array([a["x_m"] for a in axles])
     bogies = [a["bogie"] for a in axles]
     name = str(spec.get("name", Path(source).stem))
+    model = {"name": name, **spec}                    # named as the train is, even where the file says not
     if direction == "reverse":
         length = float(spec.get("length_m", x.max() + x.min()))
         x = (length - x)[::-1]
         bogies = bogies[::-1]
         name += " (reversed)"
     return TrainGeometry(axle_distances_m=x - x[0], axle_bogies=tuple(bogies),
-                         bogie_spacing_m=spec.get("bogie_spacing_m"), name=name, model=spec)
+                         bogie_spacing_m=spec.get("bogie_spacing_m"), name=name, model=model)

@@ -427,9 +427,10 @@ def train_from_dict(spec: dict, *, source: str = "<train>") -> Train:
         ws_objs.append(ws)
         springs.append(Spring(owner, a["x_m"], ws.name, a["x_m"], _need(e, k_key, what, source),
                               float(e.get(c_key, 0.0)), "primary"))
-    return Train(str(spec.get("name", Path(source).stem)), tuple(bodies), tuple(ws_objs), tuple(springs),
+    name = str(spec.get("name", Path(source).stem))
+    return Train(name, tuple(bodies), tuple(ws_objs), tuple(springs),
                  length_m=spec.get("length_m"), bogie_spacing_m=spec.get("bogie_spacing_m"),
-                 description=str(spec.get("description", "")), spec=spec)
+                 description=str(spec.get("description", "")), spec={"name": name, **spec})
 
 
 def load_train(path) -> Train:

@@ -115,11 +115,13 @@ def test_demo_runs_end_to_end(capsys, tmp_path):
     assert doc["frequency_hz"] == doc["unloaded"]["frequency_hz"]           # the answer is the unloaded n1
     # and by default, the train's model from the crossings and no deck mass, the deck is weighed from its
     # response (measured 7934 kg/m against the design's 7188, +10 %) and the unloaded estimate stays within
-    # 1 % (measured 4.517 Hz)
+    # 1 % (measured 4.516 Hz)
     default = json.loads((tmp_path / "identification_weighed.json").read_text())
     assert default["frequency_hz"] == default["unloaded"]["frequency_hz"]
     weighed = default["unloaded"]
     assert weighed["mass_model"] == "train model articulated-004 from the crossings"
+    # on 33 m the loaded frequency stays within 0.3 % (1σ) over the passage: the added-mass correction
+    assert weighed["loaded_frequency_spread"] < 0.01 and weighed["method"] == "added-mass correction"
     assert weighed["bridge_mass_from"].startswith("weighed")
     assert weighed["bridge_mass_kg_m"] == pytest.approx(sim.bridge_preset("steel-33").mass_per_length_kg_m, rel=0.3)
     assert weighed["frequency_hz"] == pytest.approx(sim.bridge_preset("steel-33").frequency_hz, rel=0.01)

@@ -412,6 +412,8 @@ def test_the_default_answers_the_unloaded_n1_with_the_train_the_crossings_descri
     r = identify(runs)
     assert r.refers_to == UNLOADED and r.unloaded_mass_model == "train model articulated-004 from the crossings"
     assert r.bridge_mass_from.startswith("weighed") and r.frequency_hz == r.unloaded_hz, r.reason
+    # the loaded frequency changes by 1.2 % (1σ) over the passage of an 11 m span: the moving-mass fit
+    assert r.loaded_frequency_spread > 0.01 and r.unloaded_method == "moving-mass fit"
     assert abs(r.frequency_hz / n1 - 1) < 0.01 and abs(r.frequency_hz - n1) <= 2 * r.uncertainty_hz
     loaded = r.loaded["frequency_hz"]
     assert loaded < r.frequency_hz and abs(loaded / n1 - 1) < 0.02
@@ -430,3 +432,11 @@ def test_the_default_answers_the_unloaded_n1_with_the_train_the_crossings_descri
     assert r.refers_to == LOADED and "describe different trains (another, articulated-004)" in r.unloaded_reason
     with pytest.raises(ParameterError, match="do not describe their train"):
         identify(bare, bridge_mass_kg_m=9000.0)
+    # a description that gives the geometry alone (a column map's train file without masses): no model
+    spec = sim.train_preset("articulated-004").spec
+    geo = {"name": "geo", "length_m": spec["length_m"], "bogie_spacing_m": spec["bogie_spacing_m"],
+           "bogies": [{"index": b["index"], "x_m": b["x_m"], "wheelbase_m": spec["defaults"]["bogie"]["wheelbase_m"]}
+                      for b in spec["bogies"]]}
+    r = identify([c.replace(train=dataclasses.replace(c.train, model=geo)) for c in runs])
+    assert r.refers_to == LOADED and r.frequency_hz == loaded
+    assert "no full model of the train" in r.unloaded_reason and "needs 'mass_kg'" in r.unloaded_reason
