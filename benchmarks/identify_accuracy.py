@@ -59,7 +59,7 @@ Modes (wall times measured on 2 cores with 500 Hz; 1 kHz costs more):
   (about 2½ minutes, estimated from the default run);
 * default: 7 spans × 3 levels, one damping class per bridge (Latin square:
   every span and every level meets every class), both trains → 42 bridge
-  campaigns + 4 plain-track (11-13 minutes);
+  campaigns + 4 plain-track (10-11 minutes: 594-636 s over seeds 1-3);
 * ``--full``: 7 spans × 3 levels × 3 damping classes × 2 trains → 126 bridge
   campaigns + 6 plain-track (about 25 minutes, estimated from the default run).
 

@@ -308,7 +308,8 @@ class Identification:
                          + ("the masses' own uncertainty is not included" if not self.mass_uncertainty else
                             f"with the masses' ratio known to ±{100 * self.mass_uncertainty:.3g} % (1σ)")
                          + ("" if self.refers_to == UNLOADED else ")"))
-        elif ((self.added_mass_ratio is not None or self.unloaded_mass_model is not None)
+        elif ((self.added_mass_ratio is not None or self.unloaded_mass_model is not None
+               or self.unloaded_reason not in (None, NO_MASSES))
               and str(self.unloaded_reason) not in (self.reason or "")):
             lines.append(f"unloaded estimate: none ({self.unloaded_reason})")
         if self.bridge_mass_from == WEIGHED:
@@ -584,6 +585,7 @@ def _passage(crossings, axle_mass, bridge_mass_kg_m: float, f_hz: float) -> tupl
     from ishm.loading import added_mass_ratio, loaded_frequency_spread
 
     ratios, spreads = [], []
+    seen = {}                     # crossings of one layout, bogies, span and axle masses give the same pair
     for i, c in enumerate(crossings):
         firsts = []
         for b in _bogie_channels(c):
@@ -594,10 +596,14 @@ def _passage(crossings, axle_mass, bridge_mass_kg_m: float, f_hz: float) -> tupl
             if axles.size:
                 firsts.append(float(c.train.axle_distances_m[axles[0]]))
         if firsts:
-            mass = axle_mass[i](f_hz) if isinstance(axle_mass, list) else axle_mass
-            geometry = (c.train.axle_distances_m, firsts, c.span_m, mass, bridge_mass_kg_m)
-            ratios.append(added_mass_ratio(*geometry))
-            spreads.append(loaded_frequency_spread(*geometry))
+            fun = axle_mass[i] if isinstance(axle_mass, list) else None
+            key = (c.train.axle_distances_m.tobytes(), tuple(firsts), c.span_m, id(fun))
+            if key not in seen:
+                mass = fun(f_hz) if fun is not None else axle_mass
+                geometry = (c.train.axle_distances_m, firsts, c.span_m, mass, bridge_mass_kg_m)
+                seen[key] = (added_mass_ratio(*geometry), loaded_frequency_spread(*geometry))
+            ratios.append(seen[key][0])
+            spreads.append(seen[key][1])
     return ratios, spreads
 
 

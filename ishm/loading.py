@@ -266,16 +266,23 @@ def modal_mass_from_response(transmissibility, crossings, train, f_hz: float) ->
     m = model.matrices()
     load_n = float(m.load_n.sum()) / m.n_wheelsets
     own, added = [], []
+    seen = {}                     # crossings of one layout, sensors and span give the same two numbers
     for c in crossings:
         chans = [ch for ch in c.find_channels(body="bogie", quantity="acceleration") if ch.index is not None]
         if not chans:
             continue
-        running = running_model(model, c.train)
-        own.append(abs(bogie_transmissibility(running, chans, f_hz)))
-        firsts = [float(c.train.axle_distances_m[c.train.axles_of_bogie(b)[0]]) for b in {ch.index for ch in chans}]
-        # with a unit mass per length over 2/L the ratio is the added modal mass itself, kg
-        added.append(added_mass_ratio(c.train.axle_distances_m, firsts, c.span_m,
-                                      np.real(apparent_mass(running, f_hz)), 2.0 / c.span_m))
+        key = (c.train.axle_distances_m.tobytes(), c.train.axle_bogies, c.span_m,
+               tuple(sorted((ch.index, ch.offset_m or 0.0) for ch in chans)))
+        if key not in seen:
+            running = running_model(model, c.train)
+            firsts = [float(c.train.axle_distances_m[c.train.axles_of_bogie(b)[0]])
+                      for b in {ch.index for ch in chans}]
+            # with a unit mass per length over 2/L the ratio is the added modal mass itself, kg
+            seen[key] = (abs(bogie_transmissibility(running, chans, f_hz)),
+                         added_mass_ratio(c.train.axle_distances_m, firsts, c.span_m,
+                                          np.real(apparent_mass(running, f_hz)), 2.0 / c.span_m))
+        own.append(seen[key][0])
+        added.append(seen[key][1])
     if not own:
         raise ParameterError("no crossing has a bogie acceleration channel: the bridge cannot be weighed")
     masses = load_n * float(np.mean(own)) / np.where(t > 0, t, np.nan) - float(np.mean(added))
