@@ -42,7 +42,7 @@ bridge vibrates: the model its correction uses, not a separate truth; as in
 ``identify_accuracy.py``), with the coverage of the default's stated
 uncertainty against it (the table leaves that column empty for the default).
 Then the refusals by reason, and every answer off by more than 2 %.  About
-6½ minutes on 2 cores for 60 campaigns (380 s with ``--seed 1``).
+7½ minutes on 2 cores for 60 campaigns (454 s with ``--seed 1``).
 """
 
 from __future__ import annotations
@@ -189,12 +189,12 @@ def summary_lines(campaigns: list) -> list:
             covered.append(abs(d["frequency_hz"] - ref) <= 2.0 * d["uncertainty_hz"])
     if errors:
         e = np.abs(errors)
-        lines.append(f"default against the loaded frequency n1/sqrt(1 + r) (r from the train's model): "
+        lines.append(f"{ROWS[0]} against the loaded frequency n1/sqrt(1 + r) (r from the train's model): "
                      f"{e.size} campaigns, median {np.median(e):.2f} %, {100 * np.mean(e <= 2):.0f} % within 2 %, "
                      f"{int(np.sum(e > 5))} off by > 5 %, 2σ coverage {100 * np.mean(covered):.0f} %")
     tally = Counter(c["rows"][ROWS[0]]["reason"].split(":")[0] for c in bridges
                     if c["rows"][ROWS[0]]["frequency_hz"] is None)
-    lines.append("default refusals: " + ("; ".join(f"{k}× {r}" for r, k in tally.most_common()) or "none"))
+    lines.append(f"{ROWS[0]} refusals: " + ("; ".join(f"{k}× {r}" for r, k in tally.most_common()) or "none"))
     for c in bridges:
         for row in ROWS:
             r = c["rows"][row]
