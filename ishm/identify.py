@@ -252,13 +252,11 @@ class Identification:
             "method": self.method,
             "search_band_hz": list(self.band_hz),
             "evidence": {"independent": self.n_evidence, "consistent": self.n_consistent},
-            "candidate": (None if self.candidate_hz is None or self.frequency_hz is not None else
-                          {"frequency_hz": self.candidate_hz, "uncertainty_hz": self.candidate_uncertainty_hz}),
+            "candidate": _candidate(self.frequency_hz, self.candidate_hz, self.candidate_uncertainty_hz),
             "loaded": {"frequency_hz": loaded["frequency_hz"], "uncertainty_hz": loaded["uncertainty_hz"],
                        "reason": loaded["reason"], "refers_to": LOADED,
-                       "candidate": (None if loaded["candidate_hz"] is None or loaded["frequency_hz"] is not None
-                                     else {"frequency_hz": loaded["candidate_hz"],
-                                           "uncertainty_hz": loaded["candidate_uncertainty_hz"]})},
+                       "candidate": _candidate(loaded["frequency_hz"], loaded["candidate_hz"],
+                                               loaded["candidate_uncertainty_hz"])},
             "unloaded": {"frequency_hz": self.unloaded_hz, "uncertainty_hz": self.unloaded_uncertainty_hz,
                          "method": self.unloaded_method,
                          "added_mass_ratio": self.added_mass_ratio,
@@ -329,6 +327,13 @@ class Identification:
             label = "residual peak" if self.method.startswith("cross-run") else "peak"
             lines.append(f"  {r.speed_kmh:6.1f} km/h  {label} {pk:>9}  {', '.join(flags + extra)}  [{r.file}]")
         return "\n".join(lines)
+
+
+def _candidate(f_hz, candidate_hz, candidate_uncertainty_hz):
+    """The JSON ``candidate`` of an answer: the refused estimate (Hz) when there is one and no answer."""
+    if candidate_hz is None or f_hz is not None:
+        return None
+    return {"frequency_hz": candidate_hz, "uncertainty_hz": candidate_uncertainty_hz}
 
 
 def _json_safe(obj):
@@ -444,11 +449,9 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
                                       mass_uncertainty=mass_uncertainty))
 
 
-def _identify_masses(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: str = DEFAULT_METHOD,
-             files=None, max_chance: float = 0.05, max_spread: float = 0.5,
-             max_rel_uncertainty: float = 0.025, unsprung_mass_kg: float | None = None,
-             bridge_mass_kg_m: float | None = None, train_model=FROM_CROSSINGS,
-             mass_uncertainty: float = 0.0) -> Identification:
+def _identify_masses(crossings, *, band_hz, resolution_hz, method, files, max_chance, max_spread,
+                     max_rel_uncertainty, unsprung_mass_kg, bridge_mass_kg_m, train_model,
+                     mass_uncertainty) -> Identification:
     """:func:`identify` with the loaded answer as ``frequency_hz`` and the unloaded estimate beside it."""
     if not (isinstance(mass_uncertainty, numbers.Real) and not isinstance(mass_uncertainty, bool)
             and 0.0 <= mass_uncertainty < 1.0):
@@ -636,13 +639,11 @@ def _with_unloaded(result: Identification, crossings, axle_mass, bridge_mass_kg_
                                    unloaded_reason="no frequency was identified at which to weigh the train's "
                                                    "apparent mass")
 
-    def passage(f_hz):
-        return _passage(crossings, axle_mass, bridge_mass_kg_m, f_hz)
-
-    ratios, spreads = passage(at_hz)
+    ratios, spreads = _passage(crossings, axle_mass, bridge_mass_kg_m, at_hz)
     if ratios and isinstance(axle_mass, list) and result.unloaded_hz is not None:
         # the train's apparent mass where the loaded bridge vibrates: one fixed-point step from the unloaded f
-        ratios, spreads = passage(at_hz / np.sqrt(1.0 + float(np.mean(ratios))))
+        at_hz = at_hz / np.sqrt(1.0 + float(np.mean(ratios)))
+        ratios, spreads = _passage(crossings, axle_mass, bridge_mass_kg_m, at_hz)
     if not ratios:
         return dataclasses.replace(result, unloaded_hz=None, unloaded_uncertainty_hz=None,
                                    unloaded_reason="no crossing has an instrumented bogie of its train "
