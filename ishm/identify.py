@@ -1286,6 +1286,9 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     except ParameterError as exc:
         return dataclasses.replace(result, unloaded_method=MOVING_MASS, unloaded_reason=str(exc))
     unc_u, reason_u = _fit_verdict(bf_u, band, max_rel_uncertainty)
+    if reason_u is None and bf_u.dynamic_loads:
+        unc_u, reason_u = _model_dependence(bf_u, unc_u, band, max_rel_uncertainty,
+                                            loaded=bf if reason is None else None)
     if reason is not None and reason_u is None:
         reason_u = _masses_decide(bf_u, cc, crossings, span, band)
     return dataclasses.replace(result, unloaded_method=MOVING_MASS, unloaded_hz=bf_u.frequency_hz,
@@ -1360,6 +1363,8 @@ def _weighed_moving_mass(result, bf, response, cc, crossings, span, band, max_re
     except ParameterError as exc:
         return dataclasses.replace(result, unloaded_reason=str(exc))
     unc_u, reason_u = _fit_verdict(bf_u, band, max_rel_uncertainty)
+    if reason_u is None and bf_u.dynamic_loads:
+        unc_u, reason_u = _model_dependence(bf_u, unc_u, band, max_rel_uncertainty, loaded=bf)
     return dataclasses.replace(result, unloaded_hz=bf_u.frequency_hz, unloaded_uncertainty_hz=unc_u,
                                unloaded_reason=reason_u)
 
@@ -1373,7 +1378,7 @@ class _WeighFirst:
     train: object
 
 
-def _model_dependence(bf, unc: float, band, max_rel_uncertainty) -> tuple:
+def _model_dependence(bf, unc: float, band, max_rel_uncertainty, loaded=None) -> tuple:
     """The answer of the fit with the axles' dynamic loads against the fit with their weight alone.
 
     Two models of the same residuals: where the weight-only fit answers too, their difference is
@@ -1385,22 +1390,31 @@ def _model_dependence(bf, unc: float, band, max_rel_uncertainty) -> tuple:
     uncertainties, as if independent, the loaded answers' 2σ coverage of the loaded reference over
     the 126 benchmark campaigns was 68 %; without the gate 71 %, no answer lost).  A refused
     weight-only fit is no evidence either way (its candidate can sit in another valley).
+
+    A fit made without a weight-only fit of its own (the moving-mass fit, given the loaded fit's
+    bridge response) depends on the load model as the fit with the same dynamic loads did:
+    ``loaded``, that fit, then gives the difference, relative to its answer, and half of it joins
+    ``bf``'s uncertainty likewise (the masses change the frequency, not how well the bogies stand
+    in for the axles' loads).
     Returns the uncertainty (Hz) and the reason to refuse (or None).
     """
     f_hat = bf.frequency_hz
-    bf_w = bf.weight_only
-    if bf_w is None:                                     # no second model fitted
+    source = bf if bf.weight_only is not None else loaded
+    if source is None or source.weight_only is None:     # no second model fitted
         return unc, None
+    bf_w = source.weight_only
     unc_w, reason_w = _fit_verdict(bf_w, band, max_rel_uncertainty)
-    difference = abs(bf_w.frequency_hz - f_hat)
     if reason_w is not None:
         return unc, None
-    unc = float(np.hypot(unc, difference / 2.0))
+    rel = abs(bf_w.frequency_hz - source.frequency_hz) / source.frequency_hz
+    unc = float(np.hypot(unc, rel * f_hat / 2.0))
     if unc > max_rel_uncertainty * f_hat:
-        return unc, (f"the answer depends on the model of the axles' loads: {f_hat:.2f} Hz with their dynamic "
-                     f"loads (as the bogies measure them), {bf_w.frequency_hz:.2f} ± {unc_w:.2f} Hz with their weight "
-                     f"alone; with half the difference the uncertainty is {unc:.2f} Hz ({100 * unc / f_hat:.1f} %, "
-                     f"more than {100 * max_rel_uncertainty:g} %)")
+        which = "" if source is bf else "the loaded fit's "
+        return unc, (f"the answer depends on the model of the axles' loads: {which}{source.frequency_hz:.2f} Hz with "
+                     f"their dynamic loads (as the bogies measure them), {bf_w.frequency_hz:.2f} ± {unc_w:.2f} Hz with "
+                     f"their weight alone; with half the difference ({100 * rel / 2:.1f} %) the uncertainty of "
+                     f"{f_hat:.2f} Hz is {unc:.2f} Hz ({100 * unc / f_hat:.1f} %, more than "
+                     f"{100 * max_rel_uncertainty:g} %)")
     return unc, None
 
 
