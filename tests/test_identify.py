@@ -392,6 +392,21 @@ def test_half_the_load_models_difference_joins_the_uncertainty(monkeypatch):
     assert unc == pytest.approx(np.hypot(0.03, 0.25), rel=1e-12) and "depends on the model of the axles' loads" in reason
     # no second model fitted: nothing to add
     assert ident._model_dependence(SimpleNamespace(frequency_hz=7.0, weight_only=None), 0.03, (3.0, 15.0), 0.025) == (0.03, None)
+    # a fit without a weight-only fit of its own (the moving-mass fit given the loaded fit's response) carries
+    # the loaded fit's relative difference: 7.00 against 7.14 Hz is 2 %, half of it 1 % of the 7.20 Hz answer
+    loaded = SimpleNamespace(frequency_hz=7.00, weight_only=SimpleNamespace(frequency_hz=7.14))
+    unloaded = SimpleNamespace(frequency_hz=7.20, weight_only=None)
+    unc, reason = ident._model_dependence(unloaded, 0.03, (3.0, 15.0), 0.025, loaded=loaded)
+    assert reason is None and unc == pytest.approx(np.hypot(0.03, 0.072), rel=1e-12)
+    # its own weight-only fit, where it made one, comes first
+    unloaded = SimpleNamespace(frequency_hz=7.20, weight_only=SimpleNamespace(frequency_hz=7.20))
+    assert ident._model_dependence(unloaded, 0.03, (3.0, 15.0), 0.025, loaded=loaded) == (0.03, None)
+    # and a difference too large refuses it, naming the loaded fit's answers
+    loaded = SimpleNamespace(frequency_hz=7.00, weight_only=SimpleNamespace(frequency_hz=7.70))
+    unc, reason = ident._model_dependence(SimpleNamespace(frequency_hz=7.20, weight_only=None), 0.03, (3.0, 15.0),
+                                          0.025, loaded=loaded)
+    assert unc == pytest.approx(np.hypot(0.03, 0.36), rel=1e-12)
+    assert "the loaded fit's 7.00 Hz with their dynamic loads" in reason and "7.70" in reason
 
 
 def test_the_default_answers_the_unloaded_n1_with_the_train_the_crossings_describe():
