@@ -400,8 +400,9 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
         cross-run: the largest accepted uncertainty as a fraction of the
         frequency; a larger one is reported as a refusal with the estimate in
         the reason.  For the moving-mass unloaded estimate only its evidence
-        (the fit's own uncertainty and half its difference from the loaded
-        answer corrected) is held against it: the loaded frequency's spread
+        (the fit's own uncertainty, half the load models' difference and half
+        its difference from the loaded answer corrected) is held against it:
+        the loaded frequency's spread
         over the passage and the masses' uncertainty widen the stated
         uncertainty, which may then exceed it (see :func:`_with_unloaded`).
     unsprung_mass_kg, bridge_mass_kg_m : float or None
@@ -626,8 +627,9 @@ def _with_unloaded(result: Identification, crossings, axle_mass, bridge_mass_kg_
     loaded fit answered (a refused one's candidate can sit in another valley), with
     the loaded frequency's spread over the passage (the size of the mass effect the models
     describe) and the masses' own uncertainty (``result.mass_uncertainty``, relative, of their
-    ratio: (f/2)·r/(1 + r) per unit).  Only the evidence — the fit's own uncertainty and the two
-    models' difference — is held against ``max_rel_uncertainty``: the spread and the masses' doubt
+    ratio: (f/2)·r/(1 + r) per unit).  Only the evidence — the fit's own uncertainty (with half the
+    load models' difference, :func:`_model_dependence`) and the two mass models' difference — is held
+    against ``max_rel_uncertainty``: the spread and the masses' doubt
     widen the answer's uncertainty without refusing it, as they do for the other methods, whose
     answer is the correction itself.
     """
@@ -1249,7 +1251,9 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     (its error is shared too: :attr:`ishm.bridgefit.BridgeFit.place_rel_std`).
     With the axles' dynamic loads in the
     model, the fit with their weight alone is a second model: where it answers
-    too, half the difference joins the uncertainty (:func:`_model_dependence`).
+    too, half the difference joins the uncertainty (:func:`_model_dependence`).  The
+    moving-mass fit that follows, given the masses, carries the same term: its own weight-only
+    fit's difference, or, given the loaded fit's bridge response, the loaded fit's relative one.
     """
 
     from ishm.bridgefit import fit_bridge
@@ -1273,7 +1277,8 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
         return result
     # where the moving-force answer stands, its bridge response leaves the dynamic loads' stand-in (no
     # weight-only fit again); a refused fit's response (its bridge can sit at the wrong place) is no
-    # evidence of what the bridge added: the moving-mass model then makes its own weight-only fit
+    # evidence of what the bridge added: the moving-mass model then makes its own weight-only fit (and
+    # its load-model term comes from that; given the response, from the loaded fit's: _model_dependence)
     response = bf.bridge_response_m_s2 if reason is None else None
     if isinstance(axle_mass_ratio, _WeighFirst):
         return _weighed_moving_mass(result, bf, response, cc, crossings, span, band, max_rel_uncertainty,
@@ -1395,7 +1400,8 @@ def _model_dependence(bf, unc: float, band, max_rel_uncertainty, loaded=None) ->
     bridge response) depends on the load model as the fit with the same dynamic loads did:
     ``loaded``, that fit, then gives the difference, relative to its answer, and half of it joins
     ``bf``'s uncertainty likewise (the masses change the frequency, not how well the bogies stand
-    in for the axles' loads).
+    in for the axles' loads).  ``loaded`` must be a fit whose answer stood; without its weight-only
+    fit, or with that refused, nothing is added.
     Returns the uncertainty (Hz) and the reason to refuse (or None).
     """
     f_hat = bf.frequency_hz
@@ -1407,15 +1413,18 @@ def _model_dependence(bf, unc: float, band, max_rel_uncertainty, loaded=None) ->
     if reason_w is not None:
         return unc, None
     rel = abs(bf_w.frequency_hz - source.frequency_hz) / source.frequency_hz
-    unc = float(np.hypot(unc, rel * f_hat / 2.0))
-    if unc > max_rel_uncertainty * f_hat:
-        which = "" if source is bf else "the loaded fit's "
-        return unc, (f"the answer depends on the model of the axles' loads: {which}{source.frequency_hz:.2f} Hz with "
-                     f"their dynamic loads (as the bogies measure them), {bf_w.frequency_hz:.2f} ± {unc_w:.2f} Hz with "
-                     f"their weight alone; with half the difference ({100 * rel / 2:.1f} %) the uncertainty of "
-                     f"{f_hat:.2f} Hz is {unc:.2f} Hz ({100 * unc / f_hat:.1f} %, more than "
-                     f"{100 * max_rel_uncertainty:g} %)")
-    return unc, None
+    unc_0, unc = unc, float(np.hypot(unc, rel * f_hat / 2.0))
+    if unc <= max_rel_uncertainty * f_hat:
+        return unc, None
+    limit = f"{100 * unc / f_hat:.1f} %, more than {100 * max_rel_uncertainty:g} %"
+    if source is bf:
+        return unc, (f"the answer depends on the model of the axles' loads: {f_hat:.2f} Hz with their dynamic "
+                     f"loads (as the bogies measure them), {bf_w.frequency_hz:.2f} ± {unc_w:.2f} Hz with their weight "
+                     f"alone; with half the difference the uncertainty is {unc:.2f} Hz ({limit})")
+    return unc, (f"the estimate {f_hat:.2f} ± {unc_0:.2f} Hz depends on the model of the axles' loads as the loaded "
+                 f"fit's answer does ({source.frequency_hz:.2f} Hz with their dynamic loads, {bf_w.frequency_hz:.2f} ± "
+                 f"{unc_w:.2f} Hz with their weight alone): with half that difference ({100 * rel / 2:.1f} %) its "
+                 f"uncertainty is {unc:.2f} Hz ({limit})")
 
 
 def _jackknife_std(estimates) -> float:

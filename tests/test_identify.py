@@ -401,12 +401,57 @@ def test_half_the_load_models_difference_joins_the_uncertainty(monkeypatch):
     # its own weight-only fit, where it made one, comes first
     unloaded = SimpleNamespace(frequency_hz=7.20, weight_only=SimpleNamespace(frequency_hz=7.20))
     assert ident._model_dependence(unloaded, 0.03, (3.0, 15.0), 0.025, loaded=loaded) == (0.03, None)
-    # and a difference too large refuses it, naming the loaded fit's answers
-    loaded = SimpleNamespace(frequency_hz=7.00, weight_only=SimpleNamespace(frequency_hz=7.70))
-    unc, reason = ident._model_dependence(SimpleNamespace(frequency_hz=7.20, weight_only=None), 0.03, (3.0, 15.0),
-                                          0.025, loaded=loaded)
-    assert unc == pytest.approx(np.hypot(0.03, 0.36), rel=1e-12)
-    assert "the loaded fit's 7.00 Hz with their dynamic loads" in reason and "7.70" in reason
+    # a loaded fit without a weight-only fit, or with it refused, adds nothing
+    bare = SimpleNamespace(frequency_hz=7.20, weight_only=None)
+    assert ident._model_dependence(bare, 0.03, (3.0, 15.0), 0.025,
+                                   loaded=SimpleNamespace(frequency_hz=7.0, weight_only=None)) == (0.03, None)
+    monkeypatch.setattr(ident, "_fit_verdict", lambda b, band, limit: (0.05, "no distinct bridge frequency"))
+    assert ident._model_dependence(bare, 0.03, (3.0, 15.0), 0.025, loaded=loaded) == (0.03, None)
+    monkeypatch.setattr(ident, "_fit_verdict", lambda b, band, limit: (0.05, None))
+    # a loaded answer that stands with the term (7.00 ± 0.03 against 7.28 Hz: 0.143 Hz, within 2.5 %) can still
+    # leave the moving-mass estimate too uncertain (7.20 ± 0.12 Hz: 0.187 Hz > 0.18 Hz), and the reason says so
+    loaded = SimpleNamespace(frequency_hz=7.00, weight_only=SimpleNamespace(frequency_hz=7.28))
+    assert ident._model_dependence(loaded, 0.03, (3.0, 15.0), 0.025)[1] is None
+    unc, reason = ident._model_dependence(bare, 0.12, (3.0, 15.0), 0.025, loaded=loaded)
+    assert unc == pytest.approx(np.hypot(0.12, 0.144), rel=1e-12)
+    assert reason.startswith("the estimate 7.20 ± 0.12 Hz depends on the model of the axles' loads as the loaded "
+                             "fit's answer does (7.00 Hz with their dynamic loads, 7.28 ± 0.05 Hz"), reason
+
+
+def test_the_moving_mass_fit_is_refused_where_the_load_models_disagree():
+    # a campaign of benchmarks/identify_offgrid.py --seed 2 (#25): 26.8 m, n1 4.53 Hz, 9.3 t/m, the regional
+    # EMU, 6 runs.  The loaded fit refuses: 3.91 Hz with the axles' dynamic loads, 4.49 Hz with their weight
+    # alone (the loaded reference is 4.46 Hz).  Given the deck's mass the moving-mass fit answered 3.98 Hz,
+    # -12.2 % of n1, stated +-0.7 %, before it checked its own weight-only fit: now it is refused too
+    offgrid = _benchmark_module("identify_offgrid")
+    spec = offgrid.draw(2, 25)
+    assert abs(spec["span_m"] - 26.82) < 0.01 and spec["train"] == "regional-4"
+    crossings = offgrid.crossings_of(spec)
+    r = identify(crossings, bridge_mass_kg_m=spec["mu_kg_m"])
+    assert r.frequency_hz is None and r.loaded["frequency_hz"] is None
+    assert r.unloaded_hz is None and "depends on the model of the axles' loads" in r.unloaded_reason, r.unloaded_reason
+
+
+def test_the_weighed_moving_mass_fit_carries_the_loaded_fits_load_model_term(monkeypatch):
+    # the benchmark's seed-1 campaign on 8 m (mid level, the articulated train, german-low track): the loaded
+    # frequency swings by more than 1 % over the passage, so the default's unloaded n1 (the bridge weighed) is
+    # the moving-mass fit's, given the loaded fit's bridge response: it has no weight-only fit of its own and
+    # takes the loaded fit's load-model difference.  Measured: +0.5 % of n1, stated 1.2 %
+    import ishm.identify as ident
+
+    bench = _benchmark_module()
+    spec = next(c for c in bench.campaign_grid("default") if c["kind"] == "bridge" and c["span_m"] == 8.0
+                and c["level"] == "mid" and c["train"] == "articulated-004")
+    crossings, _ = bench.simulate_campaign(spec, 1, 500.0, 2)
+    calls, checked = [], ident._model_dependence
+    monkeypatch.setattr(ident, "_model_dependence", lambda bf, *a, **k: calls.append((bf, k)) or checked(bf, *a, **k))
+    r = identify(crossings)
+    assert r.unloaded_method == "moving-mass fit" and r.frequency_hz == r.unloaded_hz, r.unloaded_reason
+    (loaded_fit, first), (moving, second) = calls
+    assert first.get("loaded") is None and loaded_fit.weight_only is not None
+    assert moving.weight_only is None and second["loaded"] is loaded_fit
+    n1 = spec["n1_hz"]
+    assert abs(r.frequency_hz / n1 - 1) < 0.02 and abs(r.frequency_hz - n1) <= 2 * r.uncertainty_hz
 
 
 def test_the_default_answers_the_unloaded_n1_with_the_train_the_crossings_describe():
