@@ -671,7 +671,8 @@ def _with_unloaded(result: Identification, crossings, axle_mass, bridge_mass_kg_
             models = (f_u - corrected) / 2.0
             whose = "train's" if isinstance(axle_mass, list) else "wheelsets'"
             second = f"the loaded answer corrected by the {whose} added mass gives {corrected:.2f} Hz"
-        # the evidence: the fit's spread over runs and the two models' disagreement.  Too much of it is
+        # the evidence: the fit's own uncertainty (with the load-model term) and the two mass models'
+        # disagreement.  Too much of it is
         # a refusal, as for the loaded answer
         evidence = float(np.hypot(unc_u, models))
         if evidence > max_rel_uncertainty * f_u:
@@ -1252,8 +1253,9 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     With the axles' dynamic loads in the
     model, the fit with their weight alone is a second model: where it answers
     too, half the difference joins the uncertainty (:func:`_model_dependence`).  The
-    moving-mass fit that follows, given the masses, carries the same term: its own weight-only
-    fit's difference, or, given the loaded fit's bridge response, the loaded fit's relative one.
+    moving-mass fit that follows (the masses known) carries the same term: from its own
+    weight-only fit, or, when it reuses the loaded fit's bridge response and so has none, from
+    the loaded fit's relative difference.
     """
 
     from ishm.bridgefit import fit_bridge
@@ -1421,8 +1423,8 @@ def _model_dependence(bf, unc: float, band, max_rel_uncertainty, loaded=None) ->
         return unc, (f"the answer depends on the model of the axles' loads: {f_hat:.2f} Hz with their dynamic "
                      f"loads (as the bogies measure them), {bf_w.frequency_hz:.2f} ± {unc_w:.2f} Hz with their weight "
                      f"alone; with half the difference the uncertainty is {unc:.2f} Hz ({limit})")
-    return unc, (f"the estimate {f_hat:.2f} ± {unc_0:.2f} Hz depends on the model of the axles' loads as the loaded "
-                 f"fit's answer does ({source.frequency_hz:.2f} Hz with their dynamic loads, {bf_w.frequency_hz:.2f} ± "
+    return unc, (f"the estimate {f_hat:.2f} ± {unc_0:.2f} Hz carries the loaded fit's dependence on the model of the "
+                 f"axles' loads ({source.frequency_hz:.2f} Hz with their dynamic loads, {bf_w.frequency_hz:.2f} ± "
                  f"{unc_w:.2f} Hz with their weight alone): with half that difference ({100 * rel / 2:.1f} %) its "
                  f"uncertainty is {unc:.2f} Hz ({limit})")
 

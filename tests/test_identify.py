@@ -414,8 +414,8 @@ def test_half_the_load_models_difference_joins_the_uncertainty(monkeypatch):
     assert ident._model_dependence(loaded, 0.03, (3.0, 15.0), 0.025)[1] is None
     unc, reason = ident._model_dependence(bare, 0.12, (3.0, 15.0), 0.025, loaded=loaded)
     assert unc == pytest.approx(np.hypot(0.12, 0.144), rel=1e-12)
-    assert reason.startswith("the estimate 7.20 ± 0.12 Hz depends on the model of the axles' loads as the loaded "
-                             "fit's answer does (7.00 Hz with their dynamic loads, 7.28 ± 0.05 Hz"), reason
+    assert reason.startswith("the estimate 7.20 ± 0.12 Hz carries the loaded fit's dependence on the model of the "
+                             "axles' loads (7.00 Hz with their dynamic loads, 7.28 ± 0.05 Hz"), reason
 
 
 def test_the_moving_mass_fit_is_refused_where_the_load_models_disagree():
