@@ -1265,9 +1265,7 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     except ParameterError as exc:
         return _with(result, reason=f"no bridge fit: {exc}")
     f_hat = bf.frequency_hz
-    unc, reason = _fit_verdict(bf, band, max_rel_uncertainty)
-    if reason is None and bf.dynamic_loads:
-        unc, reason = _model_dependence(bf, unc, band, max_rel_uncertainty)
+    unc, reason = _judged(bf, band, max_rel_uncertainty)
     runs = tuple(dataclasses.replace(r, speed_flags=_speed_flags(r.speed_kmh, f_hat, span, crossings[i].train),
                                      details={**r.details, "bridge_shift_m": bf.shift_m,
                                               "power_weighted_estimate_hz": bf.power_weighted_hz})
@@ -1292,10 +1290,7 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
         bf_u = fit_bridge(cc, crossings, span, band, scan_all_shifts=True, bridge_response_m_s2=response, **mass)
     except ParameterError as exc:
         return dataclasses.replace(result, unloaded_method=MOVING_MASS, unloaded_reason=str(exc))
-    unc_u, reason_u = _fit_verdict(bf_u, band, max_rel_uncertainty)
-    if reason_u is None and bf_u.dynamic_loads:
-        unc_u, reason_u = _model_dependence(bf_u, unc_u, band, max_rel_uncertainty,
-                                            loaded=bf if reason is None else None)
+    unc_u, reason_u = _judged(bf_u, band, max_rel_uncertainty, loaded=bf if reason is None else None)
     if reason is not None and reason_u is None:
         reason_u = _masses_decide(bf_u, cc, crossings, span, band)
     return dataclasses.replace(result, unloaded_method=MOVING_MASS, unloaded_hz=bf_u.frequency_hz,
@@ -1369,9 +1364,7 @@ def _weighed_moving_mass(result, bf, response, cc, crossings, span, band, max_re
                           axle_mass_matrices=ratio)
     except ParameterError as exc:
         return dataclasses.replace(result, unloaded_reason=str(exc))
-    unc_u, reason_u = _fit_verdict(bf_u, band, max_rel_uncertainty)
-    if reason_u is None and bf_u.dynamic_loads:
-        unc_u, reason_u = _model_dependence(bf_u, unc_u, band, max_rel_uncertainty, loaded=bf)
+    unc_u, reason_u = _judged(bf_u, band, max_rel_uncertainty, loaded=bf)
     return dataclasses.replace(result, unloaded_hz=bf_u.frequency_hz, unloaded_uncertainty_hz=unc_u,
                                unloaded_reason=reason_u)
 
@@ -1383,6 +1376,16 @@ class _WeighFirst:
 
     axle_mass: list
     train: object
+
+
+def _judged(bf, band, max_rel_uncertainty, loaded=None) -> tuple:
+    """A bridge fit's uncertainty (Hz) and reason to refuse (or None): :func:`_fit_verdict`, then, with the
+    axles' dynamic loads in its model, how much it depends on that model (:func:`_model_dependence`,
+    ``loaded`` the loaded fit whose term a moving-mass fit without a weight-only fit carries)."""
+    unc, reason = _fit_verdict(bf, band, max_rel_uncertainty)
+    if reason is None and bf.dynamic_loads:
+        unc, reason = _model_dependence(bf, unc, band, max_rel_uncertainty, loaded=loaded)
+    return unc, reason
 
 
 def _model_dependence(bf, unc: float, band, max_rel_uncertainty, loaded=None) -> tuple:
