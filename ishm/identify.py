@@ -122,6 +122,14 @@ NO_MASSES = ("give the train's model (or the unsprung mass per axle with the bri
 NO_LOADED = "no loaded frequency was identified"
 #: Where the unloaded estimate's bridge mass came from when it was not given.
 WEIGHED = "weighed: the level of the fitted bridge response against the train model's transmissibility"
+#: The same where the loaded fit refused and the moving-mass fit weighed the bridge itself.
+WEIGHED_BY_FIT = ("weighed: the level of the moving-mass fit's own bridge response against the train model's "
+                  "transmissibility, refitted until the mass it gives is the mass it was fitted with")
+#: The moving-mass fit's own weighing has settled when the mass its level gives is within this relative
+#: difference of the mass it was fitted with (a tenth of :data:`ishm.loading.WEIGHING_MODEL_STD`).
+SELF_WEIGHING_TOL = 0.02
+#: The moving-mass fits its own weighing may take to settle.
+SELF_WEIGHING_FITS = 4
 #: The two run weightings of the bridge fit differ when their estimates are this many combined jackknife
 #: standard errors apart.
 WEIGHTING_SIGMAS = 2.0
@@ -310,8 +318,9 @@ class Identification:
                or self.unloaded_reason not in (None, NO_MASSES))
               and str(self.unloaded_reason) not in (self.reason or "")):
             lines.append(f"unloaded estimate: none ({self.unloaded_reason})")
-        if self.bridge_mass_from == WEIGHED:
-            lines.append(f"  the bridge weighed from its response to the train's weight: "
+        if self.bridge_mass_from in (WEIGHED, WEIGHED_BY_FIT):
+            by = "" if self.bridge_mass_from == WEIGHED else " in the moving-mass fit (the loaded fit refused)"
+            lines.append(f"  the bridge weighed from its response to the train's weight{by}: "
                          f"{self.bridge_mass_kg_m:.0f} kg/m ± {100 * self.bridge_mass_rel_uncertainty:.0f} % (1σ)")
         lines.append(f"search band {self.band_hz[0]:.2f}-{self.band_hz[1]:.2f} Hz")
         for r in self.runs:
@@ -1342,8 +1351,7 @@ def _weighed_moving_mass(result, bf, response, cc, crossings, span, band, max_re
     from ishm.loading import WEIGHING_MODEL_STD, modal_mass_from_response
 
     if response is None:
-        return dataclasses.replace(result, unloaded_reason="the bridge was not weighed (its mass per length was not "
-                                                           "given): the loaded fit, whose response weighs it, refused")
+        return _self_weighed_moving_mass(result, bf, cc, crossings, span, band, max_rel_uncertainty, weigh)
     used = [c for c, u in zip(crossings, cc.used) if u]
     try:
         modal, jack = modal_mass_from_response(bf.transmissibility, used, weigh.train, bf.frequency_hz)
@@ -1365,6 +1373,66 @@ def _weighed_moving_mass(result, bf, response, cc, crossings, span, band, max_re
     except ParameterError as exc:
         return dataclasses.replace(result, unloaded_reason=str(exc))
     unc_u, reason_u = _judged(bf_u, band, max_rel_uncertainty, loaded=bf)
+    return dataclasses.replace(result, unloaded_hz=bf_u.frequency_hz, unloaded_uncertainty_hz=unc_u,
+                               unloaded_reason=reason_u)
+
+
+def _self_weighed_moving_mass(result, bf, cc, crossings, span, band, max_rel_uncertainty, weigh):
+    """The moving-mass fit weighing the bridge itself, where the loaded fit refused (no level to weigh with).
+
+    A refused loaded fit's level belongs to its candidate, which may sit in another valley (on the
+    benchmark such levels were off by up to 10×), so it only starts the search: the moving-mass fit
+    is made with the mass it gives, its own fitted level weighs the bridge again (its mode is the
+    unloaded one: :func:`ishm.loading.modal_mass_from_response` with ``loaded=False``), and the fit is
+    made again with that mass until the two agree within :data:`SELF_WEIGHING_TOL` (at most
+    :data:`SELF_WEIGHING_FITS` fits).  The frequency depends on the mass only through the train's
+    share of it, so a start 10× off settles in one or two refits where the fit finds one valley;
+    where the fit moves between valleys as the mass changes (seen: 21.3 and 23.3 Hz in turn on a 5 m
+    span) the weighing does not settle and nothing is answered.  The answer is then judged as the
+    moving-mass fit's always is where the loaded fit refused: its own verdict with its own
+    weight-only fit's load-model term (:func:`_judged`), and only if the masses themselves explain
+    the residuals significantly better than the same fit without them (:func:`_masses_decide`).
+    The mass carries its jackknife and :data:`ishm.loading.WEIGHING_MODEL_STD`, like the loaded
+    fit's weighing.
+    """
+    from ishm.bridgefit import fit_bridge
+    from ishm.loading import WEIGHING_MODEL_STD, modal_mass_from_response
+
+    if bf is None:
+        return dataclasses.replace(result, unloaded_reason="the bridge was not weighed (its mass per length was not "
+                                                           "given): there is no bridge fit to weigh it with")
+    used = [c for c, u in zip(crossings, cc.used) if u]
+    try:
+        modal, _ = modal_mass_from_response(bf.transmissibility, used, weigh.train, bf.frequency_hz)
+    except ParameterError as exc:
+        return dataclasses.replace(result, unloaded_reason=f"the bridge was not weighed: the loaded fit refused, and "
+                                                           f"its candidate's level gives no mass to start from: {exc}")
+    tried = []                                                    # (mass per length the fit used, its answer)
+    for _ in range(SELF_WEIGHING_FITS):
+        ratio = [lambda f, fun=fun, m=modal: fun(f) / m for fun in weigh.axle_mass]
+        try:
+            bf_u = fit_bridge(cc, crossings, span, band, scan_all_shifts=True, axle_mass_matrices=ratio)
+            weighed, jack = modal_mass_from_response(bf_u.transmissibility, used, weigh.train, bf_u.frequency_hz,
+                                                     loaded=False)
+        except ParameterError as exc:
+            return dataclasses.replace(result, unloaded_reason=f"the bridge was not weighed by the moving-mass fit: "
+                                                               f"{exc}")
+        tried.append((2.0 * modal / span, bf_u.frequency_hz))
+        if abs(np.log(weighed / modal)) <= SELF_WEIGHING_TOL:
+            break
+        modal = weighed
+    else:
+        steps = ", ".join(f"{mu:.0f} kg/m: {f:.2f} Hz" for mu, f in tried)
+        return dataclasses.replace(result, unloaded_reason=(
+            f"the bridge was not weighed: the loaded fit refused, and the moving-mass fit's own level does not "
+            f"settle on a mass ({steps}, then {2.0 * weighed / span:.0f} kg/m): give the bridge's mass per length "
+            "(--bridge-mass)"))
+    result = dataclasses.replace(result, unloaded_method=MOVING_MASS, bridge_mass_kg_m=2.0 * modal / span,
+                                 bridge_mass_from=WEIGHED_BY_FIT,
+                                 bridge_mass_rel_uncertainty=float(np.hypot(jack, WEIGHING_MODEL_STD)))
+    unc_u, reason_u = _judged(bf_u, band, max_rel_uncertainty)
+    if reason_u is None:
+        reason_u = _masses_decide(bf_u, cc, crossings, span, band)
     return dataclasses.replace(result, unloaded_hz=bf_u.frequency_hz, unloaded_uncertainty_hz=unc_u,
                                unloaded_reason=reason_u)
 

@@ -239,7 +239,7 @@ def bogie_transmissibility(train, channels, f_hz: float) -> complex:
     return complex(np.mean(out))
 
 
-def modal_mass_from_response(transmissibility, crossings, train, f_hz: float) -> tuple:
+def modal_mass_from_response(transmissibility, crossings, train, f_hz: float, loaded: bool = True) -> tuple:
     """The bridge's modal mass (kg) from the level of its fitted response to the train's weight.
 
     The bridge fit (:func:`ishm.bridgefit.fit_bridge`) drives the first mode by unit forces on a
@@ -253,7 +253,10 @@ def modal_mass_from_response(transmissibility, crossings, train, f_hz: float) ->
     bogies the way round each ran) and m_a (its apparent mass at ``f_hz``, Hz, averaged over the
     instrumented bogies' passage as :func:`added_mass_ratio` does), so
     M = P·|T_train|/|T_fitted| − m_a; magnitudes only (the fitted phase trades with the bridge's
-    place and the cancellation).
+    place and the cancellation).  With ``loaded=False`` the fit is a moving-mass fit (the axles'
+    apparent mass over a modal mass M in its model), whose mode is the unloaded one,
+    (M + m_a(t))·q'' + … = P·φ divided by M: its T is the vehicle's own times P/M, and
+    M = P·|T_train|/|T_fitted|.
 
     ``crossings`` (the runs fitted) supply the train's geometry, its instrumented bogies and the
     span; the levels' entries after the first are the leave-one-out fits, however many.  Returns
@@ -273,6 +276,8 @@ def modal_mass_from_response(transmissibility, crossings, train, f_hz: float) ->
             continue
         key = (c.train.axle_distances_m.tobytes(), c.train.axle_bogies, c.span_m,
                tuple(sorted((ch.index, ch.offset_m or 0.0) for ch in chans)))
+        if key not in seen and not loaded:
+            seen[key] = (abs(bogie_transmissibility(running_model(model, c.train), chans, f_hz)), 0.0)
         if key not in seen:
             running = running_model(model, c.train)
             firsts = [float(c.train.axle_distances_m[c.train.axles_of_bogie(b)[0]])

@@ -279,14 +279,15 @@ def test_an_answer_that_depends_on_the_model_of_the_axles_loads_is_refused():
     # bogie instrumented (b2): with the axles' dynamic loads (that bogie's predicted acceleration standing
     # for all) the fit answers 7.69 Hz (+5.1 %) with a stated 0.2 %, with their weight alone 7.27 Hz
     # (-0.6 %).  The two models disagree by 0.42 Hz: half of it joins the uncertainty and the answer is
-    # refused, naming both
+    # refused, naming both.  (The default's unloaded answer comes from the moving-mass fit, which weighs
+    # the bridge itself where the loaded fit refused: 7.46 Hz, +1.9 % ± 1.0 %, as with the true mass given.)
     bench = _benchmark_module()
     spec = {"kind": "bridge", "key": [9, 0], "span_m": 17.0, "level": "mid",
             "n1_hz": bench.level_frequency(17.0, "mid"), "mu_kg_m": bench.mass_per_length(17.0),
             "damping_ratio": 0.015, "n_modes": 5, "train": "articulated-004"}
     crossings, _ = bench.simulate_campaign(spec, 1, 500.0, 2)
     crossings = [c.select(["b2_front", "b2_rear"]) for c in crossings]
-    r = identify(crossings)
+    r = identify(crossings, train_model=None)
     assert r.frequency_hz is None and r.reason.startswith("the answer depends on the model of the axles' loads")
     weight_only = float(r.reason.split("Hz with their dynamic loads")[1].split(", ")[1].split(" ± ")[0])
     assert abs(weight_only / spec["n1_hz"] - 1) < 0.02 and abs(r.candidate_hz / spec["n1_hz"] - 1) > 0.04
