@@ -438,8 +438,10 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
         bogie frames and car bodies that their suspension passes on at that
         frequency.  Without ``bridge_mass_kg_m`` (cross-run-model only) the
         bridge is weighed from the level of its fitted response to the train's
-        weight (:func:`_weighed_moving_mass`; ``Identification.bridge_mass_kg_m``,
-        its relative uncertainty joining ``mass_uncertainty``).  ``None``: no
+        weight: the loaded fit's where it answered, else the moving-mass fit's
+        own, refitted until the mass settles (:func:`_weighed_moving_mass`;
+        ``Identification.bridge_mass_kg_m`` and ``bridge_mass_from``, its
+        relative uncertainty joining ``mass_uncertainty``).  ``None``: no
         model (the loaded answer, unless ``unsprung_mass_kg`` is given).
     mass_uncertainty : float
         With the masses: the relative standard uncertainty (1σ) of the ratio
@@ -1287,7 +1289,8 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     # where the moving-force answer stands, its bridge response leaves the dynamic loads' stand-in (no
     # weight-only fit again); a refused fit's response (its bridge can sit at the wrong place) is no
     # evidence of what the bridge added: the moving-mass model then makes its own weight-only fit (and
-    # its load-model term comes from that; given the response, from the loaded fit's: _model_dependence)
+    # its load-model term comes from that; given the response, from the loaded fit's: _model_dependence),
+    # and with the bridge's mass not given it weighs the bridge itself (_self_weighed_moving_mass)
     response = bf.bridge_response_m_s2 if reason is None else None
     if isinstance(axle_mass_ratio, _WeighFirst):
         return _weighed_moving_mass(result, bf, response, cc, crossings, span, band, max_rel_uncertainty,
@@ -1338,11 +1341,12 @@ def _weighed_moving_mass(result, bf, response, cc, crossings, span, band, max_re
 
     The fitted level of the bridge's response to the train's weight, against the level the train's
     model passes from rail to bogie, gives the modal mass (:func:`ishm.loading.modal_mass_from_response`),
-    and the moving-mass fit uses it.  The loaded fit weighs the bridge, and only where it answered:
-    a refused fit's level belongs to a candidate that may sit in another valley (on the benchmark such
-    levels were off by up to 10×; the moving-mass fit's own level, at another place, was no check
-    either: it disagreed with the loaded fit's by more than twice the weighing's uncertainty on a fifth
-    of the campaigns, answered or not).  The moving-force fit's level is that of the loaded mode,
+    and the moving-mass fit uses it.  The loaded fit weighs the bridge where it answered (the
+    moving-mass fit's own level, at another place, was no check of it: it disagreed with the loaded
+    fit's by more than twice the weighing's uncertainty on a fifth of the campaigns, answered or not).
+    A refused fit's level belongs to a candidate that may sit in another valley (on the benchmark such
+    levels were off by up to 10×): there the moving-mass fit weighs the bridge itself, from that level
+    as a start only (:func:`_self_weighed_moving_mass`).  The moving-force fit's level is that of the loaded mode,
     P/(M + m_a), and the weighing takes the train's added modal mass m_a off.  The mass's uncertainty
     is the jackknife over runs combined with the weighing's model uncertainty
     (:data:`ishm.loading.WEIGHING_MODEL_STD`); :func:`identify` adds it to the unloaded estimate's.

@@ -1,6 +1,7 @@
 """Identification: the JSON contract and refusing when the data cannot tell."""
 
 import functools
+from types import SimpleNamespace
 from unittest import mock
 
 import numpy as np
@@ -453,6 +454,79 @@ def test_the_weighed_moving_mass_fit_carries_the_loaded_fits_load_model_term(mon
     assert moving.weight_only is None and second["loaded"] is loaded_fit
     n1 = spec["n1_hz"]
     assert abs(r.frequency_hz / n1 - 1) < 0.02 and abs(r.frequency_hz - n1) <= 2 * r.uncertainty_hz
+
+
+def test_the_moving_mass_fit_weighs_the_bridge_itself_until_the_mass_settles(monkeypatch):
+    # where the loaded fit refused, its candidate's level only starts the weighing: the moving-mass fit is
+    # made with that mass, its own level weighs the bridge again (the unloaded mode's, loaded=False), and
+    # the fit is made again until the two agree within SELF_WEIGHING_TOL.  Stubs for the fit and the level:
+    # a fit at modal mass M answers 10 Hz with a level weighing 70 000 + M/8 kg, which settles on 80 000 kg;
+    # a level that swaps between two masses does not settle, and nothing is answered
+    import ishm.bridgefit as bridgefit
+    import ishm.identify as ident
+    import ishm.loading as loading
+    from ishm.identify import SELF_WEIGHING_FITS, WEIGHED_BY_FIT, Identification
+
+    span = 20.0
+    weigh = ident._WeighFirst([lambda f: np.full((2, 2), 1000.0)], "articulated-004")
+    cc = SimpleNamespace(used=np.array([True]))
+    refused = SimpleNamespace(transmissibility="start", frequency_hz=9.0)
+    fits = []
+
+    def fit(cc_, crossings, span_m, band, *, scan_all_shifts, axle_mass_matrices):
+        modal = 1000.0 / axle_mass_matrices[0](10.0)[0, 0]              # the mass the fit was given
+        fits.append(modal)
+        return SimpleNamespace(transmissibility=modal, frequency_hz=10.0 + 1e-6 * modal)
+
+    def level(transmissibility, crossings, train, f_hz, loaded=True):
+        if transmissibility == "start":
+            assert loaded
+            return 20_000.0, 0.1                                          # the refused candidate's: 4× off
+        assert not loaded
+        return levels(transmissibility), 0.05
+
+    monkeypatch.setattr(bridgefit, "fit_bridge", fit)
+    monkeypatch.setattr(loading, "modal_mass_from_response", level)
+    monkeypatch.setattr(ident, "_judged", lambda bf, band, m, loaded=None: (0.1, None))
+    monkeypatch.setattr(ident, "_masses_decide", lambda *a: None)
+    empty = Identification(None, None, "refused", "cross-run-model", (5.0, 20.0), (), 0, 0)
+
+    levels = lambda m: 70_000.0 + m / 8                                  # noqa: E731
+    out = ident._weighed_moving_mass(empty, refused, None, cc, [None], span, (5.0, 20.0), 0.025, weigh)
+    assert fits[0] == 20_000.0 and len(fits) < SELF_WEIGHING_FITS
+    assert abs(fits[-1] / 80_000.0 - 1) < ident.SELF_WEIGHING_TOL        # the mass the last fit used, reported
+    assert out.bridge_mass_kg_m == 2.0 * fits[-1] / span and out.bridge_mass_from == WEIGHED_BY_FIT
+    assert out.bridge_mass_rel_uncertainty == pytest.approx(np.hypot(0.05, loading.WEIGHING_MODEL_STD), rel=1e-12)
+    assert out.unloaded_hz == 10.0 + 1e-6 * fits[-1] and out.unloaded_reason is None
+    assert out.unloaded_method == "moving-mass fit"
+
+    fits.clear()
+    levels = lambda m: 30_000.0 if m > 40_000.0 else 60_000.0            # noqa: E731
+    out = ident._weighed_moving_mass(empty, refused, None, cc, [None], span, (5.0, 20.0), 0.025, weigh)
+    assert len(fits) == SELF_WEIGHING_FITS and out.unloaded_hz is None and out.bridge_mass_kg_m is None
+    assert "does not settle on a mass" in out.unloaded_reason and "--bridge-mass" in out.unloaded_reason
+    assert "(2000 kg/m: 10.02 Hz, 6000 kg/m: 10.06 Hz, 3000 kg/m: 10.03 Hz" in out.unloaded_reason, out.unloaded_reason
+
+
+def test_the_default_answers_where_the_loaded_fit_refused_with_the_bridge_weighed_by_the_moving_mass_fit():
+    # benchmark seed 1, 17 m at the top of the EN 1991-2 band (n1 10.81 Hz), Shinkansen: the loaded fit
+    # finds no distinct frequency (10.50 Hz against 11.67 Hz 1.1 m back, p = 0.06), so it weighs nothing.
+    # The moving-mass fit weighs the bridge itself (started from the refused candidate's level, 8328 kg/m;
+    # settled on 11 630 kg/m against the true 9867) and answers -1.2 % of n1, stated ±1.3 % (given the true
+    # mass: -1.1 %)
+    from ishm.identify import UNLOADED, WEIGHED_BY_FIT
+
+    bench = _benchmark_module()
+    spec = next(c for c in bench.campaign_grid("default") if c["kind"] == "bridge" and c["span_m"] == 17.0
+                and c["level"] == "high" and c["train"] == "shinkansen-8")
+    crossings, _ = bench.simulate_campaign(spec, 1, 500.0, 2)
+    r = identify(crossings)
+    assert r.loaded["frequency_hz"] is None and r.loaded["reason"].startswith("no distinct bridge frequency")
+    assert r.refers_to == UNLOADED and r.bridge_mass_from == WEIGHED_BY_FIT, r.reason
+    n1 = spec["n1_hz"]
+    assert abs(r.frequency_hz / n1 - 1) < 0.02 and abs(r.frequency_hz - n1) <= 2 * r.uncertainty_hz
+    assert abs(np.log(r.bridge_mass_kg_m / spec["mu_kg_m"])) < 2 * r.bridge_mass_rel_uncertainty
+    assert "in the moving-mass fit (the loaded fit refused)" in r.summary()
 
 
 def test_the_default_answers_the_unloaded_n1_with_the_train_the_crossings_describe():

@@ -457,11 +457,15 @@ def test_the_modal_mass_comes_back_from_a_response_level_of_load_over_mass():
     assert abs(jack - np.sqrt(3 / 4 * np.sum((left - left.mean()) ** 2))) < 1e-12
     with pytest.raises(ParameterError, match="cannot be weighed"):
         modal_mass_from_response(np.full(5, level * 1e6), runs, train, f)        # M + m_a below m_a
+    # a moving-mass fit's level is of the unloaded mode, P/M: nothing to take off
+    m, jack = modal_mass_from_response(np.full(5, own * load / modal), runs, train, f, loaded=False)
+    assert abs(m / modal - 1.0) < 1e-12 and jack < 1e-12
 
 
-def test_nothing_is_weighed_without_a_loaded_answer_or_with_another_method():
-    # the weighing needs the loaded fit's answer: a refused fit (no response to weigh with) weighs nothing and
-    # says so; methods other than cross-run-model do not weigh at all
+def test_nothing_is_weighed_without_a_bridge_fit_or_with_another_method():
+    # the weighing needs a bridge fit (the loaded fit's answer, or where it refused the moving-mass fit's own
+    # level): without one nothing is weighed and the reason says so; methods other than cross-run-model do
+    # not weigh at all
     import sim
     from sim.simulate import SimulationSettings, simulate
 
