@@ -302,7 +302,7 @@ def run_method(method: str, crossings, spec: dict) -> dict:
                                    "candidate_uncertainty_hz": ld["candidate_uncertainty_hz"]},
                            refers_to=r.refers_to, mass_model=r.unloaded_mass_model,
                            added_mass_ratio=r.added_mass_ratio, loaded_frequency_spread=r.loaded_frequency_spread,
-                           bridge_mass_kg_m=r.bridge_mass_kg_m,
+                           bridge_mass_kg_m=r.bridge_mass_kg_m, bridge_mass_from=r.bridge_mass_from,
                            bridge_mass_rel_uncertainty=r.bridge_mass_rel_uncertainty)
                 if r.unloaded_mass_model is None:
                     raise RuntimeError(f"the default found no train model in the crossings: {r.unloaded_reason}")
@@ -420,23 +420,39 @@ def loaded_reference_rows(campaigns: list, method: str = LOADED, reference: str 
 
 def weighing_rows(campaigns: list, method: str = DEFAULT_METHOD) -> list:
     """How well the default weighed the bridge: the weighed mass per length against the simulated μ,
-    and how often its stated uncertainty (1σ, relative) covers that at 2σ in log."""
-    pairs = [(c["methods"][method]["bridge_mass_kg_m"] / c["mu_kg_m"],
-              c["methods"][method]["bridge_mass_rel_uncertainty"])
-             for c in campaigns if c["kind"] == "bridge"
-             and c["methods"][method].get("bridge_mass_kg_m") is not None]
-    if not pairs:
+    and how often its stated uncertainty (1σ, relative) covers that at 2σ in log; by the loaded fit
+    (where it answered) and by the moving-mass fit itself (where the loaded fit refused) apart, and
+    for the campaigns whose unloaded answer stood."""
+    from ishm.identify import WEIGHED_BY_FIT
+
+    weighed = [c for c in campaigns if c["kind"] == "bridge" and c["methods"][method].get("bridge_mass_kg_m") is not None]
+    if not weighed:
         return []
-    q = np.log([p for p, _ in pairs])
-    mad = 1.4826 * float(np.median(np.abs(q - np.median(q))))
-    covered = 100 * np.mean([abs(x) <= 2 * u for x, (_, u) in zip(q, pairs)])
-    ways = Counter(c["methods"][method].get("unloaded_method") for c in campaigns if c["kind"] == "bridge"
-                   and c["methods"][method].get("bridge_mass_kg_m") is not None)
-    return [f"{method}: unloaded by " + ", ".join(f"the {w} in {n}" for w, n in sorted(ways.items(), key=str)),
-            f"{method}: the bridge weighed in {len(pairs)} of {sum(c['kind'] == 'bridge' for c in campaigns)} bridge "
-            f"campaigns; weighed/true mass per length median {np.exp(np.median(q)):.2f}, spread of its log "
-            f"{q.std():.2f} (1σ; {mad:.2f} robust), largest ×{np.exp(np.abs(q).max()):.2f}; "
-            f"within 2σ of the stated uncertainty in {covered:.0f} %"]
+
+    def by_fit(c):
+        r = c["methods"][method]
+        return (r["bridge_mass_from"] == WEIGHED_BY_FIT if "bridge_mass_from" in r   # older results: from the loaded answer
+                else r["loaded"]["frequency_hz"] is None)
+
+    def figures(group):
+        q = np.log([c["methods"][method]["bridge_mass_kg_m"] / c["mu_kg_m"] for c in group])
+        u = np.array([c["methods"][method]["bridge_mass_rel_uncertainty"] for c in group])
+        mad = 1.4826 * float(np.median(np.abs(q - np.median(q))))
+        return (f"weighed/true mass per length median {np.exp(np.median(q)):.2f}, spread of its log {q.std():.2f} "
+                f"(1σ; {mad:.2f} robust), largest ×{np.exp(np.abs(q).max()):.2f}; within 2σ of the stated "
+                f"uncertainty in {100 * np.mean(np.abs(q) <= 2 * u):.0f} %")
+
+    ways = Counter(c["methods"][method].get("unloaded_method") for c in weighed)
+    n_bridge = sum(c["kind"] == "bridge" for c in campaigns)
+    lines = [f"{method}: unloaded by " + ", ".join(f"the {w} in {n}" for w, n in sorted(ways.items(), key=str)),
+             f"{method}: the bridge weighed in {len(weighed)} of {n_bridge} bridge campaigns; {figures(weighed)}"]
+    for label, group in (("by the loaded fit", [c for c in weighed if not by_fit(c)]),
+                         ("by the moving-mass fit (the loaded fit refused)", [c for c in weighed if by_fit(c)])):
+        if group:
+            answered = [c for c in group if c["methods"][method]["frequency_hz"] is not None]
+            lines.append(f"  {label}: {len(group)}, {len(answered)} of them answered; {figures(group)}"
+                         + (f"; answered: {figures(answered)}" if answered else ""))
+    return lines
 
 
 def _median_pct(values) -> str:
