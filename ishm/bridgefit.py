@@ -169,9 +169,9 @@ class BridgeFit:
     transmissibility : ndarray
         The fitted vehicle transmissibility at the estimate, complex, fitted to all runs and with each
         run left out in turn (shape (1 + run,)), times the axles' load over the loaded modal mass
-        (the bridge's and the train's added), N/kg (:meth:`_Model.transmissibility`): with the train's
-        own transmissibility, axle load and added mass it weighs the bridge
-        (:func:`ishm.loading.modal_mass_from_response`).
+        (the bridge's and the train's added; with the axles as moving masses, the bridge's alone),
+        N/kg (:meth:`_Model.transmissibility`): with the train's own transmissibility, axle load and
+        added mass it weighs the bridge (:func:`ishm.loading.modal_mass_from_response`).
     bridge_response_m_s2 : ndarray
         The fit's bridge-induced train-mean bogie acceleration, before the cancellation, one row
         per run fitted (the runs ``cc.used`` marks, in order) on the campaign's position grid

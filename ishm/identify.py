@@ -100,9 +100,9 @@ DEFAULT_METHOD = "cross-run-model"
 #: Level of the test that the best bridge model explains the residuals better than any other >10 % away.
 DISTINCT_LEVEL = 0.05
 #: How the unloaded estimate is made: the bridge model with the axles as moving masses too
-#: (cross-run-model; with the bridge weighed, where the loaded frequency moves over the passage), or the
-#: loaded answer corrected by the axles' mean added mass (the other methods, and a weighed bridge's
-#: loaded frequency that stays put).
+#: (cross-run-model; with the bridge weighed, where the loaded frequency moves over the passage or the
+#: loaded fit refused), or the loaded answer corrected by the axles' mean added mass (the other methods,
+#: and a weighed bridge's loaded frequency that stays put).
 MOVING_MASS, MASS_CORRECTION = "moving-mass fit", "added-mass correction"
 #: With the bridge weighed: below this spread of the loaded frequency over the passage (1σ, relative;
 #: :func:`ishm.loading.loaded_frequency_spread`) the unloaded estimate is the loaded answer corrected by
@@ -126,7 +126,7 @@ WEIGHED = "weighed: the level of the fitted bridge response against the train mo
 WEIGHED_BY_FIT = ("weighed: the level of the moving-mass fit's own bridge response against the train model's "
                   "transmissibility, refitted until the mass it gives is the mass it was fitted with")
 #: The moving-mass fit's own weighing has settled when the mass its level gives is within this relative
-#: difference of the mass it was fitted with (a tenth of :data:`ishm.loading.WEIGHING_MODEL_STD`).
+#: difference of the mass it was fitted with (small against :data:`ishm.loading.WEIGHING_MODEL_STD`).
 SELF_WEIGHING_TOL = 0.02
 #: The moving-mass fits its own weighing may take to settle.
 SELF_WEIGHING_FITS = 4
@@ -1397,7 +1397,10 @@ def _self_weighed_moving_mass(result, bf, cc, crossings, span, band, max_rel_unc
     weight-only fit's load-model term (:func:`_judged`), and only if the masses themselves explain
     the residuals significantly better than the same fit without them (:func:`_masses_decide`).
     The mass carries its jackknife and :data:`ishm.loading.WEIGHING_MODEL_STD`, like the loaded
-    fit's weighing.
+    fit's weighing.  A start so light that the train would add more of the modal mass than the
+    moving-mass model carries (90 %) is refused with the fit's reason, as any fit that fails is.
+    Each fit makes its own weight-only fit (the load-model term), so a campaign refused this way
+    costs up to :data:`SELF_WEIGHING_FITS` moving-mass fits and the test of the masses.
     """
     from ishm.bridgefit import fit_bridge
     from ishm.loading import WEIGHING_MODEL_STD, modal_mass_from_response
@@ -1412,6 +1415,7 @@ def _self_weighed_moving_mass(result, bf, cc, crossings, span, band, max_rel_unc
         return dataclasses.replace(result, unloaded_reason=f"the bridge was not weighed: the loaded fit refused, and "
                                                            f"its candidate's level gives no mass to start from: {exc}")
     tried = []                                                    # (mass per length the fit used, its answer)
+    weighed = modal
     for _ in range(SELF_WEIGHING_FITS):
         ratio = [lambda f, fun=fun, m=modal: fun(f) / m for fun in weigh.axle_mass]
         try:
@@ -1419,8 +1423,10 @@ def _self_weighed_moving_mass(result, bf, cc, crossings, span, band, max_rel_unc
             weighed, jack = modal_mass_from_response(bf_u.transmissibility, used, weigh.train, bf_u.frequency_hz,
                                                      loaded=False)
         except ParameterError as exc:
-            return dataclasses.replace(result, unloaded_reason=f"the bridge was not weighed by the moving-mass fit: "
-                                                               f"{exc}")
+            before = "".join(f"{mu:.0f} kg/m: {f:.2f} Hz, " for mu, f in tried)
+            return dataclasses.replace(result, unloaded_reason=(
+                f"the bridge was not weighed by the moving-mass fit (the loaded fit refused; {before}then "
+                f"{2.0 * modal / span:.0f} kg/m): {exc}"))
         tried.append((2.0 * modal / span, bf_u.frequency_hz))
         if abs(np.log(weighed / modal)) <= SELF_WEIGHING_TOL:
             break
@@ -1444,7 +1450,8 @@ def _self_weighed_moving_mass(result, bf, cc, crossings, span, band, max_rel_unc
 @dataclass(frozen=True)
 class _WeighFirst:
     """The moving-mass fit's masses when the bridge's is not given: the axles' apparent mass (kg, per
-    crossing a function of frequency) and the train's model; the loaded fit weighs the bridge first."""
+    crossing a function of frequency) and the train's model; the loaded fit weighs the bridge first (where
+    it refused, the moving-mass fit weighs it: :func:`_self_weighed_moving_mass`)."""
 
     axle_mass: list
     train: object
