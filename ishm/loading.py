@@ -29,10 +29,12 @@ freely, so its fitted level at the estimate is the vehicle's own times
 P/(M + m_a) (P the mean axle load, M the modal mass, m_a the train's added
 modal mass: the moving-force fit is of the loaded mode); the train's model
 gives the vehicle's own (:func:`bogie_transmissibility`) and m_a, hence M.  On the
-benchmark (seeds 1-3, 42 bridge campaigns each, 114 of them weighed) the
+benchmark (seeds 1-3, 42 bridge campaigns each, 112 of them weighed so) the
 weighed mass came out 4-9 % high (median per seed) with a spread of
-0.23-0.28 in log (1σ; 0.17-0.22 robust), at most ×2.1, so it carries
-:data:`WEIGHING_MODEL_STD` of model uncertainty besides its jackknife.
+0.23-0.28 in log (1σ; 0.15-0.22 robust), at most ×2.1, so it carries
+:data:`WEIGHING_MODEL_STD` of model uncertainty besides its jackknife.  Where
+the loaded fit refused, a moving-mass fit weighs the bridge from its own
+level, P/M (``loaded=False``; :func:`ishm.identify._self_weighed_moving_mass`).
 
 The loaded frequency itself changes as axles come and go (on a 5 m span by
 about 2 %, on a 50 m span by 0.2-0.3 %): a single fitted loaded frequency is
