@@ -219,7 +219,9 @@ class Identification:
     #: The relative standard uncertainty of the masses' ratio that the unloaded uncertainty includes (0: none).
     mass_uncertainty: float = 0.0
     #: The bridge's mass per length (kg/m) the unloaded estimate used: given, or weighed from the level of the
-    #: bridge's fitted response to the train's weight (:data:`WEIGHED`, :func:`ishm.loading.modal_mass_from_response`).
+    #: bridge's fitted response to the train's weight (:func:`ishm.loading.modal_mass_from_response`), by the
+    #: loaded fit (``bridge_mass_from`` :data:`WEIGHED`) or, where it refused, by the moving-mass fit
+    #: (:data:`WEIGHED_BY_FIT`).
     bridge_mass_kg_m: float | None = None
     bridge_mass_from: str | None = None
     #: The weighed mass's relative standard uncertainty (1σ; part of ``mass_uncertainty``).
