@@ -740,7 +740,7 @@ def _identify(crossings, *, band_hz, resolution_hz, method, files, max_chance, m
                                 "(cross-run-model does, from its fitted response)")
     elif isinstance(masses[0], list):
         modal = masses[1] * span / 2.0
-        axle_mass_ratio = [lambda f, fun=fun: fun(f) / modal for fun in masses[0]]
+        axle_mass_ratio = _over_modal_mass(masses[0], modal)
     else:
         axle_mass_ratio = masses[0] / (masses[1] * span / 2.0)
     for c, name in zip(crossings, files):
@@ -1372,7 +1372,7 @@ def _weighed_moving_mass(result, bf, response, cc, crossings, span, band, max_re
     _, spreads = _passage(crossings, weigh.axle_mass, result.bridge_mass_kg_m, bf.frequency_hz)
     if spreads and float(np.mean(spreads)) < CORRECTION_SPREAD:
         return dataclasses.replace(result, unloaded_method=MASS_CORRECTION)
-    ratio = [lambda f, fun=fun: fun(f) / modal for fun in weigh.axle_mass]
+    ratio = _over_modal_mass(weigh.axle_mass, modal)
     try:
         bf_u = fit_bridge(cc, crossings, span, band, scan_all_shifts=True, bridge_response_m_s2=response,
                           axle_mass_matrices=ratio)
@@ -1419,7 +1419,7 @@ def _self_weighed_moving_mass(result, bf, cc, crossings, span, band, max_rel_unc
     tried = []                                                    # (mass per length the fit used, its answer)
     weighed = modal
     for _ in range(SELF_WEIGHING_FITS):
-        ratio = [lambda f, fun=fun, m=modal: fun(f) / m for fun in weigh.axle_mass]
+        ratio = _over_modal_mass(weigh.axle_mass, modal)
         try:
             bf_u = fit_bridge(cc, crossings, span, band, scan_all_shifts=True, axle_mass_matrices=ratio)
             weighed, jack = modal_mass_from_response(bf_u.transmissibility, used, weigh.train, bf_u.frequency_hz,
@@ -1447,6 +1447,12 @@ def _self_weighed_moving_mass(result, bf, cc, crossings, span, band, max_rel_unc
         reason_u = _masses_decide(bf_u, cc, crossings, span, band)
     return dataclasses.replace(result, unloaded_hz=bf_u.frequency_hz, unloaded_uncertainty_hz=unc_u,
                                unloaded_reason=reason_u)
+
+
+def _over_modal_mass(axle_mass, modal_kg: float) -> list:
+    """Each crossing's axle mass function of frequency (kg) over the bridge's modal mass (kg): the moving-mass
+    fit's ``axle_mass_matrices``."""
+    return [lambda f, fun=fun: fun(f) / modal_kg for fun in axle_mass]
 
 
 @dataclass(frozen=True)

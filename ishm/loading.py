@@ -278,16 +278,15 @@ def modal_mass_from_response(transmissibility, crossings, train, f_hz: float, lo
             continue
         key = (c.train.axle_distances_m.tobytes(), c.train.axle_bogies, c.span_m,
                tuple(sorted((ch.index, ch.offset_m or 0.0) for ch in chans)))
-        if key not in seen and not loaded:
-            seen[key] = (abs(bogie_transmissibility(running_model(model, c.train), chans, f_hz)), 0.0)
         if key not in seen:
             running = running_model(model, c.train)
             firsts = [float(c.train.axle_distances_m[c.train.axles_of_bogie(b)[0]])
                       for b in {ch.index for ch in chans}]
-            # with a unit mass per length over 2/L the ratio is the added modal mass itself, kg
+            # with a unit mass per length over 2/L the ratio is the added modal mass itself, kg (none to
+            # take off a moving-mass fit's level)
             seen[key] = (abs(bogie_transmissibility(running, chans, f_hz)),
                          added_mass_ratio(c.train.axle_distances_m, firsts, c.span_m,
-                                          np.real(apparent_mass(running, f_hz)), 2.0 / c.span_m))
+                                          np.real(apparent_mass(running, f_hz)), 2.0 / c.span_m) if loaded else 0.0)
         own.append(seen[key][0])
         added.append(seen[key][1])
     if not own:
