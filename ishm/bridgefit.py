@@ -30,9 +30,11 @@ residuals up to the vehicle's frequency response:
    response to that part, near its resonance, can be nearly as large as
    its response to the weight (simulated apart on FRA class 4 track: 20-95 %
    of its power in the bogie window).  The bogies measure it: each axle's
-   dynamic load is taken as the run's train-mean bogie acceleration where
-   the axle's bogie is, a second moving load (:meth:`_Model.dynamic_loads`)
-   whose bridge response reaches the bogies through one complex gain fitted
+   dynamic load is taken as the run's train-mean bogie acceleration, with
+   the bogies' geometric filter divided out and read where the sensors
+   were over the axle (:func:`_sensor_geometry`), a second moving load
+   (:meth:`_Model.dynamic_loads`) whose bridge response reaches the bogies
+   through one complex gain fitted
    with T's knots (2 more real parameters; T times that gain taken as
    constant: the bridge passes its response near its resonance).  The train
    mean stands for every axle (the same track at the same speed), also for
@@ -47,10 +49,31 @@ residuals up to the vehicle's frequency response:
    answered 9 % low; 5.6 % low after this, still wrong).  So the fit of
    the weight alone is made first, and its fitted bridge-induced response,
    through the same filters, is taken out of the prediction (:meth:`_Model.clean_dynamic_loads`).  On a seeded
-   campaign that brings the stand-in from 52 % to 30 % rms off the
+   campaign that brings the stand-in from 67 % to 25 % rms off the
    prediction made from a rigid bridge's records.  On the benchmark, against
    the loaded reference, it gave 114 answers against 111 (median 0.51 %
    against 0.56 %).
+   The geometric filter: a bogie's frame rides its axles, so its sensors
+   see the rail through them, a pair either side of the centre (the train
+   mean) through cos(πκ·wheelbase) in wavenumber κ: nothing at twice the
+   wheelbase or at two thirds of it, the sign reversed between, while each
+   wheelset's inertia loads the deck wherever it is.  Where the bridge's
+   frequency meets wavelengths of about the wheelbase (short spans: 18 Hz
+   at 100-180 km/h is 1.5-2.8 m, the Shinkansen's 2.5 m) the stand-in read
+   where each axle's bogie was, the filter left in, changed sign between
+   runs, which one gain cannot follow: an 8.3 m, 18.2 Hz campaign under the
+   Shinkansen was answered 4.6 % below n1 (stated 0.2 %) against the
+   loaded frequency's 1.9 %.  With the filter divided out (Wiener-
+   regularised, :data:`GEOMETRY_FLOOR`) it is answered 1.5 % below n1;
+   this fit alone finds 1.6 % below, as it does with the simulated rail
+   itself standing in (read where the sensors were over each axle without
+   dividing: 1.2 %; before, 3.5 %).  Where a run meets the bridge's
+   frequency at wavelengths its bogies barely see (near twice the
+   wheelbase), the loads there are not measured at all: no stand-in can
+   give them (tried: refusing where the median over runs of |G| at the
+   estimate is below 0.3 and the weight-only fit refuses; it refused a 3-run
+   campaign answered 6.8 % low, and a right answer on FRA class 4 track,
+   median 0.26).
 
 The quasi-static deflection is in the model (the forces' static response)
 and cancels in both, like everything fixed in position.  For every
@@ -96,6 +119,10 @@ RIVAL_EVERY = 2
 #: Level of the F test by which a bridge elsewhere within the place search, at another frequency within
 #: 10 %, fits as well as the estimate (:attr:`BridgeFit.place_rel_std`): the distinctness test's.
 PLACE_LEVEL = 0.05
+#: The bogies' geometric filter (:func:`_sensor_geometry`) is divided out of the dynamic loads' stand-in
+#: Wiener-regularised, |G|² + GEOMETRY_FLOOR² below: where the sensors see a wavelength at a tenth of its
+#: level or less, what they saw of it is not amplified further.
+GEOMETRY_FLOOR = 0.1
 #: Damping ratios searched (the misfit is flat in ζ compared with f; a coarse set suffices).
 DAMPING_GRID = (0.005, 0.01, 0.02, 0.04)
 
@@ -232,6 +259,57 @@ def _effective_samples(y: np.ndarray) -> float:
     return float(n / (1.0 + 2.0 * np.sum(r[:m] ** 2)))
 
 
+def _sensor_geometry(c, wavenumbers) -> tuple:
+    """How a crossing's train-mean bogie acceleration sees the rail under one axle: (e, G).
+
+    Each instrumented bogie frame rides its axles as a rigid body on equal springs, so a sensor
+    at p behind the bogie's first axle (its centre less the channel's offset, positive ahead)
+    follows the least-squares line through the axles' inputs, with weights
+    W_i = 1/n + (p − d̄)(d_i − d̄)/Σ(d_j − d̄)² on the axles at d_i behind the first (1 for a
+    one-axle bogie, whose sensor reads its axle).  A rail profile met by every axle at the same
+    place then reaches the train mean (over the channels, as :func:`ishm.crossrun.train_mean`
+    averages them, read at the bogie's first-axle position x) as Σ_i W_i·r̈(x − d_i): read at
+    x_a + e, e the channels' mean p, it is r̈ at the axle x_a through the filter
+    G(κ) = mean over channels of Σ_i W_i·exp(2πiκ(e − d_i)) in wavenumber κ (cycles per m).
+    For a pair of sensors either side of the centre G = cos(πκ·wheelbase): wavelengths of twice
+    the wheelbase, and of two thirds of it, are invisible, and between them the bogie sees the
+    rail with the sign reversed, while each wheelset's inertia still loads the deck.  Above the
+    frame's pitch frequency the weights of a single off-centre sensor differ from these (a
+    symmetric pair's do not: pitch cancels in the mean).  The inverse filter is long (for a pair on a
+    2.5 m wheelbase, regularised at :data:`GEOMETRY_FLOOR`, its taps are 45 % of the peak 10 m away and
+    9 % 30 m away): where a record starts or a run's prediction is missing, the step rings some tens
+    of metres into the data (the simulator's records start span + 60 m before the bridge).  Returns e (m) and G at
+    ``wavenumbers``; e = 0 and G = 1 without a bogie channel on a bogie with axles.
+    """
+    kap = np.asarray(wavenumbers, dtype=float)
+    d = np.asarray(c.train.axle_distances_m, dtype=float)
+    terms = []
+    for ch in c.channels:
+        if ch.body != "bogie" or ch.quantity != "acceleration" or ch.index is None:
+            continue
+        axles = c.train.axles_of_bogie(ch.index)
+        if not axles.size:
+            continue
+        rel = d[axles] - d[axles[0]]
+        if rel.size == 1:
+            terms.append((0.0, np.ones(1), rel))
+            continue
+        mean = float(rel.mean())
+        spread = float(np.sum((rel - mean) ** 2))
+        if spread == 0.0:                  # axles at one place: the frame rides them all alike
+            terms.append((mean, np.full(rel.size, 1.0 / rel.size), rel))
+            continue
+        p = mean - float(ch.offset_m or 0.0)
+        w = 1.0 / rel.size + (p - mean) * (rel - mean) / spread
+        terms.append((p, w, rel))
+    if not terms:
+        return 0.0, np.ones(kap.size, dtype=complex)
+    e = float(np.mean([t[0] for t in terms]))
+    g = np.mean([np.sum(w[:, None] * np.exp(2j * np.pi * kap[None, :] * (e - rel[:, None])), axis=0)
+                 for _, w, rel in terms], axis=0)
+    return e, g
+
+
 def _hats(log_knots: np.ndarray, f: np.ndarray) -> np.ndarray:
     """Piecewise-linear hat functions in log f (constant beyond the end knots): shape (n_knots, f.size)."""
     t = np.clip(np.log(np.maximum(f, 1e-9)), log_knots[0], log_knots[-1])
@@ -279,16 +357,20 @@ class _Model:
         self._basis = basis                                        # (run, knot, q): T without the cancellation
         self._bogie_gain = -(2 * np.pi * self.speeds[:, None] * kap) ** 2
         # each axle's dynamic load: the run's train-mean bogie acceleration as the other runs predict it
-        # (the response to the track, without the run's own bridge-induced part, its residual) where the
-        # axle's bogie is (cc.x_m is the position of a bogie's first axle), scaled to the static loads'
-        # level; zero where a run's prediction is missing (beyond the records' common stretch).  Its
-        # bridge response reaches the bogies through one complex gain: contact displacement to bogie
-        # acceleration, T·gain taken as constant (the bridge passes its response near its resonance).
-        # None where there is nothing to predict (smooth rails: no cancellation, the prediction is 0)
+        # (the response to the track, without the run's own bridge-induced part, its residual), with the
+        # bogies' geometric filter taken out and read where the sensors were over the axle
+        # (:func:`_sensor_geometry`), scaled to the static loads' level; zero where a run's prediction is
+        # missing (beyond the records' common stretch).  Its bridge response reaches the bogies through one
+        # complex gain: contact displacement to bogie acceleration, T·gain taken as constant (the bridge
+        # passes its response near its resonance).  None where there is nothing to predict (smooth rails:
+        # no cancellation, the prediction is 0)
         self.accel_x = cc.x_m
         predicted = cc.mean[runs] - cc.residual[runs]
         self._missing = np.isnan(predicted)
-        self._predicted = np.nan_to_num(predicted)
+        geometry = [_sensor_geometry(crossings[k], np.fft.rfftfreq(2 * x.size, dx)) for k in runs]
+        self.sensor_lead = np.array([g[0] for g in geometry])        # per run: the sensors behind a bogie's first axle, m
+        self._geometry = np.array([g[1] for g in geometry])           # (run, wavenumber of a 2·len(x) transform)
+        self._predicted = self._deconvolved(np.nan_to_num(predicted))
         self._scale = float(np.sqrt(np.mean(self._predicted[:, lo:hi] ** 2)))
         with_dynamic_loads = with_dynamic_loads and self._scale > 0
         self.accel = self._predicted / self._scale if with_dynamic_loads else None
@@ -307,7 +389,7 @@ class _Model:
         # per run, fixed: the axles' positions at the first step of a time grid of step dx/v (the
         # modal load; an axle advances dx a step) and where each instrumented bogie's axles are when
         # its first axle is at each x of xs
-        first_positions, n_steps, steps, gathers, leads = [], [], [], [], []
+        first_positions, n_steps, steps, gathers = [], [], [], []
         for k in runs:
             c = crossings[k]
             v = float(cc.speed_m_s[k])
@@ -323,12 +405,6 @@ class _Model:
             t0 = entry + (self.xs[0] - 5.0) / v
             nt = int(np.ceil((d[-1] + span_m + self.xs[-1] - self.xs[0] + 10.0) / dx)) + 2
             first_positions.append(v * (t0 - entry) - d)                              # (n_axles,)
-            # how far each axle's bogie's first axle is ahead of it (0 for an axle in no bogie), m
-            lead = np.zeros(d.size)
-            for b in c.train.bogies:
-                axles = c.train.axles_of_bogie(b)
-                lead[axles] = d[axles] - d[axles[0]]
-            leads.append(lead)
             n_steps.append(nt)
             steps.append(dt)
             m = max(a.size for a in bogie_axles)
@@ -354,14 +430,12 @@ class _Model:
         self.steps = np.array(steps)
         self.n_steps = np.array(n_steps)
         self.x_first = np.full((n, n_a), -1e9)                  # each axle's position at the first step, m
-        self.axle_lead = np.zeros((n, n_a))                     # each axle's bogie's first axle ahead of it, m
         j0 = np.zeros((n, n_b), dtype=int)
         self.frac = np.zeros((n, n_b))
         self.xb = np.full((n, n_b, n_m, self.n_x), -1e9)
         self.bogie_weight = np.zeros((n, n_b))
         for i, (p, (j, frac, xb, n_axles, share)) in enumerate(zip(first_positions, gathers)):
             self.x_first[i, :p.size] = p
-            self.axle_lead[i, :p.size] = leads[i]
             j0[i, :j.size], self.frac[i, :j.size] = j, frac
             self.xb[i, :j.size, :xb.shape[1]] = xb
             self.bogie_weight[i, :j.size] = share / n_axles
@@ -436,6 +510,16 @@ class _Model:
                                  "moving-mass model carries (a suspension resonance, or masses of another bridge)")
         self._added_nodes0 = nodes
 
+    def _deconvolved(self, rows: np.ndarray) -> np.ndarray:
+        """Rows on ``cc.x_m`` (run, x) with each run's bogie geometry filter (:func:`_sensor_geometry`)
+        divided out, Wiener-regularised at :data:`GEOMETRY_FLOOR`; zero where the prediction is missing."""
+        n = rows.shape[1]
+        g = self._geometry
+        spectrum = np.fft.rfft(rows, 2 * n, axis=1) * np.conj(g) / (np.abs(g) ** 2 + GEOMETRY_FLOOR ** 2)
+        out = np.fft.irfft(spectrum, 2 * n, axis=1)[:, :n]
+        out[self._missing] = 0.0
+        return out
+
     def set_shift(self, shift_m: float) -> None:
         """Put the model's bridge at [shift_m, shift_m + span] in the campaign frame (m).
 
@@ -456,10 +540,11 @@ class _Model:
         where = (step + (np.arange(n_run) * nt)[:, None, None])[on].astype(int)
         value = shape((self.x_first[..., None] + step * dx - s)[on])
         self.loads = np.bincount(where, value, minlength=n_run * nt).reshape(n_run, nt)
-        # for the dynamic loads: where each axle's bogie is at those steps (fractional index into accel_x)
+        # for the dynamic loads: where a bogie's first axle is when its sensors are over the axle at those
+        # steps (fractional index into accel_x)
         self._dyn_cache = {}
         if self.G_dyn is not None:
-            ahead = (self.x_first + self.axle_lead)[..., None] + step * dx
+            ahead = (self.x_first + self.sensor_lead[:, None])[..., None] + step * dx
             self._dyn_at = (where, value, ((ahead - self.accel_x[0]) / dx)[on], np.broadcast_to(
                 np.arange(n_run)[:, None, None], step.shape)[on])
         # the axles' added modal mass, Σ m·φ², when they move with the deck; with mass matrices, at each
@@ -535,7 +620,7 @@ class _Model:
         for t, tap in enumerate(self._taps):           # the filters read row l at i + tap, as in _cancel
             through += self._filters[:, :, t] @ _shifted(full, int(tap), 0.0)
         through[self._missing] = 0.0                    # no prediction there: nothing to clean
-        self.accel = (self._predicted - through) / self._scale
+        self.accel = (self._predicted - self._deconvolved(through)) / self._scale
         self._dyn_cache = {}
 
     def dynamic_loads(self, k: int = 0) -> np.ndarray:
@@ -544,8 +629,9 @@ class _Model:
         Each axle's load beyond its weight is the inertia of what it carries; the bogies' measured
         accelerations stand for it: the run's train-mean bogie acceleration as the other runs
         predict it (its response to the track, without the run's own bridge-induced part, and without
-        the others' as fitted once :meth:`clean_dynamic_loads` is called) where the axle's
-        bogie is (its first axle's position, on ``accel_x``), the same for every axle of the train
+        the others' as fitted once :meth:`clean_dynamic_loads` is called), with the bogies' geometric
+        filter divided out (:meth:`_deconvolved`), read where the sensors were over the axle (the
+        bogie's first axle :attr:`sensor_lead` ahead of it, on ``accel_x``), the same for every axle of the train
         (the train's bogies on the same track at the same speed), times φ at the axle.  The track
         stays where it is when the bridge moves: with ``k`` the acceleration is read k grid steps
         further on, as a bridge k steps further on meets it (its columns then shifted k samples

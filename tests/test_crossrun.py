@@ -328,7 +328,7 @@ def test_the_dynamic_loads_stand_in_leaves_the_bridge_out(bridge_campaign, plain
     v = cc.speed_m_s
     plain = np.nan_to_num([train_mean(p, v[j], c.entry_time_s + cc.offset_m[j] / v[j], cc.x_m)
                            for j, (p, c) in enumerate(zip(plain_campaign, bridge_campaign))])
-    truth = _filtered(cc, plain)
+    truth = model._deconvolved(_filtered(cc, plain))         # through the same geometric deconvolution
     on = (cc.x_m >= cc.bridge_m[0] - 3.0) & (cc.x_m <= cc.bridge_m[1])
 
     def off(a):
@@ -409,3 +409,79 @@ def test_a_mass_matrix_of_one_mass_per_axle_is_that_mass(bridge_campaign):
                       ([lambda f, m=m: 3.0 * np.eye(m) for m in n], "outside the -50 % to 90 %")):
         with pytest.raises(ParameterError, match=says):
             _Model(cc, bridge_campaign, 17.0, band, 6, 4.0, 0.0, bad)
+
+
+def test_the_sensor_geometry_of_a_bogie_is_its_rigid_frame_on_its_axles():
+    # a frame on two axles wb apart follows the line through their inputs: a pair of sensors either side
+    # of the centre (the train mean) reads the centre, cos(πκ·wb) of the rail there; a sensor over the
+    # first axle reads that axle alone; a one-axle "bogie" its axle; a centred sensor on three axles
+    # their mean
+    from types import SimpleNamespace
+
+    from ishm.bridgefit import _sensor_geometry
+    from ishm.crossing import TrainGeometry
+
+    def crossing(distances, bogies, offsets):
+        train = TrainGeometry(axle_distances_m=np.array(distances), axle_bogies=tuple(bogies))
+        chans = [SimpleNamespace(body="bogie", quantity="acceleration", index=b, offset_m=o) for b, o in offsets]
+        return SimpleNamespace(train=train, channels=chans)
+
+    kap = np.linspace(0.0, 1.0, 41)                      # cycles per m
+    wb = 2.5
+    e, g = _sensor_geometry(crossing([0.0, wb, 17.5, 17.5 + wb], [1, 1, 2, 2],
+                                     [(1, 0.95), (1, -0.95), (2, 0.95), (2, -0.95)]), kap)
+    assert e == pytest.approx(wb / 2) and np.allclose(g, np.cos(np.pi * kap * wb), atol=1e-12)
+    e, g = _sensor_geometry(crossing([0.0, wb], [1, 1], [(1, wb / 2)]), kap)
+    assert e == pytest.approx(0.0, abs=1e-12) and np.allclose(g, 1.0, atol=1e-12)
+    e, g = _sensor_geometry(crossing([0.0, 9.0], [1, 2], [(2, 0.3)]), kap)
+    assert e == 0.0 and np.allclose(g, 1.0)
+    e, g = _sensor_geometry(crossing([0.0, 2.0, 4.0], [1, 1, 1], [(1, 0.0)]), kap)
+    assert e == pytest.approx(2.0) and np.allclose(g, (1.0 + 2.0 * np.cos(4 * np.pi * kap)) / 3.0, atol=1e-12)
+
+
+def test_the_dynamic_loads_stand_in_is_the_rail_under_each_axle():
+    # on a rigid deck each wheelset's acceleration is the rail's, r̈ where it is, and its inertia is what
+    # loads the deck on irregular track.  Near 18 Hz at 100-180 km/h the wavelengths are 1.5-2.8 m, about
+    # the Shinkansen bogie's 2.5 m wheelbase: the frames' sensor pairs see the rail through
+    # cos(πκ·wheelbase), which changes sign across these speeds.  With that filter divided out and read
+    # where the sensors were over the axle, one complex gain (the frame's transmissibility there) takes
+    # the stand-in to every wheelset's acceleration in every run, leaving 5 % of its power in a ±15 % band
+    # at 18 Hz; the bogies' acceleration where each axle's bogie is (the stand-in before) leaves 27 %
+    from scipy.signal import butter, hilbert, sosfiltfilt
+
+    from ishm.bridgefit import _Model
+
+    st = SimulationSettings(fs_hz=500.0, channels=("bogies", "wheelsets"), seed=1,
+                            irregularity=Irregularity("german-high", (1.0, 80.0), seed=4))
+    bridge = sim.Bridge.from_frequency(8.0, 400.0, 1.0e6, 0.015, n_modes=1)
+    runs = simulate(bridge, sim.train_preset("shinkansen-8"), [100.0, 125.0, 150.0, 180.0], st, workers=2)
+    cc = cancel_track(runs, max_frequency_hz=75.0)
+    model = _Model(cc, runs, 8.0, (12.0, 25.0), 6, 4.0)
+    f0 = 18.0
+    before = np.nan_to_num(cc.mean - cc.residual)
+
+    def unexplained(rows, lead):
+        stand_in, wheel = [], []
+        for i, c in enumerate(runs):
+            v = cc.speed_m_s[i]
+            entry = c.entry_time_s + cc.offset_m[i] / v
+            d = c.train.axle_distances_m
+            x = cc.x_m[(cc.x_m > cc.x_m[0] + 30.0) & (cc.x_m < cc.x_m[-1] - 30.0)]
+            band = 2.0 * f0 * (x[1] - x[0]) / v * np.array([0.85, 1.15])       # as a share of Nyquist
+            sos = butter(4, band, "bandpass", output="sos")
+            for j in range(d.size):
+                w = np.interp(entry + (d[j] + x) / v, c.times_s, c.samples(f"w{j + 1}"))
+                s = np.interp(x + lead(c, i, j), cc.x_m, rows[i])
+                stand_in.append(hilbert(sosfiltfilt(sos, s))[200:-200])
+                wheel.append(hilbert(sosfiltfilt(sos, w))[200:-200])
+        s, w = np.concatenate(stand_in), np.concatenate(wheel)
+        gain = np.vdot(s, w) / np.vdot(s, s)
+        return float(np.sum(np.abs(w - gain * s) ** 2) / np.sum(np.abs(w) ** 2))
+
+    def bogie_lead(c, i, j):
+        d = c.train.axle_distances_m
+        return d[j] - d[c.train.axles_of_bogie(c.train.axle_bogies[j])[0]]
+
+    now = unexplained(model.accel, lambda c, i, j: model.sensor_lead[i])
+    old = unexplained(before, bogie_lead)
+    assert now < 0.08 and old > 0.2, (now, old)
