@@ -96,6 +96,10 @@ class Channel:
             )
         if self.index is not None and not isinstance(self.index, (int, np.integer)):
             raise ParameterError(f"channel {self.name!r}: index={self.index!r} must be an integer or None")
+        if self.offset_m is not None and (isinstance(self.offset_m, bool) or not isinstance(self.offset_m, (int, float, np.number))
+                                          or not np.isfinite(self.offset_m)):
+            raise ParameterError(f"channel {self.name!r}: offset_m={self.offset_m!r} must be a finite distance in m "
+                                 "or None")
 
     def to_dict(self) -> dict:
         """Metadata as a JSON-ready dict (without the name)."""

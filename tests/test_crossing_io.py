@@ -73,6 +73,11 @@ def test_bad_metadata():
         Crossing(np.zeros((3, 1)), 10.0, [Channel("a")], span_m=-1)
     with pytest.raises(ParameterError, match="body"):
         Channel("a", body="roof")
+    # a sensor's place on its body must be a distance: the bridge fit reads the bogies' geometry from it
+    for bad in (float("nan"), float("inf"), "1.0", True):
+        with pytest.raises(ParameterError, match="offset_m"):
+            Channel("a", body="bogie", index=1, offset_m=bad)
+    assert Channel("a", body="bogie", index=1, offset_m=np.float64(0.95)).offset_m == 0.95
 
 
 def _native(tmp_path, body_lines, header="time_s,a", channels=None):
