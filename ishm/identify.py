@@ -1394,7 +1394,11 @@ def _self_weighed_moving_mass(result, bf, cc, crossings, span, band, max_rel_unc
     :data:`SELF_WEIGHING_FITS` fits).  The frequency depends on the mass only through the train's
     share of it, so a start 10× off settles in one or two refits where the fit finds one valley;
     where the fit moves between valleys as the mass changes (seen: 21.3 and 23.3 Hz in turn on a 5 m
-    span) the weighing does not settle and nothing is answered.  The answer is then judged as the
+    span) the weighing does not settle and nothing is answered.  Where it swings without settling but
+    the masses the fits' own levels gave stay within :data:`ishm.loading.WEIGHING_MODEL_STD` of each
+    other in log (seen: 7306-7723 kg/m on a 5 m span, its frequency 26.89-26.91 Hz), it has settled
+    as far as the weighing can tell: the last fit stands, with half the masses' swing in the mass's
+    uncertainty and half its frequencies' swing in the answer's.  The answer is then judged as the
     moving-mass fit's always is where the loaded fit refused: its own verdict with its own
     weight-only fit's load-model term (:func:`_judged`), and only if the masses themselves explain
     the residuals significantly better than the same fit without them (:func:`_masses_decide`).
@@ -1418,6 +1422,7 @@ def _self_weighed_moving_mass(result, bf, cc, crossings, span, band, max_rel_unc
                                                            f"its candidate's level gives no mass to start from: {exc}")
     tried = []                                                    # (mass per length the fit used, its answer)
     weighed = modal
+    swing = None                                     # (log mass range, frequency range, Hz) of a weighing that swung
     for _ in range(SELF_WEIGHING_FITS):
         ratio = _over_modal_mass(weigh.axle_mass, modal)
         try:
@@ -1434,15 +1439,33 @@ def _self_weighed_moving_mass(result, bf, cc, crossings, span, band, max_rel_unc
             break
         modal = weighed
     else:
-        steps = ", ".join(f"{mu:.0f} kg/m: {f:.2f} Hz" for mu, f in tried)
-        return dataclasses.replace(result, unloaded_reason=(
-            f"the bridge was not weighed: the loaded fit refused, and the moving-mass fit's own level does not "
-            f"settle on a mass ({steps}, then {2.0 * weighed / span:.0f} kg/m): give the bridge's mass per length "
-            "(--bridge-mass)"))
+        # the masses the fits' own levels gave (the first fit's came from the refused candidate's): where they
+        # swing by less than the weighing's own model uncertainty, the weighing has settled as far as it can
+        # tell, and half the swing (in the mass and in the fits' frequencies) joins the uncertainties
+        own = np.log([mu for mu, _ in tried[1:]] + [2.0 * weighed / span])
+        freqs = [f for _, f in tried[1:]]
+        if own.max() - own.min() <= WEIGHING_MODEL_STD and freqs:
+            swing = (float(own.max() - own.min()), float(max(freqs) - min(freqs)))
+            modal = tried[-1][0] * span / 2.0                       # the mass the last fit was made with
+        else:
+            steps = ", ".join(f"{mu:.0f} kg/m: {f:.2f} Hz" for mu, f in tried)
+            return dataclasses.replace(result, unloaded_reason=(
+                f"the bridge was not weighed: the loaded fit refused, and the moving-mass fit's own level does not "
+                f"settle on a mass ({steps}, then {2.0 * weighed / span:.0f} kg/m): give the bridge's mass per "
+                "length (--bridge-mass)"))
+    mass_unc = float(np.hypot(jack, WEIGHING_MODEL_STD))
+    if swing is not None:
+        mass_unc = float(np.hypot(mass_unc, swing[0] / 2.0))
     result = dataclasses.replace(result, unloaded_method=MOVING_MASS, bridge_mass_kg_m=2.0 * modal / span,
-                                 bridge_mass_from=WEIGHED_BY_FIT,
-                                 bridge_mass_rel_uncertainty=float(np.hypot(jack, WEIGHING_MODEL_STD)))
+                                 bridge_mass_from=WEIGHED_BY_FIT, bridge_mass_rel_uncertainty=mass_unc)
     unc_u, reason_u = _judged(bf_u, band, max_rel_uncertainty)
+    if reason_u is None and swing is not None:
+        unc_u = float(np.hypot(unc_u, swing[1] / 2.0))
+        if unc_u > max_rel_uncertainty * bf_u.frequency_hz:
+            steps = ", ".join(f"{mu:.0f} kg/m: {f:.2f} Hz" for mu, f in tried)
+            reason_u = (f"the moving-mass fit's own weighing swung within {100 * swing[0]:.1f} % ({steps}), and with half "
+                        f"its frequencies' swing the uncertainty is {unc_u:.2f} Hz ({100 * unc_u / bf_u.frequency_hz:.1f} "
+                        f"%, more than {100 * max_rel_uncertainty:g} %): give the bridge's mass per length (--bridge-mass)")
     if reason_u is None:
         reason_u = _masses_decide(bf_u, cc, crossings, span, band)
     return dataclasses.replace(result, unloaded_hz=bf_u.frequency_hz, unloaded_uncertainty_hz=unc_u,

@@ -509,7 +509,7 @@ def test_the_moving_mass_fit_weighs_the_bridge_itself_until_the_mass_settles(mon
     def fit(cc_, crossings, span_m, band, *, scan_all_shifts, axle_mass_matrices):
         modal = 1000.0 / axle_mass_matrices[0](10.0)[0, 0]              # the mass the fit was given
         fits.append(modal)
-        return SimpleNamespace(transmissibility=modal, frequency_hz=10.0 + 1e-6 * modal)
+        return SimpleNamespace(transmissibility=modal, frequency_hz=10.0 + slope * modal)
 
     def level(transmissibility, crossings, train, f_hz, loaded=True):
         if transmissibility == "start":
@@ -524,6 +524,7 @@ def test_the_moving_mass_fit_weighs_the_bridge_itself_until_the_mass_settles(mon
     monkeypatch.setattr(ident, "_masses_decide", lambda *a: None)
     empty = Identification(None, None, "refused", "cross-run-model", (5.0, 20.0), (), 0, 0)
 
+    slope = 1e-6                                                          # Hz per kg of modal mass
     levels = lambda m: 70_000.0 + m / 8                                  # noqa: E731
     out = ident._weighed_moving_mass(empty, refused, None, cc, [None], span, (5.0, 20.0), 0.025, weigh)
     assert fits[0] == 20_000.0 and len(fits) < SELF_WEIGHING_FITS
@@ -539,6 +540,25 @@ def test_the_moving_mass_fit_weighs_the_bridge_itself_until_the_mass_settles(mon
     assert len(fits) == SELF_WEIGHING_FITS and out.unloaded_hz is None and out.bridge_mass_kg_m is None
     assert "does not settle on a mass" in out.unloaded_reason and "--bridge-mass" in out.unloaded_reason
     assert "(2000 kg/m: 10.02 Hz, 6000 kg/m: 10.06 Hz, 3000 kg/m: 10.03 Hz" in out.unloaded_reason, out.unloaded_reason
+
+    # a level that swings within the weighing's own model uncertainty (78 000 and 82 000 kg, 5 % in log) has
+    # settled as far as it can tell: the last fit stands, half the swing joining the mass's uncertainty and
+    # half its frequencies' swing (10.078 and 10.082 Hz) the answer's
+    fits.clear()
+    levels = lambda m: 78_000.0 if m > 80_000.0 else 82_000.0            # noqa: E731
+    out = ident._weighed_moving_mass(empty, refused, None, cc, [None], span, (5.0, 20.0), 0.025, weigh)
+    assert len(fits) == SELF_WEIGHING_FITS and out.unloaded_hz == 10.0 + 1e-6 * fits[-1], out.unloaded_reason
+    assert out.bridge_mass_kg_m == 2.0 * fits[-1] / span and out.bridge_mass_from == WEIGHED_BY_FIT
+    half = np.log(82_000.0 / 78_000.0) / 2.0
+    assert out.bridge_mass_rel_uncertainty == pytest.approx(np.hypot(np.hypot(0.05, loading.WEIGHING_MODEL_STD), half),
+                                                            rel=1e-12)
+    assert out.unloaded_uncertainty_hz == pytest.approx(np.hypot(0.1, 0.002), rel=1e-9)
+    # and where its frequencies swing too far for the answer's limit (17.8 and 18.2 Hz: ±0.2 Hz with 0.1 Hz
+    # beside it, more than 1.1 %), it is refused, naming the swing
+    fits.clear()
+    slope = 1e-4
+    out = ident._weighed_moving_mass(empty, refused, None, cc, [None], span, (5.0, 20.0), 0.011, weigh)
+    assert "weighing swung within 5.0 %" in out.unloaded_reason and "(1.2 %, more than 1.1 %)" in out.unloaded_reason
 
 
 def test_the_default_answers_where_the_loaded_fit_refused_with_the_bridge_weighed_by_the_moving_mass_fit():
