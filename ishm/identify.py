@@ -124,7 +124,8 @@ NO_LOADED = "no loaded frequency was identified"
 WEIGHED = "weighed: the level of the fitted bridge response against the train model's transmissibility"
 #: The same where the loaded fit refused and the moving-mass fit weighed the bridge itself.
 WEIGHED_BY_FIT = ("weighed: the level of the moving-mass fit's own bridge response against the train model's "
-                  "transmissibility, refitted until the mass it gives is the mass it was fitted with")
+                  "transmissibility, refitted until the mass it gives is the mass it was fitted with (or swings "
+                  "within the weighing's own model uncertainty)")
 #: The moving-mass fit's own weighing has settled when the mass its level gives is within this relative
 #: difference of the mass it was fitted with (small against :data:`ishm.loading.WEIGHING_MODEL_STD`).
 SELF_WEIGHING_TOL = 0.02
@@ -441,7 +442,8 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
         frequency.  Without ``bridge_mass_kg_m`` (cross-run-model only) the
         bridge is weighed from the level of its fitted response to the train's
         weight: the loaded fit's where it answered, else the moving-mass fit's
-        own, refitted until the mass settles (:func:`_weighed_moving_mass`;
+        own, refitted until the mass settles or swings within the weighing's own uncertainty
+        (:func:`_weighed_moving_mass`;
         ``Identification.bridge_mass_kg_m`` and ``bridge_mass_from``, its
         relative uncertainty joining ``mass_uncertainty``).  ``None``: no
         model (the loaded answer, unless ``unsprung_mass_kg`` is given).
