@@ -291,12 +291,9 @@ def _sensor_geometry(c, wavenumbers) -> tuple:
         if not axles.size:
             continue
         rel = d[axles] - d[axles[0]]
-        if rel.size == 1:
-            terms.append((0.0, np.ones(1), rel))
-            continue
         mean = float(rel.mean())
         spread = float(np.sum((rel - mean) ** 2))
-        if spread == 0.0:                  # axles at one place: the frame rides them all alike
+        if spread == 0.0:                  # one axle, or axles at one place: the frame rides them all alike
             terms.append((mean, np.full(rel.size, 1.0 / rel.size), rel))
             continue
         p = mean - float(ch.offset_m or 0.0)

@@ -1423,6 +1423,10 @@ def _self_weighed_moving_mass(result, bf, cc, crossings, span, band, max_rel_unc
         return dataclasses.replace(result, unloaded_reason=f"the bridge was not weighed: the loaded fit refused, and "
                                                            f"its candidate's level gives no mass to start from: {exc}")
     tried = []                                                    # (mass per length the fit used, its answer)
+
+    def listed() -> str:
+        return ", ".join(f"{mu:.0f} kg/m: {f:.2f} Hz" for mu, f in tried)
+
     weighed = modal
     swing = None                                     # (log mass range, frequency range, Hz) of a weighing that swung
     for _ in range(SELF_WEIGHING_FITS):
@@ -1432,7 +1436,7 @@ def _self_weighed_moving_mass(result, bf, cc, crossings, span, band, max_rel_unc
             weighed, jack = modal_mass_from_response(bf_u.transmissibility, used, weigh.train, bf_u.frequency_hz,
                                                      loaded=False)
         except ParameterError as exc:
-            before = "".join(f"{mu:.0f} kg/m: {f:.2f} Hz, " for mu, f in tried)
+            before = f"{listed()}, " if tried else ""
             return dataclasses.replace(result, unloaded_reason=(
                 f"the bridge was not weighed by the moving-mass fit (the loaded fit refused; {before}then "
                 f"{2.0 * modal / span:.0f} kg/m): {exc}"))
@@ -1450,10 +1454,9 @@ def _self_weighed_moving_mass(result, bf, cc, crossings, span, band, max_rel_unc
             swing = (float(own.max() - own.min()), float(max(freqs) - min(freqs)))
             modal = tried[-1][0] * span / 2.0                       # the mass the last fit was made with
         else:
-            steps = ", ".join(f"{mu:.0f} kg/m: {f:.2f} Hz" for mu, f in tried)
             return dataclasses.replace(result, unloaded_reason=(
                 f"the bridge was not weighed: the loaded fit refused, and the moving-mass fit's own level does not "
-                f"settle on a mass ({steps}, then {2.0 * weighed / span:.0f} kg/m): give the bridge's mass per "
+                f"settle on a mass ({listed()}, then {2.0 * weighed / span:.0f} kg/m): give the bridge's mass per "
                 "length (--bridge-mass)"))
     mass_unc = float(np.hypot(jack, WEIGHING_MODEL_STD))
     if swing is not None:
@@ -1464,8 +1467,7 @@ def _self_weighed_moving_mass(result, bf, cc, crossings, span, band, max_rel_unc
     if reason_u is None and swing is not None:
         unc_u = float(np.hypot(unc_u, swing[1] / 2.0))
         if unc_u > max_rel_uncertainty * bf_u.frequency_hz:
-            steps = ", ".join(f"{mu:.0f} kg/m: {f:.2f} Hz" for mu, f in tried)
-            reason_u = (f"the moving-mass fit's own weighing swung within {100 * swing[0]:.1f} % ({steps}), and with half "
+            reason_u = (f"the moving-mass fit's own weighing swung within {100 * swing[0]:.1f} % ({listed()}), and with half "
                         f"its frequencies' swing the uncertainty is {unc_u:.2f} Hz ({100 * unc_u / bf_u.frequency_hz:.1f} "
                         f"%, more than {100 * max_rel_uncertainty:g} %): give the bridge's mass per length (--bridge-mass)")
     if reason_u is None:
