@@ -123,6 +123,11 @@ PLACE_LEVEL = 0.05
 #: Wiener-regularised, |G|² + GEOMETRY_FLOOR² below: where the sensors see a wavelength at a tenth of its
 #: level or less, what they saw of it is not amplified further.
 GEOMETRY_FLOOR = 0.1
+#: The fit's place-and-frequency search starts again (at most PLACE_RESTARTS times) from a misfit,
+#: found within 10 % of the estimate at another place by the scans that follow it, lower than the
+#: estimate's by more than the share RESTART_GAIN of it.
+PLACE_RESTARTS = 2
+RESTART_GAIN = 1e-3
 #: Damping ratios searched (the misfit is flat in ζ compared with f; a coarse set suffices).
 DAMPING_GRID = (0.005, 0.01, 0.02, 0.04)
 
@@ -155,7 +160,8 @@ class BridgeFit:
         Effective number of independent samples in what the best fit leaves
         (:func:`_effective_samples`, summed over runs).
     shift_m : float
-        Fitted place of the bridge's first support in the campaign frame, m.
+        Fitted place of the bridge's first support in the campaign frame, m: with the estimate, the
+        least misfit the search found within 10 % of it (:data:`PLACE_RESTARTS`).
     at_edge : bool
         The estimate, the power-weighted one or a jackknife estimate (the
         minimum each run left out takes) lies at the first or last frequency
@@ -1001,6 +1007,9 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
         the global search helps the moving-mass model; the moving-force
         model's deepest valley on short spans can be the frequency with a
         bogie on the span, where the local search keeps to the reported place.
+        Either search goes on from any lower misfit found within 10 % of the
+        estimate at another place (:data:`PLACE_RESTARTS`): it ends at the
+        least misfit near where it began.
     dynamic_loads : bool
         Drive the bridge by the axles' dynamic loads too (the run's train-mean bogie acceleration
         as the other runs predict it, at each axle, with a complex gain fitted; item 5 of the
@@ -1077,7 +1086,7 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
     # and the place scanned at its optimum frequency only, a local search.  The place is refined
     # there, the profile redone, then the damping at the optimum, and the profile (which the
     # jackknife and the distinctness test use) at that damping with the rivals at every place (the
-    # costly part, done once).  All with every run counting
+    # costly part; again only where the search starts again, below).  All with every run counting
     # equally (weighting 0).  The plain least squares (weighting 1) is a check on how much the
     # answer depends on the runs' strength: from the same start it gets its own place, damping,
     # frequency and profile.
@@ -1099,8 +1108,9 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
         shifts, scanned = model.misfits_at_shifts(np.array([grid[i], grid[ip]]), zeta, shifts, leave_out=False)
         j_e, j_p = int(np.argmin(scanned[:, 0, 0, 0])), int(np.argmin(scanned[:, 1, 1, 0]))
 
-    def shift_search(fun, j):
-        return _bounded_min(fun, shifts[max(j - 1, 0)], shifts[min(j + 1, shifts.size - 1)], 0.05)[0]
+    def shift_search(fun, j, value=False):
+        found = _bounded_min(fun, shifts[max(j - 1, 0)], shifts[min(j + 1, shifts.size - 1)], 0.05)
+        return found if value else found[0]
 
     def at_shift(weighting, k, z):
         def fun(sh):
@@ -1108,100 +1118,129 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
             return model.misfits(grid[k], z, leave_out=False)[weighting, 0]
         return fun
 
+    def at_shift_f(f, z):                                 # the equal-weight misfit at frequency f (Hz)
+        def fun(sh):
+            model.set_shift(sh)
+            return model.misfits(f, z, leave_out=False)[0, 0]
+        return fun
+
     def refine(weighting, k, z, half_width=1):
         return _bounded_min(lambda f: model.misfits(f, z, leave_out=False)[weighting, 0],
                             grid[max(k - half_width, 0)], grid[min(k + half_width, grid.size - 1)], rel_tol * grid[k])
 
+    # the plain fit's place, damping and frequency (from its own start)
     shift_p = 0.0
     if shifts.size > 1:
         shift_p = shift_search(at_shift(1, ip, zeta), int(j_p))
-        model.set_shift(shift_search(at_shift(0, i, zeta), int(j_e)))
-    shift_e = model.shift_m
-    # the plain fit's damping and frequency at its own place
-    if shift_p != shift_e:
         model.set_shift(shift_p)
     trial_p = {z: model.misfits(grid[ip], z, leave_out=False)[1, 0] for z in damping}
     zeta_p = min(trial_p, key=trial_p.get)
     f_power, best_power = refine(1, ip, zeta_p, half_width=3)
     prof_p = profile(zeta_p)[:, 1]                        # the plain fit's own profile, for its jackknife
-    if shift_p != shift_e:
-        model.set_shift(shift_e)
+
     # the profile at the estimate's place, with the fits to all runs at every place of the shift grid for
     # the distinctness test's rival (one response of the weight per frequency serves every place)
     def profile_and_rivals(z):
         prof, places, there = model.profile_and_rivals(grid, z, np.append(shifts, model.shift_m), RIVAL_EVERY)
         return prof, (places, there, grid[::RIVAL_EVERY])
 
-    if shifts.size > 1:                                   # at the refined place
-        prof = profile(zeta, leave_out=False)
-        i = int(np.argmin(prof[:, 0, 0]))
-    trial = {z: model.misfits(grid[i], z, leave_out=False)[0, 0] for z in damping}
-    best_zeta = min(trial, key=trial.get)
-    rivals = None
-    if shifts.size > 1:                                   # at the damping chosen, with the rivals (the costly part)
+    # The place is refined at the start's frequency and damping, then the frequency and the damping at
+    # that place: one round of a coordinate search, which can stop short of the joint minimum (a place
+    # tuned to the wrong frequency).  Where the scans that follow (the rivals' at every place, the
+    # place's doubt within 10 % of the estimate) find a lower misfit within 10 % of the estimate, the
+    # search starts again from there (at most PLACE_RESTARTS times): the estimate is the least misfit
+    # near it, not where the first round stopped.
+    zeta_start = zeta
+    for restart in range(PLACE_RESTARTS + 1):
+        if shifts.size > 1:                               # at the refined place
+            model.set_shift(shift_search(at_shift(0, i, zeta_start), int(j_e)))
+            prof = profile(zeta_start, leave_out=False)
+            i = int(np.argmin(prof[:, 0, 0]))
+        trial = {z: model.misfits(grid[i], z, leave_out=False)[0, 0] for z in damping}
+        best_zeta = min(trial, key=trial.get)
+        rivals = None
         zeta = best_zeta
-        prof, rivals = profile_and_rivals(zeta)
+        if shifts.size > 1:                               # at the damping chosen, with the rivals (the costly part)
+            prof, rivals = profile_and_rivals(zeta)
+        else:                                             # no place search: the profile at that damping
+            prof = profile(zeta)
         i = int(np.argmin(prof[:, 0, 0]))
-    else:                                                 # no place search: the profile at that damping
-        zeta = best_zeta
-        prof = profile(zeta)
-        i = int(np.argmin(prof[:, 0, 0]))
-    f_hat, best = refine(0, i, zeta)
-    # the best rival more than 10 % away, here or at any place the shift grid allows: a bridge elsewhere
-    # within the GPS error at another frequency is as much a rival as one here
-    second, second_f, second_shift = float("nan"), float("nan"), float("nan")
-    if rivals is None:                                    # no place search: the rivals are here
-        rivals = ([model.shift_m], prof[None, :, 0, 0], grid)
-    places, there, rival_grid = rivals
-    far_fine = np.abs(np.log(grid / f_hat)) > np.log(1.1)
-    far = np.abs(np.log(rival_grid / f_hat)) > np.log(1.1)
-    if far.any():
-        j, k = np.unravel_index(int(np.argmin(there[:, far])), there[:, far].shape)
-        second, second_f, second_shift = float(there[j, far][k]), float(rival_grid[far][k]), float(places[j])
-        if rival_grid.size < grid.size:
-            # the rivals were scanned on a coarser grid: the best one's valley is refined at its place, one
-            # coarse step either side, within the grid's frequencies more than 10 % from the estimate (on the
-            # rival's side of it: not up the estimate's own flank) and inside the band
-            side = grid[far_fine & ((grid > f_hat) if second_f > f_hat else (grid < f_hat))]
-            lo = max(second_f / (1.0 + step) ** RIVAL_EVERY, float(side.min()))
-            hi = min(second_f * (1.0 + step) ** RIVAL_EVERY, float(side.max()))
+        f_hat, best = refine(0, i, zeta)
+        # the best rival more than 10 % away, here or at any place the shift grid allows: a bridge elsewhere
+        # within the GPS error at another frequency is as much a rival as one here
+        second, second_f, second_shift = float("nan"), float("nan"), float("nan")
+        if rivals is None:                                    # no place search: the rivals are here
+            rivals = ([model.shift_m], prof[None, :, 0, 0], grid)
+        places, there, rival_grid = rivals
+        far_fine = np.abs(np.log(grid / f_hat)) > np.log(1.1)
+        far = np.abs(np.log(rival_grid / f_hat)) > np.log(1.1)
+        if far.any():
+            j, k = np.unravel_index(int(np.argmin(there[:, far])), there[:, far].shape)
+            second, second_f, second_shift = float(there[j, far][k]), float(rival_grid[far][k]), float(places[j])
+            if rival_grid.size < grid.size:
+                # the rivals were scanned on a coarser grid: the best one's valley is refined at its place, one
+                # coarse step either side, within the grid's frequencies more than 10 % from the estimate (on the
+                # rival's side of it: not up the estimate's own flank) and inside the band
+                side = grid[far_fine & ((grid > f_hat) if second_f > f_hat else (grid < f_hat))]
+                lo = max(second_f / (1.0 + step) ** RIVAL_EVERY, float(side.min()))
+                hi = min(second_f * (1.0 + step) ** RIVAL_EVERY, float(side.max()))
+                here = model.shift_m
+                model.set_shift(second_shift)
+                f_r, m_r = _bounded_min(lambda f: model.misfits(f, zeta, leave_out=False)[0, 0], lo, hi, 1e-3 * second_f)
+                model.set_shift(here)
+                if m_r < second:
+                    second, second_f = float(m_r), float(f_r)
+        if far_fine.any():
+            # at the estimate's place the profile is on the whole grid
+            k = int(np.argmin(prof[far_fine, 0, 0]))
+            if not float(prof[far_fine, 0, 0][k]) >= second:
+                second, second_f, second_shift = float(prof[far_fine, 0, 0][k]), float(grid[far_fine][k]), model.shift_m
+        # the noise's degrees of freedom: the effective sample count of what the best fit leaves
+        n_run = model.steps.size
+        left = model.misfits(f_hat, zeta, residual=True)
+        run_dof = np.array([_effective_samples(r) for r in left])
+        dof = float(run_dof.sum())
+        # the plain least squares' sum of squares is dominated by the strongest runs: its degrees of
+        # freedom by Satterthwaite's approximation, (Σ Q_k)² / Σ (Q_k² / d_k), Q_k each run's sum of
+        # squares (of this fit's residual at the estimate: the plain fit's own is close to it)
+        q = np.sum(left ** 2, axis=1)
+
+        def satterthwaite(keep):
+            return float(q[keep].sum() ** 2 / np.sum(q[keep] ** 2 / np.maximum(run_dof[keep], 1.0))) if q[keep].sum() > 0 else 0.0
+
+        dof_power = satterthwaite(np.ones(q.size, bool))
+        # the noise's precision of the estimate from the misfit's curvature, as in non-linear least
+        # squares: var(log f) = 2·s² / m'' with s² = m / (dof − p) (m the unexplained share)
+        h = float(np.log1p(step))
+        around = model.misfits(f_hat * np.exp(np.array([-h, 0.0, h])), zeta, leave_out=False)
+        power_at_estimate = float(around[1, 1, 0])
+        curvature = (around[0, 0, 0] - 2.0 * best + around[2, 0, 0]) / h ** 2
+        n_parameters = 2 * (n_knots + model.n_dynamic)          # the complex knots of T and the dynamic loads' gain
+        n_par = n_parameters + 2
+        curvature_std = (float(np.sqrt(2.0 * best / (dof - n_par) / curvature)) if curvature > 0 and dof > n_par
+                         else float("inf"))
+        lowest = (float("inf"), float("nan"), float("nan"))   # (misfit, place m, frequency Hz) found near
+        place_std, place_range = float("nan"), (float("nan"), float("nan"))
+        if place_doubt:
+            place_std, place_range, lowest = _place_doubt(model, band_hz, f_hat, zeta, best, shifts, h, n_par, dof)
+        near = np.abs(np.log(rival_grid / f_hat)) <= np.log(1.1)
+        if shifts.size > 1 and near.any():
+            j, k = np.unravel_index(int(np.argmin(there[:, near])), there[:, near].shape)
+            if there[:, near][j, k] < lowest[0]:
+                lowest = (float(there[:, near][j, k]), float(places[j]), float(rival_grid[near][k]))
+        if shifts.size > 1:
+            # and the place itself, at the estimate's frequency and damping (the first round tuned it
+            # at the start's), one step of the search either side
             here = model.shift_m
-            model.set_shift(second_shift)
-            f_r, m_r = _bounded_min(lambda f: model.misfits(f, zeta, leave_out=False)[0, 0], lo, hi, 1e-3 * second_f)
+            s_near, m_near = shift_search(at_shift_f(f_hat, zeta), int(np.argmin(np.abs(shifts - here))), True)
             model.set_shift(here)
-            if m_r < second:
-                second, second_f = float(m_r), float(f_r)
-    if far_fine.any():
-        # at the estimate's place the profile is on the whole grid
-        k = int(np.argmin(prof[far_fine, 0, 0]))
-        if not float(prof[far_fine, 0, 0][k]) >= second:
-            second, second_f, second_shift = float(prof[far_fine, 0, 0][k]), float(grid[far_fine][k]), model.shift_m
-    # the noise's degrees of freedom: the effective sample count of what the best fit leaves
-    n_run = model.steps.size
-    left = model.misfits(f_hat, zeta, residual=True)
-    run_dof = np.array([_effective_samples(r) for r in left])
-    dof = float(run_dof.sum())
-    # the plain least squares' sum of squares is dominated by the strongest runs: its degrees of
-    # freedom by Satterthwaite's approximation, (Σ Q_k)² / Σ (Q_k² / d_k), Q_k each run's sum of
-    # squares (of this fit's residual at the estimate: the plain fit's own is close to it)
-    q = np.sum(left ** 2, axis=1)
-
-    def satterthwaite(keep):
-        return float(q[keep].sum() ** 2 / np.sum(q[keep] ** 2 / np.maximum(run_dof[keep], 1.0))) if q[keep].sum() > 0 else 0.0
-
-    dof_power = satterthwaite(np.ones(q.size, bool))
-    # the noise's precision of the estimate from the misfit's curvature, as in non-linear least
-    # squares: var(log f) = 2·s² / m'' with s² = m / (dof − p) (m the unexplained share)
-    h = float(np.log1p(step))
-    around = model.misfits(f_hat * np.exp(np.array([-h, 0.0, h])), zeta, leave_out=False)
-    power_at_estimate = float(around[1, 1, 0])
-    curvature = (around[0, 0, 0] - 2.0 * best + around[2, 0, 0]) / h ** 2
-    n_parameters = 2 * (n_knots + model.n_dynamic)          # the complex knots of T and the dynamic loads' gain
-    n_par = n_parameters + 2
-    curvature_std = (float(np.sqrt(2.0 * best / (dof - n_par) / curvature)) if curvature > 0 and dof > n_par
-                     else float("inf"))
-    place_std, place_range = (_place_doubt(model, band_hz, f_hat, zeta, best, shifts, h, n_par, dof) if place_doubt
-                              else (float("nan"), (float("nan"), float("nan"))))
+            if m_near < lowest[0]:
+                lowest = (m_near, s_near, float(f_hat))
+        if restart == PLACE_RESTARTS or not lowest[0] < best * (1.0 - RESTART_GAIN):
+            break
+        j_e = int(np.argmin(np.abs(shifts - lowest[1])))
+        i = int(np.argmin(np.abs(np.log(grid / lowest[2]))))
+        zeta_start = zeta
     # jackknife: the best of the misfit with each run left out, refined by a parabola in log f
     # each weighting from its own minimum, on its own profile
     profiles = (prof[:, 0], prof_p)
@@ -1245,8 +1284,9 @@ def _place_doubt(model, band_hz, f_hat: float, zeta: float, best: float, shifts,
     be wider (on a 35 m benchmark campaign a bridge 1.5 m back fits about as well 4 % lower: the
     place and the frequency trade off).  The farthest end of each range from ``f_hat`` taken as 2σ
     (the estimate need not lie in its middle), the excess sqrt(d_free² − d_here²)/2 is the place's
-    part.  Returns it relative to ``f_hat`` and the range with the place free (Hz); 0 and
-    (``f_hat``, ``f_hat``) without a place search or with too few degrees of freedom for the test.
+    part.  Returns it relative to ``f_hat``, the range with the place free (Hz), and the least misfit
+    scanned with its place (m) and frequency (Hz); 0, (``f_hat``, ``f_hat``) and (inf, NaN, NaN)
+    without a place search or with too few degrees of freedom for the test.
 
     How conservative: were the misfit's differences the noise alone, the ends of such a range at
     the fitted place would lie at sqrt(n_par·F) ≈ 5 of the curvature's standard errors, not 2
@@ -1258,7 +1298,7 @@ def _place_doubt(model, band_hz, f_hat: float, zeta: float, best: float, shifts,
     derived.
     """
     if shifts.size < 2 or dof <= n_par + 1:
-        return 0.0, (float(f_hat), float(f_hat))
+        return 0.0, (float(f_hat), float(f_hat)), (float("inf"), float("nan"), float("nan"))
     # the fine grid's steps from f_hat, within 10 % and the band
     k = int(np.ceil(3 * np.log(1.1) / h))
     steps = np.arange(-k, k + 1)
@@ -1339,7 +1379,9 @@ def _place_doubt(model, band_hz, f_hat: float, zeta: float, best: float, shifts,
     lo_h, hi_h = width(at_here)
     lo_f, hi_f = width(free)
     reach_here, reach_free = max(hi_h - f_hat, f_hat - lo_h), max(hi_f - f_hat, f_hat - lo_f)
-    return float(np.sqrt(max(0.0, reach_free ** 2 - reach_here ** 2)) / 2.0 / f_hat), (lo_f, hi_f)
+    j, k = np.unravel_index(int(np.argmin(scanned)), scanned.shape)
+    lowest = (float(scanned[j, k]), float(used[j]), float(fine[k]))
+    return float(np.sqrt(max(0.0, reach_free ** 2 - reach_here ** 2)) / 2.0 / f_hat), (lo_f, hi_f), lowest
 
 
 def _bounded_min(fun, a: float, b: float, tol: float) -> tuple:

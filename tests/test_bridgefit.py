@@ -190,15 +190,21 @@ def test_the_place_adds_the_range_a_bridge_elsewhere_fits_as_well():
     level = 0.1 * (1 + p * fdtri(p, dof - p, 0.95) / (dof - p))
     assert better_fit_p_value(level, 0.1, p, p, dof) == pytest.approx(0.05, rel=1e-6)   # where the test rejects
     half = np.sqrt((level - 0.1) / a)                                     # each valley's half-width in log f
-    std, (lo, hi) = _place_doubt(_two_valleys(f0, a, 0.0), (2.0, 9.0), f0, 0.0, 0.1, shifts, np.log1p(0.015), p, dof)
+    std, (lo, hi), _ = _place_doubt(_two_valleys(f0, a, 0.0), (2.0, 9.0), f0, 0.0, 0.1, shifts, np.log1p(0.015), p, dof)
     assert lo == pytest.approx(0.96 * f0 * np.exp(-half), rel=1e-3) and hi == pytest.approx(f0 * np.exp(half), rel=1e-3)
     reach_here = f0 * (np.exp(half) - 1)                                  # the farthest end from f0, here
     assert std == pytest.approx(np.sqrt((f0 - lo) ** 2 - reach_here ** 2) / 2 / f0, rel=0.01)
     assert 0.031 < std < 0.035                                            # about 3.3 % of the frequency
     # the valley back is significantly worse (its floor above the level): nothing added
-    std, (lo, hi) = _place_doubt(_two_valleys(f0, a, 2 * (level - 0.1)), (2.0, 9.0), f0, 0.0, 0.1, shifts,
+    std, (lo, hi), _ = _place_doubt(_two_valleys(f0, a, 2 * (level - 0.1)), (2.0, 9.0), f0, 0.0, 0.1, shifts,
                                  np.log1p(0.015), p, dof)
     assert std == 0.0 and lo == pytest.approx(f0 * np.exp(-half), rel=1e-3)
+    # the valley back is lower: the scan returns its floor, place and frequency, where the fit's search
+    # starts again (the fine steps are h/3 = 0.5 % apart: the floor found within a·(h/6)² of the truth)
+    _, _, (m_low, place, f_low) = _place_doubt(_two_valleys(f0, a, -0.005), (2.0, 9.0), f0, 0.0, 0.1, shifts,
+                                               np.log1p(0.015), p, dof)
+    assert place == pytest.approx(-1.5) and f_low == pytest.approx(0.96 * f0, rel=0.003)
+    assert m_low == pytest.approx(0.095, abs=a * (np.log1p(0.015) / 6) ** 2)
 
 
 def test_the_place_scan_finds_a_narrow_valley_between_the_searchs_steps_and_one_at_its_edge():
@@ -218,7 +224,7 @@ def test_the_place_scan_finds_a_narrow_valley_between_the_searchs_steps_and_one_
     # narrow (a = 100), centred 4.5 search steps below f0 (6.5 %), its floor 80 % of the way to the level
     centre = np.exp(-4.5 * h)
     floor = 0.1 + 0.8 * (level - 0.1)
-    std, (lo, hi) = _place_doubt(_two_valleys(f0, 4.0, floor - 0.1, back_at=centre, a_back=100.0), (2.0, 9.0), f0,
+    std, (lo, hi), _ = _place_doubt(_two_valleys(f0, 4.0, floor - 0.1, back_at=centre, a_back=100.0), (2.0, 9.0), f0,
                                  0.0, 0.1, shifts, h, p, dof)
     expected_lo = centre * f0 * np.exp(-np.sqrt((level - floor) / 100.0))
     assert lo == pytest.approx(expected_lo, rel=1e-3)
@@ -227,14 +233,14 @@ def test_the_place_scan_finds_a_narrow_valley_between_the_searchs_steps_and_one_
     # last at the search's step 18·h/3; a valley centred at 0.905·f0 is inside the level only at the
     # last fine step, where the range with the place free then ends
     last = np.floor(3 * np.log(1.1) / h)
-    std, (lo, hi) = _place_doubt(_two_valleys(f0, 4.0, 0.0, back_at=0.905, a_back=100.0), (2.0, 9.0), f0, 0.0, 0.1,
+    std, (lo, hi), _ = _place_doubt(_two_valleys(f0, 4.0, 0.0, back_at=0.905, a_back=100.0), (2.0, 9.0), f0, 0.0, 0.1,
                                  shifts, h, p, dof)
     assert lo == pytest.approx(f0 * np.exp(-last * h / 3), rel=1e-9)
     assert std == pytest.approx(np.sqrt((f0 - lo) ** 2 - reach_here ** 2) / 2 / f0, rel=2e-3)
     # where the band cuts the scan: its first fine step 17·h/3 below, the next at the search's step
     # 15·h/3; a narrow valley (a = 1000) centred 16.2·h/3 below is inside the level only at 16·h/3
     band = (f0 * np.exp(-17.2 * h / 3), 9.0)
-    std, (lo, hi) = _place_doubt(_two_valleys(f0, 4.0, floor - 0.1, back_at=np.exp(-16.2 * h / 3), a_back=1000.0),
+    std, (lo, hi), _ = _place_doubt(_two_valleys(f0, 4.0, floor - 0.1, back_at=np.exp(-16.2 * h / 3), a_back=1000.0),
                                  band, f0, 0.0, 0.1, shifts, h, p, dof)
     assert f0 * np.exp(-17 * h / 3) < lo < f0 * np.exp(-16 * h / 3) * (1 + 1e-9)
     assert std == pytest.approx(np.sqrt((f0 - lo) ** 2 - reach_here ** 2) / 2 / f0, rel=2e-3) and std > 0.03

@@ -145,12 +145,13 @@ def test_a_place_frequency_trade_off_is_refused_and_the_masses_do_not_settle_it(
     # a benchmark campaign the method was not developed on (seed 2: 8 m, n1 14.14 Hz, Shinkansen, GPS-level
     # errors): at the fitted place the best bridge is at 11.90 Hz (-15.8 %), but one 1.3 m further on explains
     # more at 13.91 Hz.  The loaded answer is refused and the rival named (within 3 % of n1).  Given the
-    # wheelsets' and the deck's masses, the moving-mass fit (place searched jointly) lands within 1 % of n1,
-    # but the masses explain no more than the same fit without them (p = 0.11): it is the joint place search
-    # that moved it, and that search put campaigns off the benchmark's grid 14 % off with a stated 0.7 %.  So
-    # it is refused, and says why.  (By default, the train's model and the bridge weighed by the moving-mass
-    # fit itself, the masses do decide: test_the_default_answers_where_the_loaded_fit_refused_with_the_bridge_
-    # weighed_by_the_moving_mass_fit.)
+    # wheelsets' and the deck's masses, the moving-mass fit (place searched jointly) once landed within 1 %
+    # of n1 while its masses explained no more than the same fit without them (p = 0.11): the joint place
+    # search had moved it, and that search put campaigns off the benchmark's grid 14 % off with a stated
+    # 0.7 %.  With the fits' searches carried to the least misfit near where they stop, the moving-mass fit
+    # itself finds no distinct frequency (a rival 1.5 m further on explains more).  Either way it is
+    # refused, and says why; by default too (the train's model, the bridge weighed by the moving-mass fit:
+    # the same fit without the masses leaves 4.7 % unexplained against the masses' 6.2 %)
     import re
 
     bench = _benchmark_module()
@@ -162,10 +163,12 @@ def test_a_place_frequency_trade_off_is_refused_and_the_masses_do_not_settle_it(
     assert r.frequency_hz is None and "place and frequency trade off" in r.reason, r.reason
     rival = float(re.search(r"\(([0-9.]+) Hz with the bridge", r.reason).group(1))
     assert abs(rival / n1 - 1) < 0.03
-    u = identify(crossings, **bench.masses(spec))
-    assert u.unloaded_hz is None and "the masses do not decide what the loaded fit could not" in u.unloaded_reason
-    p = float(re.search(r"without the masses \(p = ([0-9.]+)\)", u.unloaded_reason).group(1))
-    assert p > 0.05
+    for u in (identify(crossings, **bench.masses(spec)), identify(crossings)):
+        assert u.unloaded_hz is None and u.frequency_hz is None
+        assert ("the masses do not decide what the loaded fit could not" in u.unloaded_reason
+                or "no distinct bridge frequency" in u.unloaded_reason), u.unloaded_reason
+        found = re.search(r"without the masses \(p = ([0-9.]+)\)", u.unloaded_reason)
+        assert found is None or float(found.group(1)) > 0.05
 
 
 def test_a_short_span_under_the_shinkansen_is_answered_at_its_loaded_frequency():
@@ -220,22 +223,26 @@ def test_off_the_grid_a_moving_mass_answer_the_masses_do_not_decide_is_refused()
     assert refused / spec["n1_hz"] - 1 < -0.10                      # the answer it would have given, far off
 
 
-def test_on_a_short_span_the_masses_settle_what_the_loaded_fit_could_not():
+def test_on_a_short_span_the_loaded_fit_reaches_its_least_misfit():
     # the benchmark's seed-1 campaign on 5 m (n1 21.33 Hz, Shinkansen): the loaded frequency swings by
-    # about 2 % (1 sigma) as axles come and go, and the moving-force fit refuses (its runs disagree).  By
-    # default (the train's model from the crossings, the bridge weighed by the moving-mass fit) the
-    # masses explain the residuals better than the same fit without them: it answers within 1 % of n1,
-    # inside its 2-sigma interval (measured -0.6 % ± 1.9 %).  With the wheelsets' mass alone and the
-    # deck's given, they did too before the bogies' geometric filter left the dynamic loads' stand-in
-    # (p ~ 1e-58); now they explain no more than the fit without them (p = 0.93), and that is refused
+    # about 2 % (1 sigma) as axles come and go.  The fit's first round (the place tuned at the start's
+    # frequency and damping, then those at that place) stopped short of the joint least misfit, and the
+    # moving-force answer was refused (its runs disagreed); started again from the lower misfit the scans
+    # after it find nearby, it stands within 1 % of the loaded frequency n1/sqrt(1 + r), r the train's mean
+    # added-mass ratio from its model and the deck's mass, covered at 2σ (measured -2.7 % ± 0.5 % of n1
+    # against -2.1 %).  By default (the train's model from the crossings, the bridge weighed by the loaded
+    # fit) the unloaded answer is within 1 % of n1, inside its 2-sigma interval (measured -0.5 % ± 2.0 %)
     bench = _benchmark_module()
     spec = bench.campaign_grid("default")[3]
     assert spec["span_m"] == 5.0 and spec["train"] == "shinkansen-8"
     crossings, _ = bench.simulate_campaign(spec, 1, 500.0, 2)
     n1 = spec["n1_hz"]
+    given = identify(crossings, train_model=spec["train"], bridge_mass_kg_m=spec["mu_kg_m"])
+    reference = n1 / np.sqrt(1.0 + given.added_mass_ratio)
+    loaded = identify(crossings, train_model=None)
+    assert loaded.frequency_hz is not None, loaded.reason
+    assert abs(loaded.frequency_hz / reference - 1) < 0.01 and abs(loaded.frequency_hz - reference) <= 2 * loaded.uncertainty_hz
     u = identify(crossings)
-    assert u.loaded["frequency_hz"] is None
-    assert u.unloaded_hz is not None, u.unloaded_reason
     assert u.frequency_hz == u.unloaded_hz and u.reason is None              # the answer: the unloaded n1
     assert abs(u.unloaded_hz / n1 - 1) < 0.01 and abs(u.unloaded_hz - n1) <= 2 * u.unloaded_uncertainty_hz
 
@@ -353,11 +360,13 @@ def test_a_run_far_off_by_gps_is_realigned_where_it_lies():
 
 def test_the_bridges_place_is_in_the_uncertainty():
     # a benchmark campaign (seed 2: 35 m, n1 6.30 Hz, Shinkansen, ζ 1.5 %): the runs' reported entries are
-    # 1.3 m off in their mean, the error all runs share, which no cross-run alignment can see.  At the
-    # reported place the fit answered +1.6 % of n1 with a stated 0.2 %; with every entry corrected by that
-    # mean, -2.7 %.  Place and frequency trade off: a bridge 1.5 m back fits about as well at frequencies
-    # 4 % lower.  With the place free, the range of frequencies that fit not significantly worse reaches
-    # the answer at the true place, and the uncertainty holds it: no confident answer excludes it at 2σ
+    # 1.3 m off in their mean, the error all runs share, which no cross-run alignment can see.  Place and
+    # frequency trade off: a bridge 1.5 m back fits about as well at frequencies 4 % lower.  When the fit's
+    # search stopped where its first round of place, frequency and damping did, it answered +1.6 % of n1
+    # with a stated 0.2 % from the reported entries, against -2.7 % with every entry corrected by that mean.
+    # Started again from the lower misfit it finds nearby, it lands where the corrected entries do (within
+    # 1 %; measured 0.1 %).  With the place free, the range of frequencies that fit not significantly worse
+    # reaches the answer at the true place, and the uncertainty holds it: no confident answer excludes it
     from ishm.crossrun import cancel_track
 
     bench = _benchmark_module()
@@ -370,7 +379,7 @@ def test_the_bridges_place_is_in_the_uncertainty():
     placed = identify([c.replace(entry_time_s=c.entry_time_s - common / (c.speed_kmh / 3.6)) for c in crossings],
                       train_model=None)
     assert placed.frequency_hz is not None, placed.reason
-    assert abs(r.candidate_hz / placed.frequency_hz - 1) > 0.03
+    assert abs(r.candidate_hz / placed.frequency_hz - 1) < 0.01
     lo, hi = en1991_frequency_band(35.0)
     band = (lo / 1.25, hi * 1.25)
     bf = fit_bridge(cancel_track(crossings, max_frequency_hz=3.0 * band[1]), crossings, 35.0, band)
@@ -562,20 +571,22 @@ def test_the_moving_mass_fit_weighs_the_bridge_itself_until_the_mass_settles(mon
 
 
 def test_the_default_answers_where_the_loaded_fit_refused_with_the_bridge_weighed_by_the_moving_mass_fit():
-    # benchmark seed 2, 8 m (n1 14.14 Hz), Shinkansen: the loaded fit finds no distinct frequency (11.90 Hz
-    # against 13.91 Hz 1.3 m further on), so it weighs nothing.  The moving-mass fit weighs the bridge
-    # itself (started from the refused candidate's level) and answers -0.6 % of n1, stated ±1.5 %, the deck
-    # weighed at 10 553 kg/m against the true 8467 (within its 25 % model uncertainty).  (Seed 1's 17 m
-    # high span under the Shinkansen, answered so before, now has a loaded answer that stands: -3.1 %
-    # ± 0.6 %, the loaded frequency -1.8 %; unloaded -1.5 % ± 1.2 %.)
+    # benchmark seed 1, 5 m (n1 27.01 Hz), Shinkansen, ζ 2.5 %: the loaded fit's answer depends on the model of
+    # the axles' loads (26.26 Hz with their dynamic loads, 24.68 Hz with their weight alone), so it is refused
+    # and weighs nothing.  The moving-mass fit weighs the bridge itself (started from the refused candidate's
+    # level) and answers within 1.5 % of n1, covered at 2σ (measured +0.04 % ± 2.5 %), the deck weighed within
+    # two of its stated uncertainties (measured 7113 kg/m ± 25 % against the true 8000).  (Seed 2's 8 m span,
+    # answered so before, is now refused: test_a_place_frequency_trade_off_is_refused_and_the_masses_do_not_
+    # settle_it.)
     from ishm.identify import UNLOADED, WEIGHED_BY_FIT
 
     bench = _benchmark_module()
-    spec = next(c for c in bench.campaign_grid("default") if c["kind"] == "bridge" and c["span_m"] == 8.0
-                and c["level"] == "mid" and c["train"] == "shinkansen-8")
-    crossings, _ = bench.simulate_campaign(spec, 2, 500.0, 2)
+    spec = next(c for c in bench.campaign_grid("default") if c["kind"] == "bridge" and c["span_m"] == 5.0
+                and c["level"] == "high" and c["train"] == "shinkansen-8")
+    crossings, _ = bench.simulate_campaign(spec, 1, 500.0, 2)
     r = identify(crossings)
-    assert r.loaded["frequency_hz"] is None and r.loaded["reason"].startswith("no distinct bridge frequency")
+    assert r.loaded["frequency_hz"] is None
+    assert r.loaded["reason"].startswith("the answer depends on the model of the axles' loads"), r.loaded["reason"]
     assert r.refers_to == UNLOADED and r.bridge_mass_from == WEIGHED_BY_FIT, r.reason
     n1 = spec["n1_hz"]
     assert abs(r.frequency_hz / n1 - 1) < 0.015 and abs(r.frequency_hz - n1) <= 2 * r.uncertainty_hz
