@@ -134,6 +134,12 @@ SELF_WEIGHING_FITS = 4
 #: The two run weightings of the bridge fit differ when their estimates are this many combined jackknife
 #: standard errors apart.
 WEIGHTING_SIGMAS = 2.0
+#: Runs an estimate's jackknife must have for the estimate to be answered.  With 3 the jackknife's
+#: standard error has 2 degrees of freedom (it falls below a third of the truth one time in ten), and
+#: each run's dynamic-load stand-in comes from the 2 others: on campaigns made of the first 3 runs of
+#: the benchmark's seeds 1 and 2, 3 of 44 loaded answers were off by more than 5 % of the loaded
+#: frequency, stated 0.2-2.2 % (of the first 4 runs, 1 of 58).  Fewer are refused, the candidate kept.
+MIN_JACKKNIFE_RUNS = 4
 
 
 def en1991_frequency_band(span_m: float) -> tuple:
@@ -1232,6 +1238,8 @@ def _identify_cross_run(crossings, files, span, band, resolution_hz, max_rel_unc
                  for i, r in enumerate(runs))
     result = _with(result, runs=runs, n_consistent=n_ev)
     result = _with(result, candidate_hz=f_hat, candidate_uncertainty_hz=unc)
+    if n_ev < MIN_JACKKNIFE_RUNS:
+        return _with(result, reason=_too_few_for_jackknife(n_ev, f_hat, unc))
     if unc > max_rel_uncertainty * f_hat:
         return _with(result, reason=f"the runs disagree: the estimate {f_hat:.2f} Hz has a jackknife uncertainty of "
                                     f"{unc:.2f} Hz ({100 * unc / f_hat:.1f} %, more than {100 * max_rel_uncertainty:g} "
@@ -1546,6 +1554,13 @@ def _model_dependence(bf, unc: float, band, max_rel_uncertainty, loaded=None) ->
                  f"uncertainty is {unc:.2f} Hz ({limit})")
 
 
+def _too_few_for_jackknife(n_runs: int, f_hat: float, unc: float) -> str:
+    """Why an estimate from fewer than :data:`MIN_JACKKNIFE_RUNS` runs is not answered."""
+    return (f"only {n_runs} runs in the fit: its uncertainty, a jackknife over runs, needs at least "
+            f"{MIN_JACKKNIFE_RUNS} to be trusted (with {n_runs} it has {n_runs - 1} degrees of freedom; the estimate "
+            f"{f_hat:.2f} ± {unc:.2f} Hz is kept as the candidate): add crossings of the bridge")
+
+
 def _jackknife_std(estimates) -> float:
     """Jackknife standard error of leave-one-out estimates (same unit); inf for fewer than two."""
     jk = np.asarray(estimates, dtype=float)
@@ -1561,6 +1576,7 @@ def _fit_verdict(bf, band, max_rel_uncertainty) -> tuple:
         raise ValueError("a bridge fit made without its place scan (fit_bridge(place_doubt=False)) has no "
                          "uncertainty to judge: fit it with place_doubt=True")
     f_hat = bf.frequency_hz
+    n_runs = int(np.size(bf.jackknife_hz))
     # the estimate weighs every run equally; weighted by their residual power the strongest runs decide.
     # Where the two differ by more than both jackknifes allow, the runs do not tell one story: half the
     # difference joins the uncertainty.  A power-weighted estimate that is itself ill-determined (one
@@ -1584,6 +1600,8 @@ def _fit_verdict(bf, band, max_rel_uncertainty) -> tuple:
     unc = max(unc, 0.1 * bf.grid_step * f_hat)           # a tenth of the searched grid's step at least
     dof = bf.dof
     explained, other = 1.0 - bf.unexplained, 1.0 - bf.second_unexplained
+    if n_runs < MIN_JACKKNIFE_RUNS:
+        return unc, _too_few_for_jackknife(n_runs, f_hat, unc)
     if bf.at_edge:
         return unc, (f"the best-fitting bridge frequency ({f_hat:.2f} Hz, or one with a run left out) lies at an "
                      f"edge of the search band {band[0]:.2f}-{band[1]:.2f} Hz: no minimum inside it (widen the band "

@@ -86,18 +86,22 @@ def test_fit_verdict_weighs_the_plain_fit_only_on_evidence():
     from ishm.identify import _fit_verdict
 
     def fit(**kw):
-        base = dict(frequency_hz=5.0, jackknife_hz=np.array([5.0, 5.01, 4.99]),
-                    power_weighted_jackknife_hz=np.array([5.4, 5.41, 5.39]), power_weighted_hz=5.4, n_parameters=12,
+        base = dict(frequency_hz=5.0, jackknife_hz=np.array([5.0, 5.01, 4.99, 5.0]),
+                    power_weighted_jackknife_hz=np.array([5.4, 5.41, 5.39, 5.4]), power_weighted_hz=5.4, n_parameters=12,
                     power_weighted_unexplained=0.10, power_weighted_unexplained_at_estimate=0.10,
                     power_weighted_dof=100.0, curvature_rel_std=0.002, grid_step=0.015, dof=200.0, unexplained=0.2,
                     second_unexplained=0.6, second_frequency_hz=6.5, second_shift_m=0.0, shift_m=0.0, at_edge=False,
                     place_rel_std=0.0, place_range_hz=(5.0, 5.0))
         return types.SimpleNamespace(**{**base, **kw})
 
-    jack = np.sqrt(2 / 3 * 2 * 0.01 ** 2)                     # the equal-weight jackknife's standard error
+    jack = np.sqrt(3 / 4 * 2 * 0.01 ** 2)                     # the equal-weight jackknife's standard error
     # the plain fit explains no more at its own 5.40 Hz than at 5.00 Hz: no evidence, the answer stands
     unc, reason = _fit_verdict(fit(), (3.0, 8.0), 0.025)
     assert reason is None and unc == pytest.approx(np.hypot(jack, 0.002 * 5.0), rel=1e-9)
+    # the same from 3 runs: a jackknife of 2 degrees of freedom is not trusted, and the reason says so
+    unc3, reason = _fit_verdict(fit(jackknife_hz=np.array([5.0, 5.01, 4.99]),
+                                    power_weighted_jackknife_hz=np.array([5.4, 5.41, 5.39])), (3.0, 8.0), 0.025)
+    assert reason.startswith("only 3 runs in the fit") and "needs at least 4" in reason and "add crossings" in reason
     # it explains a third less at its own: half the difference joins, and that exceeds 2.5 %
     unc, reason = _fit_verdict(fit(power_weighted_unexplained_at_estimate=0.15), (3.0, 8.0), 0.025)
     assert unc == pytest.approx(np.hypot(np.hypot(jack, 0.2), 0.002 * 5.0), rel=1e-9)
@@ -288,29 +292,19 @@ def _three_run_campaign():
     return crossings, spec
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "INACCURACY ishm/bridgefit.py dynamic loads: with 3 runs each run's dynamic-load stand-in comes "
-    "from 2 others; the 17 m, 7.32 Hz campaign (key 0) is answered 6.82 Hz loaded (-6.8 % of n1) with a stated "
-    "1.1 % (6.91 Hz, stated 1.9 %, before the bogies' geometric filter left the stand-in), where the weight-only "
-    "fit refuses; its 3 runs meet the bridge's frequency near twice the articulated bogie's wheelbase, where the "
-    "bogies see 7-28 % of the rail, but no threshold on that share tells it from a right answer on FRA class 4 "
-    "track (26 %)"))
-def test_three_runs_give_no_confident_loaded_answer_more_than_5_percent_off():
-    # the generality stress test's one confident wrong loaded answer, outside the benchmark's 6 runs
+def test_three_runs_give_no_confident_answer_more_than_5_percent_off():
+    # the generality stress test, outside the benchmark's 6 runs: a 17 m, 7.32 Hz campaign (key 0) of 3 runs.
+    # Each run's dynamic-load stand-in comes from the 2 others, and its 3 runs meet the bridge's frequency
+    # near twice the articulated bogie's wheelbase, where the bogies see 7-28 % of the rail: the loaded fit
+    # answered 6.82 Hz (-6.8 % of n1) with a stated 1.1 %, and the default 6.2 % below n1 with a stated
+    # 1.2 %.  A jackknife over 3 runs has 2 degrees of freedom; on 3-run campaigns made of the benchmark's
+    # first 3 runs (seed 1) 2 of 21 loaded answers were off by > 5 % of the loaded frequency, none of the
+    # 4-run ones.  So fewer than 4 runs are refused, saying so, with the candidate kept
     crossings, spec = _three_run_campaign()
-    r = identify(crossings, train_model=None)
-    assert r.frequency_hz is None or abs(r.frequency_hz / spec["n1_hz"] - 1) <= 0.05, r.frequency_hz
-
-
-@pytest.mark.xfail(strict=True, reason=(
-    "INACCURACY ishm/bridgefit.py dynamic loads: the same 3-run campaign by default (the train's model from the "
-    "crossings, the bridge weighed by the loaded fit) is answered 6.2 % below n1 unloaded with a stated 1.2 % "
-    "(4.9 % below, stated 1.8 %, before the bogies' geometric filter left the stand-in)"))
-def test_three_runs_the_defaults_unloaded_answer_is_not_confidently_wrong():
-    # the same campaign by default: the moving-mass fit with the bridge weighed from the loaded answer
-    crossings, spec = _three_run_campaign()
-    r = identify(crossings)
-    assert r.frequency_hz is None or abs(r.frequency_hz / spec["n1_hz"] - 1) <= 0.05, r.frequency_hz
+    for r in (identify(crossings, train_model=None), identify(crossings)):
+        assert r.frequency_hz is None and r.reason.startswith("only 3 runs in the fit"), r.reason
+        assert "add crossings" in r.reason and r.candidate_hz is not None
+    assert r.unloaded_hz is None and "only 3 runs in the fit" in r.unloaded_reason
 
 
 def test_with_one_bogie_instrumented_the_two_models_of_the_axles_loads_agree():
@@ -319,7 +313,7 @@ def test_with_one_bogie_instrumented_the_two_models_of_the_axles_loads_agree():
     # for all, read where its first axle was) the fit answered 7.69 Hz (+5.1 %) with a stated 0.2 %, with
     # their weight alone 7.27 Hz (-0.6 %), and was refused for the difference.  Read where the bogie's
     # sensors were over each axle, with the bogie's geometric filter divided out, the two agree: the
-    # answer stands within 1 % of n1 (measured -0.6 % ± 1.6 %; the loaded frequency is -0.9 %)
+    # answer stands within 1 % of n1 (measured -0.7 % ± 1.1 %; the loaded frequency is -0.9 %)
     bench = _benchmark_module()
     spec = {"kind": "bridge", "key": [9, 0], "span_m": 17.0, "level": "mid",
             "n1_hz": bench.level_frequency(17.0, "mid"), "mu_kg_m": bench.mass_per_length(17.0),
@@ -597,8 +591,8 @@ def test_the_default_answers_where_the_loaded_fit_refused_with_the_bridge_weighe
 def test_the_default_answers_the_unloaded_n1_with_the_train_the_crossings_describe():
     # ishm simulate writes the train's nominal design into every crossing; by default identify weighs the
     # train with it, weighs the bridge from its response, and answers the unloaded n1 (smooth rails,
-    # fictitious-11, 6 runs: measured +0.25 % of n1 ± 1.3 %, the loaded answer -1.1 %, the deck weighed
-    # at 7204 kg/m against 7253).  Without a description, or
+    # fictitious-11, 6 runs: measured +0.28 % of n1 ± 1.3 %, the loaded answer -1.0 %, the deck weighed
+    # at 7152 kg/m against 7253).  Without a description, or
     # with two trains described, the answer is the loaded frequency and the reason says why not more
     import dataclasses
 
