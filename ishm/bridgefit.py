@@ -1024,7 +1024,9 @@ def fit_bridge(cc, crossings, span_m: float, band_hz: tuple, *, n_knots: int = 6
     place_doubt : bool
         Scan the place's uncertainty (:attr:`BridgeFit.place_rel_std`; about 0.6 s of CPU per
         identification on nine of the benchmark's campaigns).  False when only the fit's misfit is
-        needed: ``place_rel_std`` is then NaN and ``place_range_hz`` (NaN, NaN) (not computed).
+        needed: ``place_rel_std`` is then NaN and ``place_range_hz`` (NaN, NaN) (not computed), and
+        the search goes on from lower misfits the rivals' scan and the place tuned again find, not
+        from the scan's (a fit to compare with one made with it should be made with it too).
     """
     if cc.filters is None or np.count_nonzero(cc.used) < 2:
         raise ParameterError("the bridge fit needs a cross-run cancellation of at least 2 runs")
@@ -1148,10 +1150,14 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
     # that place: one round of a coordinate search, which can stop short of the joint minimum (a place
     # tuned to the wrong frequency).  Where the scans that follow (the rivals' at every place, the
     # place's doubt within 10 % of the estimate) find a lower misfit within 10 % of the estimate, the
-    # search starts again from there (at most PLACE_RESTARTS times): the estimate is the least misfit
-    # near it, not where the first round stopped.
+    # search starts again from there (at most PLACE_RESTARTS times).  Of the rounds, the one with the
+    # least misfit is the fit (a round started from a lower point can end higher: the place is tuned at
+    # the nearest grid frequency), done again from its start if a later round ended higher.
     zeta_start = zeta
-    for restart in range(PLACE_RESTARTS + 1):
+    rounds = []                                           # (least misfit, the round's start)
+    restart, again = 0, False
+    while True:
+        start = (i, j_e, zeta_start)
         if shifts.size > 1:                               # at the refined place
             model.set_shift(shift_search(at_shift(0, i, zeta_start), int(j_e)))
             prof = profile(zeta_start, leave_out=False)
@@ -1236,11 +1242,19 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
             model.set_shift(here)
             if m_near < lowest[0]:
                 lowest = (m_near, s_near, float(f_hat))
-        if restart == PLACE_RESTARTS or not lowest[0] < best * (1.0 - RESTART_GAIN):
+        rounds.append((best, start))
+        if again:                                         # the best round, done again
             break
-        j_e = int(np.argmin(np.abs(shifts - lowest[1])))
-        i = int(np.argmin(np.abs(np.log(grid / lowest[2]))))
-        zeta_start = zeta
+        if restart < PLACE_RESTARTS and lowest[0] < best * (1.0 - RESTART_GAIN):
+            restart += 1
+            j_e = int(np.argmin(np.abs(shifts - lowest[1])))
+            i = int(np.argmin(np.abs(np.log(grid / lowest[2]))))
+            zeta_start = zeta
+            continue
+        least, first = min(rounds, key=lambda r: r[0])
+        if not least < best:                              # this round is the best (or as good)
+            break
+        (i, j_e, zeta_start), again = first, True
     # jackknife: the best of the misfit with each run left out, refined by a parabola in log f
     # each weighting from its own minimum, on its own profile
     profiles = (prof[:, 0], prof_p)

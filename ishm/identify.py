@@ -1154,7 +1154,8 @@ def _identify_cross_run(crossings, files, span, band, resolution_hz, max_rel_unc
                                     "not used: too few crossings for the cross-run method"))
         return _with(empty, runs=tuple(runs),
                      reason=f"{len(crossings)} crossing(s): the cross-run method needs at least {min_runs} "
-                            "crossings of the bridge over the same track (or choose another --method)")
+                            f"crossings of the bridge over the same track ({MIN_JACKKNIFE_RUNS} to answer; or choose "
+                            "another --method)")
     # the model's transmissibility reaches 1.5× the band's top: keep up to three times it
     try:
         cc = cancel_track(crossings, max_frequency_hz=3.0 * band[1])
@@ -1162,7 +1163,7 @@ def _identify_cross_run(crossings, files, span, band, resolution_hz, max_rel_unc
         return _with(empty, reason=f"no cross-run cancellation: {exc}")
     if np.count_nonzero(cc.used) < min_runs:
         return _with(empty, reason=f"only {np.count_nonzero(cc.used)} of {len(crossings)} runs share the track "
-                                   f"(at least {min_runs} needed): " + "; ".join(cc.notes))
+                                   f"(at least {min_runs} needed, {MIN_JACKKNIFE_RUNS} to answer): " + "; ".join(cc.notes))
     x, dx = cc.x_m, float(cc.x_m[1] - cc.x_m[0])
     on_mask = (x >= cc.bridge_m[0]) & (x <= cc.bridge_m[1])
     f_grid = np.arange(0.0, band[1] * 1.2, resolution_hz)
@@ -1209,7 +1210,7 @@ def _identify_cross_run(crossings, files, span, band, resolution_hz, max_rel_unc
     notes = "; ".join(cc.notes)
     if n_ev < min_runs:
         return _with(result, reason=f"only {n_ev} of {len(crossings)} runs show bridge-induced response above the "
-                                    f"track floor (at least {min_runs} needed)" + (f"; {notes}" if notes else ""))
+                                    f"track floor (at least {min_runs} needed, {MIN_JACKKNIFE_RUNS} to answer)" + (f"; {notes}" if notes else ""))
     if estimator == "model":
         return _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertainty, axle_mass_ratio)
     spectra = np.array(spectra)
@@ -1298,6 +1299,9 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     result = _with(result, reason=reason) if reason else _with(result, frequency_hz=f_hat, uncertainty_hz=unc)
     if axle_mass_ratio is None:
         return result
+    if np.size(bf.jackknife_hz) < MIN_JACKKNIFE_RUNS:    # the moving-mass fit has the same runs
+        return dataclasses.replace(result, unloaded_method=MOVING_MASS,
+                                   unloaded_reason=f"not fitted: only {np.size(bf.jackknife_hz)} runs, as above")
     # where the moving-force answer stands, its bridge response leaves the dynamic loads' stand-in (no
     # weight-only fit again); a refused fit's response (its bridge can sit at the wrong place) is no
     # evidence of what the bridge added: the moving-mass model then makes its own weight-only fit (and
@@ -1336,7 +1340,9 @@ def _masses_decide(bf_u, cc, crossings, span, band):
     from ishm.bridgefit import better_fit_p_value, fit_bridge
 
     try:
-        bf_0 = fit_bridge(cc, crossings, span, band, scan_all_shifts=True, place_doubt=False)  # its misfit alone
+        # its misfit alone, but searched as bf_u was (the place's scan also restarts the search; on the 4
+        # benchmark campaigns of grid seeds 1-3 and off-grid seed 1 that reach this the misfit is the same)
+        bf_0 = fit_bridge(cc, crossings, span, band, scan_all_shifts=True)
     except ParameterError as exc:
         return f"the loaded fit refused, and the same fit without the masses, to test theirs, failed: {exc}"
     p = bf_u.n_parameters + 2                          # as for distinctness: all the parameters, conservative
@@ -1556,7 +1562,7 @@ def _model_dependence(bf, unc: float, band, max_rel_uncertainty, loaded=None) ->
 
 def _too_few_for_jackknife(n_runs: int, f_hat: float, unc: float) -> str:
     """Why an estimate from fewer than :data:`MIN_JACKKNIFE_RUNS` runs is not answered."""
-    return (f"only {n_runs} runs in the fit: its uncertainty, a jackknife over runs, needs at least "
+    return (f"only {n_runs} runs in the estimate: its uncertainty, a jackknife over runs, needs at least "
             f"{MIN_JACKKNIFE_RUNS} to be trusted (with {n_runs} it has {n_runs - 1} degrees of freedom; the estimate "
             f"{f_hat:.2f} ± {unc:.2f} Hz is kept as the candidate): add crossings of the bridge")
 

@@ -99,9 +99,9 @@ def test_fit_verdict_weighs_the_plain_fit_only_on_evidence():
     unc, reason = _fit_verdict(fit(), (3.0, 8.0), 0.025)
     assert reason is None and unc == pytest.approx(np.hypot(jack, 0.002 * 5.0), rel=1e-9)
     # the same from 3 runs: a jackknife of 2 degrees of freedom is not trusted, and the reason says so
-    unc3, reason = _fit_verdict(fit(jackknife_hz=np.array([5.0, 5.01, 4.99]),
-                                    power_weighted_jackknife_hz=np.array([5.4, 5.41, 5.39])), (3.0, 8.0), 0.025)
-    assert reason.startswith("only 3 runs in the fit") and "needs at least 4" in reason and "add crossings" in reason
+    _, reason = _fit_verdict(fit(jackknife_hz=np.array([5.0, 5.01, 4.99]),
+                                 power_weighted_jackknife_hz=np.array([5.4, 5.41, 5.39])), (3.0, 8.0), 0.025)
+    assert reason.startswith("only 3 runs in the estimate") and "needs at least 4" in reason and "add crossings" in reason
     # it explains a third less at its own: half the difference joins, and that exceeds 2.5 %
     unc, reason = _fit_verdict(fit(power_weighted_unexplained_at_estimate=0.15), (3.0, 8.0), 0.025)
     assert unc == pytest.approx(np.hypot(np.hypot(jack, 0.2), 0.002 * 5.0), rel=1e-9)
@@ -167,12 +167,13 @@ def test_a_place_frequency_trade_off_is_refused_and_the_masses_do_not_settle_it(
     assert r.frequency_hz is None and "place and frequency trade off" in r.reason, r.reason
     rival = float(re.search(r"\(([0-9.]+) Hz with the bridge", r.reason).group(1))
     assert abs(rival / n1 - 1) < 0.03
-    for u in (identify(crossings, **bench.masses(spec)), identify(crossings)):
-        assert u.unloaded_hz is None and u.frequency_hz is None
-        assert ("the masses do not decide what the loaded fit could not" in u.unloaded_reason
-                or "no distinct bridge frequency" in u.unloaded_reason), u.unloaded_reason
-        found = re.search(r"without the masses \(p = ([0-9.]+)\)", u.unloaded_reason)
-        assert found is None or float(found.group(1)) > 0.05
+    given = identify(crossings, **bench.masses(spec))
+    assert given.unloaded_hz is None and given.frequency_hz is None
+    assert "no distinct bridge frequency" in given.unloaded_reason, given.unloaded_reason
+    u = identify(crossings)
+    assert u.unloaded_hz is None and u.frequency_hz is None
+    assert "the masses do not decide what the loaded fit could not" in u.unloaded_reason, u.unloaded_reason
+    assert float(re.search(r"without the masses \(p = ([0-9.]+)\)", u.unloaded_reason).group(1)) > 0.05
 
 
 def test_a_short_span_under_the_shinkansen_is_answered_at_its_loaded_frequency():
@@ -228,6 +229,8 @@ def test_off_the_grid_a_moving_mass_answer_the_masses_do_not_decide_is_refused()
 
 
 def test_on_a_short_span_the_loaded_fit_reaches_its_least_misfit():
+    from ishm.identify import WEIGHED
+
     # the benchmark's seed-1 campaign on 5 m (n1 21.33 Hz, Shinkansen): the loaded frequency swings by
     # about 2 % (1 sigma) as axles come and go.  The fit's first round (the place tuned at the start's
     # frequency and damping, then those at that place) stopped short of the joint least misfit, and the
@@ -248,6 +251,7 @@ def test_on_a_short_span_the_loaded_fit_reaches_its_least_misfit():
     assert abs(loaded.frequency_hz / reference - 1) < 0.01 and abs(loaded.frequency_hz - reference) <= 2 * loaded.uncertainty_hz
     u = identify(crossings)
     assert u.frequency_hz == u.unloaded_hz and u.reason is None              # the answer: the unloaded n1
+    assert u.bridge_mass_from == WEIGHED
     assert abs(u.unloaded_hz / n1 - 1) < 0.01 and abs(u.unloaded_hz - n1) <= 2 * u.unloaded_uncertainty_hz
 
 
@@ -297,14 +301,15 @@ def test_three_runs_give_no_confident_answer_more_than_5_percent_off():
     # Each run's dynamic-load stand-in comes from the 2 others, and its 3 runs meet the bridge's frequency
     # near twice the articulated bogie's wheelbase, where the bogies see 7-28 % of the rail: the loaded fit
     # answered 6.82 Hz (-6.8 % of n1) with a stated 1.1 %, and the default 6.2 % below n1 with a stated
-    # 1.2 %.  A jackknife over 3 runs has 2 degrees of freedom; on 3-run campaigns made of the benchmark's
-    # first 3 runs (seed 1) 2 of 21 loaded answers were off by > 5 % of the loaded frequency, none of the
-    # 4-run ones.  So fewer than 4 runs are refused, saying so, with the candidate kept
+    # 1.2 %.  A jackknife over 3 runs has 2 degrees of freedom; on campaigns made of the first 3 runs of the
+    # benchmark's seeds 1 and 2, 3 of 44 loaded answers were off by > 5 % of the loaded frequency (of the
+    # first 4 runs, 1 of 58).  So fewer than 4 runs are refused, saying so, with the candidate kept, and by
+    # default the moving-mass fit, which has the same runs, is not made
     crossings, spec = _three_run_campaign()
     for r in (identify(crossings, train_model=None), identify(crossings)):
-        assert r.frequency_hz is None and r.reason.startswith("only 3 runs in the fit"), r.reason
+        assert r.frequency_hz is None and r.reason.startswith("only 3 runs in the estimate"), r.reason
         assert "add crossings" in r.reason and r.candidate_hz is not None
-    assert r.unloaded_hz is None and "only 3 runs in the fit" in r.unloaded_reason
+    assert r.unloaded_hz is None and r.unloaded_reason.endswith("not fitted: only 3 runs, as above"), r.unloaded_reason
 
 
 def test_with_one_bogie_instrumented_the_two_models_of_the_axles_loads_agree():
