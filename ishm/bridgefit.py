@@ -1150,16 +1150,17 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
     # that place: one round of a coordinate search, which can stop short of the joint minimum (a place
     # tuned to the wrong frequency).  Where the scans that follow (the rivals' at every place, the
     # place's doubt within 10 % of the estimate) find a lower misfit within 10 % of the estimate, the
-    # search starts again from there (at most PLACE_RESTARTS times).  Of the rounds, the one with the
-    # least misfit is the fit (a round started from a lower point can end higher: the place is tuned at
-    # the nearest grid frequency), done again from its start if a later round ended higher.
-    zeta_start = zeta
+    # search starts again from there, the bridge put at that place (at most PLACE_RESTARTS times).  Of
+    # the rounds, the one with the least misfit is the fit (a round can still end a little higher than
+    # the point it started from: its damping and frequency are chosen on the grid), done again from
+    # its start if a later round ended higher.
+    zeta_start, place = zeta, None
     rounds = []                                           # (least misfit, the round's start)
     restart, again = 0, False
     while True:
-        start = (i, j_e, zeta_start)
-        if shifts.size > 1:                               # at the refined place
-            model.set_shift(shift_search(at_shift(0, i, zeta_start), int(j_e)))
+        start = (i, j_e, zeta_start, place)
+        if shifts.size > 1:                               # at the refined place (or the lower point's)
+            model.set_shift(shift_search(at_shift(0, i, zeta_start), int(j_e)) if place is None else place)
             prof = profile(zeta_start, leave_out=False)
             i = int(np.argmin(prof[:, 0, 0]))
         trial = {z: model.misfits(grid[i], z, leave_out=False)[0, 0] for z in damping}
@@ -1249,12 +1250,12 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
             restart += 1
             j_e = int(np.argmin(np.abs(shifts - lowest[1])))
             i = int(np.argmin(np.abs(np.log(grid / lowest[2]))))
-            zeta_start = zeta
+            zeta_start, place = zeta, lowest[1]
             continue
         least, first = min(rounds, key=lambda r: r[0])
         if not least < best:                              # this round is the best (or as good)
             break
-        (i, j_e, zeta_start), again = first, True
+        (i, j_e, zeta_start, place), again = first, True
     # jackknife: the best of the misfit with each run left out, refined by a parabola in log f
     # each weighting from its own minimum, on its own profile
     profiles = (prof[:, 0], prof_p)
