@@ -144,9 +144,9 @@ def test_where_the_loaded_fit_refused_the_masses_must_explain_more_than_the_fit_
             assert reason is None
         else:
             assert "3.40 Hz" in reason and "50.0 %" in reason and "51.0 %" in reason and f"p = {p:.2f}" in reason
-    # the fit without the masses: same residuals, span and band, the whole place grid, its misfit
-    # alone (no place scan), nothing else
-    assert all(args == ("cc", "crossings", 30.0, (2.0, 8.0)) and kw == {"scan_all_shifts": True, "place_doubt": False}
+    # the fit without the masses: same residuals, span and band, the whole place grid, searched as the
+    # moving-mass fit was (with the place's scan, which also restarts the search), nothing else
+    assert all(args == ("cc", "crossings", 30.0, (2.0, 8.0)) and kw == {"scan_all_shifts": True}
                for args, kw in calls)
 
     def fails(*a, **k):
