@@ -236,9 +236,9 @@ def test_on_a_short_span_the_loaded_fit_reaches_its_least_misfit():
     # frequency and damping, then those at that place) stopped short of the joint least misfit, and the
     # moving-force answer was refused (its runs disagreed); started again from the lower misfit the scans
     # after it find nearby, it stands within 1 % of the loaded frequency n1/sqrt(1 + r), r the train's mean
-    # added-mass ratio from its model and the deck's mass, covered at 2σ (measured -2.7 % ± 0.5 % of n1
+    # added-mass ratio from its model and the deck's mass, covered at 2σ (measured -2.7 % ± 0.4 % of n1
     # against -2.1 %).  By default (the train's model from the crossings, the bridge weighed by the loaded
-    # fit) the unloaded answer is within 1 % of n1, inside its 2-sigma interval (measured -0.5 % ± 2.0 %)
+    # fit) the unloaded answer is within 1 % of n1, inside its 2-sigma interval (measured -0.6 % ± 2.0 %)
     bench = _benchmark_module()
     spec = bench.campaign_grid("default")[3]
     assert spec["span_m"] == 5.0 and spec["train"] == "shinkansen-8"
@@ -573,8 +573,8 @@ def test_the_default_answers_where_the_loaded_fit_refused_with_the_bridge_weighe
     # benchmark seed 1, 5 m (n1 27.01 Hz), Shinkansen, ζ 2.5 %: the loaded fit's answer depends on the model of
     # the axles' loads (26.26 Hz with their dynamic loads, 24.68 Hz with their weight alone), so it is refused
     # and weighs nothing.  The moving-mass fit weighs the bridge itself (started from the refused candidate's
-    # level) and answers within 1.5 % of n1, covered at 2σ (measured +0.04 % ± 2.5 %), the deck weighed within
-    # two of its stated uncertainties (measured 7113 kg/m ± 25 % against the true 8000).  (Seed 2's 8 m span,
+    # level) and answers within 1.5 % of n1, covered at 2σ (measured +0.02 % ± 2.5 %), the deck weighed within
+    # two of its stated uncertainties (measured 7096 kg/m ± 25 % against the true 8000).  (Seed 2's 8 m span,
     # answered so before, is now refused: test_a_place_frequency_trade_off_is_refused_and_the_masses_do_not_
     # settle_it.)
     from ishm.identify import UNLOADED, WEIGHED_BY_FIT
