@@ -1114,16 +1114,10 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
         found = _bounded_min(fun, shifts[max(j - 1, 0)], shifts[min(j + 1, shifts.size - 1)], 0.05)
         return found if value else found[0]
 
-    def at_shift(weighting, k, z):
+    def at_shift(weighting, f, z):                        # the misfit at frequency f (Hz) as a function of the place
         def fun(sh):
             model.set_shift(sh)
-            return model.misfits(grid[k], z, leave_out=False)[weighting, 0]
-        return fun
-
-    def at_shift_f(f, z):                                 # the equal-weight misfit at frequency f (Hz)
-        def fun(sh):
-            model.set_shift(sh)
-            return model.misfits(f, z, leave_out=False)[0, 0]
+            return model.misfits(f, z, leave_out=False)[weighting, 0]
         return fun
 
     def refine(weighting, k, z, half_width=1):
@@ -1133,7 +1127,7 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
     # the plain fit's place, damping and frequency (from its own start)
     shift_p = 0.0
     if shifts.size > 1:
-        shift_p = shift_search(at_shift(1, ip, zeta), int(j_p))
+        shift_p = shift_search(at_shift(1, grid[ip], zeta), int(j_p))
         model.set_shift(shift_p)
     trial_p = {z: model.misfits(grid[ip], z, leave_out=False)[1, 0] for z in damping}
     zeta_p = min(trial_p, key=trial_p.get)
@@ -1160,7 +1154,7 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
     while True:
         start = (i, j_e, zeta_start, place)
         if shifts.size > 1:                               # at the refined place (or the lower point's)
-            model.set_shift(shift_search(at_shift(0, i, zeta_start), int(j_e)) if place is None else place)
+            model.set_shift(shift_search(at_shift(0, grid[i], zeta_start), int(j_e)) if place is None else place)
             prof = profile(zeta_start, leave_out=False)
             i = int(np.argmin(prof[:, 0, 0]))
         trial = {z: model.misfits(grid[i], z, leave_out=False)[0, 0] for z in damping}
@@ -1239,7 +1233,7 @@ def _fit(model, band_hz, *, n_knots, step, damping, rel_tol, max_shift_m, shift_
             # and the place itself, at the estimate's frequency and damping (the first round tuned it
             # at the start's), one step of the search either side
             here = model.shift_m
-            s_near, m_near = shift_search(at_shift_f(f_hat, zeta), int(np.argmin(np.abs(shifts - here))), True)
+            s_near, m_near = shift_search(at_shift(0, f_hat, zeta), int(np.argmin(np.abs(shifts - here))), True)
             model.set_shift(here)
             if m_near < lowest[0]:
                 lowest = (m_near, s_near, float(f_hat))
