@@ -100,6 +100,7 @@ from ishm.spectral import amplitude_spectrum, peak_frequency
 from ishm.windows import bogie_window
 from sim.bridge import Bridge
 from sim.simulate import Irregularity, SimulationSettings, simulate
+from _docs import documented
 
 SPANS_M = (5.0, 8.0, 12.0, 17.0, 25.0, 35.0, 50.0)
 QUICK_SPANS_M = (5.0, 17.0, 50.0)
@@ -499,6 +500,7 @@ def main(argv=None):
     p.add_argument("--seed", type=int, default=1, help="seed of every random draw (default 1)")
     p.add_argument("--workers", type=int, default=None, help="simulation processes (default: all cores)")
     p.add_argument("--out", default=None, help="JSON of all per-campaign results (default: in a temporary folder)")
+    p.add_argument("--no-docs", action="store_true", help="do not write this run into docs/benchmarks.md")
     args = p.parse_args(argv)
     mode = "quick" if args.quick else "full" if args.full else "default"
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="ishm-identify-accuracy-")) / "results.json"
@@ -580,8 +582,9 @@ def main(argv=None):
            "campaigns": campaigns}
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(doc, indent=1))
-    print(f"per-campaign results: {out}")
+    print(f"per-campaign results: {out}", file=sys.stderr)
 
 
 if __name__ == "__main__":
-    main()
+    with documented(__file__):
+        main()

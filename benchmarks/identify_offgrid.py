@@ -62,6 +62,7 @@ from ishm.errors import ParameterError
 from ishm.identify import en1991_frequency_band, identify
 from sim.bridge import Bridge
 from sim.simulate import Irregularity, SimulationSettings, simulate
+from _docs import documented
 
 HERE = Path(__file__).resolve().parent
 #: presets by name; a train file of this folder by its stem (``train_source`` gives what to load)
@@ -211,6 +212,7 @@ def main(argv=None):
     p.add_argument("--n", type=int, default=60, help="number of campaigns (default 60)")
     p.add_argument("--seed", type=int, default=1, help="seed of every random draw (default 1)")
     p.add_argument("--out", default=None, help="JSON of all per-campaign results (default: in a temporary folder)")
+    p.add_argument("--no-docs", action="store_true", help="do not write this run into docs/benchmarks.md")
     args = p.parse_args(argv)
     if args.n < 1:
         p.error("--n must be at least 1")
@@ -240,8 +242,9 @@ def main(argv=None):
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({"format": "ishm-identify-offgrid", "version": 1, "seed": args.seed,
                                "time_s": total, "campaigns": campaigns}, indent=1))
-    print(f"per-campaign results: {out}")
+    print(f"per-campaign results: {out}", file=sys.stderr)
 
 
 if __name__ == "__main__":
-    main()
+    with documented(__file__):
+        main()

@@ -12,6 +12,7 @@ CSVs, then times `ishm identify` on them two ways:
   identification only; the modules are already imported), best of 3.
 """
 
+import argparse
 import contextlib
 import io
 import subprocess
@@ -25,11 +26,15 @@ import numpy as np
 import sim
 from ishm.cli import main as ishm_main
 from sim.simulate import Irregularity, SimulationSettings, simulate_to_folder
+from _docs import documented
 
 REPEATS = 3
 
 
 def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--no-docs", action="store_true", help="do not write this run into docs/benchmarks.md")
+    p.parse_args()
     speeds = np.linspace(80, 200, 16)
     st = SimulationSettings(fs_hz=1000.0, channels=("bogies",), irregularity=Irregularity(seed=1),
                             noise_rms_m_s2=0.0049, direction="reverse")
@@ -56,4 +61,5 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    with documented(__file__):
+        main()

@@ -17,12 +17,14 @@ import numpy as np
 import sim
 from sim.reference import reference_crossing
 from sim.simulate import SimulationSettings, parse_speeds, simulate, simulate_to_folder
+from _docs import documented
 
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
     p.add_argument("--skip-reference", action="store_true", help="skip the slow solve_ivp comparison")
+    p.add_argument("--no-docs", action="store_true", help="do not write this run into docs/benchmarks.md")
     args = p.parse_args()
     bridge = sim.bridge_preset("steel-33")
     train = sim.train_preset("articulated-004")
@@ -80,4 +82,5 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    with documented(__file__):
+        main()
