@@ -53,11 +53,10 @@ Masses in kg, lengths in m, frequencies in Hz.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-
 import numpy as np
 
 from ishm.errors import ParameterError
+from ishm.vehicle import TrainModel
 
 __all__ = ["added_mass_ratio", "apparent_mass", "axle_apparent_mass", "bogie_transmissibility",
            "loaded_frequency_spread", "modal_mass_from_response", "running_model", "unloaded_frequency",
@@ -137,15 +136,11 @@ def unloaded_frequency(loaded_hz: float, ratio: float) -> float:
 
 
 def vehicle_model(train):
-    """The train's multibody model (:class:`sim.train.Train`) from a preset name, a train TOML
+    """The train's multibody model (:class:`ishm.vehicle.TrainModel`) from a preset name, a train TOML
     file, a train description (a mapping in the train-file schema, as a crossing's
     ``train.model`` carries it) or the model itself: the model the simulator integrates, with the
     suspension that sets how much of the bodies' mass the bridge carries (:func:`apparent_mass`)."""
-    from sim.train import train_from, train_from_dict
-
-    if isinstance(train, Mapping):
-        return train_from_dict(dict(train), source=f"train description {train.get('name', '')!s}".rstrip())
-    return train_from(train)
+    return TrainModel.of(train)
 
 
 def apparent_mass(train, f_hz: float) -> np.ndarray:

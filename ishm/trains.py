@@ -1,11 +1,11 @@
 """Train descriptions (TOML) and their axle geometry.
 
 Train files describe bogies, car bodies, sprung masses and axles (schema in
-the README, "Train files"); the presets ship in ``ishm/data/trains``.  The
-analysis needs only where the axles are and which bogie each belongs to —
-:func:`axle_layout` and :func:`train_geometry` read that here — while the
-simulator (:mod:`sim.train`) builds the full multibody model from the same
-description and the same layout.
+the README, "Train files"); the presets ship in ``ishm/data/trains``.  This
+module reads them (:func:`train_spec`, :func:`load_train_spec`) and tells where
+the axles are and which bogie each belongs to (:func:`axle_layout`,
+:func:`train_geometry`); the multibody model built from the same description and
+the same layout is :class:`ishm.vehicle.TrainModel`.
 """
 
 from __future__ import annotations
