@@ -287,7 +287,7 @@ def _cmd_map(args) -> int:
 
 
 def _cmd_demo(args) -> int:
-    from sim.demo import run_demo
+    from ishm.demo import run_demo
 
     summary = run_demo(args.out, workers=args.workers, progress=_Progress("demo", not args.quiet))
     print(summary)

@@ -106,9 +106,9 @@ def test_demo_runs_end_to_end(capsys, tmp_path):
                 "identification.png"):
         assert (tmp_path / fig).stat().st_size > 10_000, fig
     assert len(list((tmp_path / "crossings").glob("*.csv"))) == 21
-    doc = json.loads((tmp_path / "identification.json").read_text())
+    doc = json.loads((tmp_path / "identification_given_bridge_mass.json").read_text())
     assert "frequency_hz" in doc and (doc["frequency_hz"] is not None or doc["reason"])
-    # the demo gives the train's model and the deck's mass: its unloaded estimate is the bridge's design
+    # given the train's model and the deck's mass, the demo's unloaded estimate is the bridge's design
     # n1 (4.52 Hz) within 1 % (measured 4.525 Hz)
     assert doc["unloaded"]["frequency_hz"] == pytest.approx(sim.bridge_preset("steel-33").frequency_hz, rel=0.01)
     assert doc["unloaded"]["mass_model"] == "train model articulated-004"
@@ -116,7 +116,7 @@ def test_demo_runs_end_to_end(capsys, tmp_path):
     # and by default, the train's model from the crossings and no deck mass, the deck is weighed from its
     # response (measured 7905 kg/m against the design's 7188, +10 %) and the unloaded estimate stays within
     # 1 % (measured 4.517 Hz)
-    default = json.loads((tmp_path / "identification_weighed.json").read_text())
+    default = json.loads((tmp_path / "identification.json").read_text())
     assert default["frequency_hz"] == default["unloaded"]["frequency_hz"]
     weighed = default["unloaded"]
     assert weighed["mass_model"] == "train model articulated-004 from the crossings"

@@ -52,7 +52,7 @@ def test_runs_near_a_resonance_speed_do_not_decide_alone():
     # better at 4.46 Hz, so it is no evidence against it and the answer stands (before that check,
     # the 5.0 Hz entered the uncertainty and the campaign was refused).  Either way: no confident
     # answer off the bridge.
-    from sim.demo import DEMO_SPEEDS_KMH
+    from ishm.demo import DEMO_SPEEDS_KMH
     from sim.simulate import Irregularity
 
     b = sim.bridge_preset("steel-33")

@@ -6,12 +6,16 @@ paper's Salzburg direction, with track irregularity (German high-speed
 spectrum, low interference), wheel roughness, 3 % bogie scatter and sensor
 noise.  The crossings are written as crossing CSVs and read back as a user's
 files would be; then the bridge frequency is identified blind from the bogie
-channels (with its unloaded estimate from the train's model and the deck's
-mass, and again from the train's model alone, the deck weighed from its
-response), the run speeds are checked against resonance and cancellation
-speeds, and the figures are written.
-"""
+channels as ``ishm identify`` does by default (the train's model from the
+crossings, the deck weighed from its response: ``identification.json``) and
+again with the deck's mass given (``identification_given_bridge_mass.json``),
+the run speeds are checked against resonance and cancellation speeds, and the
+figures are written.
 
+This is the one module of :mod:`ishm` that imports the simulator :mod:`sim` (it
+simulates the campaign it analyses); it does so inside :func:`run_demo`, so that
+the analysis never depends on the simulator.
+"""
 from __future__ import annotations
 
 import json
@@ -34,6 +38,7 @@ def run_demo(out, *, workers=None, progress=None) -> str:
     from ishm.plotting import (plot_identification, plot_scalogram, plot_spectra, plot_speed_frequency_map,
                                plot_time_history)
     from ishm.spectral import amplitude_spectrum, scalogram
+    from ishm.vehicle import TrainModel
     from ishm.windows import approach_window, bogie_window
     from sim.simulate import Irregularity, SimulationSettings, simulate_to_folder
 
@@ -55,17 +60,17 @@ def run_demo(out, *, workers=None, progress=None) -> str:
     files = [folder / c["file"] for c in json.loads(manifest.read_text())["crossings"]]
     crossings = [read_crossing(f) for f in files]
 
-    # what a user would give for the unloaded estimate: the train's model from the rolling stock (the
-    # nominal preset: the simulated train's bogies scatter about it) and the deck's mass per length from
-    # the drawings (here: the simulated bridge's own)
-    result = identify(crossings, files=[f.name for f in files], train_model="articulated-004",
-                      bridge_mass_kg_m=bridge.mass_per_length_kg_m)
-    (out / "identification.json").write_text(json.dumps(result.to_dict(), indent=1))
-    # and as `ishm identify` does by default: the train's model from the crossings (ishm simulate writes
-    # the nominal design), the deck weighed from the level of its response to the train's weight
-    weighed = identify(crossings, files=[f.name for f in files])
-    (out / "identification_weighed.json").write_text(json.dumps(weighed.to_dict(), indent=1))
-    plot_identification(result).savefig(out / "identification.png", dpi=120)
+    # as `ishm identify` does by default: the train's model from the crossings (ishm simulate writes the
+    # nominal design), the deck weighed from the level of its response to the train's weight
+    default = identify(crossings, files=[f.name for f in files])
+    (out / "identification.json").write_text(json.dumps(default.to_dict(), indent=1))
+    # and with what a user may have besides: the train's model from the rolling stock (the nominal
+    # preset: the simulated train's bogies scatter about it) and the deck's mass per length from the
+    # drawings (here: the simulated bridge's own)
+    given_mass = identify(crossings, files=[f.name for f in files], train_model="articulated-004",
+                          bridge_mass_kg_m=bridge.mass_per_length_kg_m)
+    (out / "identification_given_bridge_mass.json").write_text(json.dumps(given_mass.to_dict(), indent=1))
+    plot_identification(default).savefig(out / "identification.png", dpi=120)
 
     c135 = crossings[DEMO_SPEEDS_KMH.index(135.0)]
     w_on, w_app = bogie_window(c135, 2), approach_window(c135, 2)
@@ -75,7 +80,7 @@ def run_demo(out, *, workers=None, progress=None) -> str:
     f, a_on = amplitude_spectrum(c135.samples("b2_front")[w_on.indices(c135)], c135.fs_hz, pad_to_resolution_hz=0.02)
     f2, a_app = amplitude_spectrum(c135.samples("b2_front")[w_app.indices(c135)], c135.fs_hz,
                                    pad_to_resolution_hz=0.02)
-    nominal = sim.train_preset("articulated-004").nominal_frequencies_hz()
+    nominal = TrainModel.preset("articulated-004").nominal_frequencies_hz()
     nb = [v for k, v in nominal.items() if k.startswith("b")]
     v = c135.speed_m_s
     plot_spectra([(f, a_on, "on the bridge", None), (f2, a_app, "approach", {"ls": ":"})], fmax_hz=12.0,
@@ -94,12 +99,10 @@ def run_demo(out, *, workers=None, progress=None) -> str:
 
     lines = [f"demo: {len(crossings)} crossings of bridge steel-33 (n1 = {bridge.frequency_hz:.2f} Hz unloaded, "
              f"by design) at {DEMO_SPEEDS_KMH[0]:.0f}-{DEMO_SPEEDS_KMH[-1]:.0f} km/h, track irregularity, "
-             f"wheel roughness, bogie scatter and noise on; files in {folder}", result.summary(),
-             "by default (the train's model from the crossings, the deck's mass not given): "
-             + (f"unloaded estimate {weighed.unloaded_hz:.3f} ± {weighed.unloaded_uncertainty_hz:.3f} Hz"
-                if weighed.unloaded_hz is not None else f"no unloaded estimate ({weighed.unloaded_reason})")
-             + ("" if weighed.bridge_mass_kg_m is None else
-                f", the deck weighed at {weighed.bridge_mass_kg_m:.0f} kg/m ± "
-                f"{100 * weighed.bridge_mass_rel_uncertainty:.0f} % (design {bridge.mass_per_length_kg_m:.0f} kg/m)"),
-             f"figures, identification.json and identification_weighed.json in {out}"]
+             f"wheel roughness, bogie scatter and noise on; files in {folder}", default.summary(),
+             f"with the deck's mass given (its design {bridge.mass_per_length_kg_m:.0f} kg/m) and the train's model "
+             "articulated-004: "
+             + (f"unloaded estimate {given_mass.unloaded_hz:.3f} ± {given_mass.unloaded_uncertainty_hz:.3f} Hz"
+                if given_mass.unloaded_hz is not None else f"no unloaded estimate ({given_mass.unloaded_reason})"),
+             f"figures, identification.json (the default) and identification_given_bridge_mass.json in {out}"]
     return "\n".join(lines)
