@@ -30,6 +30,7 @@ from typing import Iterable, Mapping
 import numpy as np
 
 from ishm.errors import CrossingFormatError, ParameterError
+from ishm.messages import plain
 
 __all__ = ["Channel", "TrainGeometry", "Crossing", "BODIES", "QUANTITY_UNITS"]
 
@@ -95,11 +96,11 @@ class Channel:
                 f"{', '.join(QUANTITY_UNITS)}"
             )
         if self.index is not None and not isinstance(self.index, (int, np.integer)):
-            raise ParameterError(f"channel {self.name!r}: index={self.index!r} must be an integer or None")
+            raise ParameterError(f"channel {plain(self.name)}: index={plain(self.index)} must be an integer or None")
         if self.offset_m is not None and (isinstance(self.offset_m, bool) or not isinstance(self.offset_m, (int, float, np.number))
                                           or not np.isfinite(self.offset_m)):
-            raise ParameterError(f"channel {self.name!r}: offset_m={self.offset_m!r} must be a finite distance in m "
-                                 "or None")
+            raise ParameterError(f"channel {plain(self.name)}: offset_m={plain(self.offset_m)} must be a finite "
+                                 "distance in m or None")
 
     def to_dict(self) -> dict:
         """Metadata as a JSON-ready dict (without the name)."""
@@ -158,7 +159,7 @@ class TrainGeometry:
             )
         object.__setattr__(self, "axle_bogies", bogies)
         if self.bogie_spacing_m is not None and not self.bogie_spacing_m > 0:
-            raise ParameterError(f"train geometry: bogie_spacing_m={self.bogie_spacing_m!r} must be > 0")
+            raise ParameterError(f"train geometry: bogie_spacing_m={plain(self.bogie_spacing_m)} must be > 0")
         if self.model is not None:
             if not isinstance(self.model, Mapping):
                 raise ParameterError("train geometry: model must be a train description (a table in the train-file "
@@ -192,7 +193,7 @@ class TrainGeometry:
         idx = np.flatnonzero([b == bogie for b in self.axle_bogies])
         if idx.size == 0:
             raise ParameterError(
-                f"bogie {bogie!r} is not in the train; its bogies are {list(self.bogies)}"
+                f"bogie {plain(bogie)} is not in the train; its bogies are {list(self.bogies)}"
             )
         return idx
 
@@ -292,13 +293,13 @@ class Crossing:
         if dup:
             raise CrossingFormatError(f"duplicate channel names {sorted(dup)}: channel names must be unique")
         if not (np.isfinite(self.fs_hz) and self.fs_hz > 0):
-            raise ParameterError(f"fs_hz={self.fs_hz!r} must be a positive sampling rate in Hz")
+            raise ParameterError(f"fs_hz={plain(self.fs_hz)} must be a positive sampling rate in Hz")
         if self.speed_kmh is not None and not (np.isfinite(self.speed_kmh) and self.speed_kmh > 0):
-            raise ParameterError(f"speed_kmh={self.speed_kmh!r} must be a positive speed in km/h")
+            raise ParameterError(f"speed_kmh={plain(self.speed_kmh)} must be a positive speed in km/h")
         if self.span_m is not None and not (np.isfinite(self.span_m) and self.span_m > 0):
-            raise ParameterError(f"span_m={self.span_m!r} must be a positive span in m")
+            raise ParameterError(f"span_m={plain(self.span_m)} must be a positive span in m")
         if self.entry_time_s is not None and not np.isfinite(self.entry_time_s):
-            raise ParameterError(f"entry_time_s={self.entry_time_s!r} must be a finite time in s")
+            raise ParameterError(f"entry_time_s={plain(self.entry_time_s)} must be a finite time in s")
         data.setflags(write=False)
         object.__setattr__(self, "data", data)
         object.__setattr__(self, "channels", channels)

@@ -43,6 +43,7 @@ import scipy.signal
 
 from ishm.crossing import Crossing
 from ishm.errors import ParameterError
+from ishm.messages import plain
 from ishm.spectral import amplitude_spectrum, psd_welch
 from ishm.speeds import _orders, cancellation_speeds, resonance_speeds
 from ishm.windows import approach_window, bogie_window, free_decay_window, window_samples
@@ -90,16 +91,16 @@ def _optional_positive(value: Any, name: str, unit: str) -> float | None:
     try:
         v = float(value)
     except (TypeError, ValueError):
-        raise ParameterError(f"{name}={value!r} must be None or a finite number > 0 ({unit})") from None
+        raise ParameterError(f"{name}={plain(value)} must be None or a finite number > 0 ({unit})") from None
     if isinstance(value, (bool, np.bool_)) or not math.isfinite(v) or v <= 0.0:
-        raise ParameterError(f"{name}={value!r} must be None or a finite number > 0 ({unit})")
+        raise ParameterError(f"{name}={plain(value)} must be None or a finite number > 0 ({unit})")
     return v
 
 
 def _optional_band(value: Any, name: str) -> tuple[float, float] | None:
     if value is None:
         return None
-    msg = f"{name}={value!r} must be None or a pair (low, high) of frequencies in Hz with 0 <= low <= high"
+    msg = f"{name}={plain(value)} must be None or a pair (low, high) of frequencies in Hz with 0 <= low <= high"
     try:
         lo, hi = (float(v) for v in value)
     except (TypeError, ValueError):
@@ -433,7 +434,7 @@ class SpeedFrequencyMap:
         version = params.pop("format_version", None)
         if version != FORMAT_VERSION:
             raise ParameterError(
-                f"{path}: speed-frequency map format_version={version!r}; this ishm reads version {FORMAT_VERSION}"
+                f"{path}: speed-frequency map format_version={plain(version)}; this ishm reads version {FORMAT_VERSION}"
             )
         try:
             return cls(**arrays, **params)
@@ -620,7 +621,7 @@ def speed_frequency_map(
         if spectrum != "psd":
             raise ParameterError("nperseg is a Welch option: give it only with spectrum='psd'")
         if isinstance(nperseg, (bool, np.bool_)) or not isinstance(nperseg, (int, np.integer)) or nperseg < 2:
-            raise ParameterError(f"nperseg={nperseg!r} must be an integer >= 2 (samples)")
+            raise ParameterError(f"nperseg={plain(nperseg)} must be an integer >= 2 (samples)")
 
     # ---- the windows
     segments, bogies = [], set()
@@ -664,7 +665,7 @@ def speed_frequency_map(
     def kept(f_all):
         keep = np.ones(f_all.size, dtype=bool) if fmax is None else f_all <= fmax + 1e-12
         if np.count_nonzero(keep) < 2:
-            raise ParameterError(f"fmax_hz={fmax_hz!r} keeps fewer than 2 frequency bins (step {f_all[1]:.4g} Hz)")
+            raise ParameterError(f"fmax_hz={plain(fmax_hz)} keeps fewer than 2 frequency bins (step {f_all[1]:.4g} Hz)")
         return keep
 
     spectra = []

@@ -43,6 +43,7 @@ from typing import Any
 import numpy as np
 
 from ishm.errors import ParameterError
+from ishm.messages import plain
 
 __all__ = [
     "PeakEstimate",
@@ -75,9 +76,9 @@ def _check_fs(fs_hz: Any) -> float:
     try:
         fs = float(fs_hz)
     except (TypeError, ValueError):
-        raise ParameterError(f"fs_hz={fs_hz!r} must be a finite real number > 0") from None
+        raise ParameterError(f"fs_hz={plain(fs_hz)} must be a finite real number > 0") from None
     if not math.isfinite(fs) or fs <= 0.0:
-        raise ParameterError(f"fs_hz={fs_hz!r} must be a finite real number > 0")
+        raise ParameterError(f"fs_hz={plain(fs_hz)} must be a finite real number > 0")
     return fs
 
 
@@ -106,9 +107,9 @@ def _as_signal(x: Any, name: str, axis: int) -> np.ndarray:
 
 def _check_positive_int(value: Any, name: str) -> int:
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-        raise ParameterError(f"{name}={value!r} must be a positive integer")
+        raise ParameterError(f"{name}={plain(value)} must be a positive integer")
     if value < 1:
-        raise ParameterError(f"{name}={value!r} must be a positive integer")
+        raise ParameterError(f"{name}={plain(value)} must be a positive integer")
     return int(value)
 
 
@@ -246,7 +247,7 @@ def fourier(
     else:
         nfft_ = _check_positive_int(nfft, "nfft")
         if nfft_ < n:
-            raise ParameterError(f"nfft={nfft!r} must be >= the number of samples n={n}")
+            raise ParameterError(f"nfft={plain(nfft)} must be >= the number of samples n={n}")
     w = _get_window(window, n)
     xt = _apply_detrend(xt, _check_detrend(detrend))
     X = np.fft.rfft(xt * w, n=nfft_, axis=-1)
@@ -317,7 +318,7 @@ def amplitude_spectrum(
     if pad_to_resolution_hz is not None:
         if nfft is not None:
             raise ParameterError(
-                f"nfft={nfft!r} and pad_to_resolution_hz={pad_to_resolution_hz!r} "
+                f"nfft={plain(nfft)} and pad_to_resolution_hz={plain(pad_to_resolution_hz)} "
                 "are mutually exclusive; give at most one"
             )
         try:
@@ -326,7 +327,7 @@ def amplitude_spectrum(
             res = float("nan")
         if not math.isfinite(res) or res <= 0.0:
             raise ParameterError(
-                f"pad_to_resolution_hz={pad_to_resolution_hz!r} must be a finite number > 0 (Hz)"
+                f"pad_to_resolution_hz={plain(pad_to_resolution_hz)} must be a finite number > 0 (Hz)"
             )
         nfft = _next_pow2(max(n, math.ceil(fs / res)))
     w = _get_window(window, n)
@@ -381,16 +382,16 @@ def _resolve_segments(
         noverlap_ = nperseg_ // 2
     else:
         if isinstance(noverlap, (bool, np.bool_)) or not isinstance(noverlap, (int, np.integer)):
-            raise ParameterError(f"noverlap={noverlap!r} must be an integer in [0, nperseg={nperseg_})")
+            raise ParameterError(f"noverlap={plain(noverlap)} must be an integer in [0, nperseg={nperseg_})")
         noverlap_ = int(noverlap)
         if not 0 <= noverlap_ < nperseg_:
-            raise ParameterError(f"noverlap={noverlap!r} must be an integer in [0, nperseg={nperseg_})")
+            raise ParameterError(f"noverlap={plain(noverlap)} must be an integer in [0, nperseg={nperseg_})")
     if nfft is None:
         nfft_ = nperseg_
     else:
         nfft_ = _check_positive_int(nfft, "nfft")
         if nfft_ < nperseg_:
-            raise ParameterError(f"nfft={nfft!r} must be >= nperseg={nperseg_}")
+            raise ParameterError(f"nfft={plain(nfft)} must be >= nperseg={nperseg_}")
     w = _get_window(window, nperseg_)
     return w, nperseg_, noverlap_, nfft_
 
@@ -728,7 +729,7 @@ def scalogram(
         or np.any(freqs > nyq)
     ):
         raise ParameterError(
-            f"frequencies_hz={frequencies_hz!r} must be a non-empty 1-D array of "
+            f"frequencies_hz={plain(frequencies_hz)} must be a non-empty 1-D array of "
             f"finite values in (0, fs_hz/2 = {nyq:g}] Hz"
         )
     if not isinstance(wavelet, str):
@@ -868,13 +869,13 @@ def peak_frequency(
     lo = -np.inf if fmin_hz is None else float(fmin_hz)
     hi = np.inf if fmax_hz is None else float(fmax_hz)
     if math.isnan(lo) or math.isnan(hi):
-        raise ParameterError(f"fmin_hz={fmin_hz!r} and fmax_hz={fmax_hz!r} must not be NaN")
+        raise ParameterError(f"fmin_hz={plain(fmin_hz)} and fmax_hz={plain(fmax_hz)} must not be NaN")
     if lo > hi:
-        raise ParameterError(f"fmin_hz={fmin_hz!r} must be <= fmax_hz={fmax_hz!r}")
+        raise ParameterError(f"fmin_hz={plain(fmin_hz)} must be <= fmax_hz={plain(fmax_hz)}")
     in_band = np.flatnonzero((f >= lo) & (f <= hi))
     if in_band.size == 0:
         raise ParameterError(
-            f"band [fmin_hz={fmin_hz!r}, fmax_hz={fmax_hz!r}] contains no bins of f_hz "
+            f"band [fmin_hz={plain(fmin_hz)}, fmax_hz={plain(fmax_hz)}] contains no bins of f_hz "
             f"(range {f[0]:g}..{f[-1]:g} Hz)"
         )
     k = int(in_band[np.argmax(y[in_band])])

@@ -77,6 +77,7 @@ from typing import Any
 import numpy as np
 
 from ishm.errors import ParameterError
+from ishm.messages import plain
 
 __all__ = [
     "CANCELLATION_NUMBERING",
@@ -105,15 +106,15 @@ def _positive(value: Any, name: str, unit: str) -> float:
     try:
         v = float(value)
     except (TypeError, ValueError):
-        raise ParameterError(f"{name}={value!r} must be a finite number > 0 ({unit})") from None
+        raise ParameterError(f"{name}={plain(value)} must be a finite number > 0 ({unit})") from None
     if isinstance(value, (bool, np.bool_)) or not math.isfinite(v) or v <= 0.0:
-        raise ParameterError(f"{name}={value!r} must be a finite number > 0 ({unit})")
+        raise ParameterError(f"{name}={plain(value)} must be a finite number > 0 ({unit})")
     return v
 
 
 def _orders(orders: Any, name: str = "orders") -> tuple[int, ...]:
     """Normalise ``orders``: None -> 1..DEFAULT_MAX_ORDER, int n -> 1..n, iterable -> sorted set."""
-    msg = f"{name}={orders!r} must be None, a positive integer n (orders 1..n) or an iterable of integers >= 1"
+    msg = f"{name}={plain(orders)} must be None, a positive integer n (orders 1..n) or an iterable of integers >= 1"
     if orders is None:
         return tuple(range(1, DEFAULT_MAX_ORDER + 1))
     if isinstance(orders, (bool, np.bool_)):
@@ -293,7 +294,7 @@ def single_load_residual_ratio(
     length = _positive(span_m, "span_m", "m")
     v = np.asarray(speed_m_s, dtype=np.float64)
     if v.size == 0 or not np.all(np.isfinite(v)) or np.any(v <= 0.0):
-        raise ParameterError(f"speed_m_s={speed_m_s!r} must be finite and > 0 (m/s)")
+        raise ParameterError(f"speed_m_s={plain(speed_m_s)} must be finite and > 0 (m/s)")
     k = v / (2.0 * length * n1)
     r = np.pi * np.abs(np.sinc((k - 1.0) / (2.0 * k))) / (1.0 + k)
     return float(r) if r.ndim == 0 else r
@@ -527,17 +528,17 @@ def speed_report(
     except (TypeError, ValueError):
         tol = float("nan")
     if not (0.0 < tol < 1.0):
-        raise ParameterError(f"tolerance={tolerance!r} must be a relative tolerance in (0, 1)")
+        raise ParameterError(f"tolerance={plain(tolerance)} must be a relative tolerance in (0, 1)")
     if isinstance(max_order, (bool, np.bool_)) or not isinstance(max_order, (int, np.integer)) or max_order < 1:
-        raise ParameterError(f"max_order={max_order!r} must be an integer >= 1")
+        raise ParameterError(f"max_order={plain(max_order)} must be an integer >= 1")
     if (
         isinstance(max_recommended, (bool, np.bool_))
         or not isinstance(max_recommended, (int, np.integer))
         or max_recommended < 1
     ):
-        raise ParameterError(f"max_recommended={max_recommended!r} must be an integer >= 1")
+        raise ParameterError(f"max_recommended={plain(max_recommended)} must be an integer >= 1")
     if isinstance(run_speeds_kmh, (str, bytes)) or not isinstance(run_speeds_kmh, Iterable):
-        raise ParameterError(f"run_speeds_kmh={run_speeds_kmh!r} must be an iterable of speeds > 0 (km/h)")
+        raise ParameterError(f"run_speeds_kmh={plain(run_speeds_kmh)} must be an iterable of speeds > 0 (km/h)")
     runs_kmh = [_positive(v, "run_speeds_kmh element", "km/h") for v in run_speeds_kmh]
 
     order_range = int(max_order)

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ishm.errors import ParameterError
+from ishm.messages import plain
 
 __all__ = ["Bridge", "BRIDGE_PRESETS", "bridge_preset"]
 
@@ -21,9 +22,9 @@ def _positive(name: str, value, unit: str) -> float:
     try:
         value = float(value)
     except (TypeError, ValueError):
-        raise ParameterError(f"{name}={value!r} must be a number in {unit}") from None
+        raise ParameterError(f"{name}={plain(value)} must be a number in {unit}") from None
     if not (np.isfinite(value) and value > 0):
-        raise ParameterError(f"{name}={value!r} must be > 0 ({unit})")
+        raise ParameterError(f"{name}={plain(value)} must be > 0 ({unit})")
     return value
 
 
@@ -62,11 +63,11 @@ class Bridge:
         zeta = float(self.damping_ratio)
         if not (np.isfinite(zeta) and 0 <= zeta < 1):
             raise ParameterError(
-                f"damping_ratio={self.damping_ratio!r} must be in [0, 1) (a ratio: 0.0188 means 1.88 %)"
+                f"damping_ratio={plain(self.damping_ratio)} must be in [0, 1) (a ratio: 0.0188 means 1.88 %)"
             )
         object.__setattr__(self, "damping_ratio", zeta)
         if int(self.n_modes) != self.n_modes or self.n_modes < 1:
-            raise ParameterError(f"n_modes={self.n_modes!r} must be a positive integer")
+            raise ParameterError(f"n_modes={plain(self.n_modes)} must be a positive integer")
         object.__setattr__(self, "n_modes", int(self.n_modes))
 
     @classmethod

@@ -72,6 +72,7 @@ from scipy import integrate, signal
 from scipy.interpolate import CubicSpline
 
 from ishm.errors import ParameterError
+from ishm.messages import plain
 
 __all__ = [
     "GERMAN_VERTICAL_PARAMETERS",
@@ -137,7 +138,7 @@ def _as_omega(omega_rad_per_m: Any) -> np.ndarray:
     if np.any(np.isnan(omega)) or np.any(omega < 0):
         bad = omega[np.isnan(omega) | (omega < 0)].ravel()[0]
         raise ParameterError(
-            f"omega_rad_per_m contains {bad!r}; a one-sided PSD is defined for "
+            f"omega_rad_per_m contains {plain(bad)}; a one-sided PSD is defined for "
             "omega >= 0 rad/m only, pass non-negative spatial angular frequencies"
         )
     return omega
@@ -307,14 +308,14 @@ def _positive_float(name: str, value: Any, *, allow_zero: bool = False) -> float
     v = float(value) if ok_type else math.nan
     if not ok_type or not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
         what = "finite number >= 0" if allow_zero else "finite number > 0"
-        raise ParameterError(f"{name}={value!r} is invalid; it must be a {what}")
+        raise ParameterError(f"{name}={plain(value)} is invalid; it must be a {what}")
     return v
 
 
 def _finite_float(name: str, value: Any) -> float:
     ok_type = isinstance(value, numbers.Real) and not isinstance(value, bool)
     if not ok_type or not math.isfinite(float(value)):
-        raise ParameterError(f"{name}={value!r} is invalid; it must be a finite number")
+        raise ParameterError(f"{name}={plain(value)} is invalid; it must be a finite number")
     return float(value)
 
 
@@ -323,12 +324,12 @@ def _band(wavelength_band_m: Any) -> tuple[float, float]:
         lo, hi = (float(v) for v in wavelength_band_m)
     except (TypeError, ValueError):
         raise ParameterError(
-            f"wavelength_band_m={wavelength_band_m!r} is invalid; it must be a "
+            f"wavelength_band_m={plain(wavelength_band_m)} is invalid; it must be a "
             "pair (lambda_min_m, lambda_max_m) of numbers"
         ) from None
     if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
         raise ParameterError(
-            f"wavelength_band_m={wavelength_band_m!r} is invalid; it must be "
+            f"wavelength_band_m={plain(wavelength_band_m)} is invalid; it must be "
             "(lambda_min_m, lambda_max_m) with 0 < lambda_min_m < lambda_max_m, finite"
         )
     return lo, hi
@@ -342,7 +343,7 @@ def _rng(seed: Any) -> tuple[np.random.Generator, int | None]:
     if isinstance(seed, numbers.Integral) and not isinstance(seed, bool) and seed >= 0:
         return np.random.default_rng(int(seed)), int(seed)
     raise ParameterError(
-        f"seed={seed!r} is invalid; it must be None, a non-negative int or a "
+        f"seed={plain(seed)} is invalid; it must be None, a non-negative int or a "
         "numpy.random.Generator"
     )
 
@@ -511,8 +512,8 @@ class TrackProfile:
                 raise ParameterError("x_m contains NaN; pass finite positions in m")
             if not (lo >= x0 - tol and hi <= x1 + tol):
                 raise ParameterError(
-                    f"x_m spans [{float(lo)!r}, {float(hi)!r}] m, outside the profile "
-                    f"[{x0!r}, {x1!r}] m; generate a longer profile or shift x_start_m"
+                    f"x_m spans [{plain(lo)}, {plain(hi)}] m, outside the profile "
+                    f"[{plain(x0)}, {plain(x1)}] m; generate a longer profile or shift x_start_m"
                 )
         x = np.clip(x, x0, x1)
         n_int = self.x_m.size - 1
@@ -657,14 +658,14 @@ def generate_profile(
     x0 = _finite_float("x_start_m", x_start_m)
     if lam_min < 2 * dx:
         raise ParameterError(
-            f"wavelength_band_m={wavelength_band_m!r} has lambda_min={lam_min!r} m below "
-            f"the Nyquist limit 2*dx_m={2 * dx!r} m; raise lambda_min or reduce dx_m"
+            f"wavelength_band_m={plain(wavelength_band_m)} has lambda_min={plain(lam_min)} m below "
+            f"the Nyquist limit 2*dx_m={plain(2 * dx)} m; raise lambda_min or reduce dx_m"
         )
     if lam_min < _MIN_SAMPLES_PER_WAVELENGTH * dx:
         warnings.warn(
-            f"dx_m={dx!r} m gives only {lam_min / dx:.1f} samples per shortest "
-            f"wavelength {lam_min!r} m; spline curvature d2r/dx2 is then >5 % wrong, "
-            f"use dx_m <= {lam_min / _MIN_SAMPLES_PER_WAVELENGTH!r} m",
+            f"dx_m={plain(dx)} m gives only {lam_min / dx:.1f} samples per shortest "
+            f"wavelength {plain(lam_min)} m; spline curvature d2r/dx2 is then >5 % wrong, "
+            f"use dx_m <= {plain(lam_min / _MIN_SAMPLES_PER_WAVELENGTH)} m",
             stacklevel=2,
         )
     rng, int_seed = _rng(seed)
@@ -759,7 +760,7 @@ def profile_psd(
             or not 2 <= nperseg <= n
         ):
             raise ParameterError(
-                f"nperseg={nperseg!r} is invalid; it must be an integer in [2, {n}] "
+                f"nperseg={plain(nperseg)} is invalid; it must be an integer in [2, {n}] "
                 "(the number of samples)"
             )
         seg = int(nperseg)

@@ -23,6 +23,7 @@ import numpy as np
 
 from ishm.crossing import TrainGeometry
 from ishm.errors import ParameterError
+from ishm.messages import plain
 from ishm.trains import TRAIN_PRESETS, axle_layout, load_train_spec, train_spec
 
 __all__ = [
@@ -135,10 +136,10 @@ class Train:
                 raise ParameterError(f"train {self.name!r}: suspension stiffness and damping must be >= 0")
         for b in self.bodies:
             if not b.mass_kg > 0:
-                raise ParameterError(f"train {self.name!r}: body {b.name} mass_kg={b.mass_kg!r} must be > 0")
+                raise ParameterError(f"train {self.name!r}: body {b.name} mass_kg={plain(b.mass_kg)} must be > 0")
         for w in ws:
             if w.mass_kg < 0:
-                raise ParameterError(f"train {self.name!r}: wheelset {w.name} mass_kg={w.mass_kg!r} must be >= 0")
+                raise ParameterError(f"train {self.name!r}: wheelset {w.name} mass_kg={plain(w.mass_kg)} must be >= 0")
         if self.length_m is None:
             xs = [w.x_m for w in ws]
             object.__setattr__(self, "length_m", float(max(xs) + min(xs)))
@@ -201,7 +202,7 @@ class Train:
         The copy keeps :attr:`spec`, the nominal design that the varied train was built to.
         """
         if not (0 <= relative_std <= 0.2):
-            raise ParameterError(f"relative_std={relative_std!r} must be in [0, 0.2] (0.03 means 3 %)")
+            raise ParameterError(f"relative_std={plain(relative_std)} must be in [0, 0.2] (0.03 means 3 %)")
         rng = np.random.default_rng(seed)
 
         def f():
@@ -361,7 +362,7 @@ def _need(d: dict, key: str, what: str, source: str) -> float:
         raise ParameterError(f"{source}: {what} needs '{key}'")
     v = d[key]
     if not isinstance(v, (int, float)) or not np.isfinite(v):
-        raise ParameterError(f"{source}: {what} '{key}' = {v!r} must be a number")
+        raise ParameterError(f"{source}: {what} '{key}' = {plain(v)} must be a number")
     return float(v)
 
 
