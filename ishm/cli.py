@@ -2,7 +2,9 @@
 
 Thin by design: every subcommand parses its arguments and calls library
 functions.  A bad argument or file prints one line on stderr and exits with
-status 2.  Tests call :func:`main` with an argument list.
+status 2 (the other statuses: :data:`EXIT_STATUSES`).  Every output path goes
+through :mod:`ishm.outputs` before any work.  Tests call :func:`main` with an
+argument list.
 """
 
 from __future__ import annotations
@@ -12,11 +14,27 @@ import json
 import logging
 import os
 import sys
+import time
 from pathlib import Path
 
+from ishm import __version__
+from ishm.console import StatusLine, command_logging
 from ishm.errors import IshmError
+from ishm.outputs import FILE, FOLDER, check_output, make_output
 
 __all__ = ["main"]
+
+log = logging.getLogger("ishm.cli")        # not __name__: that is "__main__" under python -m
+
+#: The exit statuses, shown by ``ishm --help`` and ``ishm identify --help``.
+EXIT_STATUSES = """exit status:
+  0    done (identify: the bridge frequency was identified)
+  1    identify refused: the evidence is insufficient; the summary (or JSON) is printed,
+       its frequency null, with the reason (and the refused candidate, if there is one)
+  2    bad input or usage: one line on stderr, nothing written; also a figure that could
+       not be written after the answer was printed
+  130  interrupted (Ctrl-C, SIGINT)
+  143  terminated (SIGTERM)"""
 
 
 class _UsageError(Exception):
@@ -28,6 +46,24 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message):
         raise _UsageError(f"{self.prog}: {message} (see '{self.prog} --help')")
+
+
+class _CommandParser(_Parser):
+    """A subcommand's parser: also takes ``-v/--verbose`` after the command (``ishm identify -v ...``)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
+                          help="log each stage with its time on stderr (also before the command)")
+
+
+class _HelpFormatter(argparse.HelpFormatter):
+    """Wraps paragraphs as argparse does, but keeps a text with line breaks (a table) as written."""
+
+    def _fill_text(self, text, width, indent):
+        if "\n" in text:
+            return "".join(indent + line for line in text.splitlines(keepends=True))
+        return super()._fill_text(text, width, indent)
 
 
 # ----------------------------------------------------------------------- helpers
@@ -145,6 +181,7 @@ def _build(args):
 def _cmd_simulate(args) -> int:
     from sim.simulate import parse_speeds, simulate_to_folder
 
+    check_output(args.out, FOLDER, option="--out")
     speeds = parse_speeds(args.speeds)
     bridge, train, settings = _build(args)
     manifest = simulate_to_folder(bridge, train, speeds, args.out, settings, workers=args.workers,
@@ -190,7 +227,8 @@ def _cmd_speeds(args) -> int:
 
 
 def _add_input_options(p: argparse.ArgumentParser):
-    p.add_argument("files", nargs="+", metavar="FILE", help="crossing CSVs or data-logger exports")
+    p.add_argument("files", nargs="+", metavar="FILE|FOLDER",
+                   help="crossing files (CSV or NPZ) or data-logger exports, or folders of them")
     g = p.add_argument_group("plain logger exports (or a sidecar FILE.toml next to each export)")
     g.add_argument("--map", dest="map_file", help="column map TOML for every file")
     g.add_argument("--time-column", help="name of the time column")
@@ -214,7 +252,10 @@ def _read_inputs(args):
                    units=args.units, span_m=args.span_m, train=args.train, direction=args.direction)
     given = {k: v for k, v in options.items() if v not in (None, [], ())}
     column_map = ColumnMap.from_options(**given) if given else None
-    return read_many(args.files, column_map)
+    crossings = read_many(args.files, column_map)
+    log.info("read %d crossing(s) from %d path(s), %.1f s of records in all", len(crossings), len(args.files),
+             sum(c.duration_s for c in crossings))
+    return crossings
 
 
 def _cmd_identify(args) -> int:
@@ -245,6 +286,8 @@ def _cmd_identify(args) -> int:
     for flag, value in (("--unsprung-mass", args.unsprung_mass), ("--bridge-mass", args.bridge_mass)):
         if value is not None and not (value > 0 and value < float("inf")):
             raise IshmError(f"{flag} {value!r} must be a positive mass (kg per axle, kg/m)")
+    if args.plot:
+        check_output(args.plot, FOLDER, option="--plot")
     crossings = _read_inputs(args)
     band = None
     if args.band is not None:
@@ -253,17 +296,35 @@ def _cmd_identify(args) -> int:
                       max_rel_uncertainty=args.max_uncertainty, unsprung_mass_kg=args.unsprung_mass,
                       bridge_mass_kg_m=args.bridge_mass, train_model=train_model,
                       mass_uncertainty=args.mass_uncertainty)
+    with StatusLine.paused():                # the answer stands whatever happens to the figures
+        if args.json:
+            print(json.dumps(result.to_dict(), indent=1, allow_nan=False))
+        else:
+            print(result.summary())
+        sys.stdout.flush()
+    status = 1 if result.frequency_hz is None else 0
     if args.plot:
-        from ishm.plotting import write_identification_figures
+        return _write_figures(result, crossings, args) or status
+    return status
 
-        try:
-            write_identification_figures(result, crossings, args.plot, files=args.files)
-        except OSError as exc:
-            raise IshmError(f"cannot write figures to {args.plot}: {exc.strerror}") from None
-    if args.json:
-        print(json.dumps(result.to_dict(), indent=1, allow_nan=False))
-    else:
-        print(result.summary())
+
+def _write_figures(result, crossings, args) -> int:
+    """The identification's figures in ``--plot``; 0, or 2 after one line on stderr when they cannot be written."""
+    from ishm.plotting import write_identification_figures
+
+    log.info("writing figures to %s", args.plot)
+    try:
+        folder = make_output(args.plot, FOLDER, option="--plot")
+        written = write_identification_figures(result, crossings, folder, files=args.files)
+    except IshmError as exc:
+        print(f"ishm: error: {exc} (the answer above stands)", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        where = exc.filename or args.plot
+        print(f"ishm: error: cannot write figures to {args.plot}: {where}: {exc.strerror or exc} "
+              "(the answer above stands)", file=sys.stderr)
+        return 2
+    log.info("wrote %d figure(s) to %s", len(written), folder)
     return 0
 
 
@@ -271,15 +332,16 @@ def _cmd_map(args) -> int:
     from ishm.maps import speed_frequency_map
     from ishm.plotting import plot_speed_frequency_map
 
-    crossings = _read_inputs(args)
-    fmap = speed_frequency_map(crossings, args.channel_name, window=args.window, bogie=args.bogie,
-                               fmax_hz=args.fmax, resolution_hz=args.resolution, normalisation=args.normalise)
     out = Path(args.out)
     if out.suffix.lower() not in (".png", ".pdf", ".svg"):
         raise IshmError(f"--out {out} must end in .png, .pdf or .svg (the map data goes beside it as .npz)")
-    if not out.parent.is_dir():
-        raise IshmError(f"cannot write {out}: folder {out.parent} does not exist")
+    check_output(out, FILE, option="--out")
+    crossings = _read_inputs(args)
+    fmap = speed_frequency_map(crossings, args.channel_name, window=args.window, bogie=args.bogie,
+                               fmax_hz=args.fmax, resolution_hz=args.resolution, normalisation=args.normalise)
     fig = plot_speed_frequency_map(fmap, fmax_hz=args.fmax, log=args.log)
+    make_output(out, FILE, option="--out")
+    log.info("writing %s and its data %s", out, out.with_suffix(".npz").name)
     fig.savefig(out, dpi=130)
     fmap.to_npz(out.with_suffix(".npz"))
     print(f"wrote {out} and {out.with_suffix('.npz').name} ({len(fmap.speeds_kmh)} speeds, channel {args.channel_name})")
@@ -289,6 +351,7 @@ def _cmd_map(args) -> int:
 def _cmd_demo(args) -> int:
     from sim.demo import run_demo
 
+    check_output(args.out, FOLDER, option="--out")
     summary = run_demo(args.out, workers=args.workers, progress=_Progress("demo", not args.quiet))
     print(summary)
     return 0
@@ -298,9 +361,12 @@ def _cmd_demo(args) -> int:
 def _parser() -> argparse.ArgumentParser:
     from ishm.identify import DEFAULT_METHOD, METHODS
 
-    p = _Parser(prog="ishm", description="Drive-by structural health monitoring of railway bridges.")
-    p.add_argument("-v", "--verbose", action="store_true", help="log progress details")
-    sub = p.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
+    p = _Parser(prog="ishm", description="Drive-by structural health monitoring of railway bridges.",
+                epilog=EXIT_STATUSES, formatter_class=_HelpFormatter)
+    p.add_argument("-v", "--verbose", action="store_true",
+                   help="log each stage with its time on stderr (also after the command)")
+    p.add_argument("--version", action="version", version=f"ishm {__version__}")
+    sub = p.add_subparsers(dest="command", parser_class=_CommandParser, metavar="COMMAND")
 
     s = sub.add_parser("simulate", help="simulate crossings over a sweep of speeds (one CSV per speed)",
                        description="Simulate a train crossing a bridge at each speed and write one crossing "
@@ -308,7 +374,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--speeds", required=True,
                    help="km/h: 135, a list 135,150,160, or a range START:STOP:STEP such as 60:420:1")
     _add_simulation_options(s)
-    s.add_argument("--out", required=True, help="output folder (created if missing)")
+    s.add_argument("--out", required=True, help="output folder (created, with its parents, if missing)")
     s.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
     s.add_argument("--scheduler", default=None, help="address of a Dask scheduler to run on (pip install 'ishm[dask]')")
     s.add_argument("--precision", type=int, default=10, help="significant digits in the CSV (default 10)")
@@ -319,7 +385,8 @@ def _parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("identify", help="identify the bridge frequency from crossing files",
                        description="Identify the bridge's first bending frequency from the bogie channels of "
-                                   "one or more crossings; prints a summary, or one JSON object with --json.")
+                                   "one or more crossings; prints a summary, or one JSON object with --json.",
+                       epilog=EXIT_STATUSES, formatter_class=_HelpFormatter)
     _add_input_options(s)
     s.add_argument("--band", type=_float_pair, default=None,
                    help="search band, Hz, as LOW,HIGH (default: EN 1991-2 band for the span, widened x1.25)")
@@ -349,8 +416,10 @@ def _parser() -> argparse.ArgumentParser:
                         "uncertainty (default 0: the masses taken as exact, and said so; a weighed bridge's own "
                         "uncertainty is always included, and this adds to it)")
     s.add_argument("--json", action="store_true", help="print one JSON object")
-    s.add_argument("--plot", metavar="DIR", default=None, help="write figures to DIR")
-    s.set_defaults(func=_cmd_identify)
+    s.add_argument("--plot", metavar="DIR", default=None,
+                   help="write figures to DIR (created, with its parents, if missing), after the answer is printed")
+    s.add_argument("-q", "--quiet", action="store_true", help="no status line on a terminal")
+    s.set_defaults(func=_cmd_identify, status_line="identify")
 
     s = sub.add_parser("map", help="speed-frequency map of one channel over many runs",
                        description="Spectra of one channel over many crossings stacked over speed, with "
@@ -366,7 +435,8 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--normalise", default="per-speed", choices=("none", "global", "per-speed"),
                    help="colour scale normalisation (default per-speed)")
     s.add_argument("--log", action="store_true", help="logarithmic colour scale")
-    s.add_argument("--out", required=True, help="image file (.png, .pdf or .svg)")
+    s.add_argument("--out", required=True,
+                   help="image file (.png, .pdf or .svg; its folder is created if missing)")
     s.set_defaults(func=_cmd_map)
 
     s = sub.add_parser("speeds", help="resonance and cancellation speeds",
@@ -382,7 +452,8 @@ def _parser() -> argparse.ArgumentParser:
     s = sub.add_parser("demo", help="simulate a small campaign on the reference bridge and analyse it",
                        description="Simulate 21 crossings of the 33.3 m reference bridge (track irregularity "
                                    "and sensor noise on), analyse them and write the figures.")
-    s.add_argument("--out", default="ishm-demo", help="output folder (default ./ishm-demo)")
+    s.add_argument("--out", default="ishm-demo",
+                   help="output folder (default ./ishm-demo; created, with its parents, if missing)")
     s.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=_cmd_demo)
@@ -390,16 +461,19 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    """Run the command line; returns the exit status."""
+    """Run the command line; returns the exit status (see ``EXIT_STATUSES``)."""
+    started = time.time()
     parser = _parser()
     try:
-        args = parser.parse_args(argv)
+        try:
+            args = parser.parse_args(argv)
+        except SystemExit as exc:      # --help and --version: printed, and done
+            return int(exc.code or 0)
         if args.command is None:
             parser.print_help()
             return 2
-        logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
-                            format="%(levelname)s %(name)s: %(message)s")
-        return int(args.func(args) or 0)
+        with command_logging(verbose=args.verbose, status=_status_line(args), start=started):
+            return int(args.func(args) or 0)
     except _UsageError as exc:
         print(str(exc), file=sys.stderr)
         return 2
@@ -419,6 +493,14 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("ishm: interrupted", file=sys.stderr)
         return 130
+
+
+def _status_line(args):
+    """The status line of a command that has one (``status_line``), unless --verbose or --quiet."""
+    label = getattr(args, "status_line", None)
+    if label is None or args.verbose or getattr(args, "quiet", False):
+        return None
+    return StatusLine(label, sys.stderr)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -133,15 +133,15 @@ def test_identify_json_contract(capsys, tmp_path):
     assert code == 0, err
     files = sorted(str(p) for p in tmp_path.glob("crossing_*.csv"))
     code, out, err = run(capsys, "identify", *files, "--json", "--plot", str(tmp_path / "fig"))
-    assert code == 0, err
     doc = json.loads(out, parse_constant=lambda c: pytest.fail(f"{c} in the JSON"))   # strict JSON: no NaN
+    assert code == (1 if doc["frequency_hz"] is None else 0), err                     # 1: refused
     assert {"frequency_hz", "uncertainty_hz", "runs", "method", "unloaded"} <= set(doc)
     assert doc["unloaded"]["frequency_hz"] is None and doc["unloaded"]["reason"]   # not weighed: says so
     assert doc["version"] == 2 and doc["refers_to"] == doc["loaded"]["refers_to"]  # so the answer is the loaded one
     # the train's model (the crossings' own, or named) without the bridge's mass: two runs make no bridge fit,
     # so nothing weighs the bridge
     code, out, err = run(capsys, "identify", *files, "--json", "--train-model", "articulated-004")
-    assert code == 0, err
+    assert code == (1 if json.loads(out)["frequency_hz"] is None else 0), err
     unloaded = json.loads(out)["unloaded"]
     assert unloaded["frequency_hz"] is None and unloaded["bridge_mass_kg_m"] is None
     assert "not weighed" in unloaded["reason"] and "at least 3" in unloaded["reason"]
@@ -202,7 +202,7 @@ def test_simulate_npz_is_read_by_identify(capsys, tmp_path):
     files = sorted(str(p) for p in tmp_path.glob("crossing_*.npz"))
     assert len(files) == 2
     code, out, err = run(capsys, "identify", *files, "--json")
-    assert code == 0, err
+    assert code == (1 if json.loads(out)["frequency_hz"] is None else 0), err
     assert len(json.loads(out)["runs"]) == 2
 
 
