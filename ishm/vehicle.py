@@ -30,6 +30,7 @@ import numpy as np
 
 from ishm.crossing import TrainGeometry
 from ishm.errors import ParameterError
+from ishm.messages import plain
 from ishm.trains import axle_layout, load_train_spec, train_spec
 
 __all__ = ["Body", "Wheelset", "Spring", "TrainModel", "VehicleMatrices", "GRAVITY_M_S2"]
@@ -146,10 +147,10 @@ class TrainModel:
                 raise ParameterError(f"train {self.name!r}: suspension stiffness and damping must be >= 0")
         for b in self.bodies:
             if not b.mass_kg > 0:
-                raise ParameterError(f"train {self.name!r}: body {b.name} mass_kg={b.mass_kg!r} must be > 0")
+                raise ParameterError(f"train {self.name!r}: body {b.name} mass_kg={plain(b.mass_kg)} must be > 0")
         for w in ws:
             if w.mass_kg < 0:
-                raise ParameterError(f"train {self.name!r}: wheelset {w.name} mass_kg={w.mass_kg!r} must be >= 0")
+                raise ParameterError(f"train {self.name!r}: wheelset {w.name} mass_kg={plain(w.mass_kg)} must be >= 0")
         if self.length_m is None:
             xs = [w.x_m for w in ws]
             object.__setattr__(self, "length_m", float(max(xs) + min(xs)))
@@ -348,7 +349,7 @@ def _need(d: dict, key: str, what: str, source: str) -> float:
         raise ParameterError(f"{source}: {what} needs '{key}'")
     v = d[key]
     if not isinstance(v, (int, float)) or not np.isfinite(v):
-        raise ParameterError(f"{source}: {what} '{key}' = {v!r} must be a number")
+        raise ParameterError(f"{source}: {what} '{key}' = {plain(v)} must be a number")
     return float(v)
 
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ishm.errors import ParameterError
+from ishm.messages import plain
 from ishm.trains import TRAIN_PRESETS
 from ishm.vehicle import GRAVITY_M_S2, Body, Spring, TrainModel, VehicleMatrices, Wheelset
 
@@ -40,7 +41,7 @@ class Train(TrainModel):
         The copy keeps :attr:`spec`, the nominal design that the varied train was built to.
         """
         if not (0 <= relative_std <= 0.2):
-            raise ParameterError(f"relative_std={relative_std!r} must be in [0, 0.2] (0.03 means 3 %)")
+            raise ParameterError(f"relative_std={plain(relative_std)} must be in [0, 0.2] (0.03 means 3 %)")
         rng = np.random.default_rng(seed)
 
         def f():
