@@ -207,7 +207,7 @@ def _add_input_options(p: argparse.ArgumentParser):
 
 
 def _read_inputs(args):
-    from ishm.io.logger import ColumnMap, read_many
+    from ishm.io import ColumnMap, read_many
 
     options = dict(map_file=args.map_file, time_column=args.time_column, time_index=args.time_index,
                    fs_hz=args.fs_hz, channel=args.channel, speed=args.speed, entry_time=args.entry_time,

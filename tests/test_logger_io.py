@@ -14,18 +14,8 @@ from hypothesis import strategies as st
 
 from ishm import Crossing, CrossingFormatError, TrainGeometry, write_crossing
 from ishm.errors import IshmError
-from ishm.io.logger import (
-    STANDARD_GRAVITY_M_S2,
-    ChannelSpec,
-    ColumnMap,
-    find_sidecar,
-    load_column_map,
-    read_any,
-    read_export,
-    read_many,
-    split_header,
-    unit_factor,
-)
+from ishm.io import ChannelSpec, ColumnMap, find_sidecar, load_column_map, read_any, read_export, read_many
+from ishm.io.exports import STANDARD_GRAVITY_M_S2, split_header, unit_factor
 
 EXPORTS = Path(__file__).resolve().parents[1] / "examples" / "exports"
 G = STANDARD_GRAVITY_M_S2

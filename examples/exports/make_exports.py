@@ -4,7 +4,7 @@ One crossing of the ``articulated-004`` train over the ``steel-33`` bridge at
 135 km/h (400 Hz, seeded track irregularity and sensor noise) is cropped to
 the passage of bogie b2 (0.5 s before its first axle reaches the bridge to
 0.5 s after its last axle leaves it) and written as three logger styles, each
-with the column-map sidecar that reads it back with :func:`ishm.io.logger.read_any`:
+with the column-map sidecar that reads it back with :func:`ishm.io.read_any`:
 
 * ``dewesoft.csv``: comma-delimited, a few preamble lines, ``Time (s)``,
   ``AI 1/AI 1 (m/s2)`` (b2 front), ``AI 2/AI 2 (m/s2)`` (b2 rear), 6 decimals;
@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 import sim
-from ishm.io.logger import STANDARD_GRAVITY_M_S2
+from ishm.io.exports import STANDARD_GRAVITY_M_S2
 from sim.simulate import Irregularity, SimulationSettings, simulate
 
 HERE = Path(__file__).resolve().parent
@@ -64,7 +64,7 @@ def _java_sci(v: float) -> str:
 
 
 def _sidecar(time_column: str, entry_s: float, channels: dict, comment: str) -> str:
-    lines = [f"# {comment}", "# Column map read by ishm.io.logger.read_any (see its docstring).",
+    lines = [f"# {comment}", "# Column map read by ishm.io.read_any (see its docstring).",
              f'time_column = "{time_column}"', f"speed_kmh = {SPEED_KMH!r}", f"entry_time_s = {entry_s!r}",
              "span_m = 33.3", 'train = "articulated-004"', 'direction = "forward"']
     for column, (position, offset) in channels.items():

@@ -1,0 +1,174 @@
+"""What an export says about its run: the train, its speed, and when it reaches the bridge.
+
+Each comes from the column map — a constant or a column of the export (a speed
+column averaged over the file, a position column crossed with the bridge's
+start, an entry time given as a timestamp).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ishm.crossing import TrainGeometry
+from ishm.errors import CrossingFormatError, IshmError
+from ishm.io.exports.cells import DATETIME, TIME_OF_DAY
+from ishm.io.exports.columnmap import ColumnMap
+from ishm.io.exports.messages import ReadLog, one_line
+from ishm.io.exports.table import Table
+from ishm.io.exports.timebase import TimeBase
+
+__all__ = ["Speed", "read_entry_time", "read_speed", "train_geometry"]
+
+
+def train_geometry(cm: ColumnMap, src: str, log: ReadLog) -> TrainGeometry | None:
+    """The train the map names (a preset, a train file or a geometry), in its direction; None without one."""
+    if cm.train is None and cm.train_file is None:
+        return None
+    direction = cm.direction
+    if direction is None:
+        direction = "forward"
+        log.assume("column map gives no direction: assumed 'forward' (bogie b1 leads); set direction = 'forward' "
+                   "or 'reverse' in the map")
+    if isinstance(cm.train, TrainGeometry):
+        return cm.train
+    from ishm.trains import train_geometry as named_train_geometry
+
+    try:
+        if cm.train is not None:
+            return named_train_geometry(cm.train, direction=direction)
+        path = Path(cm.train_file)
+        if not path.is_absolute() and cm.source and Path(cm.source).is_file():
+            path = Path(cm.source).parent / path
+        if path.suffix.lower() != ".toml":
+            raise IshmError(f"train_file {path} must be a .toml train file")
+        return named_train_geometry(str(path), direction=direction)
+    except IshmError as exc:
+        raise CrossingFormatError(one_line(f"{src}: {exc}")) from None
+
+
+@dataclass(frozen=True)
+class Speed:
+    """The train speed of an export.
+
+    Attributes
+    ----------
+    kmh : float
+        Speed, km/h: the map's constant or the speed column's mean.
+    column : int or None
+        Index of the speed column, None for a constant.
+    extra : dict
+        ``speed_kmh_min``, ``speed_kmh_max``, ``speed_kmh_std`` of a speed column, km/h.
+    """
+
+    kmh: float | None
+    column: int | None = None
+    extra: dict | None = None
+
+
+def read_speed(table: Table, cm: ColumnMap, log: ReadLog) -> Speed:
+    """The map's constant speed, or the mean of its speed column if that varies little enough."""
+    if cm.speed_column is None:
+        return Speed(cm.speed_kmh)
+    src = table.source
+    j = table.find(cm.speed_column, "speed column")
+    u, factor, written = table.unit_of(j, cm.speed_units, "speed", "speed_units")
+    if u is None:
+        raise CrossingFormatError(
+            f"{src}, column {table.header[j]!r}: the header gives no speed unit; set speed_units = \"km/h\" "
+            "or \"m/s\" in the column map"
+        )
+    speeds = table.floats(j) * factor
+    mean = float(np.mean(speeds))
+    if not mean > 0:
+        raise CrossingFormatError(f"{src}, column {table.header[j]!r}: the mean speed is {mean:.4g} km/h; "
+                                  "the train must move (speed > 0)")
+    low, high = float(np.min(speeds)), float(np.max(speeds))
+    spread = (high - low) / mean
+    if spread > cm.max_speed_variation:
+        raise CrossingFormatError(
+            f"{src}, column {table.header[j]!r}: the speed varies from {low:.4g} to {high:.4g} km/h "
+            f"({100 * spread:.3g} % of its mean {mean:.4g} km/h), more than the "
+            f"{100 * cm.max_speed_variation:g} % allowed: the windowing assumes a constant speed; cut the file "
+            "to the bridge passage or raise max_speed_variation"
+        )
+    log.note(f"speed {mean:.6g} km/h: mean of column {table.header[j]!r} (spread {100 * spread:.3g} % of the mean)")
+    return Speed(mean, j, dict(speed_kmh_min=low, speed_kmh_max=high, speed_kmh_std=float(np.std(speeds))))
+
+
+def read_entry_time(table: Table, cm: ColumnMap, timebase: TimeBase, log: ReadLog) -> tuple:
+    """(entry time in s on the export's clock, index of the position column or None).
+
+    From the map's ``entry_time_s`` (s, or a timestamp compared with the time
+    column's first), or where the position column reaches ``bridge_start_m``.
+    """
+    if cm.position_column is not None:
+        return _entry_from_position(table, cm, timebase, log)
+    if isinstance(cm.entry_time_s, str):
+        return _entry_from_stamp(cm, timebase.origin, table.source), None
+    return cm.entry_time_s, None
+
+
+def _entry_from_position(table: Table, cm: ColumnMap, timebase: TimeBase, log: ReadLog) -> tuple:
+    src = table.source
+    j = table.find(cm.position_column, "position column")
+    u, factor, written = table.unit_of(j, cm.position_units, "position", "position_units")
+    if u is None:
+        raise CrossingFormatError(
+            f"{src}, column {table.header[j]!r}: the header gives no position unit; set position_units = "
+            "\"m\" or \"km\" in the column map"
+        )
+    pos = table.floats(j) * factor
+    entry = _reach_time(timebase.times_s, pos - cm.bridge_start_m)
+    if entry is None:
+        raise CrossingFormatError(
+            f"{src}, column {table.header[j]!r}: the position runs from {np.min(pos):.6g} to {np.max(pos):.6g} m "
+            f"and never reaches bridge_start_m = {cm.bridge_start_m:g} m; check bridge_start_m or the file"
+        )
+    log.note(f"entry time {entry:.6g} s: where column {table.header[j]!r} reaches "
+             f"bridge_start_m = {cm.bridge_start_m:g} m (interpolated)")
+    return entry, j
+
+
+def _reach_time(times: np.ndarray, rel: np.ndarray) -> float | None:
+    """First time at which ``rel`` (position − bridge start) reaches 0, linearly interpolated."""
+    if rel[0] == 0:
+        return float(times[0])
+    s = np.sign(rel)
+    k = np.flatnonzero((s[:-1] != s[1:]) & (s[1:] != 0) | (s[1:] == 0))
+    if k.size == 0:
+        return None
+    k = int(k[0])
+    if rel[k + 1] == 0:
+        return float(times[k + 1])
+    frac = rel[k] / (rel[k] - rel[k + 1])
+    return float(times[k] + frac * (times[k + 1] - times[k]))
+
+
+def _entry_from_stamp(cm: ColumnMap, origin: str | None, src: str) -> float:
+    """Entry time in s from the first sample, for an entry time given as a timestamp."""
+    import pandas as pd
+
+    if origin is None:
+        raise CrossingFormatError(
+            f"{src}: entry_time_s = {cm.entry_time_s!r} is a timestamp but the time column does not hold "
+            "timestamps; give entry_time_s in s"
+        )
+    text = cm.entry_time_s.strip().replace(",", ".")
+    first = origin.replace(",", ".")
+    try:
+        if DATETIME.match(first) and DATETIME.match(text):
+            a, b = pd.to_datetime([text, first], utc=True)
+        elif TIME_OF_DAY.match(first) and TIME_OF_DAY.match(text):
+            a, b = pd.to_timedelta([text, first])
+        else:
+            raise ValueError("give it in the same form as the time column")
+        return float((a - b).total_seconds())
+    except (ValueError, TypeError, OverflowError) as exc:
+        raise CrossingFormatError(one_line(
+            f"{src}: entry_time_s = {cm.entry_time_s!r} cannot be compared with the time column's first "
+            f"timestamp {origin!r} ({exc}); give it in the same form or in s"
+        )) from None
+
