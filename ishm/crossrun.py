@@ -206,10 +206,14 @@ def refine_speed(c: Crossing, x_m: np.ndarray, *, rel_range: float = 0.02, rel_t
 def train_mean(c: Crossing, speed_m_s: float, entry_s: float, x_m: np.ndarray) -> np.ndarray:
     """Mean over the bogie acceleration channels aligned by first-axle position (NaN where < half exist)."""
     s = _stack(c, speed_m_s, entry_s, x_m)
-    n_ok = np.sum(~np.isnan(s), axis=0)
-    with np.errstate(invalid="ignore"):
-        m = np.nanmean(np.where(np.isnan(s), np.nan, s), axis=0) if s.size else np.full(x_m.size, np.nan)
-    m[n_ok < max(1, (s.shape[0] + 1) // 2)] = np.nan
+    m = np.full(x_m.size, np.nan)
+    if not s.size:
+        return m
+    present = ~np.isnan(s)
+    n_ok = np.sum(present, axis=0)
+    enough = n_ok >= max(1, (s.shape[0] + 1) // 2)
+    # the mean of the channels present, only where enough are (a mean of none is not computed, so not warned)
+    m[enough] = np.sum(np.where(present, s, 0.0), axis=0)[enough] / n_ok[enough]
     return m
 
 

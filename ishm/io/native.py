@@ -312,20 +312,17 @@ def _parse_table(data_text: str, n_columns: int, source: str, first_line: int) -
     except pd.errors.EmptyDataError:
         raise too_few(0) from None
     except (ValueError, pd.errors.ParserError) as exc:
-        rows = [r for r in data_text.splitlines() if r.strip()]
         # Find the offending line ourselves for a precise message.
-        for k, r in enumerate(rows):
+        for lineno, r in _data_lines(data_text, first_line):
             cells = r.split(",")
             if len(cells) != n_columns:
-                raise CrossingFormatError(
-                    f"{source}, line {first_line + k}: {len(cells)} fields where the header has {n_columns}"
-                ) from None
+                raise _ragged_row(source, lineno, len(cells), n_columns) from None
             for c in cells:
                 try:
                     float(c)
                 except ValueError:
                     raise CrossingFormatError(
-                        f"{source}, line {first_line + k}: {c.strip()!r} is not a number"
+                        f"{source}, line {lineno}: {c.strip()!r} is not a number"
                     ) from None
         raise CrossingFormatError(f"{source}: cannot parse the data rows ({exc})") from None
     if frame.shape[0] < 2:
@@ -335,12 +332,37 @@ def _parse_table(data_text: str, n_columns: int, source: str, first_line: int) -
     table = frame.to_numpy(dtype=float)
     bad = ~np.isfinite(table)
     if bad.any():
-        r, c = np.argwhere(bad)[0]
-        raise CrossingFormatError(
-            f"{source}, line {first_line + r}: column {c + 1} is {float(table[r, c])!r} (empty, NaN or inf); "
-            "repair or drop that sample"
-        )
+        r, c = (int(k) for k in np.argwhere(bad)[0])
+        raise _not_finite(data_text, source, first_line, r, c, n_columns)
     return table
+
+
+def _data_lines(data_text: str, first_line: int):
+    """(line number in the file, line) of each data row, skipping blank lines as the parser does."""
+    for k, line in enumerate(data_text.splitlines()):
+        if line.strip():
+            yield first_line + k, line
+
+
+def _ragged_row(source: str, lineno: int, n_fields: int, n_columns: int) -> CrossingFormatError:
+    return CrossingFormatError(
+        f"{source}, line {lineno}: {n_fields} fields where the header has {n_columns}; "
+        "repair or delete that row (a truncated or ragged row)"
+    )
+
+
+def _not_finite(data_text: str, source: str, first_line: int, row: int, col: int,
+                n_columns: int) -> CrossingFormatError:
+    """The error for data row ``row``'s non-finite value in column ``col``: a short row, or the cell as written."""
+    lineno, line = next(item for k, item in enumerate(_data_lines(data_text, first_line)) if k == row)
+    cells = line.split(",")
+    if len(cells) != n_columns:            # the parser fills a short row's missing fields with NaN
+        return _ragged_row(source, lineno, len(cells), n_columns)
+    cell = cells[col].strip()
+    return CrossingFormatError(
+        f"{source}, line {lineno}: column {col + 1} is {repr(cell) if cell else 'empty'} (empty, NaN or inf); "
+        "repair or drop that sample"
+    )
 
 
 def check_time_column(times: np.ndarray, source: str) -> None:

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ishm.crossing import BODIES, QUANTITY_UNITS
-from ishm.io.exports.messages import bad_map
+from ishm.io.exports.messages import bad_map, shown
 from ishm.io.exports.units import is_unit, known_units, split_header
 
 __all__ = ["CHANNEL_KEYS", "ChannelSpec", "is_number"]
@@ -18,8 +18,8 @@ CHANNEL_KEYS = ("body", "index", "position", "offset_m", "units", "quantity", "n
 
 
 def is_number(v) -> bool:
-    """True for a finite int or float (not a bool)."""
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    """True for a finite int or float, Python or numpy (not a bool)."""
+    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) and math.isfinite(v)
 
 
 @dataclass(frozen=True)
@@ -64,22 +64,22 @@ class ChannelSpec:
             raise bad_map(src, f"a channel's column {self.column!r} must be a non-empty string")
         what = f"channel {self.column!r}"
         if self.body not in BODIES:
-            raise bad_map(src, f"{what}: body = {self.body!r} is not one of {', '.join(BODIES)}")
+            raise bad_map(src, f"{what}: body = {shown(self.body)} is not one of {', '.join(BODIES)}")
         if self.index is not None and (isinstance(self.index, bool) or not isinstance(self.index, (int, np.integer))):
-            raise bad_map(src, f"{what}: index = {self.index!r} must be an integer (bogie b2 is index = 2)")
+            raise bad_map(src, f"{what}: index = {shown(self.index)} must be an integer (bogie b2 is index = 2)")
         if self.body == "bogie" and self.index is None:
             raise bad_map(src, f"{what}: a bogie channel needs index = <bogie number> (b2 is index = 2)")
         for key in ("position", "units", "name"):
             v = getattr(self, key)
             if v is not None and (not isinstance(v, str) or not v.strip()):
-                raise bad_map(src, f"{what}: {key} = {v!r} must be a non-empty string")
+                raise bad_map(src, f"{what}: {key} = {shown(v)} must be a non-empty string")
         if self.offset_m is not None and not is_number(self.offset_m):
-            raise bad_map(src, f"{what}: offset_m = {self.offset_m!r} must be a number in m")
+            raise bad_map(src, f"{what}: offset_m = {shown(self.offset_m)} must be a number in m")
         if self.quantity not in QUANTITY_UNITS:
-            raise bad_map(src, f"{what}: quantity = {self.quantity!r} is not one of {', '.join(QUANTITY_UNITS)}")
+            raise bad_map(src, f"{what}: quantity = {shown(self.quantity)} is not one of {', '.join(QUANTITY_UNITS)}")
         if self.units is not None and self.quantity != "other":
             if not is_unit(self.units, self.quantity):
-                raise bad_map(src, f"{what}: units = {self.units!r} is not a known {self.quantity} unit "
+                raise bad_map(src, f"{what}: units = {shown(self.units)} is not a known {self.quantity} unit "
                                    f"({known_units(self.quantity)})")
         if self.index is not None:
             object.__setattr__(self, "index", int(self.index))

@@ -14,11 +14,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping, Sequence
 
+import numpy as np
+
 from ishm.crossing import TrainGeometry
 from ishm.errors import CrossingFormatError
 from ishm.io.exports.cells import DATETIME, TIME_OF_DAY
 from ishm.io.exports.channelspec import CHANNEL_KEYS, ChannelSpec, is_number
-from ishm.io.exports.messages import bad_map, one_line
+from ishm.io.exports.messages import bad_map, one_line, shown
 from ishm.io.exports.units import is_unit, known_units
 
 if sys.version_info >= (3, 11):
@@ -128,14 +130,14 @@ class ColumnMap:
                     "position_units", "train_file", "direction"):
             v = getattr(self, key)
             if v is not None and (not isinstance(v, str) or not v.strip()):
-                raise bad_map(src, f"{key} = {v!r} must be a non-empty string")
+                raise bad_map(src, f"{key} = {shown(v)} must be a non-empty string")
         for key, positive in (("fs_hz", True), ("speed_kmh", True), ("span_m", True), ("bridge_start_m", False),
                               ("max_speed_variation", True)):
             v = getattr(self, key)
             if v is None:
                 continue
             if not is_number(v) or (positive and not v > 0):
-                raise bad_map(src, f"{key} = {v!r} must be a {'positive ' if positive else ''}number")
+                raise bad_map(src, f"{key} = {shown(v)} must be a {'positive ' if positive else ''}number")
             object.__setattr__(self, key, float(v))
         e = self.entry_time_s
         if isinstance(e, (_dt.datetime, _dt.time)):
@@ -143,24 +145,25 @@ class ColumnMap:
                                else e.isoformat())
         elif e is not None and not isinstance(e, str):
             if not is_number(e):
-                raise bad_map(src, f"entry_time_s = {e!r} must be a time in s (or a timestamp)")
+                raise bad_map(src, f"entry_time_s = {shown(e)} must be a time in s (or a timestamp)")
             object.__setattr__(self, "entry_time_s", float(e))
         if isinstance(self.entry_time_s, str) and not (DATETIME.match(self.entry_time_s.strip())
                                                        or TIME_OF_DAY.match(self.entry_time_s.strip())):
-            raise bad_map(src, f"entry_time_s = {self.entry_time_s!r} must be a time in s or an ISO 8601 "
+            raise bad_map(src, f"entry_time_s = {shown(self.entry_time_s)} must be a time in s or an ISO 8601 "
                                "timestamp like '2024-05-03 10:15:04.525'")
         if self.train is not None and not isinstance(self.train, (str, TrainGeometry)):
-            raise bad_map(src, f"train = {self.train!r} must be a train preset name")
-        if not isinstance(self.resample, bool):
-            raise bad_map(src, f"resample = {self.resample!r} must be true or false")
+            raise bad_map(src, f"train = {shown(self.train)} must be a train preset name")
+        if not isinstance(self.resample, (bool, np.bool_)):
+            raise bad_map(src, f"resample = {shown(self.resample)} must be true or false")
+        object.__setattr__(self, "resample", bool(self.resample))
         if self.direction is not None and self.direction not in ("forward", "reverse"):
-            raise bad_map(src, f"direction = {self.direction!r} must be 'forward' (bogie b1 leads) or 'reverse'")
+            raise bad_map(src, f"direction = {shown(self.direction)} must be 'forward' (bogie b1 leads) or 'reverse'")
         if self.delimiter is not None:
             if self.delimiter not in _DELIMITER_NAMES:
-                raise bad_map(src, f"delimiter = {self.delimiter!r} must be ',', ';' or 'tab'")
+                raise bad_map(src, f"delimiter = {shown(self.delimiter)} must be ',', ';' or 'tab'")
             object.__setattr__(self, "delimiter", _DELIMITER_NAMES[self.delimiter])
         if self.decimal is not None and self.decimal not in (".", ","):
-            raise bad_map(src, f"decimal = {self.decimal!r} must be '.' or ','")
+            raise bad_map(src, f"decimal = {shown(self.decimal)} must be '.' or ','")
         for a, b in (("time_column", "time_index"), ("speed_kmh", "speed_column"), ("train", "train_file"),
                      ("entry_time_s", "position_column")):
             if getattr(self, a) is not None and getattr(self, b) is not None:
@@ -172,7 +175,7 @@ class ColumnMap:
         for key, kind in (("time_units", "time"), ("speed_units", "speed"), ("position_units", "position")):
             v = getattr(self, key)
             if v is not None and not is_unit(v, kind):
-                raise bad_map(src, f"{key} = {v!r} is not one of {known_units(kind)}")
+                raise bad_map(src, f"{key} = {shown(v)} is not one of {known_units(kind)}")
 
     # ------------------------------------------------------------------ building
     @classmethod

@@ -4,14 +4,21 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from ishm.errors import CrossingFormatError
 
-__all__ = ["ReadLog", "bad_map", "flattened", "one_line"]
+__all__ = ["ReadLog", "bad_map", "flattened", "one_line", "shown"]
 
 
 def one_line(message) -> str:
     """``message`` with every run of whitespace (newlines included) made one space."""
     return " ".join(str(message).split())
+
+
+def shown(value) -> str:
+    """``repr(value)``, a numpy scalar shown as the Python value it holds (``-5.0``, not ``np.float64(-5.0)``)."""
+    return repr(value.item() if isinstance(value, np.generic) else value)
 
 
 def flattened(exc: CrossingFormatError) -> CrossingFormatError:
