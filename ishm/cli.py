@@ -190,7 +190,8 @@ def _cmd_speeds(args) -> int:
 
 
 def _add_input_options(p: argparse.ArgumentParser):
-    p.add_argument("files", nargs="+", metavar="FILE", help="crossing CSVs or data-logger exports")
+    p.add_argument("files", nargs="+", metavar="FILE",
+                   help="crossing files (.csv, .npz), data-logger exports, or folders of them")
     g = p.add_argument_group("plain logger exports (or a sidecar FILE.toml next to each export)")
     g.add_argument("--map", dest="map_file", help="column map TOML for every file")
     g.add_argument("--time-column", help="name of the time column")
@@ -207,13 +208,14 @@ def _add_input_options(p: argparse.ArgumentParser):
 
 
 def _read_inputs(args):
-    from ishm.io import ColumnMap, read_many
+    from ishm.io import ColumnMap, expand_inputs, read_many
 
     options = dict(map_file=args.map_file, time_column=args.time_column, time_index=args.time_index,
                    fs_hz=args.fs_hz, channel=args.channel, speed=args.speed, entry_time=args.entry_time,
                    units=args.units, span_m=args.span_m, train=args.train, direction=args.direction)
     given = {k: v for k, v in options.items() if v not in (None, [], ())}
     column_map = ColumnMap.from_options(**given) if given else None
+    args.files = [str(p) for p in expand_inputs(args.files)]     # a folder: the crossing files in it, named as read
     return read_many(args.files, column_map)
 
 

@@ -74,3 +74,167 @@ def test_column_map_messages_show_numpy_numbers_as_numbers():
         ChannelSpec("A", "bogie", 2, offset_m=np.float64(np.nan))
     assert "np." not in str(err.value) and "offset_m = nan" in str(err.value)
     assert ColumnMap(speed_kmh=np.float32(90.0)).speed_kmh == 90.0          # a numpy number is a number
+
+
+# =============================================================================== folders
+def _campaign(folder: Path, speeds=(120.0, 90.0, 150.0), *, manifest: bool = True, npz_at: int | None = None) -> list:
+    """Crossing files named as ``ishm simulate`` names them, and its manifest (listing them in ``speeds`` order)."""
+    from ishm.io import write_crossing_npz
+    from sim.simulate import crossing_filename
+
+    folder.mkdir(parents=True, exist_ok=True)
+    files = []
+    for k, v in enumerate(speeds):
+        path = folder / crossing_filename(v)
+        if k == npz_at:
+            files.append(write_crossing_npz(tiny_crossing(v), path.with_suffix(".npz")))
+        else:
+            files.append(write_crossing(tiny_crossing(v), path))
+    if manifest:
+        _write_manifest(folder, [Path(f).name for f in files])
+    return [Path(f) for f in files]
+
+
+def _write_manifest(folder: Path, names: list) -> Path:
+    """A manifest in the layout of sim.simulate.simulate_to_folder."""
+    import json
+
+    doc = {"format": "ishm-simulation-manifest", "version": 1, "bridge": {}, "train": {}, "settings": {},
+           "crossings": [{"file": n, "speed_kmh": None} for n in names]}
+    path = folder / "manifest.json"
+    path.write_text(json.dumps(doc, indent=1))
+    return path
+
+
+def test_a_folder_with_a_manifest_is_exactly_its_files_in_its_order(tmp_path):
+    from ishm.io import expand_inputs
+
+    files = _campaign(tmp_path / "runs", npz_at=1)
+    write_crossing(tiny_crossing(200.0), tmp_path / "runs" / "extra.csv")     # not listed: not read
+    assert expand_inputs([tmp_path / "runs"]) == files
+    assert [p.suffix for p in files] == [".csv", ".npz", ".csv"]
+    crossings = read_many([tmp_path / "runs"])
+    assert [c.speed_kmh for c in crossings] == [120.0, 90.0, 150.0]
+    assert all(c.equals(read_crossing(f)) for c, f in zip(crossings, files))
+
+
+def test_a_folder_without_manifest_is_its_crossing_files_sorted(tmp_path, caplog):
+    from ishm.io import expand_inputs
+
+    folder = tmp_path / "recordings"
+    folder.mkdir()
+    for name in ("b.csv", "a.npz", "c.csv"):
+        crossing = tiny_crossing(100.0)
+        if name.endswith(".npz"):
+            from ishm.io import write_crossing_npz
+
+            write_crossing_npz(crossing, folder / name)
+        else:
+            write_crossing(crossing, folder / name)
+    for other in ("notes.txt", "map.toml", "summary.json", ".hidden.csv"):
+        (folder / other).write_text("not a crossing\n")
+    (folder / "sub").mkdir()
+    with caplog.at_level("WARNING", logger="ishm.io.inputs"):
+        assert expand_inputs(folder) == [folder / "a.npz", folder / "b.csv", folder / "c.csv"]
+    assert not caplog.records                      # recordings, not a simulation: nothing to warn
+    assert expand_inputs([folder / "notes.txt", folder]) == [folder / "notes.txt"] + expand_inputs(folder)
+
+
+def test_simulation_files_without_manifest_are_read_with_a_warning(tmp_path, caplog):
+    files = _campaign(tmp_path / "runs", manifest=False)
+    with caplog.at_level("WARNING", logger="ishm.io.inputs"):
+        crossings = read_many([tmp_path / "runs"])
+    assert [c.speed_kmh for c in crossings] == [90.0, 120.0, 150.0]             # sorted by name
+    assert sorted(files) == [tmp_path / "runs" / n for n in sorted(f.name for f in files)]
+    [record] = caplog.records
+    assert "no manifest.json" in record.getMessage() and "unfinished" in record.getMessage()
+
+
+def test_a_file_the_manifest_lists_must_be_there(tmp_path):
+    files = _campaign(tmp_path / "runs")
+    files[1].unlink()
+    with pytest.raises(CrossingFormatError) as err:
+        read_many([tmp_path / "runs"])
+    msg = str(err.value)
+    assert "\n" not in msg and "manifest.json" in msg and f"lists {files[1].name}, which is missing" in msg
+
+
+@pytest.mark.parametrize("text, says", [
+    ("{", "not valid JSON"),
+    ('{"format": "something-else"}', "not an ishm simulation manifest"),
+    ('{"format": "ishm-simulation-manifest", "version": 9, "crossings": []}', "version 9"),
+    ('{"format": "ishm-simulation-manifest", "version": 1, "crossings": [{"file": "../x.csv"}]}', "a file in"),
+    ('{"format": "ishm-simulation-manifest", "version": 1, "crossings": []}', "lists no crossing files"),
+])
+def test_a_bad_manifest_is_one_clear_line(tmp_path, text, says):
+    _campaign(tmp_path / "runs", manifest=False)
+    (tmp_path / "runs" / "manifest.json").write_text(text)
+    with pytest.raises(CrossingFormatError, match=says) as err:
+        read_many([tmp_path / "runs"])
+    assert "\n" not in str(err.value) and "manifest.json" in str(err.value)
+
+
+def test_a_folder_without_crossing_files_is_one_clear_line(tmp_path):
+    from ishm.cli import main
+    from ishm.io import expand_inputs
+
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    (empty / "README.md").write_text("nothing here\n")
+    with pytest.raises(CrossingFormatError) as err:
+        expand_inputs([empty])
+    assert str(err.value).startswith(f"folder {empty} holds no crossing files") and "\n" not in str(err.value)
+    assert main(["identify", str(empty)]) == 2
+
+
+def test_a_folder_of_logger_exports_is_read_with_their_sidecars(tmp_path):
+    import shutil
+
+    from ishm.io import expand_inputs, read_any
+
+    folder = tmp_path / "exports"
+    shutil.copytree(EXPORTS, folder)            # exports, sidecars, a README and the script that writes them
+    files = expand_inputs([folder])
+    assert [f.name for f in files] == ["catman.txt", "dewesoft.csv", "phyphox.csv"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        crossings = read_many([folder])
+    assert all(c.equals(read_any(f)) for c, f in zip(crossings, files))
+
+
+def test_identify_a_folder_reads_the_same_crossings_as_its_files(tmp_path, capsys):
+    import json
+    import shutil
+
+    from ishm.cli import main
+
+    files = _campaign(tmp_path / "runs", npz_at=2)
+    exports = tmp_path / "exports"
+    shutil.copytree(EXPORTS, exports)
+    for folder, names in ((tmp_path / "runs", [f.name for f in files]),
+                          (exports, ["catman.txt", "dewesoft.csv", "phyphox.csv"])):
+        assert main(["identify", *(str(folder / n) for n in names), "--json"]) == 0
+        listed = capsys.readouterr().out
+        assert main(["identify", str(folder), "--json"]) == 0
+        assert capsys.readouterr().out == listed
+    # the runs are named by the files the folder stood for
+    assert sorted(run["file"] for run in json.loads(listed)["runs"]) == names
+
+
+@pytest.mark.slow
+def test_identify_reads_an_ishm_simulate_folder_through_its_manifest(tmp_path, capsys):
+    import json
+
+    from ishm.cli import main
+
+    out = tmp_path / "runs"
+    assert main(["simulate", "--bridge", "fictitious-11", "--speeds", "160,120", "--fs", "200", "--channels",
+                 "bogies", "--format", "npz", "--workers", "1", "--out", str(out), "-q"]) == 0
+    capsys.readouterr()
+    manifest = json.loads((out / "manifest.json").read_text())
+    files = [str(out / c["file"]) for c in manifest["crossings"]]
+    assert main(["identify", *files, "--json"]) == 0
+    listed = capsys.readouterr().out
+    assert main(["identify", str(out), "--json"]) == 0
+    assert capsys.readouterr().out == listed
+    assert sorted(run["file"] for run in json.loads(listed)["runs"]) == sorted(c["file"] for c in manifest["crossings"])

@@ -1,10 +1,16 @@
-"""The inputs of a command: crossing files, and logger exports with their column maps.
+"""The inputs of a command: crossing files, logger exports with their column maps, and folders of them.
 
-:func:`read_any` reads one file of either kind, :func:`read_many` several.
+:func:`expand_inputs` turns the paths a user gives into the crossing files
+they mean (a folder stands for the crossing files in it, in the order of its
+``manifest.json`` when it has one); :func:`read_any` reads one file of either
+kind, :func:`read_many` several.
 """
 
 from __future__ import annotations
 
+import json
+import logging
+import os
 import warnings
 from pathlib import Path
 
@@ -13,11 +19,20 @@ from ishm.errors import CrossingFormatError
 from ishm.io.exports.assemble import read_export_quietly
 from ishm.io.exports.columnmap import as_column_map, load_column_map
 from ishm.io.exports.detect import read_text
-from ishm.io.exports.messages import flattened
+from ishm.io.exports.messages import flattened, one_line
 from ishm.io.native import FORMAT_VERSION, MAGIC, is_native, parse_native, read_crossing
 
-__all__ = ["find_sidecar", "read_any", "read_many"]
+__all__ = ["MANIFEST_FORMAT", "MANIFEST_NAME", "expand_inputs", "find_sidecar", "read_any", "read_many"]
 
+logger = logging.getLogger(__name__)
+
+#: File name of the manifest ``ishm simulate`` writes last into its folder.
+MANIFEST_NAME = "manifest.json"
+#: The manifest's ``format`` value.
+MANIFEST_FORMAT = "ishm-simulation-manifest"
+_MANIFEST_VERSION = 1
+_CROSSING_SUFFIXES = (".csv", ".npz")
+_NEVER_CROSSINGS = (".toml", ".json")
 
 
 def find_sidecar(path) -> Path | None:
@@ -40,6 +55,102 @@ def find_sidecar(path) -> Path | None:
             "keep one or give the map explicitly (--map FILE.toml)"
         )
     return found[0] if found else None
+
+
+def expand_inputs(paths) -> list:
+    """The crossing files that ``paths`` name, in order: a file as itself, a folder as its crossing files.
+
+    A folder with a ``manifest.json`` (written last by ``ishm simulate``)
+    stands for exactly the files the manifest lists, in its order.  A folder
+    without one stands for its crossing files sorted by name: ``*.csv`` and
+    ``*.npz`` files, and logger exports of any name that have a column-map
+    sidecar (:func:`find_sidecar`); sidecars, other ``.toml`` and ``.json``
+    files and hidden files are not crossings.  Files are not opened here, so a
+    file that does not exist is reported by the reader.
+
+    Parameters
+    ----------
+    paths : path or sequence of paths
+
+    Returns
+    -------
+    list of pathlib.Path
+
+    Raises
+    ------
+    CrossingFormatError
+        For a folder that holds no crossing file, a manifest that cannot be
+        read, or a manifest that lists a file missing from its folder.
+    """
+    if isinstance(paths, (str, os.PathLike)):
+        paths = [paths]
+    files: list = []
+    for path in map(Path, paths):
+        files.extend(_folder_crossings(path) if path.is_dir() else [path])
+    return files
+
+
+def _folder_crossings(folder: Path) -> list:
+    manifest = folder / MANIFEST_NAME
+    if manifest.is_file():
+        return _manifest_files(folder, manifest)
+    try:
+        entries = sorted(folder.iterdir())
+    except OSError as exc:
+        raise CrossingFormatError(one_line(f"cannot list folder {folder}: {exc.strerror or exc}")) from None
+    files = [p for p in entries if _is_crossing_file(p)]
+    if not files:
+        raise CrossingFormatError(
+            f"folder {folder} holds no crossing files (*.csv or *.npz crossings, or logger exports with a "
+            "column-map sidecar); give the files themselves or another folder"
+        )
+    if any(p.name.startswith("crossing_") for p in files):
+        logger.warning("%s has crossing_* files but no %s: it may be an unfinished `ishm simulate` run (the "
+                       "manifest is written last); reading the %d crossing files found", folder, MANIFEST_NAME,
+                       len(files))
+    return files
+
+
+def _is_crossing_file(path: Path) -> bool:
+    name = path.name
+    if name.startswith(".") or path.suffix.lower() in _NEVER_CROSSINGS or not path.is_file():
+        return False
+    return path.suffix.lower() in _CROSSING_SUFFIXES or find_sidecar(path) is not None
+
+
+def _manifest_files(folder: Path, manifest: Path) -> list:
+    """The crossing files a simulation manifest lists, in its order; each must be in the folder."""
+    try:
+        doc = json.loads(manifest.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise CrossingFormatError(one_line(f"cannot read {manifest}: {exc.strerror or exc}")) from None
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise CrossingFormatError(one_line(
+            f"{manifest} is not valid JSON ({exc}); restore it, or move it away to read every crossing file "
+            "in the folder"
+        )) from None
+    if not isinstance(doc, dict) or doc.get("format") != MANIFEST_FORMAT:
+        raise CrossingFormatError(f"{manifest} is not an ishm simulation manifest (no \"format\": "
+                                  f"\"{MANIFEST_FORMAT}\"); move it away to read every crossing file in the folder")
+    if doc.get("version") != _MANIFEST_VERSION:
+        raise CrossingFormatError(f"{manifest}: manifest version {doc.get('version')!r} is not supported (this "
+                                  f"ishm reads version {_MANIFEST_VERSION})")
+    entries = doc.get("crossings")
+    names = [e.get("file") if isinstance(e, dict) else None for e in entries] if isinstance(entries, list) else None
+    if names is None or not all(isinstance(n, str) and n.strip() and Path(n).name == n for n in names):
+        raise CrossingFormatError(f"{manifest}: \"crossings\" must list entries whose \"file\" is the name of a "
+                                  "file in the folder")
+    if not names:
+        raise CrossingFormatError(f"{manifest} lists no crossing files; the folder {folder} holds no crossings "
+                                  "to read")
+    missing = [n for n in names if not (folder / n).is_file()]
+    if missing:
+        more = f" (and {len(missing) - 1} more of the {len(names)} it lists)" if len(missing) > 1 else ""
+        raise CrossingFormatError(
+            f"{manifest} lists {missing[0]}, which is missing from {folder}{more}; restore it, or give the "
+            "crossing files that are there instead of the folder"
+        )
+    return [folder / n for n in names]
 
 
 def read_any(path, column_map=None) -> Crossing:
@@ -68,7 +179,11 @@ def read_any(path, column_map=None) -> Crossing:
 
 
 def read_many(paths, column_map=None) -> list:
-    """:func:`read_any` for several files, parsed in parallel; the first bad file (in order) raises."""
+    """:func:`read_any` for the files :func:`expand_inputs` finds in ``paths``, parsed in parallel.
+
+    The crossings come in the order of the files; the first bad file (in that
+    order) raises.
+    """
     from ishm._threads import thread_map
 
     def guarded(path):
@@ -78,7 +193,7 @@ def read_many(paths, column_map=None) -> list:
             return None, flattened(exc)
 
     out = []
-    for result, exc in thread_map(guarded, [Path(p) for p in paths]):
+    for result, exc in thread_map(guarded, expand_inputs(paths)):
         if exc is not None:                       # the good files before it have had their warnings
             raise exc from None
         crossing, warned = result
