@@ -91,6 +91,7 @@ def expand_inputs(paths) -> list:
 
 
 def _folder_crossings(folder: Path) -> list:
+    """The crossing files a folder stands for: its manifest's, or its own sorted by name."""
     manifest = folder / MANIFEST_NAME
     if manifest.is_file():
         return _manifest_files(folder, manifest)
@@ -112,6 +113,7 @@ def _folder_crossings(folder: Path) -> list:
 
 
 def _is_crossing_file(path: Path) -> bool:
+    """True for a ``.csv`` or ``.npz`` file, or a file with a column-map sidecar (not hidden, not a map)."""
     name = path.name
     if name.startswith(".") or path.suffix.lower() in _NEVER_CROSSINGS or not path.is_file():
         return False
