@@ -77,9 +77,14 @@ __all__ = [
     "DEFAULT_ALPHA",
     "DEFAULT_SEGMENTS",
     "EXCITATION_KINDS",
+    "CAMPAIGN_WINDOWS",
+    "CampaignCoherence",
+    "CoherenceEvidence",
     "CoherenceResult",
     "axle_excitation",
+    "campaign_coherence",
     "channel_coherence",
+    "coherence_evidence",
     "coherence_significance",
     "default_nperseg",
     "effective_segments",
@@ -683,3 +688,438 @@ def excitation_frequencies(speed_kmh: float, spacing_m: float,
     fmax = math.inf if max_frequency_hz is None else _positive(max_frequency_hz, "max_frequency_hz", "Hz")
     f = np.array([i * v / s for i in _orders(orders)], dtype=float)
     return f[f <= fmax]
+
+
+# ---------------------------------------------------------------------------
+# a campaign: coherence averaged across runs
+# ---------------------------------------------------------------------------
+#: Windows of :func:`campaign_coherence`.
+CAMPAIGN_WINDOWS = ("on-bridge", "approach", "whole")
+#: Half-overlapping segments the default segment length fits into the shortest analysed window.
+SEGMENTS_IN_SHORTEST = 5
+#: Zero padding of each segment for :func:`campaign_coherence` (interpolates, does not sharpen).
+CAMPAIGN_PADDING = 4
+
+
+@dataclass(frozen=True, eq=False)
+class CampaignCoherence:
+    """Magnitude-squared coherence of two signals averaged across the runs of a campaign.
+
+    The auto- and cross-spectra of every Welch segment of every run are
+    averaged together (runs weighted by their number of segments) before the
+    ratio ``|Pab|^2 / (Paa Pbb)`` is taken, so the estimate rests on the
+    segments of all runs and the chance level falls with their number.
+
+    Attributes
+    ----------
+    f_hz : ndarray
+        Frequencies, Hz (spacing ``fs_hz / nfft``).
+    coherence : ndarray
+        Coherence, dimensionless, in [0, 1].
+    channel_a, channel_b : str
+        The two signals (``channel_b`` is a label such as
+        ``"excitation:modal-load:mode=1"`` for the axle excitation).
+    window : str
+        ``"on-bridge"``, ``"approach"`` or ``"whole"``.
+    bogie : int or None
+        Bogie whose passage defines the windows (``None`` for ``"whole"``).
+    fs_hz : float
+        Sampling rate of every run, Hz.
+    nperseg, nfft : int
+        Segment length and DFT length, samples (half-overlapping Hann segments).
+    n_runs : int
+        Runs averaged.
+    n_segments : int
+        Segments of all runs together.
+    n_effective : float
+        Effective number of independent segments (the runs' effective numbers
+        summed: segments of different runs are independent).
+    alpha : float
+        Significance level.
+    significance : float
+        ``1 - alpha ** (1 / (n_effective - 1))``: the coherence unrelated
+        signals exceed with probability ``alpha``.
+    skipped : tuple of str
+        Runs left out, each with the reason (window not recorded, no axle on
+        the span in it, too short for a segment).
+    """
+
+    f_hz: np.ndarray
+    coherence: np.ndarray
+    channel_a: str
+    channel_b: str
+    window: str
+    bogie: int | None
+    fs_hz: float
+    nperseg: int
+    nfft: int
+    n_runs: int
+    n_segments: int
+    n_effective: float
+    alpha: float
+    significance: float
+    skipped: tuple = ()
+
+    @property
+    def resolution_hz(self) -> float:
+        """Frequency resolution of one segment, ``fs_hz / nperseg``, Hz."""
+        return self.fs_hz / self.nperseg
+
+    @property
+    def segment_s(self) -> float:
+        """Segment duration, s."""
+        return self.nperseg / self.fs_hz
+
+    def at(self, frequency_hz: float) -> float:
+        """Coherence at the bin nearest ``frequency_hz`` (Hz)."""
+        f = float(frequency_hz)
+        if not (math.isfinite(f) and self.f_hz[0] <= f <= self.f_hz[-1]):
+            raise ParameterError(f"frequency_hz={frequency_hz!r} must lie in [0, {self.f_hz[-1]:g}] Hz")
+        return float(self.coherence[int(np.argmin(np.abs(self.f_hz - f)))])
+
+    def to_dict(self, *, spectrum: bool = True) -> dict[str, Any]:
+        """JSON-ready dict; ``spectrum=False`` leaves out the arrays ``f_hz`` and ``coherence``."""
+        d = {
+            "channel_a": self.channel_a, "channel_b": self.channel_b, "window": self.window,
+            "bogie": None if self.bogie is None else int(self.bogie), "fs_hz": float(self.fs_hz),
+            "nperseg": int(self.nperseg), "nfft": int(self.nfft), "segment_s": float(self.segment_s),
+            "resolution_hz": float(self.resolution_hz), "n_runs": int(self.n_runs),
+            "n_segments": int(self.n_segments), "n_effective": float(self.n_effective),
+            "alpha": float(self.alpha), "significance": float(self.significance),
+            "skipped": list(self.skipped),
+        }
+        if spectrum:
+            d["f_hz"] = [float(v) for v in self.f_hz]
+            d["coherence"] = [float(v) for v in self.coherence]
+        return d
+
+
+def _run_name(crossing: Crossing, k: int, files) -> str:
+    if files is not None:
+        return str(files[k])
+    src = (crossing.extra or {}).get("source_file")
+    speed = "" if crossing.speed_kmh is None else f" at {crossing.speed_kmh:g} km/h"
+    return f"run {k + 1}{speed}" if not src else f"{src}{speed}"
+
+
+def _analysed_window(crossing: Crossing, window: str, bogie: int | None) -> Window | None:
+    """The window to analyse (``None``: the whole record); raises ParameterError if it cannot be made."""
+    if window == "whole":
+        return None
+    from ishm.windows import approach_window, bogie_window
+
+    make = bogie_window if window == "on-bridge" else approach_window
+    w = make(crossing, bogie)
+    if not w.covered_by(crossing):
+        raise ParameterError(f"its {window} window of b{bogie} ({w.start_s:.2f}-{w.end_s:.2f} s) is not inside "
+                             f"the record ({crossing.times_s[0]:.2f}-{crossing.times_s[-1]:.2f} s)")
+    return w
+
+
+def _window_bogie(crossings, channel_a: str, window: str, bogie: int | None) -> int | None:
+    if window == "whole":
+        if bogie is not None:
+            raise ParameterError(f"bogie={bogie!r} applies only to the on-bridge and approach windows")
+        return None
+    if bogie is not None:
+        return int(bogie)
+    ch = crossings[0].channel(channel_a)
+    if ch.body != "bogie" or ch.index is None:
+        raise ParameterError(f"the {window} window is a bogie's: channel {channel_a!r} is on a {ch.body}, so name "
+                             "the bogie (bogie=, --bogie) or use the whole record")
+    return int(ch.index)
+
+
+def campaign_coherence(
+    crossings,
+    channel_a: str,
+    channel_b: str | None = None,
+    *,
+    excitation: bool = False,
+    window: str = "on-bridge",
+    bogie: int | None = None,
+    nperseg: int | None = None,
+    alpha: float = DEFAULT_ALPHA,
+    files=None,
+    min_runs: int = 2,
+) -> CampaignCoherence:
+    """Coherence of two channels, or of a channel and the axle excitation, averaged across runs.
+
+    Parameters
+    ----------
+    crossings : sequence of Crossing
+        The runs; all at one sampling rate.
+    channel_a : str
+        Response channel, e.g. ``"b3_front"``.
+    channel_b : str, optional
+        Second channel; exactly one of ``channel_b`` and ``excitation``.
+    excitation : bool, default False
+        Use the axle excitation of bending mode 1 (:func:`axle_excitation`,
+        ``kind="modal-load"``) as the second signal: the generalised force the
+        axles put on the bridge, from the axle pattern, the speed and the
+        entry time (Reiterer et al. 2023 §3.2: output/input coherence).
+    window : {"on-bridge", "approach", "whole"}, default "on-bridge"
+        Part of each record: the bogie on the bridge
+        (:func:`ishm.windows.bogie_window`), the same bogie on the approach
+        just before (:func:`ishm.windows.approach_window`), or the whole record.
+    bogie : int, optional
+        Bogie whose passage defines the windows; default the bogie
+        ``channel_a`` sits on.
+    nperseg : int, optional
+        Segment length, samples (Hann, half-overlapping, padded to
+        :data:`CAMPAIGN_PADDING` times its length); default: the length that
+        fits :data:`SEGMENTS_IN_SHORTEST` (5) segments into the shortest
+        analysed window, i.e. a third of it.
+    alpha : float, default 0.05
+        Significance level of the chance level ``significance``.
+    files : sequence of str, optional
+        Names of the runs for messages and ``skipped``.
+    min_runs : int, default 2
+        Fewest runs that must contribute.
+
+    Returns
+    -------
+    CampaignCoherence
+
+    Raises
+    ------
+    ishm.errors.ParameterError
+        Unknown channel or window, both or neither of ``channel_b`` and
+        ``excitation``, differing sampling rates, fewer than ``min_runs``
+        usable runs (the message gives each left-out run's reason).
+    """
+    crossings = list(crossings)
+    if (channel_b is None) == (not excitation):
+        raise ParameterError("give a second channel (channel_b=, -b CHANNEL) or excitation=True (--excitation), "
+                             "exactly one of them")
+    if window not in CAMPAIGN_WINDOWS:
+        raise ParameterError(f"window={window!r} must be one of {', '.join(CAMPAIGN_WINDOWS)}")
+    if len(crossings) < min_runs:
+        raise ParameterError(f"coherence is averaged across runs: give at least {min_runs} crossings "
+                             f"(got {len(crossings)})")
+    a = _check_alpha(alpha)
+    for k, c in enumerate(crossings):
+        for name in (channel_a,) if channel_b is None else (channel_a, channel_b):
+            if name not in c.channel_names:
+                raise ParameterError(f"{_run_name(c, k, files)} has no channel {name!r}; it has "
+                                     f"{', '.join(c.channel_names)}")
+    fs = {float(c.fs_hz) for c in crossings}
+    if len(fs) > 1:
+        raise ParameterError(f"the crossings are sampled at different rates ({', '.join(f'{f:g}' for f in sorted(fs))} "
+                             "Hz); coherence across runs needs one rate: resample them first")
+    fs_hz = fs.pop()
+    b = _window_bogie(crossings, channel_a, window, bogie)
+    label_b = "excitation:modal-load:mode=1" if excitation else channel_b
+    pairs, skipped = [], []
+    for k, c in enumerate(crossings):
+        try:
+            w = _analysed_window(c, window, b)
+            sl = _window_slice(c, w)
+            x = c.samples(channel_a)[sl]
+            y = (axle_excitation(c) if excitation else c.samples(channel_b))[sl]
+        except ParameterError as exc:
+            skipped.append(f"{_run_name(c, k, files)}: {exc}")
+            continue
+        if excitation and not np.any(y != 0.0):
+            skipped.append(f"{_run_name(c, k, files)}: no axle is on the span in its {window} window")
+            continue
+        pairs.append((k, x, y))
+    n_min = min((x.size for _, x, _ in pairs), default=0)
+    if nperseg is None:
+        nper = 2 * (n_min // (SEGMENTS_IN_SHORTEST + 1))     # n = 3 nperseg holds 5 half-overlapping segments
+    else:
+        if isinstance(nperseg, (bool, np.bool_)) or not isinstance(nperseg, (int, np.integer)) or nperseg < 8:
+            raise ParameterError(f"nperseg={nperseg!r} must be an integer >= 8 (samples)")
+        nper = int(nperseg)
+    used = []
+    for k, x, y in pairs:
+        if nper < 8 or x.size < nper + nper // 2:
+            skipped.append(f"{_run_name(crossings[k], k, files)}: its {window} window holds {x.size} samples, "
+                           f"fewer than two segments of {max(nper, 8)}")
+            continue
+        used.append((x, y))
+    if len(used) < min_runs:
+        why = "; ".join(skipped[:3]) + (f"; and {len(skipped) - 3} more" if len(skipped) > 3 else "") \
+            if skipped else "no run to average"
+        raise ParameterError(f"coherence of {channel_a} and {label_b} ({window}) needs at least {min_runs} usable "
+                             f"runs, got {len(used)}: {why}")
+    f_hz, coh, n_seg, n_eff, nfft = _pooled(used, fs_hz, nper)
+    return CampaignCoherence(f_hz=f_hz, coherence=coh, channel_a=channel_a, channel_b=label_b, window=window,
+                             bogie=b, fs_hz=fs_hz, nperseg=nper, nfft=nfft, n_runs=len(used),
+                             n_segments=n_seg, n_effective=n_eff, alpha=a,
+                             significance=coherence_significance(n_eff, a), skipped=tuple(skipped))
+
+
+def _pooled(pairs, fs_hz: float, nperseg: int):
+    """Segment-weighted mean of the runs' Welch spectra -> (f_hz, coherence, segments, n_eff, nfft)."""
+    from ishm.spectral import _welch_cross
+
+    nfft = CAMPAIGN_PADDING * nperseg
+    w = _resolve_segments(nperseg, "hann", nperseg, None, None, stacklevel=2)[0]
+    step = nperseg - nperseg // 2
+    sxx = syy = sxy = 0.0
+    total, n_eff = 0, 0.0
+    for x, y in pairs:
+        f_hz, pxx, pyy, pxy, k = _welch_cross(x, y, fs_hz, nperseg, None, "hann", nfft, "constant", -1,
+                                              stacklevel=2)
+        sxx, syy, sxy = sxx + k * pxx, syy + k * pyy, sxy + k * pxy
+        total += int(k)
+        n_eff += _effective(int(k), w, step)
+    den = sxx * syy
+    with np.errstate(divide="ignore", invalid="ignore"):
+        coh = np.where(den > 0.0, np.abs(sxy) ** 2 / np.where(den > 0.0, den, 1.0), 0.0)
+    f_hz, coh = np.array(f_hz), np.clip(coh, 0.0, 1.0)
+    f_hz.setflags(write=False)
+    coh.setflags(write=False)
+    return f_hz, coh, total, float(n_eff), nfft
+
+
+# ---------------------------------------------------------------------------
+# evidence for an identified frequency
+# ---------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class CoherenceEvidence:
+    """Output/input coherence at an identified frequency, on the bridge and, as the control, on the approach.
+
+    Attributes
+    ----------
+    frequency_hz : float
+        The frequency examined, Hz.
+    channel : str
+        The bogie channel (the output).
+    on_bridge, approach : CampaignCoherence
+        Coherence of ``channel`` with the axle excitation of mode 1 across
+        the runs, with the bogie on the bridge and on the approach.
+    """
+
+    frequency_hz: float
+    channel: str
+    on_bridge: CampaignCoherence
+    approach: CampaignCoherence
+
+    @staticmethod
+    def _part(c: CampaignCoherence, f_hz: float) -> dict[str, Any]:
+        value = c.at(f_hz)
+        return {"coherence": value, "significance": float(c.significance),
+                "significant": bool(value > c.significance), "n_runs": int(c.n_runs),
+                "n_segments": int(c.n_segments), "n_effective": float(c.n_effective)}
+
+    @property
+    def significant_on_bridge(self) -> bool:
+        """Coherence at the frequency above the chance level with the bogie on the bridge."""
+        return self.on_bridge.at(self.frequency_hz) > self.on_bridge.significance
+
+    @property
+    def significant_on_approach(self) -> bool:
+        """The same on the approach, where the bogie cannot feel the bridge."""
+        return self.approach.at(self.frequency_hz) > self.approach.significance
+
+    @property
+    def supports_bridge(self) -> bool:
+        """Significant on the bridge and not on the approach."""
+        return self.significant_on_bridge and not self.significant_on_approach
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary (Python floats, ints and bools; no arrays)."""
+        ob = self.on_bridge
+        return {
+            "frequency_hz": float(self.frequency_hz),
+            "channel": self.channel,
+            "reference": ob.channel_b,
+            "bogie": None if ob.bogie is None else int(ob.bogie),
+            "alpha": float(ob.alpha),
+            "segment_s": float(ob.segment_s),
+            "resolution_hz": float(ob.resolution_hz),
+            "on_bridge": self._part(ob, self.frequency_hz),
+            "approach": self._part(self.approach, self.frequency_hz),
+            "supports_bridge": bool(self.supports_bridge),
+            "skipped": list(ob.skipped) + [s for s in self.approach.skipped if s not in ob.skipped],
+        }
+
+
+def _evidence_channel(crossings) -> str:
+    """The first bogie acceleration channel, common to all runs, of a bogie that neither leads nor trails."""
+    first = crossings[0]
+    for ch in first.channels:
+        if ch.body != "bogie" or ch.quantity != "acceleration" or ch.index is None:
+            continue
+        if not all(ch.name in c.channel_names for c in crossings):
+            continue
+        inner = all(c.train is not None and ch.index in c.train.bogies[1:-1] for c in crossings)
+        if inner:
+            return ch.name
+    raise ParameterError("coherence evidence needs a bogie acceleration channel, in every crossing, of a bogie that "
+                         "neither leads nor trails the train (so that axles ahead load the bridge during its approach "
+                         "and a following axle closes its on-bridge window); name one with channel=")
+
+
+def coherence_evidence(crossings, frequency_hz: float, *, channel: str | None = None,
+                       alpha: float = DEFAULT_ALPHA, nperseg: int | None = None,
+                       files=None) -> CoherenceEvidence:
+    """Is a bogie's response at ``frequency_hz`` linearly driven by the train's load on the bridge?
+
+    The magnitude-squared coherence, averaged across the runs
+    (:func:`campaign_coherence`), between a bogie accelerometer (the
+    output) and the generalised force that the axles put on the bridge's
+    first bending mode (the input, :func:`axle_excitation`: known from the
+    axle pattern, the speed and the entry time, no measurement needed), as
+    Reiterer et al. (2023) §3.2 suggest — once with the bogie on the bridge,
+    once with the same bogie on the approach just before, as the control.
+
+    Why this pairing: the bridge's response is a linear filter of that input,
+    and a bogie on the span rides on it, so at the bridge frequency a bogie
+    on the bridge is coherent with the input; on the approach the bogie
+    rides on plain track while the axles ahead load the span, so the same
+    input explains nothing of its motion there.  A bogie's front and rear
+    sensors would not tell the two apart: the track drives both through one
+    rigid frame, so they are coherent on the approach too.  Runs of the
+    residual are not paired either: they run at different speeds on
+    different time bases, with no common phase between runs.
+
+    The chance level is ``1 - alpha ** (1 / (n_eff - 1))`` for the effective
+    number of segments of all runs together: the coherence that an unrelated
+    pairing exceeds with probability ``alpha``.  It treats segments of
+    different runs as independent; the approach is the empirical check.
+
+    Parameters
+    ----------
+    crossings : sequence of Crossing
+        The runs (at least 2), with train geometry, speed, entry time and span.
+    frequency_hz : float
+        The identified frequency, Hz (the loaded one is what the bogies see).
+    channel : str, optional
+        The bogie channel; default the first bogie acceleration channel of a
+        bogie that neither leads nor trails the train (axles ahead of it load
+        the span during its approach; a following axle closes its on-bridge
+        window).
+    alpha : float, default 0.05
+        Significance level.
+    nperseg : int, optional
+        Segment length, samples; default a third of the shortest on-bridge
+        window (5 half-overlapping segments in it), the same for both windows.
+    files : sequence of str, optional
+        Names of the runs for ``skipped``.
+
+    Returns
+    -------
+    CoherenceEvidence
+
+    Raises
+    ------
+    ishm.errors.ParameterError
+        Bad frequency, no suitable channel, fewer than 2 usable runs.
+    """
+    f = float(frequency_hz) if isinstance(frequency_hz, (int, float, np.number)) \
+        and not isinstance(frequency_hz, (bool, np.bool_)) else math.nan
+    if not (math.isfinite(f) and f > 0):
+        raise ParameterError(f"frequency_hz={frequency_hz!r} must be a positive frequency in Hz")
+    crossings = list(crossings)
+    name = channel if channel is not None else _evidence_channel(crossings)
+    on = campaign_coherence(crossings, name, excitation=True, window="on-bridge", nperseg=nperseg, alpha=alpha,
+                            files=files)
+    app = campaign_coherence(crossings, name, excitation=True, window="approach", nperseg=on.nperseg, alpha=alpha,
+                             files=files)
+    for part in (on, app):
+        if f > part.f_hz[-1]:
+            raise ParameterError(f"frequency_hz={f:g} is above the Nyquist frequency {part.f_hz[-1]:g} Hz")
+    return CoherenceEvidence(frequency_hz=f, channel=name, on_bridge=on, approach=app)
