@@ -286,6 +286,61 @@ def _cmd_map(args) -> int:
     return 0
 
 
+def _cmd_coherence(args) -> int:
+    from ishm.coherence import campaign_coherence
+    from ishm.maps import metadata_bridge_frequency
+
+    if (args.channel_b is None) == (not args.excitation):
+        raise IshmError("give -b CHANNEL or --excitation (the axle load on the bridge's first mode), one of them")
+    out = None if args.out is None else Path(args.out)
+    if out is not None and out.suffix.lower() not in (".png", ".pdf", ".svg"):
+        raise IshmError(f"--out {out} must end in .png, .pdf or .svg")
+    if out is not None and not out.parent.is_dir():
+        raise IshmError(f"cannot write {out}: folder {out.parent} does not exist")
+    if args.frequency is not None and not (0 < args.frequency < float("inf")):
+        raise IshmError(f"--frequency {args.frequency!r} must be a positive frequency in Hz")
+    crossings = _read_inputs(args)
+    result = campaign_coherence(crossings, args.channel_a, args.channel_b, excitation=args.excitation,
+                                window=args.window, bogie=args.bogie, alpha=args.alpha,
+                                files=[Path(f).name for f in args.files])
+    n1, n1_from = args.frequency, "given (--frequency)"
+    if n1 is None:
+        n1, n1_from = metadata_bridge_frequency(crossings), "the crossings' metadata"
+    at = None
+    if n1 is not None:
+        value = result.at(n1)
+        at = {"frequency_hz": float(n1), "from": n1_from, "coherence": value,
+              "significant": bool(value > result.significance)}
+    if out is not None:
+        from ishm.plotting import plot_coherence
+
+        fig = plot_coherence(result, frequency_hz=n1, frequency_label=None if n1 is None else f"n1 {n1:.2f} Hz")
+        part = out.with_name(f".{out.name}.part")
+        try:
+            fig.savefig(part, format=out.suffix[1:].lower(), dpi=130)
+            os.replace(part, out)
+        except OSError as exc:
+            part.unlink(missing_ok=True)
+            raise IshmError(f"cannot write {out}: {exc.strerror or exc}") from None
+    if args.json:
+        print(json.dumps({"format": "ishm-coherence", "version": 1, **result.to_dict(), "at_n1": at},
+                         indent=1, allow_nan=False))
+        return 0
+    print(f"coherence of {result.channel_a} and {result.channel_b}, {result.window}"
+          + ("" if result.bogie is None else f" (bogie b{result.bogie})")
+          + f": {result.n_runs} runs, {result.n_segments} segments of {result.segment_s:.3g} s "
+            f"(resolution {result.resolution_hz:.2g} Hz)")
+    print(f"chance level ({100 * (1 - result.alpha):g} %): {result.significance:.3f}")
+    if at is not None:
+        print(f"at n1 = {n1:.3f} Hz ({n1_from}): {at['coherence']:.3f}, "
+              + ("significant" if at["significant"] else "not significant"))
+    for reason in result.skipped:
+        print(f"left out: {reason}")
+    if out is not None:
+        print(f"wrote {out}")
+    return 0
+
+
 def _cmd_demo(args) -> int:
     from sim.demo import run_demo
 
@@ -368,6 +423,26 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--log", action="store_true", help="logarithmic colour scale")
     s.add_argument("--out", required=True, help="image file (.png, .pdf or .svg)")
     s.set_defaults(func=_cmd_map)
+
+    s = sub.add_parser("coherence", help="coherence of two channels, or of a channel and the axle load, across runs",
+                       description="Magnitude-squared coherence of two channels, or of one channel and the axle "
+                                   "load on the bridge's first mode (from the axle pattern, speed and entry time), "
+                                   "averaged across the files, with its chance level; prints a summary or JSON and "
+                                   "draws it with --out.")
+    _add_input_options(s)
+    s.add_argument("-a", dest="channel_a", required=True, metavar="CHANNEL", help="first channel, e.g. b3_front")
+    s.add_argument("-b", dest="channel_b", default=None, metavar="CHANNEL", help="second channel, e.g. b3_rear")
+    s.add_argument("--excitation", action="store_true",
+                   help="instead of -b: the axle load on the bridge's first bending mode")
+    s.add_argument("--window", default="on-bridge", choices=("on-bridge", "approach", "whole"),
+                   help="part of each record (default: the channel's bogie on the bridge)")
+    s.add_argument("--bogie", type=int, default=None, help="bogie whose windows to use (default: -a's)")
+    s.add_argument("--frequency", type=float, default=None,
+                   help="n1 to mark and report, Hz (default: the crossings' metadata, if they state it)")
+    s.add_argument("--alpha", type=float, default=0.05, help="significance level of the chance level (default 0.05)")
+    s.add_argument("--out", default=None, metavar="FIG", help="figure file (.png, .pdf or .svg)")
+    s.add_argument("--json", action="store_true", help="print one JSON object")
+    s.set_defaults(func=_cmd_coherence)
 
     s = sub.add_parser("speeds", help="resonance and cancellation speeds",
                        description="Resonance speeds s·n1/i and cancellation speeds 2·L·n1/(2i+1) (i >= 1).")

@@ -697,6 +697,8 @@ def excitation_frequencies(speed_kmh: float, spacing_m: float,
 CAMPAIGN_WINDOWS = ("on-bridge", "approach", "whole")
 #: Half-overlapping segments the default segment length fits into the shortest analysed window.
 SEGMENTS_IN_SHORTEST = 5
+#: Share of a window's samples in which axles must load the span for a run to count (excitation only).
+MIN_LOADED_SHARE = 0.25
 #: Zero padding of each segment for :func:`campaign_coherence` (interpolates, does not sharpen).
 CAMPAIGN_PADDING = 4
 
@@ -873,7 +875,10 @@ def campaign_coherence(
     alpha : float, default 0.05
         Significance level of the chance level ``significance``.
     files : sequence of str, optional
-        Names of the runs for messages and ``skipped``.
+        Names of the runs for messages and ``skipped``.  With ``excitation``,
+        a run whose window has axles on the span in fewer than
+        :data:`MIN_LOADED_SHARE` (25 %) of its samples is left out (and listed
+        in ``skipped``): its segments would hold no input.
     min_runs : int, default 2
         Fewest runs that must contribute.
 
@@ -920,8 +925,12 @@ def campaign_coherence(
         except ParameterError as exc:
             skipped.append(f"{_run_name(c, k, files)}: {exc}")
             continue
-        if excitation and not np.any(y != 0.0):
-            skipped.append(f"{_run_name(c, k, files)}: no axle is on the span in its {window} window")
+        loaded = float(np.mean(y != 0.0)) if excitation else 1.0
+        if loaded < MIN_LOADED_SHARE:
+            skipped.append(f"{_run_name(c, k, files)}: " + (
+                f"no axle is on the span in its {window} window" if loaded == 0.0 else
+                f"axles are on the span in only {100 * loaded:.0f} % of its {window} window "
+                f"(at least {100 * MIN_LOADED_SHARE:.0f} % needed)"))
             continue
         pairs.append((k, x, y))
     n_min = min((x.size for _, x, _ in pairs), default=0)

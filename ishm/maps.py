@@ -54,6 +54,7 @@ __all__ = [
     "WINDOWS",
     "SpeedFrequencyMap",
     "map_overlays",
+    "metadata_bridge_frequency",
     "speed_frequency_map",
 ]
 
@@ -472,6 +473,15 @@ def _bridge_frequency(crossing: Crossing) -> float | None:
         return float(f[0])
     except (TypeError, ValueError, IndexError, KeyError):
         return None
+
+
+def metadata_bridge_frequency(crossings) -> float | None:
+    """The bridge frequency n1 (Hz) the crossings' metadata state, when they all state the same; else None.
+
+    Simulated crossings carry the simulated bridge's frequencies in
+    ``extra["bridge_frequencies_hz"]``; recorded ones usually do not.
+    """
+    return _common([_bridge_frequency(c) for c in crossings])
 
 
 def _window_segment(crossing: Crossing, channel: str, window: str, bogie: int | None, name: str):

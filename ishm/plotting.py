@@ -245,6 +245,66 @@ def plot_scalogram(scalogram, *, t0_s=0.0, windows=(), ax=None, title=None):
     return fig
 
 
+_WINDOW_TEXT = {"on-bridge": "on the bridge", "approach": "on the approach", "whole": "whole record"}
+
+
+def plot_coherence(results, *, frequency_hz=None, frequency_label=None, ax=None, fmax_hz=None, title=None):
+    """Coherence against frequency with its chance level, and a frequency (e.g. n1) marked.
+
+    Parameters
+    ----------
+    results : ishm.coherence.CampaignCoherence or sequence of them
+        One curve each (e.g. on the bridge and on the approach), with its
+        chance level ``significance`` as a dashed line of the same colour.
+    frequency_hz : float, optional
+        Frequency to mark, Hz, with the band of one segment's resolution
+        around it (what "the coherence at this frequency" rests on).
+    frequency_label : str, optional
+        Its legend text; default ``"f = … Hz"``.
+    fmax_hz : float, optional
+        Upper frequency limit, Hz.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig, ax = _axes(ax)
+    results = [results] if hasattr(results, "coherence") else list(results)
+    colours = ("tab:red", "tab:blue", "tab:green", "tab:purple")
+    for k, r in enumerate(results):
+        colour = colours[k % len(colours)]
+        where = _WINDOW_TEXT.get(r.window, r.window)
+        ax.plot(r.f_hz, r.coherence, color=colour, lw=1.3,
+                label=f"{where}: {r.n_runs} runs, {r.n_segments} segments")
+        ax.axhline(r.significance, color=colour, ls="--", lw=1,
+                   label=f"chance level {100 * (1 - r.alpha):.0f} % ({where}) {r.significance:.3f}")
+    if frequency_hz is not None:
+        half = 0.5 * results[0].resolution_hz if results else 0.0
+        ax.axvspan(frequency_hz - half, frequency_hz + half, color="grey", alpha=0.15,
+                   label=f"resolution {2 * half:.2g} Hz")
+        ax.axvline(frequency_hz, color="k", lw=1.2,
+                   label=frequency_label or f"f = {frequency_hz:.2f} Hz")
+    top = fmax_hz or (float(results[0].f_hz[-1]) if results else None)
+    if top:
+        ax.set_xlim(0, top)
+    if results:     # coherence is often small: scale to what is there, never beyond 1
+        shown = [r.coherence[r.f_hz <= top] if top else r.coherence for r in results]
+        peak = max(max(float(np.max(c)) for c in shown), max(r.significance for r in results))
+        ax.set_ylim(0, min(1.0, max(0.1, 1.25 * peak)))
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("magnitude-squared coherence [-]")
+    if results:
+        r = results[0]
+        b = r.channel_b.replace("excitation:modal-load:mode=1", "axle load on mode 1")
+        ax.set_title(title or f"coherence of {r.channel_a} and {b}"
+                     + ("" if r.bogie is None else f" (bogie b{r.bogie})"), fontsize=9)
+    ax.legend(fontsize=7, loc="upper right")
+    return fig
+
+
+__all__.append("plot_coherence")
+
+
 def write_identification_figures(result, crossings, folder, *, files=None, fmax_hz=None) -> list:
     """Write the figures a reader of an identification wants into ``folder``; return their paths.
 

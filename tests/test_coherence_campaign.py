@@ -122,3 +122,51 @@ def test_demo_like_campaign_is_coherent_with_the_axle_load_at_n1_on_the_bridge_o
             type(v) is list and all(map(plain, v))) or (type(v) is dict and all(map(plain, v.values())))
 
     assert plain(json.loads(text)) and plain(d)
+
+
+# ---------------------------------------------------------------------------
+# ishm coherence
+# ---------------------------------------------------------------------------
+@pytest.fixture()
+def noise_files(tmp_path):
+    from ishm.io import write_crossing_npz
+
+    runs = _noise_runs([3000, 3600, 4200], coupled=True)
+    return [str(write_crossing_npz(c, tmp_path / f"run{k}.npz")) for k, c in enumerate(runs)]
+
+
+def test_cli_json_and_figure(noise_files, tmp_path, capsys):
+    from ishm.cli import main
+
+    fig = tmp_path / "coh.png"
+    assert main(["coherence", *noise_files, "-a", "a", "-b", "b", "--window", "whole", "--frequency", "20",
+                 "--out", str(fig), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["format"] == "ishm-coherence" and d["n_runs"] == 3 and d["window"] == "whole"
+    assert d["at_n1"]["frequency_hz"] == 20.0 and d["at_n1"]["from"] == "given (--frequency)"
+    assert d["at_n1"]["coherence"] == pytest.approx(0.5, abs=0.15) and d["at_n1"]["significant"] is True
+    assert fig.stat().st_size > 0 and not list(tmp_path.glob(".*part"))
+    assert main(["coherence", *noise_files, "-a", "a", "-b", "b", "--window", "whole"]) == 0
+    text = capsys.readouterr().out
+    assert "3 runs" in text and "chance level (95 %)" in text and "at n1" not in text
+
+
+@pytest.mark.parametrize("extra, match", [
+    (["-a", "a"], "give -b CHANNEL or --excitation"),
+    (["-a", "a", "-b", "zz", "--window", "whole"], "no channel 'zz'"),
+    (["-a", "a", "-b", "b", "--window", "whole", "--out", "fig.txt"], "must end in .png"),
+    (["-a", "a", "-b", "b", "--window", "whole", "--frequency", "-1"], "positive frequency"),
+])
+def test_cli_bad_input_one_line_exit_2(noise_files, capsys, extra, match):
+    from ishm.cli import main
+
+    assert main(["coherence", *noise_files, *extra]) == 2
+    err = capsys.readouterr().err
+    assert match in err and err.count("\n") == 1
+
+
+def test_cli_one_file_is_not_enough(noise_files, capsys):
+    from ishm.cli import main
+
+    assert main(["coherence", noise_files[0], "-a", "a", "-b", "b", "--window", "whole"]) == 2
+    assert "at least 2 crossings (got 1)" in capsys.readouterr().err
