@@ -48,11 +48,13 @@ from ishm.speeds import _orders, cancellation_speeds, resonance_speeds
 from ishm.windows import approach_window, bogie_window, free_decay_window, window_samples
 
 __all__ = [
+    "ExcitationFamily",
     "FORMAT_VERSION",
     "NORMALISATIONS",
     "SPECTRA",
     "WINDOWS",
     "SpeedFrequencyMap",
+    "excitation_families",
     "map_overlays",
     "metadata_bridge_frequency",
     "speed_frequency_map",
@@ -138,6 +140,117 @@ def _window_json(window_function: Any) -> Any:
 
 
 # ---------------------------------------------------------------------------
+# excitation families of a train's axle pattern
+# ---------------------------------------------------------------------------
+#: Distances of one kind (to this many m) that are counted as equal.
+DISTANCE_DECIMALS = 2
+#: A distance that makes up less than this share of its kind's occurrences forms no family of its own.
+MIN_FAMILY_SHARE = 0.25
+
+
+@dataclass(frozen=True)
+class ExcitationFamily:
+    """Frequencies ``i · v / d`` at which a distance ``d`` of the axle pattern excites (``i = 1, 2, ...``).
+
+    Attributes
+    ----------
+    key : str
+        ``"spacing"`` (the regular bogie spacing s), ``"centres"`` (a further
+        distance between neighbouring bogie centres, e.g. within a coach and
+        across the coupling of a conventional train), ``"wheelbase"`` (the
+        axles of one bogie) or ``"gap"`` (a bogie's last axle to the next
+        bogie's first).
+    name : str
+        What the distance is, for a legend.
+    distance_m : float
+        The distance d, m.
+    count : int
+        How often it occurs in the train (for the spacing: pairs of bogie
+        centres s apart).
+    """
+
+    key: str
+    name: str
+    distance_m: float
+    count: int
+
+    @property
+    def symbol(self) -> str:
+        """Short name of the distance in labels: ``s`` for the spacing, else its value in m."""
+        return "s" if self.key == "spacing" else f"{self.distance_m:g} m"
+
+    def label(self, order: int) -> str:
+        """``"v/s"``, ``"3·v/14.8 m"``: the line of this order."""
+        return f"{'' if order == 1 else f'{order}·'}v/{self.symbol}"
+
+    def to_dict(self) -> dict:
+        return {"key": self.key, "name": self.name, "distance_m": float(self.distance_m), "count": int(self.count)}
+
+
+def _frequent(values, share: float = MIN_FAMILY_SHARE) -> list:
+    """``[(distance_m, count)]`` of the values (rounded to 1 cm) that make up at least ``share`` of them."""
+    if not values:
+        return []
+    d, n = np.unique(np.round(np.asarray(values, float), DISTANCE_DECIMALS), return_counts=True)
+    order = np.argsort(-n, kind="stable")
+    return [(float(d[k]), int(n[k])) for k in order if n[k] >= share * len(values) and d[k] > 0]
+
+
+def excitation_families(train) -> tuple:
+    """The distances of a train's axle pattern, each a family of excitation lines ``i · v / d``.
+
+    From the axle distances and the bogie each axle belongs to
+    (:class:`ishm.crossing.TrainGeometry`): the regular bogie spacing s
+    (``bogie_spacing_m``, else the most frequent distance between
+    neighbouring bogie centres), the other distances between neighbouring
+    bogie centres, the wheelbase (first to last axle of a bogie) and the gap
+    from a bogie's last axle to the next bogie's first.  A distance is a
+    family when it makes up at least :data:`MIN_FAMILY_SHARE` (25 %) of the
+    distances of its kind, so that the irregular end bogies of a train (the
+    16.7 m from b1 to b2 of the articulated train, 2 of its 11 spacings) do
+    not add lines of their own; a distance already listed under an earlier
+    kind is not repeated.
+
+    Parameters
+    ----------
+    train : ishm.crossing.TrainGeometry
+
+    Returns
+    -------
+    tuple of ExcitationFamily
+        Spacing first, then centres, wheelbase, gap; empty for a train without
+        bogies (e.g. single axles).
+    """
+    labels = list(train.axle_bogies)
+    x = np.asarray(train.axle_distances_m, float)
+    groups = []                                   # axle distances of each bogie, in arrival order
+    for k, b in enumerate(labels):
+        if b is None:
+            continue
+        if groups and groups[-1][0] == b:
+            groups[-1][1].append(float(x[k]))
+        else:
+            groups.append((b, [float(x[k])]))
+    centres = [0.5 * (g[1][0] + g[1][-1]) for g in groups]
+    centre_gaps = list(np.diff(centres)) if len(centres) > 1 else []
+    wheelbases = [g[1][-1] - g[1][0] for g in groups if len(g[1]) > 1]
+    axle_gaps = [b[1][0] - a[1][-1] for a, b in zip(groups, groups[1:])]
+    s = train.bogie_spacing_m
+    c = np.asarray(centres)
+    apart = int(np.count_nonzero(np.abs(c[None, :] - c[:, None] - s) < 0.005)) if s else 0   # pairs s apart
+    kinds = [("spacing", "regular bogie spacing s", [(float(s), apart)] if s else _frequent(centre_gaps)[:1]),
+             ("centres", "bogie centres", _frequent(centre_gaps)),
+             ("wheelbase", "wheelbase", _frequent(wheelbases)),
+             ("gap", "last axle of a bogie to the first of the next", _frequent(axle_gaps))]
+    out = []
+    for key, name, found in kinds:
+        for d, n in found:
+            if all(abs(d - f.distance_m) >= 0.005 for f in out):
+                out.append(ExcitationFamily(key, name, round(d, DISTANCE_DECIMALS), int(n)))
+    return tuple(out)
+
+
+# ---------------------------------------------------------------------------
 # result
 # ---------------------------------------------------------------------------
 @dataclass(frozen=True, eq=False)
@@ -198,6 +311,9 @@ class SpeedFrequencyMap:
         Bridge natural frequency n_1, Hz.
     bogie_frequency_range_hz, carbody_frequency_range_hz : (float, float) or None
         Bands of the bogie (n_b) and car-body (n_c) natural frequencies, Hz.
+    excitation_families : tuple of ExcitationFamily
+        The distances of the train's axle pattern whose lines ``i · v / d``
+        the overlays draw (:func:`excitation_families`); empty when unknown.
     """
 
     speeds_kmh: np.ndarray
@@ -223,6 +339,7 @@ class SpeedFrequencyMap:
     bridge_frequency_hz: float | None = None
     bogie_frequency_range_hz: tuple | None = None
     carbody_frequency_range_hz: tuple | None = None
+    excitation_families: tuple = ()
 
     def __post_init__(self):
         v = _frozen(self.speeds_kmh)
@@ -266,6 +383,9 @@ class SpeedFrequencyMap:
                            _optional_band(self.bogie_frequency_range_hz, "bogie_frequency_range_hz"))
         object.__setattr__(self, "carbody_frequency_range_hz",
                            _optional_band(self.carbody_frequency_range_hz, "carbody_frequency_range_hz"))
+        families = tuple(f if isinstance(f, ExcitationFamily) else ExcitationFamily(**f)
+                         for f in (self.excitation_families or ()))
+        object.__setattr__(self, "excitation_families", families)
 
     # ------------------------------------------------------------- derived
     @property
@@ -367,6 +487,7 @@ class SpeedFrequencyMap:
             else list(self.bogie_frequency_range_hz),
             "carbody_frequency_range_hz": None if self.carbody_frequency_range_hz is None
             else list(self.carbody_frequency_range_hz),
+            "excitation_families": [f.to_dict() for f in self.excitation_families],
         }
 
     def to_dict(self) -> dict[str, Any]:
@@ -465,6 +586,12 @@ def _common(values: list, tol: float = 1e-9):
         return None
     v0 = float(values[0])
     return v0 if all(abs(float(v) - v0) <= tol * max(1.0, abs(v0)) for v in values) else None
+
+
+def _common_families(crossings) -> tuple:
+    """The excitation families of the crossings' train, when they all have the same ones; else ()."""
+    found = {None if c.train is None else excitation_families(c.train) for c in crossings}
+    return found.pop() if len(found) == 1 and None not in found else ()
 
 
 def _bridge_frequency(crossing: Crossing) -> float | None:
@@ -715,6 +842,11 @@ def speed_frequency_map(
         span_m = _common([c.span_m for c in crossings])
     if bridge_frequency_hz is None:
         bridge_frequency_hz = _common([_bridge_frequency(c) for c in crossings])
+    families = _common_families(crossings)
+    if spacing_m is not None and (not families or families[0].key != "spacing"
+                                  or abs(families[0].distance_m - spacing_m) > 1e-9):
+        families = (ExcitationFamily("spacing", "regular bogie spacing s", float(spacing_m), 0),) + tuple(
+            f for f in families if f.key != "spacing" and abs(f.distance_m - spacing_m) >= 0.005)
     units = crossings[0].channel(channel).units
     if spectrum == "psd":
         units = f"({units})^2/Hz" if units else "1/Hz"
@@ -743,6 +875,7 @@ def speed_frequency_map(
         bridge_frequency_hz=bridge_frequency_hz,
         bogie_frequency_range_hz=bogie_frequency_range_hz,
         carbody_frequency_range_hz=carbody_frequency_range_hz,
+        excitation_families=families,
     )
 
 
@@ -772,6 +905,9 @@ def map_overlays(
     dict
         ``"excitation"``: list of ``{"order", "speeds_kmh", "frequencies_hz",
         "label"}`` (frequencies in Hz at the map's speeds; needs ``spacing_m``);
+        ``"families"``: one per :attr:`SpeedFrequencyMap.excitation_families`,
+        ``{"key", "name", "distance_m", "count", "symbol", "lines"}`` with
+        ``lines`` as ``"excitation"`` but ``i · v / d`` for its distance d;
         ``"bridge_frequency"``: list of ``{"frequency_hz", "label"}`` (needs
         ``bridge_frequency_hz``); ``"bogie_band"`` / ``"carbody_band"``: lists
         of ``{"low_hz", "high_hz", "label"}``; ``"resonance_speeds"`` (needs
@@ -782,12 +918,16 @@ def map_overlays(
     ords = _orders(orders, "orders")
     sords = _orders(speed_orders, "speed_orders")
     vmin, vmax = float(fmap.speeds_kmh[0]), float(fmap.speeds_kmh[-1])
-    out: dict[str, Any] = {"excitation": [], "bridge_frequency": [], "bogie_band": [], "carbody_band": [],
-                           "resonance_speeds": [], "cancellation_speeds": []}
+    out: dict[str, Any] = {"excitation": [], "families": [], "bridge_frequency": [], "bogie_band": [],
+                           "carbody_band": [], "resonance_speeds": [], "cancellation_speeds": []}
     if fmap.spacing_m is not None:
         for i, f in fmap.excitation_lines(ords).items():
             out["excitation"].append({"order": i, "speeds_kmh": fmap.speeds_kmh, "frequencies_hz": f,
                                       "label": f"{i}·v/s" if i > 1 else "v/s"})
+    for fam in fmap.excitation_families:
+        out["families"].append({**fam.to_dict(), "symbol": fam.symbol, "lines": [
+            {"order": i, "speeds_kmh": fmap.speeds_kmh, "frequencies_hz": i * fmap.speeds_m_s / fam.distance_m,
+             "label": fam.label(i)} for i in ords]})
     n1 = fmap.bridge_frequency_hz
     if n1 is not None:
         out["bridge_frequency"].append({"frequency_hz": n1, "label": f"n1 = {n1:.2f} Hz"})

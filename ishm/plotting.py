@@ -12,6 +12,7 @@ __all__ = ["plot_time_history", "plot_spectra", "plot_identification", "plot_sca
            "write_identification_figures"]
 
 _KIND_COLOURS = {"on-bridge": "tab:orange", "approach": "tab:blue", "free-decay": "tab:green"}
+_WINDOW_TEXT = {"on-bridge": "on the bridge", "approach": "on the approach", "whole": "whole record"}
 
 
 def _axes(ax, figsize=(9, 4)):
@@ -31,13 +32,49 @@ def _axes(ax, figsize=(9, 4)):
     return ax.figure, ax
 
 
+def _unit_text(units: str) -> str:
+    """Units as printed on an axis: ``m/s2`` -> ``m/s²``."""
+    import re
+
+    return re.sub(r"(?<=[A-Za-z)])2\b", "²", units or "-")
+
+
+def _quantity_label(quantity: str, units: str) -> str:
+    """Axis label naming the quantity and its units, e.g. ``acceleration [m/s²]``."""
+    name = quantity if quantity and quantity != "other" else "signal"
+    return f"{name} [{_unit_text(units)}]"
+
+
 def plot_time_history(crossing, channels, windows=(), *, ax=None, title=None):
-    """Channels of a crossing over time, with windows shaded (units of the channels)."""
+    """Channels of a crossing over time, with windows shaded.
+
+    The y axis names the channels' quantity and units from their metadata
+    (``acceleration [m/s²]``); channels of a second quantity (e.g. a bridge
+    displacement beside accelerations) go on a second y axis on the right.
+
+    Raises
+    ------
+    ishm.errors.ParameterError
+        If the channels hold more than two quantities (units).
+    """
     fig, ax = _axes(ax)
     t = crossing.times_s
+    groups = {}
     for name in channels:
         ch = crossing.channel(name)
-        ax.plot(t, crossing.samples(name), lw=0.6, label=f"{name} [{ch.units}]")
+        groups.setdefault((ch.quantity, ch.units), []).append(name)
+    if len(groups) > 2:
+        from ishm.errors import ParameterError
+
+        raise ParameterError("plot_time_history draws at most two quantities (one per y axis); got "
+                             + ", ".join(_quantity_label(q, u) for q, u in groups))
+    axes = [ax] if len(groups) <= 1 else [ax, ax.twinx()]
+    colours = iter(f"C{k}" for k in range(10))
+    lines = []
+    for target, ((quantity, units), names) in zip(axes, groups.items()):
+        for name in names:
+            lines += target.plot(t, crossing.samples(name), lw=0.6, color=next(colours), label=name)
+        target.set_ylabel(_quantity_label(quantity, units))
     seen = set()
     for w in windows:
         label = None if w.kind in seen else w.kind
@@ -47,8 +84,8 @@ def plot_time_history(crossing, channels, windows=(), *, ax=None, title=None):
             ax.text(0.5 * (w.start_s + w.end_s), 0.98, f"b{w.bogie}", transform=ax.get_xaxis_transform(),
                     ha="center", va="top", fontsize=7)
     ax.set_xlabel("time [s]")
-    ax.set_ylabel("signal")
-    ax.legend(loc="upper right", fontsize=7)
+    handles = lines + [h for h in ax.get_legend_handles_labels()[0] if h not in lines]
+    ax.legend(handles=handles, loc="upper right", fontsize=7)
     if title:
         ax.set_title(title)
     return fig
@@ -140,36 +177,9 @@ def plot_speed_frequency_map(fmap, *, ax=None, overlays=True, fmax_hz=None, cmap
     cbar = fig.colorbar(mesh, ax=ax)
     cbar.set_label(fmap.value_label)
     x0, x1 = ax.get_xlim()
-    if overlays:
-        ov = map_overlays(fmap, orders=orders, speed_orders=speed_orders)
-        xs = np.array([x0, x1])
-        styles = ("--", (0, (5, 2, 1, 2)), (0, (2, 2)), (0, (8, 3)))
-        outline = [patheffects.Stroke(linewidth=2.4, foreground="black", alpha=0.6), patheffects.Normal()]
-        for k, line in enumerate(ov["excitation"]):
-            # i·v/s is a straight line through the origin: extend it over the whole x range
-            slope_hz_per_kmh = float(line["frequencies_hz"][-1] / line["speeds_kmh"][-1])
-            ax.plot(xs, slope_hz_per_kmh * xs, color="white", lw=1.2, ls=styles[k % len(styles)],
-                    label=f"excitation {line['label']}", path_effects=outline)
-        for band, colour, name in ((ov["bogie_band"], "tab:orange", "bogie"),
-                                   (ov["carbody_band"], "tab:pink", "car body")):
-            for b in band:
-                ax.axhspan(b["low_hz"], b["high_hz"], facecolor=colour, alpha=0.25, edgecolor=colour,
-                           lw=0.8, label=f"{name} {b['label']}")
-        for b in ov["bridge_frequency"]:
-            ax.axhline(b["frequency_hz"], color="red", lw=1.3, label=f"bridge {b['label']}")
-        for k, s in enumerate(ov["resonance_speeds"]):
-            ax.axvline(s["speed_kmh"], color="red", ls=":", lw=1.3,
-                       label="resonance speeds s·n1/i" if k == 0 else None)
-            ax.text(s["speed_kmh"], 1.0, f"crit,{s['order']}", transform=ax.get_xaxis_transform(),
-                    ha="center", va="bottom", fontsize=7, color="red")
-        for k, s in enumerate(ov["cancellation_speeds"]):
-            ax.axvline(s["speed_kmh"], color="cyan", ls="-.", lw=1.1,
-                       label="cancellation speeds 2L·n1/(2i+1)" if k == 0 else None)
-            ax.text(s["speed_kmh"], 1.0, f"canc,{s['order']}", transform=ax.get_xaxis_transform(),
-                    ha="center", va="bottom", fontsize=7, color="darkcyan")
-        if ax.get_legend_handles_labels()[0]:
-            # below the axes, so that it hides no part of the map
-            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), ncols=4, fontsize=7, frameon=False)
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(float(f[0]), float(f[-1]))
+    labels = _draw_map_overlays(ax, map_overlays(fmap, orders=orders, speed_orders=speed_orders)) if overlays else []
     ax.set_xlim(x0, x1)
     ax.set_ylim(float(f[0]), float(f[-1]))
     ax.set_xlabel("train speed [km/h]")
@@ -178,10 +188,113 @@ def plot_speed_frequency_map(fmap, *, ax=None, overlays=True, fmax_hz=None, cmap
         kind = "amplitude spectrum" if fmap.spectrum == "amplitude" else "PSD"
         title = f"{fmap.channel}, {fmap.window}: {kind} ({fmap.window_function}), normalisation {fmap.normalisation}"
     ax.set_title(title, fontsize=9, pad=12)
+    _place_labels(ax, labels)          # last: the layout no longer changes
     return fig
 
 
 __all__.append("plot_speed_frequency_map")
+
+#: Colour and dash pattern of each excitation family, in the order of ``excitation_families``.
+_FAMILY_STYLES = (("white", (0, (6, 3))), ("orange", (0, (7, 2, 1.5, 2))), ("magenta", (0, (1.5, 1.5))),
+                  ("lime", (0, (10, 3))), ("yellow", (0, (4, 1.5, 1.5, 1.5, 1.5, 1.5))),
+                  ("lightskyblue", (0, (2, 3))))
+#: Text gid prefixes of the map's labels (tests find them by these).
+MAP_LABEL_GID = "ishm-map-label"
+
+
+def _draw_map_overlays(ax, ov) -> list:
+    """Lines, bands and legend of :func:`ishm.maps.map_overlays` on a map's axes (limits already set); returns
+    the labels for :func:`_place_labels` (placed once the figure's layout is final)."""
+    from matplotlib import patheffects
+
+    x0, x1 = ax.get_xlim()
+    xs = np.array([x0, x1])
+    outline = [patheffects.Stroke(linewidth=2.6, foreground="black", alpha=0.6), patheffects.Normal()]
+    labels = []           # (text, candidates [(x, y)], colour, required, gid)
+    for k, fam in enumerate(ov["families"]):
+        colour, dashes = _FAMILY_STYLES[k % len(_FAMILY_STYLES)]
+        what = "s" if fam["key"] == "spacing" else "d"
+        ax.plot(xs, np.full(2, np.nan), color=colour, lw=1.4, ls=dashes, path_effects=outline,
+                label=f"i·v/{what}: {what} = {fam['distance_m']:g} m, {fam['name']}")
+        first = True
+        for line in fam["lines"]:
+            # i·v/d is a straight line through the origin: draw it over the whole x range
+            slope_hz_per_kmh = float(line["frequencies_hz"][-1] / line["speeds_kmh"][-1])
+            ax.plot(xs, slope_hz_per_kmh * xs, color=colour, lw=1.2, ls=dashes, path_effects=outline)
+            spots = _along_line(ax, slope_hz_per_kmh)
+            if spots:
+                labels.append((line["label"], spots, colour, first, f"{MAP_LABEL_GID}:family:{fam['distance_m']:g}"))
+                first = False
+    for band, colour, name in ((ov["bogie_band"], "tab:orange", "bogie"),
+                               (ov["carbody_band"], "tab:pink", "car body")):
+        for b in band:
+            ax.axhspan(b["low_hz"], b["high_hz"], facecolor=colour, alpha=0.25, edgecolor=colour,
+                       lw=0.8, label=f"{name} {b['label']}")
+    for b in ov["bridge_frequency"]:
+        ax.axhline(b["frequency_hz"], color="red", lw=1.3, label=f"bridge {b['label']}")
+    rows = [0.965 - 0.065 * r for r in range(6)]          # rows of speed labels from the top, axes fraction
+    for key, colour, ls, text, legend in (
+            ("resonance_speeds", "red", ":", "crit", "resonance speeds s·n1/i"),
+            ("cancellation_speeds", "cyan", "-.", "canc", "cancellation speeds 2L·n1/(2i+1)")):
+        for k, sp in enumerate(ov[key]):
+            ax.axvline(sp["speed_kmh"], color=colour, ls=ls, lw=1.3, label=legend if k == 0 else None)
+            y0, y1 = ax.get_ylim()
+            labels.append((f"{text},{sp['order']}", [(sp["speed_kmh"], y0 + r * (y1 - y0)) for r in rows],
+                           colour, True, f"{MAP_LABEL_GID}:{key}:{sp['order']}"))
+    if ax.get_legend_handles_labels()[0]:
+        # below the axes, so that it hides no part of the map; long handles tell the dash patterns apart
+        # (on grey, so that the white and yellow samples show)
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), ncols=2, fontsize=7, frameon=True,
+                  handlelength=6, facecolor="0.72", edgecolor="0.72", framealpha=1.0)
+    return labels
+
+
+def _along_line(ax, slope_hz_per_kmh: float, n: int = 24) -> list:
+    """Points (km/h, Hz) on the visible part of ``f = slope · v``, from the right end leftwards."""
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    lo = max(x0, y0 / slope_hz_per_kmh)
+    hi = min(x1, y1 / slope_hz_per_kmh)
+    if hi <= lo:
+        return []
+    xs = lo + (hi - lo) * np.linspace(0.94, 0.06, n)
+    return [(float(x), float(slope_hz_per_kmh * x)) for x in xs]
+
+
+def _place_labels(ax, labels) -> None:
+    """Put each label at the first of its candidate points where its box overlaps no other label.
+
+    Required labels (one per excitation family, every speed label) are placed
+    first; the others only where there is room.  A label with no free spot is
+    left out (the legend still names its line).  Boxes are compared in display
+    coordinates after a layout pass.
+    """
+    import logging
+
+    fig = ax.figure
+    fig.draw_without_rendering()            # the layout: axes where they will be drawn
+    frame = ax.get_window_extent()
+    placed = []
+    ordered = [lab for lab in labels if lab[3]] + [lab for lab in labels if not lab[3]]
+    for text, spots, colour, required, gid in ordered:
+        for x, y in spots:
+            t = ax.text(x, y, text, fontsize=7, ha="center", va="center", color="black", gid=gid, zorder=5,
+                        bbox={"boxstyle": "round,pad=0.2", "facecolor": colour, "alpha": 0.85, "lw": 0})
+            box = _label_box(t)
+            inside = (box.x0 >= frame.x0 and box.x1 <= frame.x1 and box.y0 >= frame.y0 and box.y1 <= frame.y1)
+            if inside and not any(box.overlaps(b) for b in placed):
+                placed.append(box)
+                break
+            t.remove()
+        else:
+            if required:
+                logging.getLogger("ishm.plotting").info("map label %s: no free place; the legend names it", text)
+
+
+def _label_box(text):
+    """Display-coordinate box of a text with its rounded bbox pad and a 1-pixel margin."""
+    bb = text.get_window_extent()
+    pad = 0.2 * text.get_fontsize() * text.figure.dpi / 72.0 + 1.0
+    return bb.expanded(1.0, 1.0).padded(pad)
 
 
 def plot_identification(result, *, ax=None):
@@ -229,23 +342,51 @@ def plot_identification(result, *, ax=None):
     return fig
 
 
-def plot_scalogram(scalogram, *, t0_s=0.0, windows=(), ax=None, title=None):
-    """Wavelet amplitude (√power) over time and frequency, with windows marked."""
+def plot_scalogram(scalogram, *, t0_s=0.0, windows=(), frequencies=(), units="m/s²", ax=None, title=None):
+    """Wavelet amplitude (√power) over time and frequency, with windows and frequencies marked.
+
+    Parameters
+    ----------
+    scalogram : ishm.spectral.Scalogram
+        The scalogram of one channel.
+    t0_s : float, default 0
+        Time of its first sample, s.
+    windows : sequence of ishm.windows.Window
+        Windows to mark (e.g. a bogie on the approach and on the bridge): their
+        edges as dashed lines, their span as a labelled bracket above the plot.
+    frequencies : sequence of (frequency_hz, label)
+        Frequencies to mark as horizontal lines, e.g. ``[(4.45, "loaded n1")]``.
+    units : str, default "m/s²"
+        Units of the channel (for the colour bar).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     fig, ax = _axes(ax)
     amp = np.sqrt(scalogram.power)
     mesh = ax.pcolormesh(t0_s + scalogram.time_s, scalogram.frequency_hz, amp, shading="auto", cmap="magma")
-    fig.colorbar(mesh, ax=ax, label="wavelet amplitude [m/s²]")
+    fig.colorbar(mesh, ax=ax, label=f"wavelet amplitude [{_unit_text(units)}]")
+    top = ax.get_xaxis_transform()
     for w in windows:
-        ax.axvline(w.start_s, color="w", lw=0.8, ls="--")
-        ax.axvline(w.end_s, color="w", lw=0.8, ls="--")
+        colour = _KIND_COLOURS.get(w.kind, "grey")
+        for edge in (w.start_s, w.end_s):
+            ax.axvline(edge, color=colour, lw=1.0, ls="--")
+        ax.plot([w.start_s, w.end_s], [1.01, 1.01], color=colour, lw=3, transform=top, clip_on=False,
+                solid_capstyle="butt")
+        who = "" if w.bogie is None else f"b{w.bogie} "
+        ax.text(0.5 * (w.start_s + w.end_s), 1.025, f"{who}{w.kind}", transform=top,
+                ha="center", va="bottom", fontsize=7, color=colour)
+    styles = ("-", "--", ":")
+    for k, (f0, label) in enumerate(frequencies):
+        ax.axhline(f0, color="cyan", lw=1.2, ls=styles[k % len(styles)], label=f"{label} {f0:.2f} Hz")
+    if frequencies:
+        ax.legend(loc="upper right", fontsize=7)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("frequency [Hz]")
     if title:
-        ax.set_title(title)
+        ax.set_title(title, pad=16 if windows else 6)
     return fig
-
-
-_WINDOW_TEXT = {"on-bridge": "on the bridge", "approach": "on the approach", "whole": "whole record"}
 
 
 def plot_coherence(results, *, frequency_hz=None, frequency_label=None, ax=None, fmax_hz=None, title=None):
@@ -305,6 +446,49 @@ def plot_coherence(results, *, frequency_hz=None, frequency_label=None, ax=None,
 __all__.append("plot_coherence")
 
 
+def _identified_marks(result) -> list:
+    """``[(frequency_hz, label)]`` of an identification: the loaded answer and the unloaded n1 if that is the answer."""
+    from ishm.identify import LOADED
+
+    marks = []
+    seen = result.loaded["frequency_hz"]
+    if seen is not None:
+        marks.append((seen, "identified" if result.refers_to == LOADED else "loaded"))
+    if result.refers_to != LOADED and result.frequency_hz is not None:
+        marks.append((result.frequency_hz, "unloaded n1"))
+    return marks
+
+
+def _coherence_figure(result, crossings, names, save) -> None:
+    """``coherence.png``: :func:`ishm.coherence.coherence_evidence` at the loaded answer (or candidate), if any."""
+    import logging
+    from pathlib import Path
+
+    from ishm.coherence import coherence_evidence
+    from ishm.errors import ParameterError
+
+    log = logging.getLogger("ishm.plotting")
+    ld = result.loaded
+    f0, what = ld["frequency_hz"], "loaded"
+    if f0 is None:
+        f0, what = ld["candidate_hz"], "refused candidate"
+    if f0 is None:
+        log.info("no coherence figure: nothing identified, no candidate")
+        return
+    try:
+        ev = coherence_evidence(crossings, f0, files=[Path(n).name for n in names])
+    except ParameterError as exc:
+        log.info("no coherence figure: %s", exc)
+        return
+    d = ev.to_dict()
+    verdict = "significant on the bridge" if d["on_bridge"]["significant"] else "not significant on the bridge"
+    verdict += ", " + ("significant" if d["approach"]["significant"] else "not significant") + " on the approach"
+    save(plot_coherence([ev.on_bridge, ev.approach], frequency_hz=f0, frequency_label=f"{what} {f0:.2f} Hz",
+                        fmax_hz=min(float(ev.on_bridge.f_hz[-1]), 4.0 * f0),
+                        title=f"{ev.channel} and the axle load on mode 1: at {f0:.2f} Hz {verdict}"),
+         "coherence.png")
+
+
 def write_identification_figures(result, crossings, folder, *, files=None, fmax_hz=None) -> list:
     """Write the figures a reader of an identification wants into ``folder``; return their paths.
 
@@ -314,8 +498,17 @@ def write_identification_figures(result, crossings, folder, *, files=None, fmax_
       windows shaded; ``<name>_spectra.png``: its spectra on the bridge and on
       the approach with n1 (if identified) and the excitation lines v·i/s;
       ``<name>_scalogram.png``: its wavelet scalogram;
+    - ``coherence.png``: the coherence of a bogie channel with the axle load
+      on the bridge's first mode, across the runs, on the bridge and on the
+      approach, with the chance level and the loaded answer (or the refused
+      candidate) marked (:func:`ishm.coherence.coherence_evidence`); left out,
+      with a log message, when there is neither or the crossings do not allow it;
     - ``map_<channel>.png`` and ``.npz``: the speed–frequency map of that
       channel when the crossings cover three or more speeds.
+
+    The scalograms mark the bogie's approach and on-bridge windows and the
+    identified frequencies (the loaded answer, and the unloaded n1 when that
+    is the answer).
     """
     from pathlib import Path
 
@@ -337,6 +530,8 @@ def write_identification_figures(result, crossings, folder, *, files=None, fmax_
     lo, hi = result.band_hz
     top = fmax_hz or 1.2 * hi
     names = list(files) if files is not None else [f"run{i + 1}" for i in range(len(crossings))]
+    marks = _identified_marks(result)
+    _coherence_figure(result, crossings, names, save)
     first = None
     for c, name in zip(crossings, names):
         stem = Path(name).stem
@@ -371,7 +566,7 @@ def write_identification_figures(result, crossings, folder, *, files=None, fmax_
             save(plot_spectra(curves, lines=lines, fmax_hz=top, title=f"{ch.name} at {c.speed_kmh:g} km/h",
                               ylabel=f"amplitude [{ch.units}]"), f"{stem}_spectra.png")
         sc = scalogram(c.samples(ch.name), c.fs_hz, frequencies_hz=np.linspace(max(0.5, lo / 2), top, 60))
-        save(plot_scalogram(sc, t0_s=c.t0_s, windows=[w for w in (w_on,) if w is not None],
+        save(plot_scalogram(sc, t0_s=c.t0_s, windows=windows, frequencies=marks, units=ch.units,
                             title=f"{ch.name} at {c.speed_kmh:g} km/h"), f"{stem}_scalogram.png")
     speeds = {c.speed_kmh for c in crossings}
     if first is not None and len(speeds) >= 3 and all(first in c.channel_names for c in crossings):

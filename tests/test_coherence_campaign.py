@@ -170,3 +170,17 @@ def test_cli_one_file_is_not_enough(noise_files, capsys):
 
     assert main(["coherence", noise_files[0], "-a", "a", "-b", "b", "--window", "whole"]) == 2
     assert "at least 2 crossings (got 1)" in capsys.readouterr().err
+
+
+def test_plot_coherence_draws_chance_levels_and_the_frequency():
+    from ishm.plotting import plot_coherence
+
+    runs = _noise_runs([3000, 3600], coupled=True)
+    a = campaign_coherence(runs, "a", "b", window="whole")
+    fig = plot_coherence([a], frequency_hz=20.0, frequency_label="n1 20.00 Hz")
+    ax = fig.axes[0]
+    flat = [float(line.get_ydata()[0]) for line in ax.lines if len(set(line.get_ydata())) == 1]
+    assert a.significance in flat
+    assert any(set(line.get_xdata()) == {20.0} for line in ax.lines)
+    assert "n1 20.00 Hz" in [t.get_text() for t in ax.get_legend().get_texts()]
+    assert ax.get_ylim()[1] <= 1.0
