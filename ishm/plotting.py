@@ -126,10 +126,16 @@ def plot_speed_frequency_map(fmap, *, ax=None, overlays=True, fmax_hz=None, cmap
     ax : matplotlib Axes, optional
         Axes to draw into; a new figure (no display needed) when ``None``.
     overlays : bool, default True
-        Draw what :func:`ishm.maps.map_overlays` knows: dashed excitation
-        lines ``i·v/s``, the bridge frequency n1 (horizontal line), bogie and
-        car-body bands (shaded), resonance speeds (dotted verticals) and
-        cancellation speeds (dash-dotted verticals).
+        Draw what :func:`ishm.maps.map_overlays` knows: the excitation lines
+        ``i·v/d`` of every distance d of the train's axle pattern
+        (:func:`ishm.maps.excitation_families`: bogie spacing s, bogie
+        centres, wheelbase, axle gap), each family in its own colour and dash
+        pattern; the bridge frequency n1 (horizontal line), bogie and car-body
+        bands (shaded), resonance speeds (dotted verticals) and cancellation
+        speeds (dash-dotted verticals).  Every family and every speed gets a
+        label on the map, placed where its box overlaps no other (further
+        orders only where there is room); the legend below the map names each
+        family with its distance.
     fmax_hz : float, optional
         Upper frequency limit of the plot, Hz; default the map's.
     cmap : str, default "viridis"
@@ -146,7 +152,6 @@ def plot_speed_frequency_map(fmap, *, ax=None, overlays=True, fmax_hz=None, cmap
     matplotlib.figure.Figure
         The figure, with a colour bar labelled with units and normalisation.
     """
-    from matplotlib import patheffects
     from matplotlib.colors import LogNorm, Normalize
 
     from ishm.maps import map_overlays
