@@ -1089,6 +1089,11 @@ def coherence_evidence(crossings, frequency_hz: float, *, channel: str | None = 
     number of segments of all runs together: the coherence that an unrelated
     pairing exceeds with probability ``alpha``.  It treats segments of
     different runs as independent; the approach is the empirical check.
+    Segments are short (a third of the shortest on-bridge window, e.g. 0.3 s
+    and a resolution of 3.3 Hz on the 33 m bridge at 200 km/h), so the
+    coherence "at" the frequency is that of a band a few Hz wide: it says
+    that the bogie feels the load on the span there, not which frequency in
+    the band is the bridge's.
 
     Parameters
     ----------
