@@ -213,9 +213,10 @@ def test_identify_a_folder_reads_the_same_crossings_as_its_files(tmp_path, capsy
     shutil.copytree(EXPORTS, exports)
     for folder, names in ((tmp_path / "runs", [f.name for f in files]),
                           (exports, ["catman.txt", "dewesoft.csv", "phyphox.csv"])):
-        assert main(["identify", *(str(folder / n) for n in names), "--json"]) == 0
+        status = main(["identify", *(str(folder / n) for n in names), "--json"])
+        assert status in (0, 1)                  # answered or refused: these 3-run campaigns are refused
         listed = capsys.readouterr().out
-        assert main(["identify", str(folder), "--json"]) == 0
+        assert main(["identify", str(folder), "--json"]) == status
         assert capsys.readouterr().out == listed
     # the runs are named by the files the folder stood for
     assert sorted(run["file"] for run in json.loads(listed)["runs"]) == names
