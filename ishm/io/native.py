@@ -28,14 +28,13 @@ from __future__ import annotations
 
 import io
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from ishm.crossing import Channel, Crossing, TrainGeometry
 from ishm.errors import CrossingFormatError, IshmError
+from ishm.io.atomic import atomic_write
 
 __all__ = ["read_crossing", "write_crossing", "write_crossing_npz", "MAGIC", "FORMAT_VERSION"]
 
@@ -70,7 +69,22 @@ def write_crossing(crossing: Crossing, path, *, precision: int | None = 10) -> P
     """
     path = Path(path)
     if precision is not None and not (1 <= int(precision) <= 17):
-        raise IshmError(f"precision={precision!r} must be between 1 and 17 significant digits, or None")
+        raise IshmError(f"precision={int(precision)} must be between 1 and 17 significant digits, or None")
+    header = csv_header(crossing)
+    table = np.column_stack([crossing.times_s, crossing.data])
+    fmt = _format_number(precision)
+    row = ",".join(["%.17g"] + [fmt] * crossing.data.shape[1]) + "\n"
+    # One C-level formatting call for the whole table is several times faster
+    # than a Python loop over rows (numpy.savetxt).
+    body = (row * table.shape[0]) % tuple(table.ravel())
+    with atomic_write(path) as fh:
+        fh.write(header.encode())
+        fh.write(body.encode())
+    return path
+
+
+def csv_header(crossing: Crossing) -> str:
+    """The ``#`` metadata lines and the column header of ``crossing``'s crossing CSV (ends in a newline)."""
     meta = crossing.metadata()
     lines = [f"# {MAGIC} {FORMAT_VERSION}"]
     for key in _RUN_KEYS:
@@ -81,42 +95,7 @@ def write_crossing(crossing: Crossing, path, *, precision: int | None = 10) -> P
         if "," in ch.name or "\n" in ch.name or '"' in ch.name:
             raise IshmError(f"channel name {ch.name!r} may not contain commas, quotes or newlines in a crossing CSV")
     lines.append(",".join(("time_s",) + crossing.channel_names))
-    header = "\n".join(lines) + "\n"
-
-    table = np.column_stack([crossing.times_s, crossing.data])
-    fmt = _format_number(precision)
-    row = ",".join(["%.17g"] + [fmt] * crossing.data.shape[1]) + "\n"
-    # One C-level formatting call for the whole table is several times faster
-    # than a Python loop over rows (numpy.savetxt).
-    body = (row * table.shape[0]) % tuple(table.ravel())
-
-    def write(fh):
-        fh.write(header.encode())
-        fh.write(body.encode())
-
-    return _atomic_write(path, write)
-
-
-def _atomic_write(path: Path, write) -> Path:
-    """Call ``write(binary file)`` on a temporary file beside ``path``, then rename it into place.
-
-    An interrupted write never leaves a file that looks complete.
-    """
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise IshmError(f"cannot write {path}: folder {folder} does not exist; create it first")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=folder)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return path
+    return "\n".join(lines) + "\n"
 
 
 def write_crossing_npz(crossing: Crossing, path) -> Path:
@@ -128,11 +107,17 @@ def write_crossing_npz(crossing: Crossing, path) -> Path:
     path = Path(path)
     if path.suffix != ".npz":
         raise IshmError(f"{path}: a binary crossing file must end in .npz")
+    with atomic_write(path) as fh:
+        np.savez(fh, data=np.asarray(crossing.data), meta=np.array(npz_metadata(crossing)))
+    return path
+
+
+def npz_metadata(crossing: Crossing) -> str:
+    """The JSON metadata stored beside the samples in ``crossing``'s ``.npz``."""
     meta = crossing.metadata()
     meta["channels"] = [{"name": c.name, **c.to_dict()} for c in crossing.channels]
     meta["format"] = f"{MAGIC} {FORMAT_VERSION}"
-    return _atomic_write(path, lambda fh: np.savez(fh, data=np.asarray(crossing.data),
-                                                   meta=np.array(json.dumps(meta, allow_nan=False))))
+    return json.dumps(meta, allow_nan=False)
 
 
 def _read_npz(path: Path) -> Crossing:
