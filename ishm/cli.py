@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 from ishm.errors import IshmError
+from ishm.interrupt import Interrupted, exit_status, raise_on_sigterm, restore_sigterm
 
 __all__ = ["main"]
 
@@ -147,10 +148,17 @@ def _cmd_simulate(args) -> int:
 
     speeds = parse_speeds(args.speeds)
     bridge, train, settings = _build(args)
+
+    def announce(estimate):
+        if not args.yes:
+            estimate.check_limits()                   # a sweep over the limits needs --yes
+        if not args.quiet:
+            print(f"ishm: simulating {estimate.describe()}", file=sys.stderr, flush=True)
+
     manifest = simulate_to_folder(bridge, train, speeds, args.out, settings, workers=args.workers,
                                   scheduler=args.scheduler, precision=args.precision,
                                   file_format=args.file_format,
-                                  progress=_Progress("simulating", not args.quiet))
+                                  progress=_Progress("simulating", not args.quiet), before_start=announce)
     if not args.quiet:
         print(f"wrote {len(speeds)} crossing(s) and {manifest.name} to {Path(args.out)}")
     return 0
@@ -314,7 +322,9 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--precision", type=int, default=10, help="significant digits in the CSV (default 10)")
     s.add_argument("--format", dest="file_format", choices=("csv", "npz"), default="csv",
                    help="csv (default) or npz: compact binary for big sweeps, read back by every ishm command")
-    s.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
+    s.add_argument("-q", "--quiet", action="store_true", help="no estimate, progress bar or summary")
+    s.add_argument("--yes", action="store_true",
+                   help="run a sweep even if it is estimated at more than 20000 crossings, 5 GB or 2 hours")
     s.set_defaults(func=_cmd_simulate)
 
     s = sub.add_parser("identify", help="identify the bridge frequency from crossing files",
@@ -392,6 +402,7 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     """Run the command line; returns the exit status."""
     parser = _parser()
+    previous_sigterm = raise_on_sigterm()          # SIGTERM stops every command as Ctrl-C does
     try:
         args = parser.parse_args(argv)
         if args.command is None:
@@ -416,9 +427,11 @@ def main(argv=None) -> int:
         where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
         print(f"ishm: error:{where} {exc.strerror or exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("ishm: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:           # SIGINT, or SIGTERM as ishm.interrupt.Interrupted
+        print(f"ishm: {exc if isinstance(exc, Interrupted) else Interrupted()}", file=sys.stderr)
+        return exit_status(exc)                # 130 for SIGINT, 143 for SIGTERM
+    finally:
+        restore_sigterm(previous_sigterm)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -13,7 +13,7 @@ import json
 import logging
 import math
 import os
-from concurrent.futures import ProcessPoolExecutor
+import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable
@@ -24,7 +24,10 @@ from threadpoolctl import threadpool_limits
 
 from ishm.crossing import Channel, Crossing
 from ishm.errors import ParameterError
+from ishm.interrupt import Interrupted, signal_of, signals_deferred
+from ishm.io.atomic import atomic_write, remove_temporaries
 from sim.bridge import Bridge
+from sim.execute import execute, stop_requested
 from sim.irregularity import generate_profile, psd_function
 from sim.solver import CoupledModel, TrackInput, integrate_batch, stable_step
 from sim.train import Train
@@ -33,6 +36,12 @@ __all__ = ["Irregularity", "SimulationSettings", "OutputMap", "simulate", "simul
            "parse_speeds", "CHANNEL_GROUPS"]
 
 log = logging.getLogger(__name__)
+
+
+def _show(value) -> str:
+    """``repr`` of a parameter for a message, with numpy scalars shown as plain numbers."""
+    return repr(value.item() if isinstance(value, np.generic) else value)
+
 
 CHANNEL_GROUPS = ("bogies", "carbodies", "masses", "wheelsets", "bridge", "forces", "default", "all")
 
@@ -75,11 +84,11 @@ class Irregularity:
         psd_function(self.psd)
         object.__setattr__(self, "wavelength_band_m", tuple(float(x) for x in self.wavelength_band_m))
         if not self.scale >= 0:
-            raise ParameterError(f"irregularity scale={self.scale!r} must be >= 0")
+            raise ParameterError(f"irregularity scale={_show(self.scale)} must be >= 0")
         if not self.wheel_roughness >= 0:
-            raise ParameterError(f"wheel_roughness={self.wheel_roughness!r} must be >= 0")
+            raise ParameterError(f"wheel_roughness={_show(self.wheel_roughness)} must be >= 0")
         if not self.fade_m > 0:
-            raise ParameterError(f"fade_m={self.fade_m!r} must be > 0 m")
+            raise ParameterError(f"fade_m={_show(self.fade_m)} must be > 0 m")
 
     def track_input(self, x_start_m: float, x_end_m: float, n_wheels: int) -> TrackInput:
         """Profiles covering [x_start_m, x_end_m] (one per wheel if wheel_roughness)."""
@@ -159,22 +168,22 @@ class SimulationSettings:
 
     def __post_init__(self):
         if not (np.isfinite(self.fs_hz) and self.fs_hz > 0):
-            raise ParameterError(f"fs_hz={self.fs_hz!r} must be a positive sampling rate in Hz")
+            raise ParameterError(f"fs_hz={_show(self.fs_hz)} must be a positive sampling rate in Hz")
         if not (self.max_step_s > 0):
-            raise ParameterError(f"max_step_s={self.max_step_s!r} must be > 0 s")
+            raise ParameterError(f"max_step_s={_show(self.max_step_s)} must be > 0 s")
         if self.noise_rms_m_s2 < 0:
-            raise ParameterError(f"noise_rms_m_s2={self.noise_rms_m_s2!r} must be >= 0 m/s²")
+            raise ParameterError(f"noise_rms_m_s2={_show(self.noise_rms_m_s2)} must be >= 0 m/s²")
         if self.quantisation_m_s2 is not None and not self.quantisation_m_s2 > 0:
-            raise ParameterError(f"quantisation_m_s2={self.quantisation_m_s2!r} must be > 0 m/s² or None")
+            raise ParameterError(f"quantisation_m_s2={_show(self.quantisation_m_s2)} must be > 0 m/s² or None")
         if self.lead_in_m is not None and not self.lead_in_m >= 0:
-            raise ParameterError(f"lead_in_m={self.lead_in_m!r} must be >= 0 m")
+            raise ParameterError(f"lead_in_m={_show(self.lead_in_m)} must be >= 0 m")
         if not self.lead_out_s >= 0:
-            raise ParameterError(f"lead_out_s={self.lead_out_s!r} must be >= 0 s")
+            raise ParameterError(f"lead_out_s={_show(self.lead_out_s)} must be >= 0 s")
         if self.direction not in ("forward", "reverse"):
             raise ParameterError(f"direction={self.direction!r} must be 'forward' or 'reverse'")
         for p in self.bridge_points:
             if not 0 < p < 1:
-                raise ParameterError(f"bridge point {p!r} must be a fraction of the span in (0, 1)")
+                raise ParameterError(f"bridge point {_show(p)} must be a fraction of the span in (0, 1)")
         object.__setattr__(self, "channels", tuple(self.channels))
         object.__setattr__(self, "bridge_points", tuple(float(p) for p in self.bridge_points))
 
@@ -301,7 +310,7 @@ def check_speeds(speeds_kmh) -> np.ndarray:
         raise ParameterError("no speed given; give at least one speed in km/h")
     bad = s[~(np.isfinite(s) & (s > 0))]
     if bad.size:
-        raise ParameterError(f"speed {bad[0]!r} km/h is not valid: speeds must be > 0 km/h")
+        raise ParameterError(f"speed {float(bad[0]):g} km/h is not valid: speeds must be > 0 km/h")
     if s.size != np.unique(s).size:
         raise ParameterError("speeds must not repeat (one crossing per speed)")
     return s
@@ -320,9 +329,10 @@ class _Job:
     file_format: str = "csv"
 
 
-def _plan(bridge: Bridge, train: Train, settings: SimulationSettings, speeds_kmh):
+def _geometry(bridge: Bridge, train: Train, settings: SimulationSettings):
+    """The running train, its lead-in, m, its output map and a function of speed (km/h) giving the record length, s."""
     running = train.reverse() if settings.direction == "reverse" else train
-    OutputMap(bridge, running, settings)           # unknown channels fail here, before any work
+    outputs = OutputMap(bridge, running, settings)     # unknown channels fail here, before any work
     lead_in = bridge.span_m + 60.0 if settings.lead_in_m is None else settings.lead_in_m
     ax = running.axle_x_m
     axle_len = float(ax[-1] - ax[0])
@@ -331,6 +341,13 @@ def _plan(bridge: Bridge, train: Train, settings: SimulationSettings, speeds_kmh
         """Record length, s: until the last axle has left the bridge, plus lead_out_s."""
         return (lead_in + axle_len + bridge.span_m) / (np.asarray(speeds) / 3.6) + settings.lead_out_s
 
+    return running, lead_in, outputs, duration
+
+
+def _plan(bridge: Bridge, train: Train, settings: SimulationSettings, speeds_kmh):
+    running, lead_in, _, duration = _geometry(bridge, train, settings)
+    ax = running.axle_x_m
+    axle_len = float(ax[-1] - ax[0])
     v = speeds_kmh / 3.6
     x_end = float(np.max(v * duration(speeds_kmh) - lead_in)) + 1.0      # furthest the leading axle gets
     x_start = -(lead_in + axle_len) - 1.0                                  # where the last axle starts
@@ -341,8 +358,12 @@ def _plan(bridge: Bridge, train: Train, settings: SimulationSettings, speeds_kmh
     return running, lead_in, track, duration
 
 
-def _run_job(job: _Job):
-    """Simulate one batch of speeds; return crossings, or write them and return summaries."""
+def _run_job(job: _Job, stop_event: str | None = None):
+    """Simulate one batch of speeds; return crossings, or write them and return summaries.
+
+    ``stop_event`` names the Dask event of the run (:func:`sim.execute.stop_requested`):
+    once it is set, no further file is written.
+    """
     st = job.settings
     speeds = np.sort(job.speeds_kmh)
     v = speeds / 3.6
@@ -363,46 +384,55 @@ def _run_job(job: _Job):
     with threadpool_limits(limits=1, user_api="blas"):
         records = integrate_batch(model, v, lead, n_steps, job.track, outputs, store_every=store)
     results = []
-    geometry = train.geometry()
     for i, (s_kmh, rec) in enumerate(zip(speeds, records)):
         data = rec
         if store == 1 and k > 1:
             sos = signal.butter(8, 0.4 * st.fs_hz, fs=st.fs_hz * k, output="sos")
             data = signal.sosfiltfilt(sos, rec, axis=0)[::k]
         data = _add_sensor_effects(data, outputs.channels, st, s_kmh)
-        crossing = Crossing(
-            data=data[: n_out[i]],
-            fs_hz=st.fs_hz,
-            channels=outputs.channels,
-            t0_s=0.0,
-            speed_kmh=float(s_kmh),
-            entry_time_s=job.lead_in_m / v[i],
-            span_m=job.bridge.span_m,
-            direction=st.direction,
-            train=geometry,
-            history=(f"simulated by sim (ishm {_version()}): Newmark beta=1/12 (Fox-Goodwin), dt = {dt:.6g} s",),
-            extra={
-                "source": "sim",
-                "bridge": job.bridge.to_dict(),
-                "bridge_frequencies_hz": [float(f) for f in job.bridge.frequencies_hz],
-                "train": train.to_dict(),
-                "settings": st.to_dict(),
-                "dt_s": dt,
-            },
-        )
+        crossing = _crossing(job.bridge, train, st, outputs.channels, dt, job.lead_in_m, float(s_kmh),
+                             data[: n_out[i]])
         if job.folder is None:
             results.append(crossing)
+        elif stop_requested(stop_event):
+            break
         else:
-            from ishm.io import write_crossing, write_crossing_npz
-
-            path = Path(job.folder) / crossing_filename(s_kmh)
-            if job.file_format == "npz":
-                write_crossing_npz(crossing, path.with_suffix(".npz"))
-                path = path.with_suffix(".npz")
-            else:
-                write_crossing(crossing, path, precision=job.precision)
-            results.append(_summary(crossing, path.name))
+            results.append(_summary(crossing, _write(crossing, job).name))
     return results
+
+
+def _crossing(bridge: Bridge, train: Train, settings: SimulationSettings, channels, dt_s: float,
+              lead_in_m: float, speed_kmh: float, data: np.ndarray) -> Crossing:
+    """The simulated crossing at ``speed_kmh`` with its metadata."""
+    return Crossing(
+        data=data,
+        fs_hz=settings.fs_hz,
+        channels=channels,
+        t0_s=0.0,
+        speed_kmh=speed_kmh,
+        entry_time_s=lead_in_m / (speed_kmh / 3.6),
+        span_m=bridge.span_m,
+        direction=settings.direction,
+        train=train.geometry(),
+        history=(f"simulated by sim (ishm {_version()}): Newmark beta=1/12 (Fox-Goodwin), dt = {dt_s:.6g} s",),
+        extra={
+            "source": "sim",
+            "bridge": bridge.to_dict(),
+            "bridge_frequencies_hz": [float(f) for f in bridge.frequencies_hz],
+            "train": train.to_dict(),
+            "settings": settings.to_dict(),
+            "dt_s": dt_s,
+        },
+    )
+
+
+def _write(crossing: Crossing, job: _Job) -> Path:
+    from ishm.io import write_crossing, write_crossing_npz
+
+    path = Path(job.folder) / crossing_filename(crossing.speed_kmh, job.file_format)
+    if job.file_format == "npz":
+        return write_crossing_npz(crossing, path)
+    return write_crossing(crossing, path, precision=job.precision)
 
 
 def _version() -> str:
@@ -411,8 +441,9 @@ def _version() -> str:
     return __version__
 
 
-def crossing_filename(speed_kmh: float) -> str:
-    return f"crossing_{speed_kmh:07.2f}".replace(".", "p") + "kmh.csv"
+def crossing_filename(speed_kmh: float, file_format: str = "csv") -> str:
+    """File name of the crossing at ``speed_kmh``: ``crossing_0135p00kmh.csv`` (or ``.npz``)."""
+    return f"crossing_{speed_kmh:07.2f}".replace(".", "p") + f"kmh.{file_format}"
 
 
 def _summary(crossing: Crossing, filename: str) -> dict:
@@ -440,67 +471,32 @@ def _batches(speeds_kmh: np.ndarray, n_groups: int, duration_s: Callable) -> lis
 
     A batch costs about (steps of its slowest run) × c0 + (sum of its runs'
     steps) × c1: a fixed cost per lock-step and a cost per run and step
-    (measured c1/c0 ≈ 1/8 for the reference train).
+    (measured c1/c0 ≈ 1/8 for the reference train).  Each group ends at the
+    first speed that takes its cost past an equal share of what remains.
     """
     s = np.sort(speeds_kmh)
     n_groups = max(1, min(int(n_groups), s.size))
     steps = duration_s(s)
     c0, c1 = 8.0, 1.0
+    cum = np.concatenate([[0.0], np.cumsum(steps)])        # cum[j] = steps[:j].sum()
     groups, start = [], 0
-    remaining_cost = c0 * steps[0] + c1 * steps.sum()
     for g in range(n_groups, 0, -1):
         if g == 1 or start >= s.size:
             groups.append(s[start:])
             break
-        target = remaining_cost / g
-        end = start + 1
-        while end < s.size - (g - 1) and c0 * steps[start] + c1 * steps[start:end + 1].sum() <= target:
-            end += 1
+        target = (c0 * steps[start] + c1 * (cum[-1] - cum[start])) / g
+        # first end with c0·steps[start] + c1·steps[start:end + 1].sum() > target
+        first_over = int(np.searchsorted(cum, (target - c0 * steps[start]) / c1 + cum[start], side="right")) - 1
+        end = max(start + 1, min(first_over, s.size - (g - 1)))
         groups.append(s[start:end])
         start = end
-        remaining_cost = c0 * steps[start] + c1 * steps[start:].sum() if start < s.size else 0.0
     return [g for g in groups if g.size]
-
-
-
-
-def _collect(results, total: int, progress: Callable | None) -> list:
-    """Gather results (values or futures with ``.result()``) in order, reporting progress."""
-    out = []
-    for i, r in enumerate(results):
-        out.append(r.result() if hasattr(r, "result") else r)
-        if progress:
-            progress(i + 1, total)
-    return out
-
-
-def _execute(jobs, workers: int | None, scheduler: str | None, progress: Callable | None):
-    """Run jobs in this process, a process pool, or on a Dask cluster; return results in order."""
-    total = len(jobs)
-    if scheduler is not None:
-        try:
-            from dask.distributed import Client
-        except ImportError:
-            raise ParameterError("--scheduler needs Dask: pip install 'ishm[dask]'") from None
-        try:
-            client = Client(scheduler, timeout="10s")
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise ParameterError(f"cannot connect to the Dask scheduler at {scheduler!r}: {exc}") from None
-        try:
-            return _collect(client.map(_run_job, jobs, pure=False), total, progress)
-        finally:
-            client.close()
-    workers = (os.cpu_count() or 1) if workers is None else int(workers)
-    if workers <= 1 or total == 1:
-        return _collect((_run_job(job) for job in jobs), total, progress)
-    with ProcessPoolExecutor(max_workers=min(workers, total)) as pool:
-        return _collect([pool.submit(_run_job, job) for job in jobs], total, progress)
 
 
 def _n_groups(n_batches, workers, scheduler) -> int:
     if n_batches is not None:
         if int(n_batches) < 1:
-            raise ParameterError(f"n_batches={n_batches!r} must be >= 1")
+            raise ParameterError(f"n_batches={_show(n_batches)} must be >= 1")
         return int(n_batches)
     if scheduler is not None:
         return 16
@@ -539,54 +535,118 @@ def simulate(bridge: Bridge, train: Train, speeds_kmh, settings: SimulationSetti
     running, lead_in, track, duration = _plan(bridge, train, settings, speeds)
     groups = _batches(speeds, _n_groups(n_batches, workers, scheduler), duration)
     jobs = [_Job(bridge, running, settings, b, track, lead_in) for b in groups]
-    results = [c for batch in _execute(jobs, workers, scheduler, progress) for c in batch]
+    batches = execute(_run_job, jobs, workers=workers, scheduler=scheduler, progress=progress,
+                      weights=[g.size for g in groups])
+    results = [c for batch in batches for c in batch]
     by_speed = {c.speed_kmh: c for c in results}
     return [by_speed[float(s)] for s in speeds]
+
+
+def check_output_options(file_format: str, precision: int | None) -> None:
+    """Raise ParameterError unless ``file_format`` is csv or npz and ``precision`` 1-17 digits or None."""
+    if file_format not in ("csv", "npz"):
+        raise ParameterError(f"file_format={file_format!r} must be 'csv' or 'npz'")
+    if precision is not None and not (isinstance(precision, (int, np.integer)) and 1 <= precision <= 17):
+        raise ParameterError(f"precision={_show(precision)} must be between 1 and 17 significant digits, or None")
+
+
+def _check_folder(folder: Path) -> None:
+    """Raise ParameterError unless ``folder`` is, or can be created as, a writable folder (creates nothing)."""
+    existing = folder
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise ParameterError(f"cannot create output folder {folder}: {existing} is not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        what = "output folder" if existing == folder else "folder"
+        raise ParameterError(f"{what} {existing} is not writable; choose another output folder with --out")
 
 
 def simulate_to_folder(bridge: Bridge, train: Train, speeds_kmh, folder, settings: SimulationSettings | None = None,
                        *, workers: int | None = None, scheduler: str | None = None, n_batches: int | None = None,
                        precision: int | None = 10, file_format: str = "csv",
-                       progress: Callable | None = None) -> Path:
+                       progress: Callable | None = None, before_start: Callable | None = None) -> Path:
     """Simulate and write one crossing file per speed plus ``manifest.json`` into ``folder``.
 
     ``file_format`` is ``"csv"`` (the crossing CSV) or ``"npz"`` (compact
     binary, :func:`ishm.io.write_crossing_npz`); :func:`ishm.io.read_crossing`
     reads both.
 
-    The manifest is written last, so a folder without one is an unfinished run.
-    Returns the manifest's path.
+    The manifest is written last, so a folder without one is an unfinished run;
+    each crossing file is written to a temporary file and renamed, so it is
+    either complete under its final name or absent.  Returns the manifest's
+    path.
+
+    ``before_start``, if given, is called with the run's
+    :class:`sim.estimate.SweepEstimate` once every argument and the folder
+    have been checked and before anything is created or started; it may raise
+    (an :class:`ishm.errors.IshmError`) to refuse the run.
+
+    Raises
+    ------
+    ishm.interrupt.Interrupted
+        On SIGINT (and SIGTERM where it is turned into an exception, as
+        ``ishm`` does): the workers are stopped, temporary files and the
+        manifest removed, and the message says how many crossings were
+        written.
     """
     settings = settings or SimulationSettings()
     speeds = check_speeds(speeds_kmh)
-    if file_format not in ("csv", "npz"):
-        raise ParameterError(f"file_format={file_format!r} must be 'csv' or 'npz'")
-    if precision is not None and not (isinstance(precision, (int, np.integer)) and 1 <= precision <= 17):
-        raise ParameterError(f"precision={precision!r} must be between 1 and 17 significant digits, or None")
+    check_output_options(file_format, precision)
     running, lead_in, track, duration = _plan(bridge, train, settings, speeds)   # validates before any write
     folder = Path(folder)
+    _check_folder(folder)
+    if before_start is not None:
+        from sim.estimate import estimate_sweep
+
+        before_start(estimate_sweep(bridge, train, speeds, settings, file_format=file_format, precision=precision,
+                                    workers=workers, scheduler=scheduler, n_batches=n_batches))
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise ParameterError(f"cannot create output folder {folder}: {exc.strerror}") from None
-    if not os.access(folder, os.W_OK):
-        raise ParameterError(f"output folder {folder} is not writable; choose another with --out")
     manifest = folder / "manifest.json"
     if manifest.exists():
         manifest.unlink()
+    names = [crossing_filename(float(v), file_format) for v in speeds]
+    remove_temporaries(folder, names + [manifest.name])     # left by a run that was killed outright
     groups = _batches(speeds, _n_groups(n_batches, workers, scheduler), duration)
     jobs = [_Job(bridge, running, settings, b, track, lead_in, str(folder), precision, file_format) for b in groups]
-    summaries = [s for batch in _execute(jobs, workers, scheduler, progress) for s in batch]
-    summaries.sort(key=lambda s: s["speed_kmh"])
-    doc = {
-        "format": "ishm-simulation-manifest",
-        "version": 1,
-        "bridge": bridge.to_dict(),
-        "train": running.to_dict(),
-        "settings": settings.to_dict(),
-        "crossings": summaries,
-    }
-    tmp = manifest.with_suffix(".json.part")
-    tmp.write_text(json.dumps(doc, indent=1))
-    os.replace(tmp, manifest)
+    started_s = time.time()
+    try:
+        batches = execute(_run_job, jobs, workers=workers, scheduler=scheduler, progress=progress,
+                          weights=[g.size for g in groups])
+        summaries = sorted((s for batch in batches for s in batch), key=lambda s: s["speed_kmh"])
+        doc = {
+            "format": "ishm-simulation-manifest",
+            "version": 1,
+            "bridge": bridge.to_dict(),
+            "train": running.to_dict(),
+            "settings": settings.to_dict(),
+            "crossings": summaries,
+        }
+        with atomic_write(manifest, "w", encoding="utf-8") as fh:
+            fh.write(json.dumps(doc, indent=1))
+    except KeyboardInterrupt as exc:            # SIGINT, or SIGTERM as ishm.interrupt.Interrupted
+        with signals_deferred():
+            written = _abandon(folder, names, started_s)
+        raise Interrupted(signal_of(exc), f"{written} of {len(names)} crossings written to "
+                                          f"{folder}{os.sep}, no manifest") from None
+    except BaseException:
+        _abandon(folder, names, started_s)
+        raise
     return manifest
+
+
+def _abandon(folder: Path, names: list, started_s: float) -> int:
+    """Clean up a stopped run: remove temporaries and any manifest; return how many crossing files it wrote."""
+    remove_temporaries(folder, names + ["manifest.json"])
+    (folder / "manifest.json").unlink(missing_ok=True)
+    written = 0
+    for name in names:
+        try:
+            # a second of slack for file systems whose time stamps lag the clock
+            written += (folder / name).stat().st_mtime >= started_s - 1.0
+        except FileNotFoundError:
+            continue
+    return written
