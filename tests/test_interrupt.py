@@ -20,7 +20,7 @@ import pytest
 import sim
 from ishm import read_crossing
 from ishm.interrupt import Interrupted
-from sim.simulate import SimulationSettings, simulate_to_folder
+from sim.simulate import SimulationSettings, crossing_filename, simulate_to_folder
 
 ROOT = Path(__file__).resolve().parents[1]
 # 151 crossings on two workers take well over 10 s; the run is stopped long before
@@ -145,3 +145,22 @@ def test_interrupt_cancels_the_dask_futures(tmp_path):
     assert len(files) == written
     assert 1 <= written < speeds.size                # the later batches never ran or wrote nothing
     assert not (tmp_path / "manifest.json").exists()
+
+
+def test_interrupt_in_process_leaves_the_written_crossings_and_no_manifest(tmp_path):
+    bridge, train = sim.bridge_preset("fictitious-5", n_modes=1), sim.train_preset("quarter-car")
+    speeds = np.arange(100.0, 180.0, 10.0)
+
+    def ctrl_c_after_the_first_batch(done, total):
+        if done:
+            raise KeyboardInterrupt
+
+    with pytest.raises(Interrupted) as caught:
+        simulate_to_folder(bridge, train, speeds, tmp_path, SimulationSettings(fs_hz=100), workers=1, n_batches=4,
+                           progress=ctrl_c_after_the_first_batch)
+    written = sorted(p.name for p in tmp_path.iterdir())
+    # the first batch holds the slowest speeds; nothing of the three batches after it, no manifest
+    assert 1 <= len(written) < speeds.size
+    assert written == [crossing_filename(v) for v in speeds[:len(written)]]
+    assert caught.value.detail == f"{len(written)} of 8 crossings written to {tmp_path}{os.sep}, no manifest"
+    assert str(caught.value) == f"interrupted (SIGINT): {caught.value.detail}"
