@@ -155,10 +155,15 @@ def _cmd_simulate(args) -> int:
         if not args.quiet:
             print(f"ishm: simulating {estimate.describe()}", file=sys.stderr, flush=True)
 
-    manifest = simulate_to_folder(bridge, train, speeds, args.out, settings, workers=args.workers,
-                                  scheduler=args.scheduler, precision=args.precision,
-                                  file_format=args.file_format,
-                                  progress=_Progress("simulating", not args.quiet), before_start=announce)
+    bar = _Progress("simulating", not args.quiet)
+    try:
+        manifest = simulate_to_folder(bridge, train, speeds, args.out, settings, workers=args.workers,
+                                      scheduler=args.scheduler, precision=args.precision,
+                                      file_format=args.file_format, progress=bar, before_start=announce)
+    except KeyboardInterrupt:
+        if bar.enabled:
+            sys.stderr.write("\n")                  # end the progress bar's line before the message
+        raise
     if not args.quiet:
         print(f"wrote {len(speeds)} crossing(s) and {manifest.name} to {Path(args.out)}")
     return 0

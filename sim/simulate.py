@@ -4,7 +4,9 @@
 and returns one :class:`ishm.Crossing` per speed, with the same channels and
 metadata as a recorded crossing; :func:`simulate_to_folder` writes them as
 crossing CSVs (one per speed) plus a manifest, running batches of speeds on
-all cores or on a Dask cluster.
+all cores or on a Dask cluster (:mod:`sim.execute`).  An interrupted run stops
+all its workers and leaves only complete crossing files, without a manifest;
+:mod:`sim.estimate` tells the size and time of a sweep before it starts.
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ from sim.solver import CoupledModel, TrackInput, integrate_batch, stable_step
 from sim.train import Train
 
 __all__ = ["Irregularity", "SimulationSettings", "OutputMap", "simulate", "simulate_to_folder",
-           "parse_speeds", "CHANNEL_GROUPS"]
+           "parse_speeds", "check_speeds", "check_output_options", "crossing_filename", "CHANNEL_GROUPS"]
 
 log = logging.getLogger(__name__)
 
@@ -305,6 +307,7 @@ def parse_speeds(text: str) -> np.ndarray:
 
 
 def check_speeds(speeds_kmh) -> np.ndarray:
+    """``speeds_kmh`` as a float array, km/h; ParameterError unless all are finite, > 0 and distinct."""
     s = np.atleast_1d(np.asarray(speeds_kmh, dtype=float))
     if s.size == 0:
         raise ParameterError("no speed given; give at least one speed in km/h")
@@ -524,6 +527,8 @@ def simulate(bridge: Bridge, train: Train, speeds_kmh, settings: SimulationSetti
         Groups of speeds integrated in lock-step (default: 2 per worker, one
         in-process batch when ``workers`` is 1).
     progress : callable(done, total) or None
+        Called with the crossings done and their total: 0 at the start, then
+        as each batch finishes.
 
     Returns
     -------
