@@ -20,6 +20,7 @@ from pathlib import Path
 from ishm import __version__
 from ishm.console import StatusLine, command_logging
 from ishm.errors import IshmError
+from ishm.interrupt import Interrupted, exit_status, raise_on_sigterm, restore_sigterm
 from ishm.outputs import FILE, FOLDER, check_output, make_output
 
 __all__ = ["main"]
@@ -184,10 +185,22 @@ def _cmd_simulate(args) -> int:
     check_output(args.out, FOLDER, option="--out")
     speeds = parse_speeds(args.speeds)
     bridge, train, settings = _build(args)
-    manifest = simulate_to_folder(bridge, train, speeds, args.out, settings, workers=args.workers,
-                                  scheduler=args.scheduler, precision=args.precision,
-                                  file_format=args.file_format,
-                                  progress=_Progress("simulating", not args.quiet))
+
+    def announce(estimate):
+        if not args.yes:
+            estimate.check_limits()                   # a sweep over the limits needs --yes
+        if not args.quiet:
+            print(f"ishm: simulating {estimate.describe()}", file=sys.stderr, flush=True)
+
+    bar = _Progress("simulating", not args.quiet)
+    try:
+        manifest = simulate_to_folder(bridge, train, speeds, args.out, settings, workers=args.workers,
+                                      scheduler=args.scheduler, precision=args.precision,
+                                      file_format=args.file_format, progress=bar, before_start=announce)
+    except KeyboardInterrupt:
+        if bar.enabled:
+            sys.stderr.write("\n")                  # end the progress bar's line before the message
+        raise
     if not args.quiet:
         print(f"wrote {len(speeds)} crossing(s) and {manifest.name} to {Path(args.out)}")
     return 0
@@ -437,7 +450,9 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--precision", type=int, default=10, help="significant digits in the CSV (default 10)")
     s.add_argument("--format", dest="file_format", choices=("csv", "npz"), default="csv",
                    help="csv (default) or npz: compact binary for big sweeps, read back by every ishm command")
-    s.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
+    s.add_argument("-q", "--quiet", action="store_true", help="no estimate, progress bar or summary")
+    s.add_argument("--yes", action="store_true",
+                   help="run a sweep even if it is estimated at more than 20000 crossings, 5 GB or 2 hours")
     s.set_defaults(func=_cmd_simulate)
 
     s = sub.add_parser("identify", help="identify the bridge frequency from crossing files",
@@ -541,6 +556,7 @@ def main(argv=None) -> int:
     """Run the command line; returns the exit status (see ``EXIT_STATUSES``)."""
     started = time.time()
     parser = _parser()
+    previous_sigterm = raise_on_sigterm()          # SIGTERM stops every command as Ctrl-C does
     try:
         try:
             args = parser.parse_args(argv)
@@ -567,9 +583,11 @@ def main(argv=None) -> int:
         where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
         print(f"ishm: error:{where} {exc.strerror or exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("ishm: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:           # SIGINT, or SIGTERM as ishm.interrupt.Interrupted
+        print(f"ishm: {exc if isinstance(exc, Interrupted) else Interrupted()}", file=sys.stderr)
+        return exit_status(exc)                # 130 for SIGINT, 143 for SIGTERM
+    finally:
+        restore_sigterm(previous_sigterm)
 
 
 def _status_line(args):
