@@ -234,8 +234,8 @@ def test_identify_reads_an_ishm_simulate_folder_through_its_manifest(tmp_path, c
     capsys.readouterr()
     manifest = json.loads((out / "manifest.json").read_text())
     files = [str(out / c["file"]) for c in manifest["crossings"]]
-    assert main(["identify", *files, "--json"]) == 0
+    assert main(["identify", *files, "--json"]) == 1         # two runs: refused (exit 1), with the runs listed
     listed = capsys.readouterr().out
-    assert main(["identify", str(out), "--json"]) == 0
+    assert main(["identify", str(out), "--json"]) == 1
     assert capsys.readouterr().out == listed
     assert sorted(run["file"] for run in json.loads(listed)["runs"]) == sorted(c["file"] for c in manifest["crossings"])
