@@ -5,7 +5,7 @@
 
 What it measures
 ----------------
-For every method in ``ishm.identify.METHODS`` its answer as ``identify(crossings, method=M)`` gives
+For every method in ``ishm.identification.METHODS`` its answer as ``identify(crossings, method=M)`` gives
 it; for the default method (``cross-run-model``) that is its **unloaded** estimate: the crossings
 carry the nominal design of their train (the preset the campaign's scattered train was made from,
 as ``ishm simulate`` writes it), so the default weighs the bridge from the level of its fitted
@@ -95,7 +95,7 @@ import numpy as np
 
 import sim
 from ishm.errors import ParameterError
-from ishm.identify import DEFAULT_METHOD, METHODS, en1991_frequency_band, identify
+from ishm.identification import DEFAULT_METHOD, METHODS, en1991_frequency_band, identify
 from ishm.spectral import amplitude_spectrum, peak_frequency
 from ishm.windows import bogie_window
 from sim.bridge import Bridge
@@ -423,7 +423,7 @@ def weighing_rows(campaigns: list, method: str = DEFAULT_METHOD) -> list:
     and how often its stated uncertainty (1σ, relative) covers that at 2σ in log; by the loaded fit
     (where it answered) and by the moving-mass fit itself (where the loaded fit refused) apart, and
     for the campaigns whose unloaded answer stood."""
-    from ishm.identify import WEIGHED_BY_FIT
+    from ishm.identification import WEIGHED_BY_FIT
 
     weighed = [c for c in campaigns if c["kind"] == "bridge" and c["methods"][method].get("bridge_mass_kg_m") is not None]
     if not weighed:

@@ -59,7 +59,7 @@ import numpy as np
 
 import sim
 from ishm.errors import ParameterError
-from ishm.identify import en1991_frequency_band, identify
+from ishm.identification import en1991_frequency_band, identify
 from sim.bridge import Bridge
 from sim.simulate import Irregularity, SimulationSettings, simulate
 

@@ -218,7 +218,7 @@ def _read_inputs(args):
 
 
 def _cmd_identify(args) -> int:
-    from ishm.identify import FROM_CROSSINGS, identify
+    from ishm.identification import FROM_CROSSINGS, identify
 
     if not (args.max_uncertainty > 0):
         raise IshmError(f"--max-uncertainty {args.max_uncertainty!r} must be a positive fraction (0.05 = 5 %)")
@@ -296,7 +296,7 @@ def _cmd_demo(args) -> int:
 
 # ----------------------------------------------------------------------- parser
 def _parser() -> argparse.ArgumentParser:
-    from ishm.identify import DEFAULT_METHOD, METHODS
+    from ishm.identification import DEFAULT_METHOD, METHODS
 
     p = _Parser(prog="ishm", description="Drive-by structural health monitoring of railway bridges.")
     p.add_argument("-v", "--verbose", action="store_true", help="log progress details")

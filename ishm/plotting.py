@@ -187,7 +187,7 @@ __all__.append("plot_speed_frequency_map")
 def plot_identification(result, *, ax=None):
     """The campaign evidence spectrum of an :class:`ishm.identify.Identification`, with the estimate
     (the loaded answer on the spectrum of the loaded bridge, and the unloaded n1 when that is the answer)."""
-    from ishm.identify import LOADED
+    from ishm.identification import LOADED
 
     fig, ax = _axes(ax)
     f, y = result.spectrum_f_hz, result.spectrum
@@ -261,7 +261,7 @@ def write_identification_figures(result, crossings, folder, *, files=None, fmax_
 
     from ishm.maps import speed_frequency_map
     from ishm.spectral import amplitude_spectrum, scalogram
-    from ishm.identify import LOADED
+    from ishm.identification import LOADED
     from ishm.windows import approach_window, bogie_window
 
     folder = Path(folder)

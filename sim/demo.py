@@ -28,7 +28,7 @@ def run_demo(out, *, workers=None, progress=None) -> str:
     """Run the demo into folder ``out``; return a printable summary."""
     import sim
     from ishm.errors import ParameterError
-    from ishm.identify import identify
+    from ishm.identification import identify
     from ishm.io import read_crossing
     from ishm.maps import speed_frequency_map
     from ishm.plotting import (plot_identification, plot_scalogram, plot_spectra, plot_speed_frequency_map,

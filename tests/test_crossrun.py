@@ -11,7 +11,7 @@ import pytest
 
 import sim
 from ishm.crossrun import cancel_track
-from ishm.identify import identify
+from ishm.identification import identify
 from sim.simulate import Irregularity, SimulationSettings, simulate
 
 SPEEDS_KMH = [90.0, 110.0, 130.0, 150.0, 170.0, 190.0]

@@ -10,7 +10,7 @@ import pytest
 import sim
 from ishm.bridgefit import fit_bridge
 from ishm.errors import ParameterError
-from ishm.identify import METHODS, en1991_frequency_band, identify
+from ishm.identification import METHODS, en1991_frequency_band, identify
 from sim.simulate import Irregularity, SimulationSettings, simulate
 
 
@@ -68,7 +68,7 @@ def test_aligned_residual_one_run_is_one_piece_of_evidence(plain_track):
 
 
 def test_moving_line_is_not_taken_for_the_bridge():
-    from ishm.identify import _moving_line
+    from ishm.identification.refusals import line_moves_with_speed as _moving_line
 
     v = np.array([100.0, 120.0, 140.0, 160.0])
     track = v / 3.6 / 5.4                     # a 5.4 m track wavelength: f = v/λ
@@ -83,7 +83,7 @@ def test_fit_verdict_weighs_the_plain_fit_only_on_evidence():
     # a stub bridge fit: the equal-weight estimate 5.00 Hz, the plain least squares 5.40 Hz
     import types
 
-    from ishm.identify import _fit_verdict
+    from ishm.identification.judge import fit_verdict as _fit_verdict
 
     def fit(**kw):
         base = dict(frequency_hz=5.0, jackknife_hz=np.array([5.0, 5.01, 4.99, 5.0]),
@@ -229,7 +229,7 @@ def test_off_the_grid_a_moving_mass_answer_the_masses_do_not_decide_is_refused()
 
 
 def test_on_a_short_span_the_loaded_fit_reaches_its_least_misfit():
-    from ishm.identify import WEIGHED
+    from ishm.identification import WEIGHED
 
     # the benchmark's seed-1 campaign on 5 m (n1 21.33 Hz, Shinkansen): the loaded frequency swings by
     # about 2 % (1 sigma) as axles come and go.  The fit's first round (the place tuned at the start's
@@ -417,42 +417,42 @@ def test_half_the_load_models_difference_joins_the_uncertainty(monkeypatch):
     # uncertainty; a refused weight-only fit changes nothing
     from types import SimpleNamespace
 
-    import ishm.identify as ident
+    import ishm.identification.judge as ident
 
     bf = SimpleNamespace(frequency_hz=7.00, weight_only=SimpleNamespace(frequency_hz=7.02))
-    monkeypatch.setattr(ident, "_fit_verdict", lambda b, band, limit: (0.05, None))
-    unc, reason = ident._model_dependence(bf, 0.03, (3.0, 15.0), 0.025)
+    monkeypatch.setattr(ident, "fit_verdict", lambda b, band, limit: (0.05, None))
+    unc, reason = ident.model_dependence(bf, 0.03, (3.0, 15.0), 0.025)
     assert reason is None and unc == pytest.approx(np.hypot(0.03, 0.01), rel=1e-12)
-    monkeypatch.setattr(ident, "_fit_verdict", lambda b, band, limit: (0.05, "no distinct bridge frequency"))
-    assert ident._model_dependence(bf, 0.03, (3.0, 15.0), 0.025) == (0.03, None)
+    monkeypatch.setattr(ident, "fit_verdict", lambda b, band, limit: (0.05, "no distinct bridge frequency"))
+    assert ident.model_dependence(bf, 0.03, (3.0, 15.0), 0.025) == (0.03, None)
     # a difference that makes the answer too uncertain refuses it, saying why
     bf = SimpleNamespace(frequency_hz=7.00, weight_only=SimpleNamespace(frequency_hz=7.50))
-    monkeypatch.setattr(ident, "_fit_verdict", lambda b, band, limit: (0.05, None))
-    unc, reason = ident._model_dependence(bf, 0.03, (3.0, 15.0), 0.025)
+    monkeypatch.setattr(ident, "fit_verdict", lambda b, band, limit: (0.05, None))
+    unc, reason = ident.model_dependence(bf, 0.03, (3.0, 15.0), 0.025)
     assert unc == pytest.approx(np.hypot(0.03, 0.25), rel=1e-12) and "depends on the model of the axles' loads" in reason
     # no second model fitted: nothing to add
-    assert ident._model_dependence(SimpleNamespace(frequency_hz=7.0, weight_only=None), 0.03, (3.0, 15.0), 0.025) == (0.03, None)
+    assert ident.model_dependence(SimpleNamespace(frequency_hz=7.0, weight_only=None), 0.03, (3.0, 15.0), 0.025) == (0.03, None)
     # a fit without a weight-only fit of its own (the moving-mass fit given the loaded fit's response) carries
     # the loaded fit's relative difference: 7.00 against 7.14 Hz is 2 %, half of it 1 % of the 7.20 Hz answer
     loaded = SimpleNamespace(frequency_hz=7.00, weight_only=SimpleNamespace(frequency_hz=7.14))
     unloaded = SimpleNamespace(frequency_hz=7.20, weight_only=None)
-    unc, reason = ident._model_dependence(unloaded, 0.03, (3.0, 15.0), 0.025, loaded=loaded)
+    unc, reason = ident.model_dependence(unloaded, 0.03, (3.0, 15.0), 0.025, loaded=loaded)
     assert reason is None and unc == pytest.approx(np.hypot(0.03, 0.072), rel=1e-12)
     # its own weight-only fit, where it made one, comes first
     unloaded = SimpleNamespace(frequency_hz=7.20, weight_only=SimpleNamespace(frequency_hz=7.20))
-    assert ident._model_dependence(unloaded, 0.03, (3.0, 15.0), 0.025, loaded=loaded) == (0.03, None)
+    assert ident.model_dependence(unloaded, 0.03, (3.0, 15.0), 0.025, loaded=loaded) == (0.03, None)
     # a loaded fit without a weight-only fit, or with it refused, adds nothing
     bare = SimpleNamespace(frequency_hz=7.20, weight_only=None)
-    assert ident._model_dependence(bare, 0.03, (3.0, 15.0), 0.025,
+    assert ident.model_dependence(bare, 0.03, (3.0, 15.0), 0.025,
                                    loaded=SimpleNamespace(frequency_hz=7.0, weight_only=None)) == (0.03, None)
-    monkeypatch.setattr(ident, "_fit_verdict", lambda b, band, limit: (0.05, "no distinct bridge frequency"))
-    assert ident._model_dependence(bare, 0.03, (3.0, 15.0), 0.025, loaded=loaded) == (0.03, None)
-    monkeypatch.setattr(ident, "_fit_verdict", lambda b, band, limit: (0.05, None))
+    monkeypatch.setattr(ident, "fit_verdict", lambda b, band, limit: (0.05, "no distinct bridge frequency"))
+    assert ident.model_dependence(bare, 0.03, (3.0, 15.0), 0.025, loaded=loaded) == (0.03, None)
+    monkeypatch.setattr(ident, "fit_verdict", lambda b, band, limit: (0.05, None))
     # a loaded answer that stands with the term (7.00 ± 0.03 against 7.28 Hz: 0.143 Hz, within 2.5 %) can still
     # leave the moving-mass estimate too uncertain (7.20 ± 0.12 Hz: 0.187 Hz > 0.18 Hz), and the reason says so
     loaded = SimpleNamespace(frequency_hz=7.00, weight_only=SimpleNamespace(frequency_hz=7.28))
-    assert ident._model_dependence(loaded, 0.03, (3.0, 15.0), 0.025)[1] is None
-    unc, reason = ident._model_dependence(bare, 0.12, (3.0, 15.0), 0.025, loaded=loaded)
+    assert ident.model_dependence(loaded, 0.03, (3.0, 15.0), 0.025)[1] is None
+    unc, reason = ident.model_dependence(bare, 0.12, (3.0, 15.0), 0.025, loaded=loaded)
     assert unc == pytest.approx(np.hypot(0.12, 0.144), rel=1e-12)
     assert reason.startswith("the estimate 7.20 ± 0.12 Hz carries the loaded fit's dependence on the model of the "
                              "axles' loads (7.00 Hz with their dynamic loads, 7.28 ± 0.05 Hz"), reason
@@ -480,14 +480,14 @@ def test_the_weighed_moving_mass_fit_carries_the_loaded_fits_load_model_term(mon
     # frequency swings by more than 1 % over the passage, so the default's unloaded n1 (the bridge weighed) is
     # the moving-mass fit's, given the loaded fit's bridge response: it has no weight-only fit of its own and
     # takes the loaded fit's load-model difference.  Measured: +0.5 % of n1, stated 1.2 %
-    import ishm.identify as ident
+    import ishm.identification.judge as ident
 
     bench = _benchmark_module()
     spec = next(c for c in bench.campaign_grid("default") if c["kind"] == "bridge" and c["span_m"] == 8.0
                 and c["level"] == "mid" and c["train"] == "articulated-004")
     crossings, _ = bench.simulate_campaign(spec, 1, 500.0, 2)
-    calls, checked = [], ident._model_dependence
-    monkeypatch.setattr(ident, "_model_dependence", lambda bf, *a, **k: calls.append((bf, k)) or checked(bf, *a, **k))
+    calls, checked = [], ident.model_dependence
+    monkeypatch.setattr(ident, "model_dependence", lambda bf, *a, **k: calls.append((bf, k)) or checked(bf, *a, **k))
     r = identify(crossings)
     assert r.unloaded_method == "moving-mass fit" and r.frequency_hz == r.unloaded_hz, r.unloaded_reason
     (loaded_fit, first), (moving, second) = calls
@@ -504,12 +504,14 @@ def test_the_moving_mass_fit_weighs_the_bridge_itself_until_the_mass_settles(mon
     # a fit at modal mass M answers 10 Hz with a level weighing 70 000 + M/8 kg, which settles on 80 000 kg;
     # a level that swaps between two masses does not settle, and nothing is answered
     import ishm.bridgefit as bridgefit
-    import ishm.identify as ident
+    import ishm.identification.judge as judge
+    import ishm.identification.unloaded as ident
     import ishm.loading as loading
-    from ishm.identify import SELF_WEIGHING_FITS, WEIGHED_BY_FIT, Identification
+    from ishm.identification import SELF_WEIGHING_FITS, SELF_WEIGHING_TOL, WEIGHED_BY_FIT
+    from ishm.identification.masses import WEIGH, Masses
 
     span = 20.0
-    weigh = ident._WeighFirst([lambda f: np.full((2, 2), 1000.0)], "articulated-004")
+    weigh = Masses(WEIGH, axle_mass=[lambda f: np.full((2, 2), 1000.0)], train="articulated-004")
     cc = SimpleNamespace(used=np.array([True]))
     refused = SimpleNamespace(transmissibility="start", frequency_hz=9.0)
     fits = []
@@ -528,45 +530,44 @@ def test_the_moving_mass_fit_weighs_the_bridge_itself_until_the_mass_settles(mon
 
     monkeypatch.setattr(bridgefit, "fit_bridge", fit)
     monkeypatch.setattr(loading, "modal_mass_from_response", level)
-    monkeypatch.setattr(ident, "_judged", lambda bf, band, m, loaded=None: (0.1, None))
-    monkeypatch.setattr(ident, "_masses_decide", lambda *a: None)
-    empty = Identification(None, None, "refused", "cross-run-model", (5.0, 20.0), (), 0, 0)
+    monkeypatch.setattr(judge, "judge_fit", lambda bf, band, m, loaded=None: (0.1, None))
+    monkeypatch.setattr(ident, "masses_decide", lambda *a: None)
 
     slope = 1e-6                                                          # Hz per kg of modal mass
     levels = lambda m: 70_000.0 + m / 8                                  # noqa: E731
-    out = ident._weighed_moving_mass(empty, refused, None, cc, [None], span, (5.0, 20.0), 0.025, weigh)
+    out = ident.weighed_moving_mass(refused, None, cc, [None], span, (5.0, 20.0), 0.025, weigh)
     assert fits[0] == 20_000.0 and len(fits) < SELF_WEIGHING_FITS
-    assert abs(fits[-1] / 80_000.0 - 1) < ident.SELF_WEIGHING_TOL        # the mass the last fit used, reported
+    assert abs(fits[-1] / 80_000.0 - 1) < SELF_WEIGHING_TOL        # the mass the last fit used, reported
     assert out.bridge_mass_kg_m == 2.0 * fits[-1] / span and out.bridge_mass_from == WEIGHED_BY_FIT
     assert out.bridge_mass_rel_uncertainty == pytest.approx(np.hypot(0.05, loading.WEIGHING_MODEL_STD), rel=1e-12)
-    assert out.unloaded_hz == 10.0 + 1e-6 * fits[-1] and out.unloaded_reason is None
-    assert out.unloaded_method == "moving-mass fit"
+    assert out.frequency_hz == 10.0 + 1e-6 * fits[-1] and out.reason is None
+    assert out.method == "moving-mass fit"
 
     fits.clear()
     levels = lambda m: 30_000.0 if m > 40_000.0 else 60_000.0            # noqa: E731
-    out = ident._weighed_moving_mass(empty, refused, None, cc, [None], span, (5.0, 20.0), 0.025, weigh)
-    assert len(fits) == SELF_WEIGHING_FITS and out.unloaded_hz is None and out.bridge_mass_kg_m is None
-    assert "does not settle on a mass" in out.unloaded_reason and "--bridge-mass" in out.unloaded_reason
-    assert "(2000 kg/m: 10.02 Hz, 6000 kg/m: 10.06 Hz, 3000 kg/m: 10.03 Hz" in out.unloaded_reason, out.unloaded_reason
+    out = ident.weighed_moving_mass(refused, None, cc, [None], span, (5.0, 20.0), 0.025, weigh)
+    assert len(fits) == SELF_WEIGHING_FITS and out.frequency_hz is None and out.bridge_mass_kg_m is None
+    assert "does not settle on a mass" in out.reason and "--bridge-mass" in out.reason
+    assert "(2000 kg/m: 10.02 Hz, 6000 kg/m: 10.06 Hz, 3000 kg/m: 10.03 Hz" in out.reason, out.reason
 
     # a level that swings within the weighing's own model uncertainty (78 000 and 82 000 kg, 5 % in log) has
     # settled as far as it can tell: the last fit stands, half the swing joining the mass's uncertainty and
     # half its frequencies' swing (10.078 and 10.082 Hz) the answer's
     fits.clear()
     levels = lambda m: 78_000.0 if m > 80_000.0 else 82_000.0            # noqa: E731
-    out = ident._weighed_moving_mass(empty, refused, None, cc, [None], span, (5.0, 20.0), 0.025, weigh)
-    assert len(fits) == SELF_WEIGHING_FITS and out.unloaded_hz == 10.0 + 1e-6 * fits[-1], out.unloaded_reason
+    out = ident.weighed_moving_mass(refused, None, cc, [None], span, (5.0, 20.0), 0.025, weigh)
+    assert len(fits) == SELF_WEIGHING_FITS and out.frequency_hz == 10.0 + 1e-6 * fits[-1], out.reason
     assert out.bridge_mass_kg_m == 2.0 * fits[-1] / span and out.bridge_mass_from == WEIGHED_BY_FIT
     half = np.log(82_000.0 / 78_000.0) / 2.0
     assert out.bridge_mass_rel_uncertainty == pytest.approx(np.hypot(np.hypot(0.05, loading.WEIGHING_MODEL_STD), half),
                                                             rel=1e-12)
-    assert out.unloaded_uncertainty_hz == pytest.approx(np.hypot(0.1, 0.002), rel=1e-9)
+    assert out.uncertainty_hz == pytest.approx(np.hypot(0.1, 0.002), rel=1e-9)
     # and where its frequencies swing too far for the answer's limit (17.8 and 18.2 Hz: ±0.2 Hz with 0.1 Hz
     # beside it, more than 1.1 %), it is refused, naming the swing
     fits.clear()
     slope = 1e-4
-    out = ident._weighed_moving_mass(empty, refused, None, cc, [None], span, (5.0, 20.0), 0.011, weigh)
-    assert "weighing swung within 5.0 %" in out.unloaded_reason and "(1.2 %, more than 1.1 %)" in out.unloaded_reason
+    out = ident.weighed_moving_mass(refused, None, cc, [None], span, (5.0, 20.0), 0.011, weigh)
+    assert "weighing swung within 5.0 %" in out.reason and "(1.2 %, more than 1.1 %)" in out.reason
 
 
 def test_the_default_answers_where_the_loaded_fit_refused_with_the_bridge_weighed_by_the_moving_mass_fit():
@@ -577,7 +578,7 @@ def test_the_default_answers_where_the_loaded_fit_refused_with_the_bridge_weighe
     # two of its stated uncertainties (measured 7096 kg/m ± 25 % against the true 8000).  (Seed 2's 8 m span,
     # answered so before, is now refused: test_a_place_frequency_trade_off_is_refused_and_the_masses_do_not_
     # settle_it.)
-    from ishm.identify import UNLOADED, WEIGHED_BY_FIT
+    from ishm.identification import UNLOADED, WEIGHED_BY_FIT
 
     bench = _benchmark_module()
     spec = next(c for c in bench.campaign_grid("default") if c["kind"] == "bridge" and c["span_m"] == 5.0
@@ -601,7 +602,7 @@ def test_the_default_answers_the_unloaded_n1_with_the_train_the_crossings_descri
     # with two trains described, the answer is the loaded frequency and the reason says why not more
     import dataclasses
 
-    from ishm.identify import LOADED, UNLOADED
+    from ishm.identification import LOADED, UNLOADED
 
     b = sim.bridge_preset("fictitious-11")
     st = SimulationSettings(fs_hz=400.0, channels=("bogies",), noise_rms_m_s2=0.0049, seed=3)

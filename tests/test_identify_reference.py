@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import sim
-from ishm.identify import UNLOADED, identify
+from ishm.identification import UNLOADED, identify
 from sim.simulate import SimulationSettings, simulate
 
 SPEEDS_KMH = [80.0, 100.0, 115.0, 130.0, 145.0, 160.0, 180.0, 200.0]

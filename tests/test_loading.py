@@ -45,7 +45,7 @@ def test_bad_masses_are_refused(kw):
 
 
 def test_identify_wants_both_masses_or_neither():
-    from ishm.identify import identify
+    from ishm.identification import identify
 
     with pytest.raises(ParameterError, match="needs the bridge's mass per length"):
         identify([], unsprung_mass_kg=1500.0)
@@ -53,24 +53,42 @@ def test_identify_wants_both_masses_or_neither():
         identify([], unsprung_mass_kg=-1.0, bridge_mass_kg_m=8000.0)
 
 
+def _added_mass(loaded, crossings, unsprung_kg, bridge_kg_m, max_rel_uncertainty, fitted=None,
+                mass_uncertainty=0.0):
+    """The unloaded estimate of the wheelsets' added mass after ``loaded`` (and a moving-mass fit ``fitted``)."""
+    from ishm.identification.result import UnloadedEvidence
+    from ishm.identification.unloaded import MovingMassFit, added_mass_estimate
+
+    fitted = fitted or MovingMassFit()
+    evidence = UnloadedEvidence(method=fitted.method, mass_model="wheelsets", mass_uncertainty=mass_uncertainty,
+                                bridge_mass_kg_m=bridge_kg_m, bridge_mass_from="given")
+    return added_mass_estimate(loaded, fitted, crossings, unsprung_kg, evidence, max_rel_uncertainty)
+
+
+def _loaded(f_hz, unc_hz, reason=None, candidate_hz=None):
+    """A loaded estimate of cross-run-model (Hz)."""
+    from ishm.identification.result import Candidate, LoadedEvidence, loaded_estimate
+
+    return loaded_estimate(LoadedEvidence("cross-run-model", (5.0, 20.0)), frequency_hz=f_hz, uncertainty_hz=unc_hz,
+                           reason=reason, candidate=None if candidate_hz is None else Candidate(candidate_hz, None))
+
+
 def test_each_crossing_adds_its_own_trains_mass():
     # runs of two different trains: the ratio is each run's own, averaged (not the first run's for all)
     import sim
-    from ishm.identify import Identification, _with_unloaded
     from sim.simulate import SimulationSettings, simulate
 
     bridge = sim.bridge_preset("fictitious-11")
     st = SimulationSettings(fs_hz=100.0, channels=("bogies",), lead_out_s=0.2)
     runs = [simulate(bridge, sim.train_preset(t), [150.0], st)[0] for t in ("articulated-004", "shinkansen-8")]
-    answer = Identification(10.0, 0.1, None, "cross-run-model", (5.0, 20.0), (), 2, 2)
-    one = [_with_unloaded(answer, [c], 1800.0, 9000.0, 0.025).added_mass_ratio for c in runs]
-    both = _with_unloaded(answer, runs, 1800.0, 9000.0, 0.025)
+    answer = _loaded(10.0, 0.1)
+    one = [_added_mass(answer, [c], 1800.0, 9000.0, 0.025).evidence.added_mass_ratio for c in runs]
+    both = _added_mass(answer, runs, 1800.0, 9000.0, 0.025)
     assert one[0] != pytest.approx(one[1], rel=0.05)                  # the trains differ
-    assert both.added_mass_ratio == pytest.approx(np.mean(one), rel=1e-12)
-    assert both.unloaded_hz == pytest.approx(10.0 * np.sqrt(1.0 + np.mean(one)), rel=1e-12)
-    refused = _with_unloaded(Identification(None, None, "no", "cross-run-model", (5.0, 20.0), (), 0, 0), runs,
-                             1800.0, 9000.0, 0.025)
-    assert refused.unloaded_hz is None and refused.unloaded_reason
+    assert both.evidence.added_mass_ratio == pytest.approx(np.mean(one), rel=1e-12)
+    assert both.frequency_hz == pytest.approx(10.0 * np.sqrt(1.0 + np.mean(one)), rel=1e-12)
+    refused = _added_mass(_loaded(None, None, "no"), runs, 1800.0, 9000.0, 0.025)
+    assert refused.frequency_hz is None and refused.reason
 
 
 def test_moving_mass_answer_carries_both_models_and_the_spread():
@@ -81,42 +99,40 @@ def test_moving_mass_answer_carries_both_models_and_the_spread():
     import dataclasses
 
     import sim
-    from ishm.identify import MOVING_MASS, Identification, _with_unloaded
+    from ishm.identification import MOVING_MASS
+    from ishm.identification.unloaded import MovingMassFit
     from sim.simulate import SimulationSettings, simulate
 
     bridge = sim.bridge_preset("fictitious-11")
     st = SimulationSettings(fs_hz=100.0, channels=("bogies",), lead_out_s=0.2)
     runs = simulate(bridge, sim.train_preset("articulated-004"), [150.0], st)
-    loaded = Identification(10.0, 0.05, None, "cross-run-model", (5.0, 20.0), (), 1, 1, candidate_hz=10.0)
-    plain = _with_unloaded(loaded, runs, 1800.0, 9000.0, 0.025)              # the correction alone
-    r, spread = plain.added_mass_ratio, plain.loaded_frequency_spread
-    fit = dataclasses.replace(loaded, unloaded_method=MOVING_MASS, unloaded_hz=10.2, unloaded_uncertainty_hz=0.03,
-                              unloaded_reason=None)
-    out = _with_unloaded(fit, runs, 1800.0, 9000.0, 0.025)
+    loaded = _loaded(10.0, 0.05, candidate_hz=10.0)
+    plain = _added_mass(loaded, runs, 1800.0, 9000.0, 0.025)                 # the correction alone
+    r, spread = plain.evidence.added_mass_ratio, plain.evidence.loaded_frequency_spread
+    fit = MovingMassFit(MOVING_MASS, 10.2, 0.03, None)
+    out = _added_mass(loaded, runs, 1800.0, 9000.0, 0.025, fit)
     expected = np.sqrt(0.03 ** 2 + ((10.2 - 10.0 * np.sqrt(1.0 + r)) / 2.0) ** 2 + (spread * 10.2) ** 2)
-    assert out.unloaded_hz == 10.2 and out.unloaded_method == MOVING_MASS
-    assert out.unloaded_uncertainty_hz == pytest.approx(expected, rel=1e-12)
-    far = _with_unloaded(dataclasses.replace(fit, unloaded_hz=11.5), runs, 1800.0, 9000.0, 0.025)
-    assert far.unloaded_hz is None and "11.50" in far.unloaded_reason and "corrected" in far.unloaded_reason
-    refused = _with_unloaded(dataclasses.replace(fit, unloaded_hz=None, unloaded_reason="no distinct bridge"),
-                             runs, 1800.0, 9000.0, 0.025)
-    assert refused.unloaded_hz is None and refused.unloaded_reason.startswith("the moving-mass fit:")
+    assert out.frequency_hz == 10.2 and out.evidence.method == MOVING_MASS
+    assert out.uncertainty_hz == pytest.approx(expected, rel=1e-12)
+    far = _added_mass(loaded, runs, 1800.0, 9000.0, 0.025, dataclasses.replace(fit, frequency_hz=11.5))
+    assert far.frequency_hz is None and "11.50" in far.reason and "corrected" in far.reason
+    refused = _added_mass(loaded, runs, 1800.0, 9000.0, 0.025,
+                          dataclasses.replace(fit, frequency_hz=None, reason="no distinct bridge"))
+    assert refused.frequency_hz is None and refused.reason.startswith("the moving-mass fit:")
     # a refused loaded fit is no second model: its candidate (here far off, as from another valley)
     # does not enter, the fit's own uncertainty and the spread do
-    alone = _with_unloaded(dataclasses.replace(fit, frequency_hz=None, uncertainty_hz=None, reason="no distinct",
-                                               candidate_hz=8.0), runs, 1800.0, 9000.0, 0.025)
-    assert alone.unloaded_hz == 10.2
-    assert alone.unloaded_uncertainty_hz == pytest.approx(np.hypot(0.03, spread * 10.2), rel=1e-12)
-    vague = _with_unloaded(dataclasses.replace(fit, frequency_hz=None, uncertainty_hz=None, reason="no distinct",
-                                               candidate_hz=8.0, unloaded_uncertainty_hz=0.3), runs, 1800.0, 9000.0,
-                           0.025)
-    assert vague.unloaded_hz is None and "the loaded fit refused, so there is no second model" in vague.unloaded_reason
+    refused_loaded = _loaded(None, None, "no distinct", candidate_hz=8.0)
+    alone = _added_mass(refused_loaded, runs, 1800.0, 9000.0, 0.025, fit)
+    assert alone.frequency_hz == 10.2
+    assert alone.uncertainty_hz == pytest.approx(np.hypot(0.03, spread * 10.2), rel=1e-12)
+    vague = _added_mass(refused_loaded, runs, 1800.0, 9000.0, 0.025, dataclasses.replace(fit, uncertainty_hz=0.3))
+    assert vague.frequency_hz is None and "the loaded fit refused, so there is no second model" in vague.reason
     # the correction's own doubts (here the masses', stated large) widen the answer past the threshold
     # without refusing it: only the evidence is held against it
-    doubtful = _with_unloaded(dataclasses.replace(fit, mass_uncertainty=3.0), runs, 1800.0, 9000.0, 0.025)
+    doubtful = _added_mass(loaded, runs, 1800.0, 9000.0, 0.025, fit, mass_uncertainty=3.0)
     masses_rel = 0.5 * r / (1.0 + r) * 3.0
-    assert doubtful.unloaded_hz == 10.2 and doubtful.unloaded_uncertainty_hz > 0.025 * 10.2
-    assert doubtful.unloaded_uncertainty_hz == pytest.approx(np.hypot(expected, masses_rel * 10.2), rel=1e-12)
+    assert doubtful.frequency_hz == 10.2 and doubtful.uncertainty_hz > 0.025 * 10.2
+    assert doubtful.uncertainty_hz == pytest.approx(np.hypot(expected, masses_rel * 10.2), rel=1e-12)
 
 
 def test_where_the_loaded_fit_refused_the_masses_must_explain_more_than_the_fit_without_them(monkeypatch):
@@ -128,7 +144,8 @@ def test_where_the_loaded_fit_refused_the_masses_must_explain_more_than_the_fit_
     from scipy.stats import f as f_distribution
 
     import ishm.bridgefit as bridgefit
-    from ishm.identify import DISTINCT_LEVEL, _masses_decide
+    from ishm.identification import DISTINCT_LEVEL
+    from ishm.identification.unloaded import masses_decide as _masses_decide
 
     bf_u = types.SimpleNamespace(frequency_hz=3.40, unexplained=0.50, n_parameters=6, dof=330.0)
     calls = []
@@ -315,7 +332,7 @@ def apparent_mass_real(train, f_hz):
 
 
 def test_identify_takes_the_train_model_or_the_unsprung_mass():
-    from ishm.identify import identify
+    from ishm.identification import identify
 
     with pytest.raises(ParameterError, match="not both"):
         identify([], unsprung_mass_kg=1500.0, train_model="shinkansen-8", bridge_mass_kg_m=9000.0)
@@ -333,7 +350,7 @@ def test_the_train_models_moving_mass_fit_finds_the_unloaded_frequency(n1_hz):
     # 6.3 Hz bounce.  The moving-mass fit with the wheelsets alone misses the frames' share and comes
     # out low (measured -0.49 % and -0.36 %); with the train's apparent mass it is within 0.06 %.
     import sim
-    from ishm.identify import WEIGHED, identify
+    from ishm.identification import WEIGHED, identify
     from ishm.loading import WEIGHING_MODEL_STD
     from sim.simulate import SimulationSettings, simulate
 
@@ -369,27 +386,28 @@ def test_the_masses_uncertainty_joins_the_unloaded_uncertainty():
     import dataclasses
 
     import sim
-    from ishm.identify import MOVING_MASS, Identification, _with_unloaded, identify
+    from ishm.identification import MOVING_MASS, identify
+    from ishm.identification.answer import answer
+    from ishm.identification.unloaded import MovingMassFit
     from sim.simulate import SimulationSettings, simulate
 
     bridge = sim.bridge_preset("fictitious-11")
     runs = simulate(bridge, sim.train_preset("articulated-004"), [150.0],
                     SimulationSettings(fs_hz=100.0, channels=("bogies",), lead_out_s=0.2))
-    loaded = Identification(10.0, 0.05, None, "cross-run-model", (5.0, 20.0), (), 1, 1, candidate_hz=10.0)
-    exact = _with_unloaded(loaded, runs, 1800.0, 9000.0, 0.025)
-    r, spread = exact.added_mass_ratio, exact.loaded_frequency_spread
-    vague = _with_unloaded(dataclasses.replace(loaded, mass_uncertainty=0.2), runs, 1800.0, 9000.0, 0.025)
-    f = exact.unloaded_hz
-    assert vague.unloaded_hz == f
-    assert vague.unloaded_uncertainty_hz == pytest.approx(
-        np.sqrt(exact.unloaded_uncertainty_hz ** 2 + (0.5 * f * r / (1 + r) * 0.2) ** 2), rel=1e-12)
-    fit = dataclasses.replace(loaded, unloaded_method=MOVING_MASS, unloaded_hz=10.2, unloaded_uncertainty_hz=0.03,
-                              unloaded_reason=None, mass_uncertainty=0.2)
-    out = _with_unloaded(fit, runs, 1800.0, 9000.0, 0.025)
+    loaded = _loaded(10.0, 0.05, candidate_hz=10.0)
+    exact = _added_mass(loaded, runs, 1800.0, 9000.0, 0.025)
+    r, spread = exact.evidence.added_mass_ratio, exact.evidence.loaded_frequency_spread
+    vague = _added_mass(loaded, runs, 1800.0, 9000.0, 0.025, mass_uncertainty=0.2)
+    f = exact.frequency_hz
+    assert vague.frequency_hz == f
+    assert vague.uncertainty_hz == pytest.approx(
+        np.sqrt(exact.uncertainty_hz ** 2 + (0.5 * f * r / (1 + r) * 0.2) ** 2), rel=1e-12)
+    fit = MovingMassFit(MOVING_MASS, 10.2, 0.03, None)
+    out = _added_mass(loaded, runs, 1800.0, 9000.0, 0.025, fit, mass_uncertainty=0.2)
     expected = np.sqrt(0.03 ** 2 + ((10.2 - 10.0 * np.sqrt(1.0 + r)) / 2.0) ** 2 + (spread * 10.2) ** 2
                        + (0.5 * 10.2 * r / (1 + r) * 0.2) ** 2)
-    assert out.unloaded_uncertainty_hz == pytest.approx(expected, rel=1e-12)
-    assert "known to ±20 %" in dataclasses.replace(out, runs=()).summary()
+    assert out.uncertainty_hz == pytest.approx(expected, rel=1e-12)
+    assert "known to ±20 %" in answer(loaded, out).summary()
     for bad in (-0.1, 1.0, float("nan"), True):
         with pytest.raises(ParameterError, match="mass_uncertainty"):
             identify(runs, mass_uncertainty=bad, unsprung_mass_kg=1800.0, bridge_mass_kg_m=9000.0)
@@ -469,11 +487,11 @@ def test_nothing_is_weighed_without_a_bridge_fit_or_with_another_method():
     import sim
     from sim.simulate import SimulationSettings, simulate
 
-    from ishm.identify import Identification, _weighed_moving_mass, identify
+    from ishm.identification import identify
+    from ishm.identification.unloaded import weighed_moving_mass
 
-    empty = Identification(None, None, "refused", "cross-run-model", (5.0, 20.0), (), 0, 0)
-    out = _weighed_moving_mass(empty, None, None, None, [], 11.0, (5.0, 20.0), 0.025, None)
-    assert out.bridge_mass_kg_m is None and out.unloaded_hz is None and "not weighed" in out.unloaded_reason
+    out = weighed_moving_mass(None, None, None, [], 11.0, (5.0, 20.0), 0.025, None)
+    assert out.bridge_mass_kg_m is None and out.frequency_hz is None and "not weighed" in out.reason
     runs = simulate(sim.bridge_preset("fictitious-11"), sim.train_preset("articulated-004"), [120.0, 150.0],
                     SimulationSettings(fs_hz=100.0, channels=("bogies",), lead_out_s=0.2))
     r = identify(runs, method="cross-run-spectrum", train_model="articulated-004", mass_uncertainty=0.1)

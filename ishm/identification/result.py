@@ -9,7 +9,7 @@ answer made of them (:mod:`ishm.identification.answer`); its flat attributes
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -367,8 +367,6 @@ def loaded_estimate(evidence: LoadedEvidence, *, frequency_hz=None, uncertainty_
                     candidate: Candidate | None = None) -> Estimate:
     """The loaded :class:`Estimate`; a refusal drops the runs' speed flags (they need a frequency)."""
     if reason is not None:
-        from dataclasses import replace
-
         evidence = replace(evidence, runs=tuple(replace(run, speed_flags={}) for run in evidence.runs))
     return Estimate(frequency_hz, uncertainty_hz, reason, candidate, evidence)
 
