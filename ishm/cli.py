@@ -274,7 +274,7 @@ def _read_inputs(args):
 
 
 def _cmd_identify(args) -> int:
-    from ishm.identify import FROM_CROSSINGS, identify
+    from ishm.identification import FROM_CROSSINGS, identify
 
     if not (args.max_uncertainty > 0):
         raise IshmError(f"--max-uncertainty {args.max_uncertainty!r} must be a positive fraction (0.05 = 5 %)")
@@ -429,7 +429,7 @@ def _cmd_demo(args) -> int:
 
 # ----------------------------------------------------------------------- parser
 def _parser() -> argparse.ArgumentParser:
-    from ishm.identify import DEFAULT_METHOD, METHODS
+    from ishm.identification import DEFAULT_METHOD, METHODS
 
     p = _Parser(prog="ishm", description="Drive-by structural health monitoring of railway bridges.",
                 epilog=EXIT_STATUSES, formatter_class=_HelpFormatter)

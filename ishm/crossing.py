@@ -132,7 +132,7 @@ class TrainGeometry:
         The train's description in the train-file schema (README, "Train
         files"): its nominal design — masses, suspension, axle loads — as
         known to whoever ran it, not the particular vehicles' scattered
-        values.  :func:`ishm.identify.identify` weighs the train's mass with it
+        values.  :func:`ishm.identification.identify` weighs the train's mass with it
         for the unloaded estimate when no other masses are given; ``None``
         when the crossing does not say.
     """

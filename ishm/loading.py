@@ -34,7 +34,7 @@ weighed mass came out 1-9 % high (median per seed) with a spread of
 0.19-0.25 in log (1σ; 0.16-0.20 robust), at most ×2.2, so it carries
 :data:`WEIGHING_MODEL_STD` of model uncertainty besides its jackknife.  Where
 the loaded fit refused, a moving-mass fit weighs the bridge from its own
-level, P/M (``loaded=False``; :func:`ishm.identify._self_weighed_moving_mass`).
+level, P/M (``loaded=False``; :func:`ishm.identification.unloaded.self_weighed_moving_mass`).
 
 The loaded frequency itself changes as axles come and go (on a 5 m span by
 about 2 %, on a 50 m span by 0.2-0.3 %): a single fitted loaded frequency is

@@ -303,7 +303,7 @@ def _label_box(text):
 
 
 def plot_identification(result, *, ax=None):
-    """The campaign evidence spectrum of an :class:`ishm.identify.Identification`, with the estimate
+    """The campaign evidence spectrum of an :class:`ishm.identification.Identification`, with the estimate
     (the loaded answer on the spectrum of the loaded bridge, and the unloaded n1 when that is the answer)."""
     from ishm.refers_to import LOADED
 
@@ -453,7 +453,7 @@ __all__.append("plot_coherence")
 
 def _identified_marks(result) -> list:
     """``[(frequency_hz, label)]`` of an identification: the loaded answer and the unloaded n1 if that is the answer."""
-    from ishm.identify import LOADED
+    from ishm.refers_to import LOADED
 
     marks = []
     seen = result.loaded["frequency_hz"]

@@ -1,6 +1,6 @@
 """What an identified bridge frequency refers to: the loaded bridge or the unloaded n1.
 
-The identification (:class:`ishm.identify.Identification`, its ``refers_to``) and the figures
+The identification (:class:`ishm.identification.Identification`, its ``refers_to``) and the figures
 (:mod:`ishm.plotting`) both say which of the two a frequency (Hz) is; the two strings live here,
 apart from either, so that neither has to import the other for them.  They are written to the
 identification's JSON as they are.

@@ -52,7 +52,7 @@ def test_a_nan_cell_of_a_crossing_csv_is_shown_as_written(tmp_path):
 
 
 def test_three_logger_exports_read_and_identify_without_a_raw_warning():
-    from ishm.identify import identify
+    from ishm.identification import identify
 
     files = [EXPORTS / name for name in ("dewesoft.csv", "catman.txt", "phyphox.csv")]
     with warnings.catch_warnings():
