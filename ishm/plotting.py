@@ -464,27 +464,18 @@ def _identified_marks(result) -> list:
     return marks
 
 
-def _coherence_figure(result, crossings, names, save) -> None:
-    """``coherence.png``: :func:`ishm.coherence.coherence_evidence` at the loaded answer (or candidate), if any."""
+def _coherence_figure(result, save) -> None:
+    """``coherence.png``: the identification's coherence evidence at the loaded answer (or candidate), if any."""
     import logging
-    from pathlib import Path
 
-    from ishm.coherence import coherence_evidence
-    from ishm.errors import ParameterError
-
-    log = logging.getLogger("ishm.plotting")
-    ld = result.loaded
-    f0, what = ld["frequency_hz"], "loaded"
-    if f0 is None:
-        f0, what = ld["candidate_hz"], "refused candidate"
-    if f0 is None:
-        log.info("no coherence figure: nothing identified, no candidate")
+    corroboration = getattr(result, "corroboration", None)
+    ev = corroboration.evidence if corroboration is not None else None
+    if ev is None:
+        logging.getLogger("ishm.plotting").info("no coherence figure: %s", corroboration.reason if corroboration
+                                                else "the identification carries no coherence evidence")
         return
-    try:
-        ev = coherence_evidence(crossings, f0, files=[Path(n).name for n in names])
-    except ParameterError as exc:
-        log.info("no coherence figure: %s", exc)
-        return
+    f0 = ev.frequency_hz
+    what = "loaded" if result.loaded["frequency_hz"] is not None else "refused candidate"
     d = ev.to_dict()
     verdict = "significant on the bridge" if d["on_bridge"]["significant"] else "not significant on the bridge"
     verdict += ", " + ("significant" if d["approach"]["significant"] else "not significant") + " on the approach"
@@ -536,7 +527,7 @@ def write_identification_figures(result, crossings, folder, *, files=None, fmax_
     top = fmax_hz or 1.2 * hi
     names = list(files) if files is not None else [f"run{i + 1}" for i in range(len(crossings))]
     marks = _identified_marks(result)
-    _coherence_figure(result, crossings, names, save)
+    _coherence_figure(result, save)
     first = None
     for c, name in zip(crossings, names):
         stem = Path(name).stem

@@ -39,11 +39,12 @@ def headline(loaded: Estimate, unloaded: Estimate) -> tuple:
                     unloaded.evidence), UNLOADED
 
 
-def answer(loaded: Estimate, unloaded: Estimate) -> Identification:
-    """The answer stage: the :class:`~ishm.identification.result.Identification` of the two estimates."""
+def answer(loaded: Estimate, unloaded: Estimate, corroboration=None) -> Identification:
+    """The answer stage: the :class:`~ishm.identification.result.Identification` of the two estimates
+    (with the coherence evidence of :mod:`ishm.identification.corroborate` beside them, if given)."""
     start = time.perf_counter()
     estimate, refers_to = headline(loaded, unloaded)
-    result = Identification(estimate, refers_to, loaded, unloaded)
+    result = Identification(estimate, refers_to, loaded, unloaded, corroboration)
     logger.info("answer: %s, the %s (%.2f s)",
                 f"{estimate.frequency_hz:.3f} ± {estimate.uncertainty_hz:.3f} Hz" if estimate.frequency_hz is not None
                 else f"none ({estimate.reason})", "unloaded n1" if refers_to == UNLOADED else "loaded frequency",

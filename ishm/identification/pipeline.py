@@ -1,4 +1,5 @@
-"""The identification pipeline: validate → cancel the track → fit the bridge → judge → unloaded estimate → answer."""
+"""The identification pipeline: validate → cancel the track → fit the bridge → judge → unloaded estimate
+→ corroborate (coherence, reported, not judged) → answer."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ from ishm.identification import fit, refusals
 from ishm.identification.answer import answer
 from ishm.identification.baselines import BASELINES, estimate_baseline
 from ishm.identification.cancel import cancel
+from ishm.identification.corroborate import corroborate
 from ishm.identification.judge import judge_loaded
 from ishm.identification.masses import FROM_CROSSINGS
 from ishm.identification.result import Identification, LoadedEvidence, loaded_estimate
@@ -92,18 +94,24 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
                      max_chance=max_chance, max_spread=max_spread, max_rel_uncertainty=max_rel_uncertainty,
                      unsprung_mass_kg=unsprung_mass_kg, bridge_mass_kg_m=bridge_mass_kg_m, train_model=train_model,
                      mass_uncertainty=mass_uncertainty)
+    loaded, unloaded = _estimates(setup)
+    return answer(loaded, unloaded, corroborate(setup, loaded))
+
+
+def _estimates(setup) -> tuple:
+    """The loaded and the unloaded :class:`~ishm.identification.result.Estimate` of a validated campaign."""
     if setup.method in BASELINES:
         loaded = estimate_baseline(setup)
-        return answer(loaded, estimate_unloaded(setup, loaded))
+        return loaded, estimate_unloaded(setup, loaded)
     cancellation = cancel(setup)
     if cancellation.refusal:
         loaded = cancellation.refused(setup.method, setup.band_hz)
-        return answer(loaded, estimate_unloaded(setup, loaded))
+        return loaded, estimate_unloaded(setup, loaded)
     try:
         bf = fit.fit_loaded(cancellation.track, setup.crossings, setup.span_m, setup.band_hz)
     except ParameterError as exc:
         loaded = loaded_estimate(LoadedEvidence(setup.method, setup.band_hz, cancellation.runs,
                                                 cancellation.n_evidence), reason=refusals.no_bridge_fit(exc))
-        return answer(loaded, estimate_unloaded(setup, loaded))
+        return loaded, estimate_unloaded(setup, loaded)
     loaded = judge_loaded(setup, cancellation, bf)
-    return answer(loaded, estimate_unloaded(setup, loaded, bf, cancellation.track))
+    return loaded, estimate_unloaded(setup, loaded, bf, cancellation.track)

@@ -189,6 +189,7 @@ class Identification:
     refers_to: str
     loaded_estimate: Estimate
     unloaded_estimate: Estimate
+    corroboration: object | None = None     # ishm.identification.corroborate.Corroboration
 
     frequency_hz = _view("answer", "frequency_hz", "The answer, Hz (None: refused).")
     uncertainty_hz = _view("answer", "uncertainty_hz", "The answer's standard uncertainty, Hz.")
@@ -270,7 +271,8 @@ class Identification:
             "refers_to": self.refers_to,
             "method": self.method,
             "search_band_hz": list(self.band_hz),
-            "evidence": {"independent": self.n_evidence, "consistent": self.n_consistent},
+            "evidence": {"independent": self.n_evidence, "consistent": self.n_consistent,
+                         **({"coherence": self.corroboration.to_dict()} if self.corroboration is not None else {})},
             "candidate": _candidate(self.frequency_hz, self.candidate_hz, self.candidate_uncertainty_hz),
             "loaded": {"frequency_hz": loaded["frequency_hz"], "uncertainty_hz": loaded["uncertainty_hz"],
                        "reason": loaded["reason"], "refers_to": LOADED,
@@ -295,6 +297,8 @@ class Identification:
     def summary(self) -> str:
         """The answer, the loaded and unloaded estimates and each run, as lines of text."""
         lines = self._answer_lines() + self._unloaded_lines()
+        if self.corroboration is not None:
+            lines.append(self.corroboration.summary())
         lines.append(f"search band {self.band_hz[0]:.2f}-{self.band_hz[1]:.2f} Hz")
         lines += [self._run_line(r) for r in self.runs]
         return "\n".join(lines)
