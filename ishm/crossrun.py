@@ -50,6 +50,7 @@ import numpy as np
 from ishm._threads import thread_map
 from ishm.crossing import Crossing
 from ishm.errors import ParameterError
+from ishm.numerics import fast_length, golden_min, shifted
 
 __all__ = ["CancelledCampaign", "cancel_track", "refine_speed", "train_mean", "relative_offsets"]
 
@@ -146,23 +147,6 @@ def _channel_rows(c: Crossing, chans) -> np.ndarray:
     """The samples of ``chans`` as contiguous rows (channel, sample)."""
     index = {ch.name: i for i, ch in enumerate(c.channels)}
     return np.ascontiguousarray(c.data[:, [index[name] for name, _ in chans]].T)
-
-
-def golden_min(fun, a: float, b: float, tol: float) -> tuple:
-    """Golden-section search for the least value of ``fun`` on [a, b] to ``tol``: (x, fun(x))."""
-    g = (np.sqrt(5.0) - 1.0) / 2.0
-    x1, x2 = b - g * (b - a), a + g * (b - a)
-    f1, f2 = fun(x1), fun(x2)
-    while b - a > tol:
-        if f1 <= f2:
-            b, x2, f2 = x2, x1, f1
-            x1 = b - g * (b - a)
-            f1 = fun(x1)
-        else:
-            a, x1, f1 = x1, x2, f2
-            x2 = a + g * (b - a)
-            f2 = fun(x2)
-    return (x1, f1) if f1 <= f2 else (x2, f2)
 
 
 def _coherent_share(stack: np.ndarray) -> float:
@@ -264,30 +248,19 @@ def relative_offsets(means: np.ndarray, x_m: np.ndarray, mask: np.ndarray, max_l
     return offsets, corr
 
 
-def _shifted(x: np.ndarray, n: int, fill: float = np.nan) -> np.ndarray:
-    """x[..., i + n] at i along the last axis (``fill`` beyond the ends)."""
-    out = np.full_like(x, fill)
-    m = x.shape[-1]
-    if n >= 0:
-        out[..., :m - n] = x[..., n:]
-    else:
-        out[..., -n:] = x[..., :m + n]
-    return out
-
-
 def _cancel(means: np.ndarray, fit: np.ndarray, taps: np.ndarray, ridge: float) -> tuple:
     """Each row minus its ridge least-squares FIR prediction from the other rows (fitted where ``fit``).
 
     Returns (residuals, filters): ``filters[k, l, t]`` weighs row l shifted by
-    ``taps[t]`` samples (``_shifted``) in the prediction of row k (zero for l = k).
+    ``taps[t]`` samples (:func:`ishm.numerics.shifted`) in the prediction of row k (zero for l = k).
     """
     n = len(means)
-    shifted = [np.array([_shifted(means[k], int(t)) for t in taps]) for k in range(n)]
+    lagged = [np.array([shifted(means[k], int(t)) for t in taps]) for k in range(n)]
     out = np.full_like(means, np.nan)
     filters = np.zeros((n, n, taps.size))
     for k in range(n):
         others = [j for j in range(n) if j != k]
-        X = np.vstack([shifted[j] for j in others]).T          # (n_x, n_regressors)
+        X = np.vstack([lagged[j] for j in others]).T          # (n_x, n_regressors)
         y = means[k]
         ok = fit & ~np.isnan(y) & ~np.isnan(X).any(axis=1)
         A, b = X[ok], y[ok]
@@ -334,20 +307,6 @@ def _bogie_only(c: Crossing, max_frequency_hz: float | None) -> Crossing:
                        note=f"low-passed at {max_frequency_hz:g} Hz")
 
 
-def _fast_length(n: int) -> int:
-    """The least 5-smooth number (2^a·3^b·5^c) ≥ n: an FFT length the FFT handles fast."""
-    best = 1 << (n - 1).bit_length()
-    p5 = 1
-    while p5 < best:
-        p35 = p5
-        while p35 < best:
-            m = p35 * (1 << max(0, (-(-n // p35) - 1).bit_length()))    # times the least power of 2 that reaches n
-            best = min(best, m)
-            p35 *= 3
-        p5 *= 5
-    return best
-
-
 def lowpass_zero_phase(data: np.ndarray, fs_hz: float, cutoff_hz: float, order: int = 6) -> np.ndarray:
     """Zero-phase low-pass of ``data`` (time along axis 0): a Butterworth filter run forwards and back.
 
@@ -370,7 +329,7 @@ def lowpass_zero_phase(data: np.ndarray, fs_hz: float, cutoff_hz: float, order: 
     ramp = np.linspace(0.0, 1.0, ext.shape[0]).reshape((-1,) + (1,) * (x.ndim - 1))
     line = ext[:1] + (ext[-1:] - ext[:1]) * ramp
     ext = ext - line
-    size = _fast_length(ext.shape[0] + pad)
+    size = fast_length(ext.shape[0] + pad)
     f = np.fft.rfftfreq(size, 1.0 / fs_hz)
     ratio = np.tan(np.pi * np.minimum(f, 0.4999 * fs_hz) / fs_hz) / np.tan(np.pi * cutoff_hz / fs_hz)
     gain = 1.0 / (1.0 + ratio ** (2 * order))

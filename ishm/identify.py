@@ -1282,7 +1282,7 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     the loaded fit's relative difference.
     """
 
-    from ishm.bridgefit import fit_bridge
+    from ishm.bridgefit import BridgeFitOptions, fit_bridge
 
     try:
         bf = fit_bridge(cc, crossings, span, band)
@@ -1315,7 +1315,7 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     mass = ({"axle_mass_matrices": axle_mass_ratio} if isinstance(axle_mass_ratio, list)
             else {"axle_mass_ratio": axle_mass_ratio})
     try:
-        bf_u = fit_bridge(cc, crossings, span, band, scan_all_shifts=True, bridge_response_m_s2=response, **mass)
+        bf_u = fit_bridge(cc, crossings, span, band, BridgeFitOptions(scan_all_shifts=True, bridge_response_m_s2=response, **mass))
     except ParameterError as exc:
         return dataclasses.replace(result, unloaded_method=MOVING_MASS, unloaded_reason=str(exc))
     unc_u, reason_u = _judged(bf_u, band, max_rel_uncertainty, loaded=bf if reason is None else None)
@@ -1337,12 +1337,12 @@ def _masses_decide(bf_u, cc, crossings, span, band):
     the loaded fit's ambiguity resolved by chance: on campaigns outside the benchmark's grid
     (``benchmarks/identify_offgrid.py``) such answers were off by up to 14 % with a stated 0.7 %.
     """
-    from ishm.bridgefit import better_fit_p_value, fit_bridge
+    from ishm.bridgefit import BridgeFitOptions, better_fit_p_value, fit_bridge
 
     try:
         # its misfit alone, but searched as bf_u was (the place's scan also restarts the search; on the 4
         # benchmark campaigns of grid seeds 1-3 and off-grid seed 1 that reach this the misfit is the same)
-        bf_0 = fit_bridge(cc, crossings, span, band, scan_all_shifts=True)
+        bf_0 = fit_bridge(cc, crossings, span, band, BridgeFitOptions(scan_all_shifts=True))
     except ParameterError as exc:
         return f"the loaded fit refused, and the same fit without the masses, to test theirs, failed: {exc}"
     p = bf_u.n_parameters + 2                          # as for distinctness: all the parameters, conservative
@@ -1369,7 +1369,7 @@ def _weighed_moving_mass(result, bf, response, cc, crossings, span, band, max_re
     is the jackknife over runs combined with the weighing's model uncertainty
     (:data:`ishm.loading.WEIGHING_MODEL_STD`); :func:`identify` adds it to the unloaded estimate's.
     """
-    from ishm.bridgefit import fit_bridge
+    from ishm.bridgefit import BridgeFitOptions, fit_bridge
     from ishm.loading import WEIGHING_MODEL_STD, modal_mass_from_response
 
     if response is None:
@@ -1390,8 +1390,8 @@ def _weighed_moving_mass(result, bf, response, cc, crossings, span, band, max_re
         return dataclasses.replace(result, unloaded_method=MASS_CORRECTION)
     ratio = _over_modal_mass(weigh.axle_mass, modal)
     try:
-        bf_u = fit_bridge(cc, crossings, span, band, scan_all_shifts=True, bridge_response_m_s2=response,
-                          axle_mass_matrices=ratio)
+        bf_u = fit_bridge(cc, crossings, span, band, BridgeFitOptions(scan_all_shifts=True, bridge_response_m_s2=response,
+                                                                      axle_mass_matrices=ratio))
     except ParameterError as exc:
         return dataclasses.replace(result, unloaded_reason=str(exc))
     unc_u, reason_u = _judged(bf_u, band, max_rel_uncertainty, loaded=bf)
@@ -1424,7 +1424,7 @@ def _self_weighed_moving_mass(result, bf, cc, crossings, span, band, max_rel_unc
     Each fit makes its own weight-only fit (the load-model term), so a campaign refused this way
     costs up to :data:`SELF_WEIGHING_FITS` moving-mass fits and the test of the masses.
     """
-    from ishm.bridgefit import fit_bridge
+    from ishm.bridgefit import BridgeFitOptions, fit_bridge
     from ishm.loading import WEIGHING_MODEL_STD, modal_mass_from_response
 
     if bf is None:
@@ -1446,7 +1446,7 @@ def _self_weighed_moving_mass(result, bf, cc, crossings, span, band, max_rel_unc
     for _ in range(SELF_WEIGHING_FITS):
         ratio = _over_modal_mass(weigh.axle_mass, modal)
         try:
-            bf_u = fit_bridge(cc, crossings, span, band, scan_all_shifts=True, axle_mass_matrices=ratio)
+            bf_u = fit_bridge(cc, crossings, span, band, BridgeFitOptions(scan_all_shifts=True, axle_mass_matrices=ratio))
             weighed, jack = modal_mass_from_response(bf_u.transmissibility, used, weigh.train, bf_u.frequency_hz,
                                                      loaded=False)
         except ParameterError as exc:

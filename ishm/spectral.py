@@ -43,6 +43,7 @@ from typing import Any
 import numpy as np
 
 from ishm.errors import ParameterError
+from ishm.numerics import pow2_at_least
 
 __all__ = [
     "PeakEstimate",
@@ -254,10 +255,6 @@ def fourier(
     return f_hz, np.moveaxis(X, -1, axis)
 
 
-def _next_pow2(n: int) -> int:
-    return 1 << max(0, int(n - 1).bit_length())
-
-
 def amplitude_spectrum(
     x: Any,
     fs_hz: float,
@@ -328,7 +325,7 @@ def amplitude_spectrum(
             raise ParameterError(
                 f"pad_to_resolution_hz={pad_to_resolution_hz!r} must be a finite number > 0 (Hz)"
             )
-        nfft = _next_pow2(max(n, math.ceil(fs / res)))
+        nfft = pow2_at_least(max(n, math.ceil(fs / res)))
     w = _get_window(window, n)
     f_hz, X = fourier(xt, fs, window=w, nfft=nfft, detrend=detrend, axis=-1)
     nfft_used = n if nfft is None else int(nfft)

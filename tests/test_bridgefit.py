@@ -4,39 +4,40 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from ishm.bridgefit import _effective_samples, _hats, _jackknife_pick, better_fit_p_value
+from ishm.bridgefit import better_fit_p_value
+from ishm.bridgefit.response import modal_response, moving_mass_response
+from ishm.bridgefit.state import ModelState
+from ishm.numerics import effective_samples, hat_functions, jackknife_pick
 
 
 def test_hats_are_a_partition_of_unity():
     knots = np.log(np.array([1.0, 2.0, 4.0, 8.0]))
     f = np.array([0.5, 1.0, 1.5, 3.0, 7.9, 20.0])
-    B = _hats(knots, f)
+    B = hat_functions(knots, f)
     np.testing.assert_allclose(B.sum(axis=0), 1.0, atol=1e-12)
     assert B[0, 0] == 1.0 and B[-1, -1] == 1.0                      # constant beyond the end knots
     np.testing.assert_allclose(B[:, 1], [1, 0, 0, 0], atol=1e-12)    # exactly 1 at a knot
 
 
-def test_effective_samples():
+def testeffective_samples():
     rng = np.random.default_rng(0)
     white = rng.standard_normal(4000)
-    assert _effective_samples(white) == pytest.approx(4000, rel=0.1)
+    assert effective_samples(white) == pytest.approx(4000, rel=0.1)
     # AR(1) with coefficient a: n·(1 − a²)/(1 + a²) for the variance of the sum of squares
     a = 0.9
     x = np.zeros(4000)
     e = rng.standard_normal(4000)
     for i in range(1, x.size):
         x[i] = a * x[i - 1] + e[i]
-    assert _effective_samples(x) == pytest.approx(4000 * (1 - a * a) / (1 + a * a), rel=0.25)
+    assert effective_samples(x) == pytest.approx(4000 * (1 - a * a) / (1 + a * a), rel=0.25)
 
 
 def test_modal_recursion_matches_the_ode():
     # the model's impulse-invariant solution of q'' + 2ζωq' + ω²q = p(t) against an accurate ODE solution
-    from ishm.bridgefit import _modal_response
-
     f, zeta, dt = 7.0, 0.02, 1.0e-3
     t = np.arange(0.0, 3.0, dt)
     p = np.where(t < 1.0, np.sin(np.pi * t), 0.0)                  # one axle crossing in 1 s
-    q = _modal_response(p[None, :], np.array([dt]), np.array([f]), zeta)[0, 0, :-1]
+    q = modal_response(p[None, :], np.array([dt]), np.array([f]), zeta)[0, 0, :-1]
     w = 2 * np.pi * f
 
     def rhs(tt, y):
@@ -50,13 +51,11 @@ def test_modal_recursion_matches_the_ode():
 def test_recursion_equals_the_convolution_with_the_impulse_response(zeta):
     # the blockwise complex recursion against its definition, q[n] = Σ_{m<n} dt·h((n−m)·dt)·p[m] with
     # h(t) = exp(−ζωt)·sin(ω_d t)/ω_d, summed directly
-    from ishm.bridgefit import _modal_response
-
     rng = np.random.default_rng(3)
     loads = rng.standard_normal((4, 1500))
     steps = np.array([2e-3, 5e-3, 1.1e-2, 5e-3])
     freqs = np.array([2.0, 9.0, 30.0])
-    q = _modal_response(loads, steps, freqs, zeta)
+    q = modal_response(loads, steps, freqs, zeta)
     assert q.shape == (3, 4, 1500)
     for a, f in enumerate(freqs):
         w = 2 * np.pi * f
@@ -75,24 +74,22 @@ def test_jackknife_keeps_the_estimates_minimum_unless_another_is_significantly_b
     near_tie = y.copy()
     near_tie[10] -= 0.002                     # 0.7 % less misfit there: no evidence with 200 dof
     assert int(np.argmin(near_tie)) == 10
-    assert _jackknife_pick(near_tie, 30, 14, 200.0) == 30
+    assert jackknife_pick(near_tie, 30, 14, 200.0) == 30
     better = y.copy()
     better[10] -= 0.15                        # half the misfit: F = 0.15/(0.15/186) >> 1
-    assert _jackknife_pick(better, 30, 14, 200.0) == 10
+    assert jackknife_pick(better, 30, 14, 200.0) == 10
     # from a start on a slope it walks down to the basin's minimum
-    assert _jackknife_pick(y, 24, 14, 200.0) == 30
+    assert jackknife_pick(y, 24, 14, 200.0) == 30
 
 
 def test_moving_mass_recursion_matches_the_ode():
     # (1 + a(t))·q'' + 2ζωq' + ω²q = p(t): one axle of 20 % of the modal mass crossing in 1 s, as a
     # force and a mass, against an accurate ODE solution; with a = 0 it is the moving-force response
-    from ishm.bridgefit import _modal_response, _moving_mass_response
-
     f, zeta, dt, A = 7.0, 0.02, 1.0e-3, 0.2
     t = np.arange(0.0, 3.0, dt)
     p = np.where(t < 1.0, np.sin(np.pi * t), 0.0)
     a = A * p ** 2                                                   # the mode shape squared under the axle
-    q = _moving_mass_response(p[None, :], a[None, :], np.array([dt]), np.array([f]), zeta)[0, 0, :-1]
+    q = moving_mass_response(p[None, :], a[None, :], np.array([dt]), np.array([f]), zeta)[0, 0, :-1]
     w = 2 * np.pi * f
 
     def rhs(tt, y):
@@ -100,7 +97,7 @@ def test_moving_mass_recursion_matches_the_ode():
 
     ref = solve_ivp(rhs, (0, t[-2]), [0.0, 0.0], t_eval=t[:-1], rtol=1e-10, atol=1e-14, max_step=dt).y[0]
     assert np.max(np.abs(q - ref)) < 0.02 * np.max(np.abs(ref))            # measured 1.5 % (frozen steps)
-    small = _moving_mass_response(p[None, :], 0.25 * a[None, :], np.array([dt]), np.array([f]), zeta)[0, 0, :-1]
+    small = moving_mass_response(p[None, :], 0.25 * a[None, :], np.array([dt]), np.array([f]), zeta)[0, 0, :-1]
 
     def rhs_small(tt, y):
         return [y[1], (np.interp(tt, t, p) - 2 * zeta * w * y[1] - w * w * y[0]) / (1.0 + 0.25 * np.interp(tt, t, a))]
@@ -108,7 +105,7 @@ def test_moving_mass_recursion_matches_the_ode():
     ref_small = solve_ivp(rhs_small, (0, t[-2]), [0.0, 0.0], t_eval=t[:-1], rtol=1e-10, atol=1e-14, max_step=dt).y[0]
     assert np.max(np.abs(small - ref_small)) < 0.006 * np.max(np.abs(ref_small))   # a = 0.05: measured 0.4 %
     # the free vibration after the axle has left rings at f, not at the loaded frequency
-    force_only = _modal_response(p[None, :], np.array([dt]), np.array([f]), zeta)[0, 0, :-1]
+    force_only = modal_response(p[None, :], np.array([dt]), np.array([f]), zeta)[0, 0, :-1]
     assert np.max(np.abs(q - force_only)) > 0.05 * np.max(np.abs(ref))        # the mass matters
     tail = t[:-1] > 1.2
     zero_crossings = np.sum(np.diff(np.sign(q[tail])) != 0) / 2 / (t[:-1][tail][-1] - t[:-1][tail][0])
@@ -118,20 +115,18 @@ def test_moving_mass_recursion_matches_the_ode():
 def test_moving_mass_recursion_for_many_runs_and_frequencies():
     # without mass the moving-mass recursion is the moving-force one (several runs, steps and frequencies
     # at once), and one a(t) per frequency gives what each frequency's own call gives
-    from ishm.bridgefit import _modal_response, _moving_mass_response
-
     rng = np.random.default_rng(7)
     loads = rng.standard_normal((3, 900))
     steps = np.array([3e-3, 6e-3, 9e-3])
     freqs = np.array([3.0, 7.5, 12.0])
     for zeta in (0.01, 0.04):
-        force = _modal_response(loads, steps, freqs, zeta)
-        np.testing.assert_allclose(_moving_mass_response(loads, np.zeros_like(loads), steps, freqs, zeta), force,
+        force = modal_response(loads, steps, freqs, zeta)
+        np.testing.assert_allclose(moving_mass_response(loads, np.zeros_like(loads), steps, freqs, zeta), force,
                                    rtol=0, atol=1e-12 * np.abs(force).max())
         added = 0.05 * rng.random((freqs.size,) + loads.shape)
-        each = np.concatenate([_moving_mass_response(loads, added[i], steps, freqs[i:i + 1], zeta)
+        each = np.concatenate([moving_mass_response(loads, added[i], steps, freqs[i:i + 1], zeta)
                                for i in range(freqs.size)])
-        np.testing.assert_allclose(_moving_mass_response(loads, added, steps, freqs, zeta), each,
+        np.testing.assert_allclose(moving_mass_response(loads, added, steps, freqs, zeta), each,
                                    rtol=0, atol=1e-12 * np.abs(each).max())
 
 
@@ -147,14 +142,15 @@ def test_better_fit_p_value():
 @pytest.mark.parametrize("max_shift_m, shift_step_m", [(0.4, 1.0), (-1.0, 1.0), (4.0, 0.0), (float("nan"), 1.0)])
 def test_a_place_search_needs_a_step_within_its_range(max_shift_m, shift_step_m):
     # a grid of one place off the origin would be searched at one damping ratio and not another
-    import types
-
-    from ishm.bridgefit import fit_bridge
+    from ishm.bridgefit import BridgeFitOptions
     from ishm.errors import ParameterError
 
-    cc = types.SimpleNamespace(filters=np.zeros((2, 2, 1)), used=np.array([True, True]))
     with pytest.raises(ParameterError, match="shift_step_m"):
-        fit_bridge(cc, [], 10.0, (5.0, 10.0), max_shift_m=max_shift_m, shift_step_m=shift_step_m)
+        BridgeFitOptions(max_shift_m=max_shift_m, shift_step_m=shift_step_m)
+
+
+#: The stub model's state: its bridge at 0 m.
+HERE = ModelState(0.0)
 
 
 def _two_valleys(f0, a, offset, back_at=0.96, a_back=None):
@@ -165,14 +161,14 @@ def _two_valleys(f0, a, offset, back_at=0.96, a_back=None):
 
     a_back = a if a_back is None else a_back
 
-    def misfits_at_shifts(f, zeta, places, leave_out=True):
+    def misfits_at_shifts(state, f, zeta, places, leave_out=True):
         places = np.round(np.asarray(places, dtype=float) / 0.1) * 0.1         # a 0.1 m grid
         here = 0.1 + a * np.log(f / f0) ** 2
         back = 0.1 + offset + a_back * np.log(f / (back_at * f0)) ** 2
         m = np.array([here if abs(p) < 0.05 else back if abs(p + 1.5) < 0.05 else here + 1.0 for p in places])
         return places, m[:, :, None, None]
 
-    return types.SimpleNamespace(shift_m=0.0, misfits_at_shifts=misfits_at_shifts)
+    return types.SimpleNamespace(misfits_at_shifts=misfits_at_shifts)
 
 
 def test_the_place_adds_the_range_a_bridge_elsewhere_fits_as_well():
@@ -183,25 +179,25 @@ def test_the_place_adds_the_range_a_bridge_elsewhere_fits_as_well():
     # interpolated on a grid of 0.5 % steps (to 0.1 % here)
     from scipy.special import fdtri
 
-    from ishm.bridgefit import _place_doubt
+    from ishm.bridgefit.place import place_doubt
 
     f0, a, p, dof = 5.0, 4.0, 14, 400.0
     shifts = np.arange(-4.0, 4.01, 1.0)
     level = 0.1 * (1 + p * fdtri(p, dof - p, 0.95) / (dof - p))
     assert better_fit_p_value(level, 0.1, p, p, dof) == pytest.approx(0.05, rel=1e-6)   # where the test rejects
     half = np.sqrt((level - 0.1) / a)                                     # each valley's half-width in log f
-    std, (lo, hi), _ = _place_doubt(_two_valleys(f0, a, 0.0), (2.0, 9.0), f0, 0.0, 0.1, shifts, np.log1p(0.015), p, dof)
+    std, (lo, hi), _ = place_doubt(_two_valleys(f0, a, 0.0), HERE, (2.0, 9.0), f0, 0.0, 0.1, shifts, np.log1p(0.015), p, dof)
     assert lo == pytest.approx(0.96 * f0 * np.exp(-half), rel=1e-3) and hi == pytest.approx(f0 * np.exp(half), rel=1e-3)
     reach_here = f0 * (np.exp(half) - 1)                                  # the farthest end from f0, here
     assert std == pytest.approx(np.sqrt((f0 - lo) ** 2 - reach_here ** 2) / 2 / f0, rel=0.01)
     assert 0.031 < std < 0.035                                            # about 3.3 % of the frequency
     # the valley back is significantly worse (its floor above the level): nothing added
-    std, (lo, hi), _ = _place_doubt(_two_valleys(f0, a, 2 * (level - 0.1)), (2.0, 9.0), f0, 0.0, 0.1, shifts,
+    std, (lo, hi), _ = place_doubt(_two_valleys(f0, a, 2 * (level - 0.1)), HERE, (2.0, 9.0), f0, 0.0, 0.1, shifts,
                                  np.log1p(0.015), p, dof)
     assert std == 0.0 and lo == pytest.approx(f0 * np.exp(-half), rel=1e-3)
     # the valley back is lower: the scan returns its floor, place and frequency, where the fit's search
     # starts again (the fine steps are h/3 = 0.5 % apart: the floor found within a·(h/6)² of the truth)
-    _, _, (m_low, place, f_low) = _place_doubt(_two_valleys(f0, a, -0.005), (2.0, 9.0), f0, 0.0, 0.1, shifts,
+    _, _, (m_low, place, f_low) = place_doubt(_two_valleys(f0, a, -0.005), HERE, (2.0, 9.0), f0, 0.0, 0.1, shifts,
                                                np.log1p(0.015), p, dof)
     assert place == pytest.approx(-1.5) and f_low == pytest.approx(0.96 * f0, rel=0.003)
     assert m_low == pytest.approx(0.095, abs=a * (np.log1p(0.015) / 6) ** 2)
@@ -215,7 +211,7 @@ def test_the_place_scan_finds_a_narrow_valley_between_the_searchs_steps_and_one_
     # all still join the range with the place free, as a scan of every fine step has them
     from scipy.special import fdtri
 
-    from ishm.bridgefit import _place_doubt
+    from ishm.bridgefit.place import place_doubt
 
     f0, p, dof, h = 5.0, 14, 400.0, np.log1p(0.015)
     shifts = np.arange(-4.0, 4.01, 1.0)
@@ -224,7 +220,7 @@ def test_the_place_scan_finds_a_narrow_valley_between_the_searchs_steps_and_one_
     # narrow (a = 100), centred 4.5 search steps below f0 (6.5 %), its floor 80 % of the way to the level
     centre = np.exp(-4.5 * h)
     floor = 0.1 + 0.8 * (level - 0.1)
-    std, (lo, hi), _ = _place_doubt(_two_valleys(f0, 4.0, floor - 0.1, back_at=centre, a_back=100.0), (2.0, 9.0), f0,
+    std, (lo, hi), _ = place_doubt(_two_valleys(f0, 4.0, floor - 0.1, back_at=centre, a_back=100.0), HERE, (2.0, 9.0), f0,
                                  0.0, 0.1, shifts, h, p, dof)
     expected_lo = centre * f0 * np.exp(-np.sqrt((level - floor) / 100.0))
     assert lo == pytest.approx(expected_lo, rel=1e-3)
@@ -233,14 +229,14 @@ def test_the_place_scan_finds_a_narrow_valley_between_the_searchs_steps_and_one_
     # last at the search's step 18·h/3; a valley centred at 0.905·f0 is inside the level only at the
     # last fine step, where the range with the place free then ends
     last = np.floor(3 * np.log(1.1) / h)
-    std, (lo, hi), _ = _place_doubt(_two_valleys(f0, 4.0, 0.0, back_at=0.905, a_back=100.0), (2.0, 9.0), f0, 0.0, 0.1,
+    std, (lo, hi), _ = place_doubt(_two_valleys(f0, 4.0, 0.0, back_at=0.905, a_back=100.0), HERE, (2.0, 9.0), f0, 0.0, 0.1,
                                  shifts, h, p, dof)
     assert lo == pytest.approx(f0 * np.exp(-last * h / 3), rel=1e-9)
     assert std == pytest.approx(np.sqrt((f0 - lo) ** 2 - reach_here ** 2) / 2 / f0, rel=2e-3)
     # where the band cuts the scan: its first fine step 17·h/3 below, the next at the search's step
     # 15·h/3; a narrow valley (a = 1000) centred 16.2·h/3 below is inside the level only at 16·h/3
     band = (f0 * np.exp(-17.2 * h / 3), 9.0)
-    std, (lo, hi), _ = _place_doubt(_two_valleys(f0, 4.0, floor - 0.1, back_at=np.exp(-16.2 * h / 3), a_back=1000.0),
+    std, (lo, hi), _ = place_doubt(_two_valleys(f0, 4.0, floor - 0.1, back_at=np.exp(-16.2 * h / 3), a_back=1000.0), HERE,
                                  band, f0, 0.0, 0.1, shifts, h, p, dof)
     assert f0 * np.exp(-17 * h / 3) < lo < f0 * np.exp(-16 * h / 3) * (1 + 1e-9)
     assert std == pytest.approx(np.sqrt((f0 - lo) ** 2 - reach_here ** 2) / 2 / f0, rel=2e-3) and std > 0.03

@@ -128,15 +128,15 @@ def test_an_error_shared_by_all_runs_is_fitted(bridge_campaign):
 def test_a_place_search_narrower_than_the_grid_step_is_none(bridge_campaign):
     # places round to whole steps of the model's grid: a search within half a step is no search, and
     # gives the fit without one (also with a damping grid whose median is in it, and the joint scan)
-    from ishm.bridgefit import fit_bridge
+    from ishm.bridgefit import BridgeFitOptions, fit_bridge
 
     cc = cancel_track(bridge_campaign, max_frequency_hz=45.0)
     half = 0.4 * float(cc.x_m[1] - cc.x_m[0])
     damping = (0.01, 0.02, 0.04)
-    none = fit_bridge(cc, bridge_campaign, 17.0, (3.0, 15.0), max_shift_m=0.0, damping=damping)
+    none = fit_bridge(cc, bridge_campaign, 17.0, (3.0, 15.0), BridgeFitOptions(max_shift_m=0.0, damping=damping))
     for scan in (False, True):
-        bf = fit_bridge(cc, bridge_campaign, 17.0, (3.0, 15.0), max_shift_m=half, shift_step_m=half,
-                        damping=damping, scan_all_shifts=scan)
+        bf = fit_bridge(cc, bridge_campaign, 17.0, (3.0, 15.0),
+                        BridgeFitOptions(max_shift_m=half, shift_step_m=half, damping=damping, scan_all_shifts=scan))
         assert bf.frequency_hz == pytest.approx(none.frequency_hz, rel=1e-12)
         np.testing.assert_allclose(bf.jackknife_hz, none.jackknife_hz, rtol=1e-12)
 
@@ -197,7 +197,7 @@ def test_zero_phase_lowpass_has_the_butterworth_gain():
 
 
 def test_fast_fft_length_is_the_least_5_smooth_number():
-    from ishm.crossrun import _fast_length
+    from ishm.numerics import fast_length
 
     def smooth(m):
         for p in (2, 3, 5):
@@ -206,7 +206,7 @@ def test_fast_fft_length_is_the_least_5_smooth_number():
         return m == 1
 
     for n in (1, 2, 7, 97, 1000, 16610, 40001):
-        m = _fast_length(n)
+        m = fast_length(n)
         assert m >= n and smooth(m) and not any(smooth(k) for k in range(n, m))
 
 
@@ -224,40 +224,38 @@ def test_a_place_k_grid_steps_on_is_the_contact_field_k_samples_on(bridge_campai
     # the bridge model's joint place scan reads one response per frequency at shifted samples; moving
     # the bridge by k·dx and recomputing everything must give the same misfits, moving forces or masses
     # (a mass per axle, or frequency-dependent mass matrices over the axles)
-    from ishm.bridgefit import _Model
+    from ishm.bridgefit.model import BridgeModel
 
     cc = cancel_track(bridge_campaign, max_frequency_hz=30.0)
     band = (4.0, 12.0)
-    model = (_Model(cc, bridge_campaign, 17.0, band, 6, 4.0, 0.0, _frequency_dependent_masses(bridge_campaign))
-             if axle_mass_ratio == "matrices" else _Model(cc, bridge_campaign, 17.0, band, 6, 4.0, axle_mass_ratio))
+    model = (BridgeModel(cc, bridge_campaign, 17.0, band, 6, 4.0, 0.0, _frequency_dependent_masses(bridge_campaign))
+             if axle_mass_ratio == "matrices" else BridgeModel(cc, bridge_campaign, 17.0, band, 6, 4.0, axle_mass_ratio))
     dx = model.dx
     freqs = np.array([6.5, 7.3, 8.1])
     wanted = np.array([-4.0, -1.3, 0.0, 2.2, 4.0])
     # from the frame's origin, and from a place 3.7 m on (the far place is 7.7 m, 41 steps, back)
     for start in (0.0, 3.7):
-        model.set_shift(start)
-        used, scanned = model.misfits_at_shifts(freqs, 0.015, wanted)
+        state = model.initial_state().at(start)             # with the dynamic loads' term
+        assert state.dynamic_loads
+        used, scanned = model.misfits_at_shifts(state, freqs, 0.015, wanted)
         np.testing.assert_allclose((used - start) / dx, np.rint((wanted - start) / dx), atol=1e-9)  # grid steps
         assert np.all(np.abs(used - wanted) <= dx / 2 + 1e-12)
         for sh, m in zip(used, scanned):
-            model.set_shift(sh)
-            np.testing.assert_allclose(m, model.misfits(freqs, 0.015), rtol=0, atol=1e-9)
-            model.set_shift(start)
+            np.testing.assert_allclose(m, model.misfits(state.at(sh), freqs, 0.015), rtol=0, atol=1e-9)
     # the fits to all runs alone, as in the full evaluation
-    np.testing.assert_allclose(model.misfits_at_shifts(freqs, 0.015, wanted, leave_out=False)[1], scanned[..., :1],
-                               rtol=0, atol=1e-12)
-    model.set_shift(start)
-    np.testing.assert_allclose(model.misfits(freqs, 0.015, leave_out=False), model.misfits(freqs, 0.015)[..., :1],
-                               rtol=0, atol=1e-12)
-    np.testing.assert_allclose(model.misfits(7.0, 0.015, leave_out=False), model.misfits(7.0, 0.015)[:, :1],
-                               rtol=0, atol=1e-12)
+    np.testing.assert_allclose(model.misfits_at_shifts(state, freqs, 0.015, wanted, leave_out=False)[1],
+                               scanned[..., :1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(model.misfits(state, freqs, 0.015, leave_out=False),
+                               model.misfits(state, freqs, 0.015)[..., :1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(model.misfits(state, 7.0, 0.015, leave_out=False),
+                               model.misfits(state, 7.0, 0.015)[:, :1], rtol=0, atol=1e-12)
     # the final profile with its rivals: the full evaluation here, the fits to all runs at every place
-    here, places, there = model.profile_and_rivals(freqs, 0.015, wanted)
-    np.testing.assert_allclose(here, model.misfits(freqs, 0.015), rtol=0, atol=1e-12)
+    here, places, there = model.profile_and_rivals(state, freqs, 0.015, wanted)
+    np.testing.assert_allclose(here, model.misfits(state, freqs, 0.015), rtol=0, atol=1e-12)
     np.testing.assert_allclose(places, used, atol=1e-12)
     np.testing.assert_allclose(there, scanned[:, :, 0, 0], rtol=0, atol=1e-12)
     # places that round to one step count once
-    used, scanned = model.misfits_at_shifts(freqs, 0.015, [start, start + 0.1 * dx, start - 0.1 * dx])
+    used, scanned = model.misfits_at_shifts(state, freqs, 0.015, [start, start + 0.1 * dx, start - 0.1 * dx])
     assert used.size == scanned.shape[0] == 1
 
 
@@ -266,21 +264,23 @@ def test_dynamic_loads_of_a_uniform_acceleration_are_the_static_loads(bridge_cam
     # shape at the axle: an acceleration the same everywhere gives every axle the same load, i.e. the
     # static unit loads times it, at any place of the bridge and however far on it is read; one that
     # changes sign at a position gives loads only while the axles' bogies are beyond it
-    from ishm.bridgefit import _Model
+    from ishm.bridgefit.model import BridgeModel
 
     cc = cancel_track(bridge_campaign, max_frequency_hz=30.0)
-    model = _Model(cc, bridge_campaign, 17.0, (4.0, 12.0), 6, 4.0)
-    model.accel = np.full_like(model.accel, 2.5)
+    built = BridgeModel(cc, bridge_campaign, 17.0, (4.0, 12.0), 6, 4.0)
+    model = built.with_stand_in(np.full_like(built.stand_in, 2.5))
     for place in (0.0, 1.37):
-        model.set_shift(place)
+        state = model.initial_state().at(place)
+        loads = model.placement(place).loads
         for k in (0, 7, -12):
-            np.testing.assert_allclose(model.dynamic_loads(k), 2.5 * model.loads, rtol=1e-12, atol=1e-12)
-    model.accel = np.where(model.accel_x >= 8.0, 1.0, 0.0)[None, :] * np.ones((model.accel.shape[0], 1))
-    model.set_shift(0.0)
-    dyn = model.dynamic_loads(0)
-    assert np.all(dyn <= model.loads + 1e-12) and 0.0 < dyn.sum() < model.loads.sum()
+            np.testing.assert_allclose(model.dynamic_loads(state, k), 2.5 * loads, rtol=1e-12, atol=1e-12)
+    model = built.with_stand_in(np.where(model.campaign_x >= 8.0, 1.0, 0.0)[None, :]
+                                * np.ones((built.stand_in.shape[0], 1)))
+    state, loads = model.initial_state(), model.placement(0.0).loads
+    dyn = model.dynamic_loads(state, 0)
+    assert np.all(dyn <= loads + 1e-12) and 0.0 < dyn.sum() < loads.sum()
     # read 2 m further on (whole grid steps): the bridge meets the step 2 m sooner
-    assert model.dynamic_loads(round(2.0 / model.dx)).sum() > dyn.sum()
+    assert model.dynamic_loads(state, round(2.0 / model.dx)).sum() > dyn.sum()
 
 
 def _filtered(cc, rows):
@@ -305,30 +305,29 @@ def test_the_dynamic_loads_stand_in_leaves_the_bridge_out(bridge_campaign, plain
     # share of the fitted bridge-induced response (the weight-only fit's) brings the stand-in from 52 %
     # to 30 % rms off that truth on the bridge; and that response through the same filters is, to
     # rounding, the cancelled model the fit compared with the data
-    from ishm.bridgefit import _Model, fit_bridge
+    from ishm.bridgefit import BridgeFitOptions, fit_bridge
+    from ishm.bridgefit.model import BridgeModel
     from ishm.crossrun import train_mean
 
     cc = cancel_track(bridge_campaign, max_frequency_hz=30.0)
     band = (3.0, 15.0)
-    w = fit_bridge(cc, bridge_campaign, 17.0, band, dynamic_loads=False)
-    model = _Model(cc, bridge_campaign, 17.0, band, 6, 4.0)
-    model.use_dynamic = False
-    model.set_shift(w.shift_m)
-    response = model.fitted_response(w.frequency_hz, w.damping_ratio)
-    fitted = model.data2 - model.misfits(w.frequency_hz, w.damping_ratio, residual=True)
+    w = fit_bridge(cc, bridge_campaign, 17.0, band, BridgeFitOptions(dynamic_loads=False))
+    model = BridgeModel(cc, bridge_campaign, 17.0, band, 6, 4.0)
+    state = model.initial_state(dynamic_loads=False).at(w.shift_m)
+    response = model.fitted_response(state, w.frequency_hz, w.damping_ratio)
+    fitted = model.fitted_data - model.fit_residuals(state, w.frequency_hz, w.damping_ratio)
     runs = np.flatnonzero(cc.used)
     full = np.zeros((len(cc.used), cc.x_m.size))
     i0 = int(np.searchsorted(cc.x_m, model.xs[0]))
     full[runs, i0:i0 + model.n_x] = response
     cancelled = full[runs] - _filtered(cc, full)
     np.testing.assert_allclose(cancelled[:, i0:i0 + model.n_x][:, model.fit], fitted, atol=1e-9 * np.abs(fitted).max())
-    raw = model.accel * model._scale
-    model.clean_dynamic_loads(response)
-    clean = model.accel * model._scale
+    raw = model.stand_in * model.stand_in_scale
+    clean = model.cleaned(response).stand_in * model.stand_in_scale
     v = cc.speed_m_s
     plain = np.nan_to_num([train_mean(p, v[j], c.entry_time_s + cc.offset_m[j] / v[j], cc.x_m)
                            for j, (p, c) in enumerate(zip(plain_campaign, bridge_campaign))])
-    truth = model._deconvolved(_filtered(cc, plain))         # through the same geometric deconvolution
+    truth = model.deconvolved(_filtered(cc, plain))         # through the same geometric deconvolution
     on = (cc.x_m >= cc.bridge_m[0] - 3.0) & (cc.x_m <= cc.bridge_m[1])
 
     def off(a):
@@ -344,7 +343,7 @@ def test_the_fitted_bridge_response_is_what_the_bridge_added(bridge_campaign, pl
     # responses are within 35 % rms of the truth (the slowest run's within 15 %); below that, e.g. the
     # quasi-static ride into the deflection, the cancellation takes out what the fit would need and
     # nothing is compared.  Given back to fit_bridge, a fit's response replaces the weight-only fit
-    from ishm.bridgefit import fit_bridge
+    from ishm.bridgefit import BridgeFitOptions, fit_bridge
     from ishm.crossrun import _bogie_only, train_mean
     from ishm.errors import ParameterError
 
@@ -371,34 +370,36 @@ def test_the_fitted_bridge_response_is_what_the_bridge_added(bridge_campaign, pl
             power.append(np.sum(np.abs(b) ** 2))
         off, power = np.array(off), np.array(power)
         assert np.sqrt(off.sum() / power.sum()) < 0.35 and np.sqrt(off[0] / power[0]) < 0.15, np.sqrt(off / power)
-    again = fit_bridge(cc, bridge_campaign, 17.0, band, bridge_response_m_s2=bf.weight_only.bridge_response_m_s2)
+    again = fit_bridge(cc, bridge_campaign, 17.0, band,
+                       BridgeFitOptions(bridge_response_m_s2=bf.weight_only.bridge_response_m_s2))
     assert again.weight_only is None and again.frequency_hz == bf.frequency_hz
     for dynamic_loads in (True, False):
         with pytest.raises(ParameterError, match="bridge_response_m_s2 must be finite"):
-            fit_bridge(cc, bridge_campaign, 17.0, band, dynamic_loads=dynamic_loads,
-                       bridge_response_m_s2=np.zeros((2, 3)))
+            fit_bridge(cc, bridge_campaign, 17.0, band,
+                       BridgeFitOptions(dynamic_loads=dynamic_loads, bridge_response_m_s2=np.zeros((2, 3))))
 
 
 def test_a_mass_matrix_of_one_mass_per_axle_is_that_mass(bridge_campaign):
     # the matrix path with m·I at every frequency is the scalar path: the same added mass a(t) at whole
     # grid steps, and between them a(t) read between the neighbouring steps (the scalar path places
     # the axles exactly), so the misfits agree to a part in 10^4 at any place
-    from ishm.bridgefit import _Model
+    from ishm.bridgefit.model import BridgeModel
+    from ishm.bridgefit.state import ModelState
     from ishm.errors import ParameterError
 
     cc = cancel_track(bridge_campaign, max_frequency_hz=30.0)
     band = (4.0, 12.0)
-    scalar = _Model(cc, bridge_campaign, 17.0, band, 6, 4.0, 0.05)
+    scalar = BridgeModel(cc, bridge_campaign, 17.0, band, 6, 4.0, 0.05)
     eye = [lambda f, n=c.train.axle_distances_m.size: 0.05 * np.eye(n) for c in bridge_campaign]
-    matrix = _Model(cc, bridge_campaign, 17.0, band, 6, 4.0, 0.0, eye)
+    matrix = BridgeModel(cc, bridge_campaign, 17.0, band, 6, 4.0, 0.0, eye)
     freqs = np.array([6.5, 7.3, 8.1])
     for place in (0.0, 3 * scalar.dx, 1.37):
-        scalar.set_shift(place)
-        matrix.set_shift(place)
+        state = ModelState(place, dynamic_loads=True)
         tol = 1e-12 if place != 1.37 else 1e-4
-        np.testing.assert_allclose(matrix.added_nodes[0], scalar.added, rtol=0,
+        np.testing.assert_allclose(matrix.placement(place).added_nodes[0], scalar.placement(place).added, rtol=0,
                                    atol=1e-12 if place != 1.37 else 0.05 * 0.05)
-        np.testing.assert_allclose(matrix.misfits(freqs, 0.015), scalar.misfits(freqs, 0.015), rtol=0, atol=tol)
+        np.testing.assert_allclose(matrix.misfits(state, freqs, 0.015), scalar.misfits(state, freqs, 0.015), rtol=0,
+                                   atol=tol)
     # matrices of the wrong shape, complex or not finite, or a suspension resonance too sharp to resolve
     n = [c.train.axle_distances_m.size for c in bridge_campaign]
     for bad, says in (([lambda f: np.eye(2)] * len(n), "real, finite"),
@@ -408,7 +409,7 @@ def test_a_mass_matrix_of_one_mass_per_axle_is_that_mass(bridge_campaign):
                       ([lambda f, m=m: np.eye(m) * (np.nan if f < 5.0 else 0.05) for m in n], "every frequency"),
                       ([lambda f, m=m: 3.0 * np.eye(m) for m in n], "outside the -50 % to 90 %")):
         with pytest.raises(ParameterError, match=says):
-            _Model(cc, bridge_campaign, 17.0, band, 6, 4.0, 0.0, bad)
+            BridgeModel(cc, bridge_campaign, 17.0, band, 6, 4.0, 0.0, bad)
 
 
 def test_the_sensor_geometry_of_a_bogie_is_its_rigid_frame_on_its_axles():
@@ -418,7 +419,7 @@ def test_the_sensor_geometry_of_a_bogie_is_its_rigid_frame_on_its_axles():
     # their mean
     from types import SimpleNamespace
 
-    from ishm.bridgefit import _sensor_geometry
+    from ishm.bridgefit.geometry import sensor_geometry
     from ishm.crossing import TrainGeometry
 
     def crossing(distances, bogies, offsets):
@@ -428,14 +429,14 @@ def test_the_sensor_geometry_of_a_bogie_is_its_rigid_frame_on_its_axles():
 
     kap = np.linspace(0.0, 1.0, 41)                      # cycles per m
     wb = 2.5
-    e, g = _sensor_geometry(crossing([0.0, wb, 17.5, 17.5 + wb], [1, 1, 2, 2],
+    e, g = sensor_geometry(crossing([0.0, wb, 17.5, 17.5 + wb], [1, 1, 2, 2],
                                      [(1, 0.95), (1, -0.95), (2, 0.95), (2, -0.95)]), kap)
     assert e == pytest.approx(wb / 2) and np.allclose(g, np.cos(np.pi * kap * wb), atol=1e-12)
-    e, g = _sensor_geometry(crossing([0.0, wb], [1, 1], [(1, wb / 2)]), kap)
+    e, g = sensor_geometry(crossing([0.0, wb], [1, 1], [(1, wb / 2)]), kap)
     assert e == pytest.approx(0.0, abs=1e-12) and np.allclose(g, 1.0, atol=1e-12)
-    e, g = _sensor_geometry(crossing([0.0, 9.0], [1, 2], [(2, 0.3)]), kap)
+    e, g = sensor_geometry(crossing([0.0, 9.0], [1, 2], [(2, 0.3)]), kap)
     assert e == 0.0 and np.allclose(g, 1.0)
-    e, g = _sensor_geometry(crossing([0.0, 2.0, 4.0], [1, 1, 1], [(1, 0.0)]), kap)
+    e, g = sensor_geometry(crossing([0.0, 2.0, 4.0], [1, 1, 1], [(1, 0.0)]), kap)
     assert e == pytest.approx(2.0) and np.allclose(g, (1.0 + 2.0 * np.cos(4 * np.pi * kap)) / 3.0, atol=1e-12)
 
 
@@ -449,14 +450,14 @@ def test_the_dynamic_loads_stand_in_is_the_rail_under_each_axle():
     # at 18 Hz; the bogies' acceleration where each axle's bogie is (the stand-in before) leaves 27 %
     from scipy.signal import butter, hilbert, sosfiltfilt
 
-    from ishm.bridgefit import _Model
+    from ishm.bridgefit.model import BridgeModel
 
     st = SimulationSettings(fs_hz=500.0, channels=("bogies", "wheelsets"), seed=1,
                             irregularity=Irregularity("german-high", (1.0, 80.0), seed=4))
     bridge = sim.Bridge.from_frequency(8.0, 400.0, 1.0e6, 0.015, n_modes=1)
     runs = simulate(bridge, sim.train_preset("shinkansen-8"), [100.0, 125.0, 150.0, 180.0], st, workers=2)
     cc = cancel_track(runs, max_frequency_hz=75.0)
-    model = _Model(cc, runs, 8.0, (12.0, 25.0), 6, 4.0)
+    model = BridgeModel(cc, runs, 8.0, (12.0, 25.0), 6, 4.0)
     f0 = 18.0
     before = np.nan_to_num(cc.mean - cc.residual)
 
@@ -482,6 +483,6 @@ def test_the_dynamic_loads_stand_in_is_the_rail_under_each_axle():
         d = c.train.axle_distances_m
         return d[j] - d[c.train.axles_of_bogie(c.train.axle_bogies[j])[0]]
 
-    now = unexplained(model.accel, lambda c, i, j: model.sensor_lead[i])
+    now = unexplained(model.stand_in, lambda c, i, j: model.sensor_lead[i])
     old = unexplained(before, bogie_lead)
     assert now < 0.08 and old > 0.2, (now, old)

@@ -1,5 +1,6 @@
 """Identification: the JSON contract and refusing when the data cannot tell."""
 
+import dataclasses
 import functools
 from types import SimpleNamespace
 from unittest import mock
@@ -8,7 +9,7 @@ import numpy as np
 import pytest
 
 import sim
-from ishm.bridgefit import fit_bridge
+from ishm.bridgefit import BridgeFitOptions, fit_bridge
 from ishm.errors import ParameterError
 from ishm.identify import METHODS, en1991_frequency_band, identify
 from sim.simulate import Irregularity, SimulationSettings, simulate
@@ -255,6 +256,11 @@ def test_on_a_short_span_the_loaded_fit_reaches_its_least_misfit():
     assert abs(u.unloaded_hz / n1 - 1) < 0.01 and abs(u.unloaded_hz - n1) <= 2 * u.unloaded_uncertainty_hz
 
 
+def _without_dynamic_loads(cancelled, crossings, span_m, band_hz, options=BridgeFitOptions()):
+    """fit_bridge with the axles' weight alone (the dynamic loads left out), whatever else is asked."""
+    return fit_bridge(cancelled, crossings, span_m, band_hz, dataclasses.replace(options, dynamic_loads=False))
+
+
 @pytest.mark.parametrize("key", [0, 5])
 def test_on_rough_track_the_axles_dynamic_loads_keep_the_answer_honest(key):
     # the benchmark's campaign machinery on FRA class 4 track (12 mm rms over 1-80 m, six times the
@@ -272,7 +278,7 @@ def test_on_rough_track_the_axles_dynamic_loads_keep_the_answer_honest(key):
         crossings, _ = bench.simulate_campaign(spec, 1, 500.0, 2)
     n1 = spec["n1_hz"]
     # the loaded fit's own answers (train_model=None: the crossings' train model not used)
-    with mock.patch("ishm.bridgefit.fit_bridge", functools.partial(fit_bridge, dynamic_loads=False)):
+    with mock.patch("ishm.bridgefit.fit_bridge", _without_dynamic_loads):
         static = identify(crossings, train_model=None)
     assert static.candidate_hz / n1 - 1 > 0.10
     r = identify(crossings, train_model=None)
@@ -514,8 +520,9 @@ def test_the_moving_mass_fit_weighs_the_bridge_itself_until_the_mass_settles(mon
     refused = SimpleNamespace(transmissibility="start", frequency_hz=9.0)
     fits = []
 
-    def fit(cc_, crossings, span_m, band, *, scan_all_shifts, axle_mass_matrices):
-        modal = 1000.0 / axle_mass_matrices[0](10.0)[0, 0]              # the mass the fit was given
+    def fit(cc_, crossings, span_m, band, options):
+        assert options.scan_all_shifts
+        modal = 1000.0 / options.axle_mass_matrices[0](10.0)[0, 0]      # the mass the fit was given
         fits.append(modal)
         return SimpleNamespace(transmissibility=modal, frequency_hz=10.0 + slope * modal)
 

@@ -128,6 +128,7 @@ def test_where_the_loaded_fit_refused_the_masses_must_explain_more_than_the_fit_
     from scipy.stats import f as f_distribution
 
     import ishm.bridgefit as bridgefit
+    from ishm.bridgefit import BridgeFitOptions
     from ishm.identify import DISTINCT_LEVEL, _masses_decide
 
     bf_u = types.SimpleNamespace(frequency_hz=3.40, unexplained=0.50, n_parameters=6, dof=330.0)
@@ -146,7 +147,7 @@ def test_where_the_loaded_fit_refused_the_masses_must_explain_more_than_the_fit_
             assert "3.40 Hz" in reason and "50.0 %" in reason and "51.0 %" in reason and f"p = {p:.2f}" in reason
     # the fit without the masses: same residuals, span and band, the whole place grid, searched as the
     # moving-mass fit was (with the place's scan, which also restarts the search), nothing else
-    assert all(args == ("cc", "crossings", 30.0, (2.0, 8.0)) and kw == {"scan_all_shifts": True}
+    assert all(args == ("cc", "crossings", 30.0, (2.0, 8.0), BridgeFitOptions(scan_all_shifts=True)) and kw == {}
                for args, kw in calls)
 
     def fails(*a, **k):
