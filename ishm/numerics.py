@@ -81,7 +81,7 @@ def fast_length(n: int) -> int:
 
 
 def pow2_at_least(n: int) -> int:
-    """The least power of two ≥ n (1 for n ≤ 1)."""
+    """The least power of two ≥ n, for n ≥ 1."""
     return 1 << max(0, int(n - 1).bit_length())
 
 

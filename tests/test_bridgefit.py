@@ -240,3 +240,15 @@ def test_the_place_scan_finds_a_narrow_valley_between_the_searchs_steps_and_one_
                                  band, f0, 0.0, 0.1, shifts, h, p, dof)
     assert f0 * np.exp(-17 * h / 3) < lo < f0 * np.exp(-16 * h / 3) * (1 + 1e-9)
     assert std == pytest.approx(np.sqrt((f0 - lo) ** 2 - reach_here ** 2) / 2 / f0, rel=2e-3) and std > 0.03
+
+
+def test_options_refuse_the_axles_mass_given_twice_or_negative():
+    from ishm.bridgefit import BridgeFitOptions
+    from ishm.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="not both"):
+        BridgeFitOptions(axle_mass_ratio=0.05, axle_mass_matrices=[lambda f: np.eye(2)])
+    for bad in (-0.1, float("nan")):
+        with pytest.raises(ParameterError, match="axle_mass_ratio"):
+            BridgeFitOptions(axle_mass_ratio=bad)
+    assert BridgeFitOptions(damping=[0.01, 0.02]).damping == (0.01, 0.02)      # held as a tuple

@@ -104,10 +104,10 @@ class BridgeFitOptions:
         max_shift_m, shift_step_m = self.max_shift_m, self.shift_step_m
         if not (max_shift_m == 0 or (np.isfinite(max_shift_m) and np.isfinite(shift_step_m)
                                      and 0 < shift_step_m <= max_shift_m)):
-            raise ParameterError(f"max_shift_m={max_shift_m!r} and shift_step_m={shift_step_m!r} (m): give "
+            raise ParameterError(f"max_shift_m={float(max_shift_m)!r} and shift_step_m={float(shift_step_m)!r} (m): give "
                                  "max_shift_m = 0 (no place search) or a step 0 < shift_step_m <= max_shift_m")
         if not (np.isfinite(self.axle_mass_ratio) and self.axle_mass_ratio >= 0):
-            raise ParameterError(f"axle_mass_ratio={self.axle_mass_ratio!r} must be a finite ratio >= 0 "
+            raise ParameterError(f"axle_mass_ratio={float(self.axle_mass_ratio)!r} must be a finite ratio >= 0 "
                                  "(0: moving forces)")
         if self.axle_mass_matrices is not None and self.axle_mass_ratio > 0:
             raise ParameterError("give the axles' mass as axle_mass_ratio or as axle_mass_matrices, not both")
