@@ -1315,7 +1315,8 @@ def _cross_run_model(result, cc, crossings, runs, span, band, max_rel_uncertaint
     mass = ({"axle_mass_matrices": axle_mass_ratio} if isinstance(axle_mass_ratio, list)
             else {"axle_mass_ratio": axle_mass_ratio})
     try:
-        bf_u = fit_bridge(cc, crossings, span, band, BridgeFitOptions(scan_all_shifts=True, bridge_response_m_s2=response, **mass))
+        bf_u = fit_bridge(cc, crossings, span, band,
+                          BridgeFitOptions(scan_all_shifts=True, bridge_response_m_s2=response, **mass))
     except ParameterError as exc:
         return dataclasses.replace(result, unloaded_method=MOVING_MASS, unloaded_reason=str(exc))
     unc_u, reason_u = _judged(bf_u, band, max_rel_uncertainty, loaded=bf if reason is None else None)
@@ -1390,8 +1391,8 @@ def _weighed_moving_mass(result, bf, response, cc, crossings, span, band, max_re
         return dataclasses.replace(result, unloaded_method=MASS_CORRECTION)
     ratio = _over_modal_mass(weigh.axle_mass, modal)
     try:
-        bf_u = fit_bridge(cc, crossings, span, band, BridgeFitOptions(scan_all_shifts=True, bridge_response_m_s2=response,
-                                                                      axle_mass_matrices=ratio))
+        bf_u = fit_bridge(cc, crossings, span, band,
+                          BridgeFitOptions(scan_all_shifts=True, bridge_response_m_s2=response, axle_mass_matrices=ratio))
     except ParameterError as exc:
         return dataclasses.replace(result, unloaded_reason=str(exc))
     unc_u, reason_u = _judged(bf_u, band, max_rel_uncertainty, loaded=bf)
@@ -1446,7 +1447,8 @@ def _self_weighed_moving_mass(result, bf, cc, crossings, span, band, max_rel_unc
     for _ in range(SELF_WEIGHING_FITS):
         ratio = _over_modal_mass(weigh.axle_mass, modal)
         try:
-            bf_u = fit_bridge(cc, crossings, span, band, BridgeFitOptions(scan_all_shifts=True, axle_mass_matrices=ratio))
+            bf_u = fit_bridge(cc, crossings, span, band,
+                              BridgeFitOptions(scan_all_shifts=True, axle_mass_matrices=ratio))
             weighed, jack = modal_mass_from_response(bf_u.transmissibility, used, weigh.train, bf_u.frequency_hz,
                                                      loaded=False)
         except ParameterError as exc:
