@@ -16,11 +16,11 @@ import numpy as np
 
 from ishm._threads import thread_map
 from ishm.bridgefit import lsq
-from ishm.bridgefit.geometry import deconvolved, sensor_geometry
 from ishm.bridgefit.placement import Placement, added_mass_nodes, axle_timing, placement
 from ishm.bridgefit.response import modal_response, moving_mass_response
+from ishm.bridgefit.standin import StandIn, stand_in
 from ishm.bridgefit.state import ModelState
-from ishm.numerics import fast_length, hat_functions, shifted
+from ishm.numerics import fast_length, hat_functions
 
 __all__ = ["BridgeModel"]
 
@@ -104,7 +104,8 @@ class BridgeModel:
         self.campaign_x = cancelled.x_m
         self._lo = lo
         mix = self._transfer(cancelled, runs, band_hz, n_knots)
-        self._stand_in_from(cancelled, crossings, runs, with_dynamic_loads, mix)
+        self.dynamic_stand_in = stand_in(cancelled, crossings, runs, slice(lo, hi), with_dynamic_loads)
+        self._dynamic_columns(mix)
         self._weights_of(cancelled, runs)
         self.timing = axle_timing(cancelled, crossings, runs, self.xs, dx, span_m)
         self.steps = self.timing.steps_s
@@ -137,31 +138,13 @@ class BridgeModel:
         self._bogie_gain = -(2 * np.pi * self.speeds[:, None] * kap) ** 2
         return mix
 
-    def _stand_in_from(self, cancelled, crossings, runs, with_dynamic_loads: bool, mix) -> None:
-        """The dynamic loads' stand-in and its columns' transfer (:attr:`G_dyn`, None without).
-
-        Each axle's dynamic load: the run's train-mean bogie acceleration as the other runs predict
-        it (the response to the track, without the run's own bridge-induced part, its residual), with
-        the bogies' geometric filter taken out and read where the sensors were over the axle
-        (:func:`~ishm.bridgefit.geometry.sensor_geometry`), scaled to the static loads' level; zero
-        where a run's prediction is missing (beyond the records' common stretch).  Its bridge response
-        reaches the bogies through one complex gain (contact displacement to bogie acceleration, T·gain
-        taken as constant: the bridge passes its response near its resonance).  Left out where there
-        is nothing to predict (smooth rails: no cancellation, the prediction is 0).
-        """
-        x, dx = cancelled.x_m, self.dx
-        predicted = cancelled.mean[runs] - cancelled.residual[runs]
-        self._missing = np.isnan(predicted)
-        geometry = [sensor_geometry(crossings[k], np.fft.rfftfreq(2 * x.size, dx)) for k in runs]
-        self.sensor_lead = np.array([g[0] for g in geometry])        # per run: the sensors behind a bogie's first axle, m
-        self._geometry = np.array([g[1] for g in geometry])           # (run, wavenumber of a 2·len(x) transform)
-        self._predicted = self.deconvolved(np.nan_to_num(predicted))
-        self.stand_in_scale = float(np.sqrt(np.mean(self._predicted[:, self._lo:self._lo + self.n_x] ** 2)))
-        with_dynamic_loads = with_dynamic_loads and self.stand_in_scale > 0
-        self.stand_in = self._predicted / self.stand_in_scale if with_dynamic_loads else None
-        self.G_dyn = (np.ascontiguousarray(np.einsum("klq,lq->qkl", mix, self._bogie_gain)) if with_dynamic_loads
-                      else None)
-        self._filters, self._taps = cancelled.filters[np.ix_(runs, runs)], np.rint(cancelled.taps).astype(int)
+    def _dynamic_columns(self, mix) -> None:
+        """The dynamic loads' columns through the cancellation (:attr:`G_dyn`; None without the term):
+        the stand-in's bridge response reaches the bogies through one complex gain (contact
+        displacement to bogie acceleration, T·gain taken as constant: the bridge passes its
+        response near its resonance)."""
+        self.G_dyn = (np.ascontiguousarray(np.einsum("klq,lq->qkl", mix, self._bogie_gain))
+                      if self.dynamic_stand_in.rows is not None else None)
 
     def _weights_of(self, cancelled, runs) -> None:
         """The data on the fitted stretch, each run's power and the runs' weights: every run counting
@@ -215,35 +198,51 @@ class BridgeModel:
 
     # -- the dynamic loads' stand-in ---------------------------------------------------------------
 
-    def deconvolved(self, rows: np.ndarray) -> np.ndarray:
-        """Rows on the campaign grid (run, x) with each run's bogie geometry filter divided out
-        (:func:`~ishm.bridgefit.geometry.deconvolved`); zero where the prediction is missing."""
-        return deconvolved(rows, self._geometry, self._missing)
+    @property
+    def stand_in(self) -> np.ndarray | None:
+        """The dynamic loads' stand-in (run, x on the campaign grid) in units of :attr:`stand_in_scale`."""
+        return self.dynamic_stand_in.rows
 
-    def with_stand_in(self, stand_in: np.ndarray) -> "BridgeModel":
+    @property
+    def stand_in_scale(self) -> float:
+        """The stand-in's unit: the rms of the deconvolved prediction over the modelled stretch, m/s²."""
+        return self.dynamic_stand_in.scale
+
+    @property
+    def sensor_lead(self) -> np.ndarray:
+        """Per run, where the sensors are behind a bogie's first axle, m."""
+        return self.dynamic_stand_in.sensor_lead
+
+    def deconvolved(self, rows: np.ndarray) -> np.ndarray:
+        """Rows on the campaign grid (run, x) with each run's bogie geometry filter divided out; zero
+        where the prediction is missing (:meth:`ishm.bridgefit.standin.StandIn.deconvolved`)."""
+        return self.dynamic_stand_in.deconvolved(rows)
+
+    def with_stand_in(self, rows: np.ndarray) -> "BridgeModel":
         """A model like this one with another dynamic loads' stand-in (run, x on the campaign grid,
         in units of :attr:`stand_in_scale`); this model is left as it is."""
-        other = copy.copy(self)
-        other.stand_in = stand_in
-        other._placements = OrderedDict()
-        other._dynamic = {}
-        return other
+        return self._with(self.dynamic_stand_in.with_rows(rows))
 
     def cleaned(self, response: np.ndarray) -> "BridgeModel":
         """A model with the bridge taken out of the dynamic loads' stand-in (this one unchanged).
 
         ``response`` (run, x on :attr:`xs`) is the bogies' bridge-induced acceleration
         (:meth:`fitted_response`), m/s²; the other runs' share of it, through the cancellation's
-        filters, leaves each run's prediction.  Without the dynamic loads' term, this model.
+        filters, leaves each run's prediction (:meth:`ishm.bridgefit.standin.StandIn.cleaned`).
+        Without the dynamic loads' term, this model.
         """
         if self.G_dyn is None:
             return self
-        full = self.on_campaign(response)
-        through = np.zeros_like(full)
-        for t, tap in enumerate(self._taps):           # the filters read row l at i + tap, as the cancellation
-            through += self._filters[:, :, t] @ shifted(full, int(tap), 0.0)
-        through[self._missing] = 0.0                    # no prediction there: nothing to clean
-        return self.with_stand_in((self._predicted - self.deconvolved(through)) / self.stand_in_scale)
+        return self._with(self.dynamic_stand_in.cleaned(self.on_campaign(response)))
+
+    def _with(self, dynamic_stand_in: StandIn) -> "BridgeModel":
+        """A shallow copy with another stand-in: its own placements and dynamic loads kept, the
+        weight's responses (which do not depend on the stand-in) shared."""
+        other = copy.copy(self)
+        other.dynamic_stand_in = dynamic_stand_in
+        other._placements = OrderedDict()
+        other._dynamic = {}
+        return other
 
     def _dynamic_cache_for(self, shift_m: float) -> dict:
         """The dynamic loads' modal loads kept for the place ``shift_m`` (m), by read-ahead k."""
@@ -263,15 +262,7 @@ class BridgeModel:
         p = self.placement(state.shift_m)
         cache = self._dynamic_cache_for(p.shift_m)
         if k not in cache:
-            where, value, u, run = p.dynamic_at
-            u = u + k
-            j = np.floor(u).astype(int)
-            w = u - j
-            n = self.stand_in.shape[1]
-            inside = (j >= 0) & (j + 1 < n)
-            jj = np.clip(j, 0, n - 2)
-            a = np.where(inside, (1.0 - w) * self.stand_in[run, jj] + w * self.stand_in[run, jj + 1], 0.0)
-            cache[k] = np.bincount(where, value * a, minlength=p.loads.size).reshape(p.loads.shape)
+            cache[k] = self.dynamic_stand_in.modal_loads(p.dynamic_at, k, p.loads.shape)
         return cache[k]
 
     # -- grids -----------------------------------------------------------------------------------
