@@ -90,7 +90,7 @@ def fit_verdict(bf, band, max_rel_uncertainty) -> Verdict:
     Raises ValueError for a fit made without its place scan (it has no uncertainty to judge).
     """
     if not np.isfinite(bf.place_rel_std):
-        raise ValueError("a bridge fit made without its place scan (fit_bridge(place_doubt=False)) has no "
+        raise ValueError("a bridge fit made without its place scan (BridgeFitOptions(place_doubt=False)) has no "
                          "uncertainty to judge: fit it with place_doubt=True")
     f_hat = bf.frequency_hz
     n_runs = int(np.size(bf.jackknife_hz))
