@@ -211,6 +211,14 @@ def resonance_speeds(
     -------
     tuple of CriticalSpeed
         ``kind="resonance"``, sorted by increasing order (decreasing speed).
+
+    Examples
+    --------
+    The reference bridge (n1 = 4.52 Hz) under coaches 17.5 m apart:
+
+    >>> from ishm import resonance_speeds
+    >>> [round(c.speed_kmh, 1) for c in resonance_speeds(4.52, 17.5, orders=3)]
+    [284.8, 142.4, 94.9]
     """
     n1 = _positive(frequency_hz, "frequency_hz", "Hz")
     s = _positive(spacing_m, "spacing_m", "m")
@@ -254,6 +262,14 @@ def cancellation_speeds(
     -------
     tuple of CriticalSpeed
         ``kind="cancellation"``, sorted by increasing order (decreasing speed).
+
+    Examples
+    --------
+    The 33.3 m reference bridge: v_canc,3 and v_canc,4 of Reiterer et al.'s figures.
+
+    >>> from ishm import cancellation_speeds
+    >>> [round(c.speed_kmh, 1) for c in cancellation_speeds(4.52, 33.3, orders=4)]
+    [361.2, 216.7, 154.8, 120.4]
     """
     n1 = _positive(frequency_hz, "frequency_hz", "Hz")
     length = _positive(span_m, "span_m", "m")
@@ -518,6 +534,15 @@ def speed_report(
     Returns
     -------
     SpeedReport
+
+    Examples
+    --------
+    Are 135 and 150 km/h good speeds for the reference bridge under a 17.5 m train?
+
+    >>> from ishm import speed_report
+    >>> report = speed_report(4.52, 33.3, 17.5, run_speeds_kmh=(135, 150))
+    >>> [(r.speed_kmh, r.near_resonance, r.near_cancellation) for r in report.runs]
+    [(135.0, False, False), (150.0, False, True)]
     """
     n1 = _positive(frequency_hz, "frequency_hz", "Hz")
     length = _positive(span_m, "span_m", "m")

@@ -85,10 +85,26 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
         estimate's uncertainty, r the mean added-mass ratio.  0 (default): the masses are taken as
         exact, and the summary says so.  With a weighed bridge its own uncertainty is always added.
 
+    Returns
+    -------
+    Identification
+        The answer (``frequency_hz``, ``uncertainty_hz``, both None with a ``reason`` when refused),
+        what it refers to, the loaded and unloaded estimates, the evidence per run and the
+        coherence at the answer; ``to_dict()`` is the ``--json`` output, ``summary()`` the text.
+
     Raises
     ------
     ParameterError
         For invalid arguments or crossings that cannot be identified (the message says how to fix it).
+
+    Examples
+    --------
+    >>> import ishm
+    >>> result = ishm.identify(ishm.read("runs/"))                       # doctest: +SKIP
+    >>> print(f"{result.frequency_hz:.2f} ± {result.uncertainty_hz:.2f} Hz")   # doctest: +SKIP
+    4.52 ± 0.02 Hz
+    >>> result.loaded["frequency_hz"]                                    # doctest: +SKIP
+    4.46
     """
     setup = validate(crossings, band_hz=band_hz, resolution_hz=resolution_hz, method=method, files=files,
                      max_chance=max_chance, max_spread=max_spread, max_rel_uncertainty=max_rel_uncertainty,

@@ -10,7 +10,7 @@ column map (:mod:`ishm.io.exports`); :func:`read_any` reads either kind, and
 
 from ishm.io.native import read_crossing, write_crossing, write_crossing_npz
 from ishm.io.exports import ChannelSpec, ColumnMap, load_column_map, read_export
-from ishm.io.inputs import expand_inputs, find_sidecar, read_any, read_many
+from ishm.io.inputs import expand_inputs, find_sidecar, read, read_any, read_many
 
-__all__ = ["ChannelSpec", "ColumnMap", "expand_inputs", "find_sidecar", "load_column_map", "read_any",
+__all__ = ["ChannelSpec", "ColumnMap", "expand_inputs", "find_sidecar", "load_column_map", "read", "read_any",
            "read_crossing", "read_export", "read_many", "write_crossing", "write_crossing_npz"]

@@ -22,7 +22,7 @@ from ishm.io.exports.detect import read_text
 from ishm.io.exports.messages import flattened, one_line
 from ishm.io.native import FORMAT_VERSION, MAGIC, is_native, parse_native, read_crossing
 
-__all__ = ["MANIFEST_FORMAT", "MANIFEST_NAME", "expand_inputs", "find_sidecar", "read_any", "read_many"]
+__all__ = ["MANIFEST_FORMAT", "MANIFEST_NAME", "expand_inputs", "find_sidecar", "read", "read_any", "read_many"]
 
 logger = logging.getLogger(__name__)
 
@@ -178,6 +178,44 @@ def read_any(path, column_map=None) -> Crossing:
     for msg in warned:
         warnings.warn(msg, stacklevel=2)
     return crossing
+
+
+def read(paths, column_map=None) -> list:
+    """Read a campaign: the crossings in a file, a folder, or a list of them.
+
+    Parameters
+    ----------
+    paths : str, os.PathLike or sequence of them
+        Crossing files (``.csv`` or ``.npz`` as ``ishm simulate`` and
+        :func:`~ishm.io.write_crossing` write them), data-logger exports with
+        a column-map sidecar, or folders of them (a folder written by
+        ``ishm simulate`` is read through its ``manifest.json``).
+    column_map : ishm.io.ColumnMap, mapping, path or None
+        For logger exports without a sidecar: which column is which sensor,
+        and the run data (speed, entry time, span, train).
+
+    Returns
+    -------
+    list of ishm.Crossing
+        In the order of the files (a folder's in its manifest's order, else
+        sorted by name).
+
+    Raises
+    ------
+    ishm.CrossingFormatError
+        A file that cannot be read, a folder with no crossing files, or a
+        manifest that lists a missing file; the message names it.
+
+    Examples
+    --------
+    >>> import ishm
+    >>> crossings = ishm.read("runs/")                       # doctest: +SKIP
+    >>> [c.speed_kmh for c in crossings]                     # doctest: +SKIP
+    [100.0, 120.0, 140.0, 160.0, 180.0, 200.0]
+    """
+    if isinstance(paths, (str, os.PathLike)):
+        paths = [paths]
+    return read_many(list(paths), column_map)
 
 
 def read_many(paths, column_map=None) -> list:
