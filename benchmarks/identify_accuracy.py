@@ -100,7 +100,6 @@ from ishm.spectral import amplitude_spectrum, peak_frequency
 from ishm.windows import bogie_window
 from sim.bridge import Bridge
 from sim.simulate import Irregularity, SimulationSettings, simulate
-from _docs import documented
 
 SPANS_M = (5.0, 8.0, 12.0, 17.0, 25.0, 35.0, 50.0)
 QUICK_SPANS_M = (5.0, 17.0, 50.0)
@@ -586,5 +585,7 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    from _docs import documented      # beside this script: its report goes into docs/benchmarks.md
+
     with documented(__file__):
         main()

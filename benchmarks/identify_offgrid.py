@@ -62,7 +62,6 @@ from ishm.errors import ParameterError
 from ishm.identification import en1991_frequency_band, identify
 from sim.bridge import Bridge
 from sim.simulate import Irregularity, SimulationSettings, simulate
-from _docs import documented
 
 HERE = Path(__file__).resolve().parent
 #: presets by name; a train file of this folder by its stem (``train_source`` gives what to load)
@@ -246,5 +245,7 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    from _docs import documented      # beside this script: its report goes into docs/benchmarks.md
+
     with documented(__file__):
         main()

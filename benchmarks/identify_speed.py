@@ -26,7 +26,6 @@ import numpy as np
 import sim
 from ishm.cli import main as ishm_main
 from sim.simulate import Irregularity, SimulationSettings, simulate_to_folder
-from _docs import documented
 
 REPEATS = 3
 
@@ -61,5 +60,7 @@ def main():
 
 
 if __name__ == "__main__":
+    from _docs import documented      # beside this script: its report goes into docs/benchmarks.md
+
     with documented(__file__):
         main()

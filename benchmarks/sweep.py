@@ -17,7 +17,6 @@ import numpy as np
 import sim
 from sim.reference import reference_crossing
 from sim.simulate import SimulationSettings, parse_speeds, simulate, simulate_to_folder
-from _docs import documented
 
 
 def main():
@@ -82,5 +81,7 @@ def main():
 
 
 if __name__ == "__main__":
+    from _docs import documented      # beside this script: its report goes into docs/benchmarks.md
+
     with documented(__file__):
         main()
