@@ -93,8 +93,10 @@ def run_demo(out, *, workers=None, progress=None) -> str:
     fmap.to_npz(out / "map_b2_front.npz")
     plot_speed_frequency_map(fmap, fmax_hz=12.0).savefig(out / "map_b2_front.png", dpi=120)
     scal = scalogram(c135.samples("b2_front"), c135.fs_hz, frequencies_hz=np.linspace(0.5, 12.0, 70))
-    plot_scalogram(scal, t0_s=c135.t0_s, windows=[w_on],
-                   title="b2 front at 135 km/h: wavelet scalogram (b2 on the bridge between the lines)").savefig(
+    marks = [(f_hz, label) for f_hz, label in ((default.loaded["frequency_hz"], "identified (loaded)"),
+                                               (default.frequency_hz, "identified n1")) if f_hz is not None]
+    plot_scalogram(scal, t0_s=c135.t0_s, windows=[w_app, w_on], frequencies=marks,
+                   title="b2 front at 135 km/h: wavelet scalogram, b2's windows and the identified frequency").savefig(
         out / "scalogram_b2_135kmh.png", dpi=120)
 
     lines = [f"demo: {len(crossings)} crossings of bridge steel-33 (n1 = {bridge.frequency_hz:.2f} Hz unloaded, "
