@@ -24,6 +24,9 @@ The convention (the README's *The examples are tested* states it for contributor
   folder when the session reaches it (a file the README asks the reader to create).
 - A ```console block right after ``<!-- readme-test: skip REASON -->`` is not run; only
   commands that need a cluster may be skipped, and REASON says so.
+- Every ```python block runs, in README order within the same session, as a script in the
+  folder (``sys.executable -c``); it must exit 0, and its ``# writes A, B`` comments are checked
+  as a command's are.
 """
 
 from __future__ import annotations
@@ -44,7 +47,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
-MAX_README_LINES = 350
+MAX_README_LINES = 400
 #: Schemas of the commands whose ``--json`` output has one.
 SCHEMAS = {"identify": "identification.schema.json", "speeds": "speeds.schema.json"}
 NUMBER = r"[-+]?\d+(?:\.\d+)?(?:[eE][-+]?\d+)?"
@@ -73,6 +76,16 @@ class File:
     line: int
     name: str
     text: str
+
+
+@dataclasses.dataclass
+class Script:
+    line: int                 # 1-based line in README.md of its first line
+    code: str
+
+    @property
+    def writes(self) -> list:
+        return [w for row in self.code.splitlines() for w in _claims(_split_comment(row)[1])[1]]
 
 
 def _claims(comment: str) -> tuple:
@@ -133,6 +146,8 @@ def parse_readme(text: str) -> list:
         body = lines[start:end]
         if marker and marker[0] == "file":
             steps.append(File(start, marker[1], "\n".join(body) + "\n"))
+        elif lang == "python":
+            steps.append(Script(start + 1, "\n".join(body) + "\n"))
         elif lang == "console":
             skip = marker[1] if marker and marker[0] == "skip" else None
             current = None
@@ -152,6 +167,7 @@ def parse_readme(text: str) -> list:
 
 STEPS = parse_readme(README.read_text(encoding="utf-8"))
 COMMANDS = [s for s in STEPS if isinstance(s, Command)]
+SCRIPTS = [s for s in STEPS if isinstance(s, Script)]
 
 
 def _line_pattern(shown: str):
@@ -209,6 +225,9 @@ class Session:
             self.done += 1
             if isinstance(step, File):
                 (self.folder / step.name).write_text(step.text, encoding="utf-8")
+            elif isinstance(step, Script):
+                self.results[step.line] = subprocess.run([sys.executable, "-c", step.code], cwd=self.folder,
+                                                         env=self.env, capture_output=True, text=True, timeout=900)
             else:
                 self.results[step.line] = self._run(step)
         return self.results[command.line]
@@ -274,6 +293,16 @@ def test_readme_command(session, command):
             assert not errors, f"{said}: its JSON does not follow {name}: {errors[:3]}"
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("script", SCRIPTS, ids=[f"L{s.line}: python" for s in SCRIPTS])
+def test_readme_python(session, script):
+    proc = session.result(script)
+    assert proc.returncode == 0, f"README line {script.line}: the Python example failed:\n{proc.stderr[-2000:]}"
+    for path in script.writes:
+        f = session.folder / path
+        assert f.exists() and f.stat().st_size > 0, f"README line {script.line}: the example should write {path}"
+
+
 # ----------------------------------------------------------------------- fast checks of the README itself
 def test_readme_is_short_and_links_the_docs():
     text = README.read_text(encoding="utf-8")
@@ -297,6 +326,8 @@ def test_readme_has_commands_of_every_kind():
     assert {"simulate", "identify", "map", "speeds", "coherence", "demo"} <= ran
     assert any(c.exit_status == 1 for c in COMMANDS), "the README should show a refusal"
     assert any(c.exit_status == 2 for c in COMMANDS), "the README should show a bad input"
+    assert any("ishm.read(" in s.code and "ishm.identify(" in s.code and ".savefig(" in s.code for s in SCRIPTS), \
+        "the README's Python section should run a read -> identify -> plot flow"
 
 
 def test_output_lines_match_as_documented():
