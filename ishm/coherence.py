@@ -68,7 +68,7 @@ import numpy as np
 
 from ishm.crossing import Crossing
 from ishm.errors import ParameterError
-from ishm.spectral import _resolve_segments
+from ishm.spectral._welch import _resolve_segments
 from ishm.spectral import coherence as _welch_coherence
 from ishm.speeds import KMH_PER_M_S, _orders, _positive
 from ishm.windows import Window
@@ -961,7 +961,7 @@ def campaign_coherence(
 
 def _pooled(pairs, fs_hz: float, nperseg: int):
     """Segment-weighted mean of the runs' Welch spectra -> (f_hz, coherence, segments, n_eff, nfft)."""
-    from ishm.spectral import _welch_cross
+    from ishm.spectral._welch import _welch_cross
 
     nfft = CAMPAIGN_PADDING * nperseg
     w = _resolve_segments(nperseg, "hann", nperseg, None, None, stacklevel=2)[0]
