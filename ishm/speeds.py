@@ -523,6 +523,33 @@ def speed_report(
     length = _positive(span_m, "span_m", "m")
     s = _positive(spacing_m, "spacing_m", "m")
     vmax = _positive(max_speed_kmh, "max_speed_kmh", "km/h")
+    tol, runs_kmh = _check_report_options(tolerance, max_order, max_recommended, run_speeds_kmh)
+
+    order_range = int(max_order)
+    res_all = resonance_speeds(n1, s, orders=order_range)
+    canc_all = cancellation_speeds(n1, length, orders=order_range)
+    resonance = tuple(c for c in res_all if c.speed_kmh <= vmax)
+    cancellation = tuple(c for c in canc_all if c.speed_kmh <= vmax)
+
+    runs = _assess_runs(runs_kmh, res_all, canc_all, n1, length, tol)
+    recommended = _recommended_ranges(resonance, canc_all, tol, vmax, max_recommended)
+
+    return SpeedReport(
+        frequency_hz=n1,
+        span_m=length,
+        spacing_m=s,
+        max_speed_kmh=vmax,
+        tolerance=tol,
+        max_order=order_range,
+        resonance=resonance,
+        cancellation=cancellation,
+        runs=tuple(runs),
+        recommended_speeds=tuple(recommended),
+    )
+
+
+def _check_report_options(tolerance, max_order, max_recommended, run_speeds_kmh) -> tuple[float, list]:
+    """Check the options of :func:`speed_report`; return ``(tolerance, run speeds in km/h)``."""
     try:
         tol = float(tolerance)
     except (TypeError, ValueError):
@@ -540,13 +567,11 @@ def speed_report(
     if isinstance(run_speeds_kmh, (str, bytes)) or not isinstance(run_speeds_kmh, Iterable):
         raise ParameterError(f"run_speeds_kmh={plain(run_speeds_kmh)} must be an iterable of speeds > 0 (km/h)")
     runs_kmh = [_positive(v, "run_speeds_kmh element", "km/h") for v in run_speeds_kmh]
+    return tol, runs_kmh
 
-    order_range = int(max_order)
-    res_all = resonance_speeds(n1, s, orders=order_range)
-    canc_all = cancellation_speeds(n1, length, orders=order_range)
-    resonance = tuple(c for c in res_all if c.speed_kmh <= vmax)
-    cancellation = tuple(c for c in canc_all if c.speed_kmh <= vmax)
 
+def _assess_runs(runs_kmh, res_all, canc_all, n1: float, length: float, tol: float) -> list:
+    """One :class:`RunSpeedAssessment` per run speed (km/h): nearest resonance and cancellation, flags."""
     runs = []
     for v_kmh in runs_kmh:
         v = v_kmh / KMH_PER_M_S
@@ -565,7 +590,11 @@ def speed_report(
                 single_load_residual_ratio=float(single_load_residual_ratio(v, n1, length)),
             )
         )
+    return runs
 
+
+def _recommended_ranges(resonance, canc_all, tol: float, vmax: float, max_recommended: int) -> list:
+    """Speed ranges around the lowest resonance orders, less every cancellation window (see :func:`speed_report`)."""
     holes = [(c.speed_kmh * (1 - tol), c.speed_kmh * (1 + tol)) for c in canc_all]
     recommended: list[SpeedRange] = []
     for r in resonance:
@@ -583,16 +612,4 @@ def speed_report(
                     high_m_s=hi / KMH_PER_M_S,
                 )
             )
-
-    return SpeedReport(
-        frequency_hz=n1,
-        span_m=length,
-        spacing_m=s,
-        max_speed_kmh=vmax,
-        tolerance=tol,
-        max_order=order_range,
-        resonance=resonance,
-        cancellation=cancellation,
-        runs=tuple(runs),
-        recommended_speeds=tuple(recommended),
-    )
+    return recommended
