@@ -298,17 +298,26 @@ def integrate_batch(model: CoupledModel, speeds_m_s, lead_m: np.ndarray, n_steps
         raise ValueError("speeds must be sorted so that the number of steps does not increase")
     if np.any(np.diff(lead) < 0):
         raise ValueError("axles must be sorted in arrival order")
-    B0, N, n, m = v_all.size, model.N, model.n, model.m
-    L = model.bridge.span_m
-    K = max_axles_on_span(lead, L)
-    dt, b, g = model.dt, BETA, GAMMA
-    bdt2, gdt, c_d = b * dt * dt, g * dt, (0.5 - b) * dt * dt
-    c_v = (1 - g) * dt
-    n_rec = n_steps // store_every + 1
-    chunks = []   # (first record index, records (T, Bb, n_ch))
+    K = max_axles_on_span(lead, model.bridge.span_m)
+    d, vel, acc, state0 = _initial_state(model, track, lead, v_all, outputs)
+    chunks = [(0, outputs.evaluate(state0)[None])]   # (first record index, records (T, Bb, n_ch))
+    Hvw, pads = _coupling_rows(model)
+    B = v_all.size
+    total = int(n_steps[0])
+    for start in range(1, total + 1, block):
+        stop = min(start + block, total + 1)
+        blk = _block_geometry(model, track, lead, v_all, n_steps, start, stop, K, pads)
+        state, d, vel, acc, B = _integrate_block(model, outputs, blk, n_steps, start, d, vel, acc, B, K, Hvw)
+        chunks.append((start, outputs.evaluate(state)))
+    return _records_per_speed(chunks, n_steps, store_every)
 
-    # initial state: static equilibrium, every wheel on the approach track.
-    # State layout per speed: [q (n), u (N)].
+
+def _initial_state(model: CoupledModel, track: TrackInput, lead: np.ndarray, v_all: np.ndarray, outputs):
+    """Static equilibrium with every wheel on the approach track -> ``(d, vel, acc, recorded state)``.
+
+    State layout per speed: ``[q (n), u (N)]``.
+    """
+    B0, N, n, m = v_all.size, model.N, model.n, model.m
     x0 = np.broadcast_to(-lead, (B0, m))
     if np.any(x0 > 0):
         raise ValueError("every axle must start on the approach track (x <= 0)")
@@ -320,103 +329,152 @@ def integrate_batch(model: CoupledModel, speeds_m_s, lead_m: np.ndarray, n_steps
     zero_m = np.zeros((B0, m))
     P0 = model.Fw - d[:, n:] @ model.Kwu.T - r0 @ model.Kww.T      # static contact forces
     state0 = np.concatenate([acc, d[:, :n], zero_m, P0], axis=1)[:, :outputs.n_state]
-    chunks.append((0, outputs.evaluate(state0)[None]))
+    return d, vel, acc, state0
 
-    GALL, F0, GP = model.GALL, model.F0, model.GP
+
+def _coupling_rows(model: CoupledModel):
+    """Vehicle coupling rows ``Hvw`` and the wheel mass and damping/stiffness blocks padded with a trash slot."""
+    N, m = model.N, model.m
     # vehicle coupling rows for [Jvᵀq̈ (m, + trash), Jwᵀq̈ (m, + trash)]
     Hvw = np.zeros((2 * (m + 1), N))
     Hvw[:m], Hvw[m + 1:2 * m + 1] = model.Hv.T, model.Hw.T
-    Fw, cB, kB = model.Fw, model.cB, model.kB
     Mw_pad = np.append(model.Mw, 0.0)
     Dv_pad = np.zeros((m + 1, m + 1)); Dv_pad[:m, :m] = model.Dv
     Dw_pad = np.zeros((m + 1, m + 1)); Dw_pad[:m, :m] = model.Dw
+    return Hvw, (Mw_pad, Dv_pad, Dw_pad)
+
+
+@dataclass(frozen=True)
+class _Block:
+    """What depends only on where the axles are, for the steps ``start .. stop - 1`` of a block."""
+
+    wr: np.ndarray        # (3, T, Bb, m + 1): r, ṙ, r̈ under every wheel, with a trash column
+    on: np.ndarray        # (T, Bb, K): slot holds an axle on the span
+    Ja: np.ndarray        # (T, Bb, n, K): (∂ẅ/∂q̈)ᵀ
+    Et: np.ndarray        # (T, Bb, K, n): mode shapes at the slots, transposed
+    Sinv: np.ndarray      # (T, Bb, n, n): inverse Schur complement
+    G: np.ndarray         # (T, Bb, n, 3K): [E, Ė, Ë]
+    JvJw: np.ndarray      # (T, Bb, n, 2K): [Jv, Jw]
+    f_w: np.ndarray       # flat index into (Bb, m + 1)
+    f_P: np.ndarray       # flat index into (Bb, m)
+    f_j: np.ndarray       # flat index into (Bb, 2 (m + 1))
+
+
+def _block_geometry(model: CoupledModel, track: TrackInput, lead: np.ndarray, v_all: np.ndarray,
+                    n_steps: np.ndarray, start: int, stop: int, K: int, pads) -> _Block:
+    """Mode shapes at the wheels, irregularity and Schur complement for ``stop - start`` steps, vectorised."""
+    n, m = model.n, model.m
+    L = model.bridge.span_m
+    dt, b, g = model.dt, BETA, GAMMA
+    bdt2, gdt = b * dt * dt, g * dt
+    Mw_pad, Dv_pad, Dw_pad = pads
     diag = np.arange(n)
     slot = np.arange(K)
+    T = stop - start
+    Bb = int(np.count_nonzero(n_steps >= start))
+    vb = v_all[:Bb]
+    t = np.arange(start, stop) * dt                     # (T,)
+    vt = vb[None, :] * t[:, None]                       # (T, Bb): distance run, m
+    x = vt[..., None] - lead                            # (T, Bb, m)
+    wr = np.zeros((3, T, Bb, m + 1))                    # r, ṙ, r̈ with a trash column
+    wr[0, ..., :m], wr[1, ..., :m], wr[2, ..., :m] = track.wheel_input(x, vt, vb[None, :])
+    # slots: the K consecutive axles from the first one not yet past the far support
+    j = np.searchsorted(lead, (vt - L).ravel(), side="left").reshape(T, Bb)[..., None] + slot
+    jc = np.minimum(j, m - 1)
+    xs = vt[..., None] - lead[jc]                       # (T, Bb, K)
+    on = (j < m) & (xs >= 0.0) & (xs <= L)
+    jt = np.where(on, j, m)                             # slot -> wheel, or trash column m
+    E, Ed, Edd = model.modes_at(np.where(on, xs, -1.0), vb[None, :])   # (T, Bb, n, K)
+    Ja = E + 2 * gdt * Ed + bdt2 * Edd                  # (∂ẅ/∂q̈)ᵀ
+    Jv = gdt * E + bdt2 * Ed                            # (∂ẇ/∂q̈)ᵀ
+    Jw = bdt2 * E                                       # (∂w/∂q̈)ᵀ
+    X = (Mw_pad[jt][:, :, None, :] * Ja
+         + Jv @ np.swapaxes(Dv_pad[jt[..., :, None], jt[..., None, :]], -1, -2)
+         + Jw @ np.swapaxes(Dw_pad[jt[..., :, None], jt[..., None, :]], -1, -2))
+    Et = np.swapaxes(E, -1, -2)                         # (T, Bb, K, n)
+    S = X @ Et
+    S[..., diag, diag] += model.AB
+    # with no axle on the span S is the diagonal bridge block: invert only the others
+    Sinv = np.zeros_like(S)
+    Sinv[..., diag, diag] = 1.0 / model.AB
+    loaded = on.any(axis=-1)
+    if loaded.any():
+        Sinv[loaded] = _inv_small(S[loaded])
+    G = np.concatenate([E, Ed, Edd], axis=-1)           # (T, Bb, n, 3K)
+    JvJw = np.concatenate([Jv, Jw], axis=-1)            # (T, Bb, n, 2K)
+    rows = np.arange(Bb)[:, None]
+    f_w = rows * (m + 1) + jt                           # flat index into (Bb, m+1)
+    f_P = rows * m + np.minimum(jt, m - 1)              # flat index into (Bb, m)
+    f_j = np.concatenate([rows * 2 * (m + 1) + jt, rows * 2 * (m + 1) + (m + 1) + jt], axis=-1)
+    return _Block(wr=wr, on=on, Ja=Ja, Et=Et, Sinv=Sinv, G=G, JvJw=JvJw, f_w=f_w, f_P=f_P, f_j=f_j)
+
+
+def _integrate_block(model: CoupledModel, outputs, blk: _Block, n_steps: np.ndarray, start: int,
+                     d: np.ndarray, vel: np.ndarray, acc: np.ndarray, B: int, K: int, Hvw: np.ndarray):
+    """Newmark steps of one block -> ``(recorded states (T, Bb, n_state), d, vel, acc, B)``.
+
+    Runs whose last step has passed are dropped from the end of the batch (``B`` falls).
+    """
+    N, n, m = model.N, model.n, model.m
+    dt, b, g = model.dt, BETA, GAMMA
+    bdt2, gdt, c_d = b * dt * dt, g * dt, (0.5 - b) * dt * dt
+    c_v = (1 - g) * dt
+    GALL, F0, GP = model.GALL, model.F0, model.GP
+    Fw, cB, kB = model.Fw, model.cB, model.kB
     needs_wheels = outputs.needs_wheels
-    B = B0
-    total = int(n_steps[0])
-    for start in range(1, total + 1, block):
-        stop = min(start + block, total + 1)
-        T = stop - start
-        Bb = int(np.count_nonzero(n_steps >= start))
-        vb = v_all[:Bb]
-        t = np.arange(start, stop) * dt                     # (T,)
-        vt = vb[None, :] * t[:, None]                       # (T, Bb): distance run, m
-        x = vt[..., None] - lead                            # (T, Bb, m)
-        wr = np.zeros((3, T, Bb, m + 1))                    # r, ṙ, r̈ with a trash column
-        wr[0, ..., :m], wr[1, ..., :m], wr[2, ..., :m] = track.wheel_input(x, vt, vb[None, :])
-        # slots: the K consecutive axles from the first one not yet past the far support
-        j = np.searchsorted(lead, (vt - L).ravel(), side="left").reshape(T, Bb)[..., None] + slot
-        jc = np.minimum(j, m - 1)
-        xs = vt[..., None] - lead[jc]                       # (T, Bb, K)
-        on = (j < m) & (xs >= 0.0) & (xs <= L)
-        jt = np.where(on, j, m)                             # slot -> wheel, or trash column m
-        E, Ed, Edd = model.modes_at(np.where(on, xs, -1.0), vb[None, :])   # (T, Bb, n, K)
-        Ja = E + 2 * gdt * Ed + bdt2 * Edd                  # (∂ẅ/∂q̈)ᵀ
-        Jv = gdt * E + bdt2 * Ed                            # (∂ẇ/∂q̈)ᵀ
-        Jw = bdt2 * E                                       # (∂w/∂q̈)ᵀ
-        X = (Mw_pad[jt][:, :, None, :] * Ja
-             + Jv @ np.swapaxes(Dv_pad[jt[..., :, None], jt[..., None, :]], -1, -2)
-             + Jw @ np.swapaxes(Dw_pad[jt[..., :, None], jt[..., None, :]], -1, -2))
-        Et = np.swapaxes(E, -1, -2)                         # (T, Bb, K, n)
-        S = X @ Et
-        S[..., diag, diag] += model.AB
-        # with no axle on the span S is the diagonal bridge block: invert only the others
-        Sinv = np.zeros_like(S)
-        Sinv[..., diag, diag] = 1.0 / model.AB
-        loaded = on.any(axis=-1)
-        if loaded.any():
-            Sinv[loaded] = _inv_small(S[loaded])
-        G = np.concatenate([E, Ed, Edd], axis=-1)           # (T, Bb, n, 3K)
-        JvJw = np.concatenate([Jv, Jw], axis=-1)            # (T, Bb, n, 2K)
-        rows = np.arange(Bb)[:, None]
-        f_w = rows * (m + 1) + jt                           # flat index into (Bb, m+1)
-        f_P = rows * m + np.minimum(jt, m - 1)              # flat index into (Bb, m)
-        f_j = np.concatenate([rows * 2 * (m + 1) + jt, rows * 2 * (m + 1) + (m + 1) + jt], axis=-1)
-        # states recorded in the block, [q̈, ü, q (, ẅ, P)]; channels follow from them afterwards
-        state = np.zeros((T, Bb, outputs.n_state))
-        for s in range(T):
-            step = start + s
-            while n_steps[B - 1] < step:
-                B -= 1
-                d, vel, acc = d[:B], vel[:B], acc[:B]
-            # predictors
-            ds = d + dt * vel + c_d * acc
-            vs = vel + c_v * acc
-            dqs, vqs, dus, vus = ds[:, :n], vs[:, :n], ds[:, n:], vs[:, n:]
-            gd = (dqs[:, None, :] @ G[s, :B])[:, 0]          # per slot [Eᵀq, Ėᵀq, Ëᵀq]
-            gv = (vqs[:, None, :] @ G[s, :B, :, :2 * K])[:, 0]
-            fw = f_w[s, :B]
-            ws = wr[0, s, :B].copy()
-            wds = wr[1, s, :B].copy()
-            wdd_k = wr[2, s, :B].copy()
-            ws.reshape(-1)[fw] += gd[:, :K]
-            wds.reshape(-1)[fw] += gv[:, :K] + gd[:, K:2 * K]
-            wdd_k.reshape(-1)[fw] += 2 * gv[:, K:] + gd[:, 2 * K:]
-            ws, wds, wdd_k = ws[:, :m], wds[:, :m], wdd_k[:, :m]
-            # vehicle residual through its Schur products, and the contact-force predictor
-            yzp = F0 - np.concatenate([vus, dus, wds, ws, wdd_k], axis=1) @ GALL
-            Pz = yzp[:, N + m:] - yzp[:, N:N + m]
-            fp = f_P[s, :B]
-            rhs = (Pz.reshape(-1)[fp][:, None, :] @ Et[s, :B])[:, 0] - cB * vqs - kB * dqs
-            aq = (Sinv[s, :B] @ rhs[:, :, None])[:, :, 0]
-            jvw = (aq[:, None, :] @ JvJw[s, :B])[:, 0]       # per slot [Jvᵀq̈, Jwᵀq̈]
-            jfull = np.zeros((B, 2 * (m + 1)))
-            jfull.reshape(-1)[f_j[s, :B]] = jvw
-            acc = np.concatenate([aq, yzp[:, :N] - jfull @ Hvw], axis=1)
-            d = ds + bdt2 * acc
-            vel = vs + gdt * acc
-            st = state[s, :B]
-            st[:, :n + N] = acc
-            st[:, n + N:2 * n + N] = d[:, :n]
-            if needs_wheels:
-                wdd = wdd_k.copy()
-                wdd.reshape(-1)[f_P[s, :B]] += np.where(on[s, :B], (aq[:, None, :] @ Ja[s, :B])[:, 0], 0.0)
-                wd = wds + jfull[:, :m]
-                w = ws + jfull[:, m + 1:2 * m + 1]
-                st[:, 2 * n + N:2 * n + N + m] = wdd
-                st[:, 2 * n + N + m:] = Fw - np.concatenate([vel[:, n:], d[:, n:], wd, w, wdd], axis=1) @ GP
-        chunks.append((start, outputs.evaluate(state)))
+    wr, on, Ja, Et, Sinv, G, JvJw = blk.wr, blk.on, blk.Ja, blk.Et, blk.Sinv, blk.G, blk.JvJw
+    f_w, f_P, f_j = blk.f_w, blk.f_P, blk.f_j
+    T, Bb = on.shape[0], on.shape[1]
+    # states recorded in the block, [q̈, ü, q (, ẅ, P)]; channels follow from them afterwards
+    state = np.zeros((T, Bb, outputs.n_state))
+    for s in range(T):
+        step = start + s
+        while n_steps[B - 1] < step:
+            B -= 1
+            d, vel, acc = d[:B], vel[:B], acc[:B]
+        # predictors
+        ds = d + dt * vel + c_d * acc
+        vs = vel + c_v * acc
+        dqs, vqs, dus, vus = ds[:, :n], vs[:, :n], ds[:, n:], vs[:, n:]
+        gd = (dqs[:, None, :] @ G[s, :B])[:, 0]          # per slot [Eᵀq, Ėᵀq, Ëᵀq]
+        gv = (vqs[:, None, :] @ G[s, :B, :, :2 * K])[:, 0]
+        fw = f_w[s, :B]
+        ws = wr[0, s, :B].copy()
+        wds = wr[1, s, :B].copy()
+        wdd_k = wr[2, s, :B].copy()
+        ws.reshape(-1)[fw] += gd[:, :K]
+        wds.reshape(-1)[fw] += gv[:, :K] + gd[:, K:2 * K]
+        wdd_k.reshape(-1)[fw] += 2 * gv[:, K:] + gd[:, 2 * K:]
+        ws, wds, wdd_k = ws[:, :m], wds[:, :m], wdd_k[:, :m]
+        # vehicle residual through its Schur products, and the contact-force predictor
+        yzp = F0 - np.concatenate([vus, dus, wds, ws, wdd_k], axis=1) @ GALL
+        Pz = yzp[:, N + m:] - yzp[:, N:N + m]
+        fp = f_P[s, :B]
+        rhs = (Pz.reshape(-1)[fp][:, None, :] @ Et[s, :B])[:, 0] - cB * vqs - kB * dqs
+        aq = (Sinv[s, :B] @ rhs[:, :, None])[:, :, 0]
+        jvw = (aq[:, None, :] @ JvJw[s, :B])[:, 0]       # per slot [Jvᵀq̈, Jwᵀq̈]
+        jfull = np.zeros((B, 2 * (m + 1)))
+        jfull.reshape(-1)[f_j[s, :B]] = jvw
+        acc = np.concatenate([aq, yzp[:, :N] - jfull @ Hvw], axis=1)
+        d = ds + bdt2 * acc
+        vel = vs + gdt * acc
+        st = state[s, :B]
+        st[:, :n + N] = acc
+        st[:, n + N:2 * n + N] = d[:, :n]
+        if needs_wheels:
+            wdd = wdd_k.copy()
+            wdd.reshape(-1)[f_P[s, :B]] += np.where(on[s, :B], (aq[:, None, :] @ Ja[s, :B])[:, 0], 0.0)
+            wd = wds + jfull[:, :m]
+            w = ws + jfull[:, m + 1:2 * m + 1]
+            st[:, 2 * n + N:2 * n + N + m] = wdd
+            st[:, 2 * n + N + m:] = Fw - np.concatenate([vel[:, n:], d[:, n:], wd, w, wdd], axis=1) @ GP
+    return state, d, vel, acc, B
+
+
+def _records_per_speed(chunks, n_steps: np.ndarray, store_every: int) -> list:
+    """Concatenate the blocks' records of each speed and keep every ``store_every``-th step."""
+    B0 = n_steps.size
+    n_rec = n_steps // store_every + 1
     out = []
     for i in range(B0):
         need = int(n_steps[i])
