@@ -656,6 +656,27 @@ def generate_profile(
     lam_min, lam_max = _band(wavelength_band_m)
     amp = _positive_float("scale", scale, allow_zero=True)
     x0 = _finite_float("x_start_m", x_start_m)
+    _check_sampling(wavelength_band_m, lam_min, dx)
+    rng, int_seed = _rng(seed)
+
+    n_points = max(int(math.ceil(length / dx - 1e-9)) + 1, 4)
+    n_min = int(math.ceil(_MIN_PERIODS_OF_LAMBDA_MAX * lam_max / dx))
+    n_fft = n_points if n_points >= n_min else sp_fft.next_fast_len(n_min, real=True)
+
+    r = _spectral_sum(fn, n_points, n_fft, dx, lam_min, lam_max, amp, rng)
+    x = x0 + dx * np.arange(n_points)
+    return TrackProfile(
+        x_m=x,
+        r_m=r,
+        psd_name=psd_name,
+        wavelength_band_m=(lam_min, lam_max),
+        seed=int_seed,
+        scale=amp,
+    )
+
+
+def _check_sampling(wavelength_band_m, lam_min: float, dx: float) -> None:
+    """Refuse a shortest wavelength (m) below the Nyquist limit ``2 dx``; warn below 8 samples per wavelength."""
     if lam_min < 2 * dx:
         raise ParameterError(
             f"wavelength_band_m={plain(wavelength_band_m)} has lambda_min={plain(lam_min)} m below "
@@ -666,14 +687,13 @@ def generate_profile(
             f"dx_m={plain(dx)} m gives only {lam_min / dx:.1f} samples per shortest "
             f"wavelength {plain(lam_min)} m; spline curvature d2r/dx2 is then >5 % wrong, "
             f"use dx_m <= {plain(lam_min / _MIN_SAMPLES_PER_WAVELENGTH)} m",
-            stacklevel=2,
+            stacklevel=3,
         )
-    rng, int_seed = _rng(seed)
 
-    n_points = max(int(math.ceil(length / dx - 1e-9)) + 1, 4)
-    n_min = int(math.ceil(_MIN_PERIODS_OF_LAMBDA_MAX * lam_max / dx))
-    n_fft = n_points if n_points >= n_min else sp_fft.next_fast_len(n_min, real=True)
 
+def _spectral_sum(fn, n_points: int, n_fft: int, dx: float, lam_min: float, lam_max: float, amp: float,
+                  rng) -> np.ndarray:
+    """The first ``n_points`` samples (m) of ``amp * sum_k a_k cos(omega_k x + phi_k)`` by one inverse real FFT."""
     d_omega = 2 * math.pi / (n_fft * dx)
     omega_lo, omega_hi = 2 * math.pi / lam_max, 2 * math.pi / lam_min
     k_all = np.arange(n_fft // 2 + 1)
@@ -690,16 +710,7 @@ def generate_profile(
     if k.size:
         a_k = np.sqrt(2.0 * _bin_power(fn, d_omega, k.astype(float), omega_lo, omega_hi))
         spectrum[k] = (0.5 * n_fft * amp) * a_k * np.exp(1j * phases[k])
-    r = sp_fft.irfft(spectrum, n=n_fft)[:n_points]
-    x = x0 + dx * np.arange(n_points)
-    return TrackProfile(
-        x_m=x,
-        r_m=r,
-        psd_name=psd_name,
-        wavelength_band_m=(lam_min, lam_max),
-        seed=int_seed,
-        scale=amp,
-    )
+    return sp_fft.irfft(spectrum, n=n_fft)[:n_points]
 
 
 # ---------------------------------------------------------------------------
