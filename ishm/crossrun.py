@@ -427,6 +427,71 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
         ``None``: no filter, the grid follows the sampling rate.
     """
     crossings = list(crossings)
+    span, wheelbase, notes = _check_cancel(crossings, max_frequency_hz)
+    crossings = thread_map(lambda c: _bogie_only(c, max_frequency_hz), crossings)
+    v_rep = np.array([float(c.speed_m_s) for c in crossings])
+    step, dx = _grid_step(crossings, v_rep, max_frequency_hz, tap_m)
+    bridge = (-margin_m, span + wheelbase + margin_m)
+    first_x, last_x = _covered_range(crossings, v_rep, span, bridge)
+    lo = first_x + max_offset_m + half_span_m
+    hi = last_x - max_offset_m - half_span_m
+    if not (lo < bridge[0] and hi > bridge[1]):
+        raise ParameterError("the crossings' records do not reach far enough before and after the bridge "
+                             "(they need track on both sides for the cancellation)")
+    x = np.arange(np.floor(lo / dx) * dx, hi, dx)
+    guard = half_span_m + dx
+    off_bridge = (x < bridge[0] - guard) | (x > bridge[1] + guard)
+
+    # speeds and offsets are read from the approach only: behind the bridge the bogies still ring from
+    # it, alike in every run, which would align runs on the bridge's doing rather than the track's
+    approach = x < bridge[0] - guard
+    if approach.sum() * dx < 20.0:
+        approach = off_bridge
+    speeds = v_rep.copy()
+    if refine:
+        raw, ratio = _smooth_ratio(crossings, v_rep, x, bridge, approach)
+        if np.nanmedian(ratio) > smooth_ratio:
+            notes.append(f"the bogies' response on the bridge is {np.nanmedian(ratio):.0f}× their response on the "
+                         f"approach (median power ratio > {smooth_ratio:g}): smooth rails, no track response to "
+                         "cancel; the reported speeds and entry times are used as given and nothing is cancelled")
+            return _smooth_campaign(x, raw, v_rep, span, wheelbase, margin_m, half_span_m, tap_m, step, dx,
+                                    tuple(notes))
+        speeds = _refined_speeds(crossings, v_rep, x, approach, notes)
+    means = np.array([train_mean(c, v, c.entry_time_s, x) for c, v in zip(crossings, speeds)])
+    ref = int(np.argsort(speeds)[len(speeds) // 2])
+    if refine and np.count_nonzero(approach) < 64:
+        notes.append(f"the approach holds only {np.count_nonzero(approach)} grid points ({dx:.2f} m apart): "
+                     "too few to align the runs on the track")
+    if refine:
+        offsets, match, ref = _align_runs(crossings, speeds, means, x, approach, dx, ref, max_offset_m, min_match,
+                                          notes)
+    else:
+        offsets, match = np.zeros(len(crossings)), np.full(len(crossings), np.nan)
+    used = ~(match < min_match)
+    if refine and used.sum() < max(2, int(np.ceil(0.5 * len(crossings)))):
+        notes.append(f"only {int(used.sum())} of {len(crossings)} runs share a response off the bridge (correlation "
+                     f">= {min_match:g} with run {ref + 1}'s): no shared track to cancel (smooth rails, or runs "
+                     "over different track); the reported speeds and entry times are used as given and nothing "
+                     "is cancelled")
+        means = np.array([train_mean(c, v, c.entry_time_s, x) for c, v in zip(crossings, v_rep)])
+        return _smooth_campaign(x, means, v_rep, span, wheelbase, margin_m, half_span_m, tap_m, step, dx,
+                                tuple(notes))
+    for k in np.flatnonzero(~used):
+        notes.append(f"run {k + 1} left out: its response off the bridge correlates only {match[k]:.2f} with "
+                     f"run {ref + 1}'s (another track or direction?)")
+    if refine and used.sum() >= 1:
+        offsets = np.where(used, offsets - np.mean(offsets[used]), 0.0)
+        c_entry = [c.entry_time_s + o / v for c, o, v in zip(crossings, offsets, speeds)]
+        means = np.array([train_mean(c, v, e, x) for c, v, e in zip(crossings, speeds, c_entry)])
+
+    control, fit, residual, filters, taps = _fit_cancellation(x, bridge, guard, off_bridge, half_span_m, step, dx,
+                                                              means, used, ridge, notes)
+    return CancelledCampaign(x, residual, means, speeds, speeds / v_rep - 1.0, offsets, match, bridge, control,
+                             fit, used, tuple(notes), filters, taps)
+
+
+def _check_cancel(crossings, max_frequency_hz) -> tuple:
+    """Check the crossings of :func:`cancel_track` -> ``(span_m, longest wheelbase_m, notes)``."""
     if len(crossings) < 2:
         raise ParameterError("cross-run cancellation needs at least 2 crossings of the same bridge and track")
     span = float(crossings[0].span_m)
@@ -449,8 +514,11 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
     if max_frequency_hz is not None and any(max_frequency_hz >= 0.4 * c.fs_hz for c in crossings):
         notes.append(f"runs sampled below {max_frequency_hz / 0.4:g} Hz are not low-passed at "
                      f"{max_frequency_hz:g} Hz (their own sampling rate limits them)")
-    crossings = thread_map(lambda c: _bogie_only(c, max_frequency_hz), crossings)
-    v_rep = np.array([float(c.speed_m_s) for c in crossings])
+    return span, wheelbase, notes
+
+
+def _grid_step(crossings, v_rep: np.ndarray, max_frequency_hz, tap_m: float) -> tuple:
+    """Position grid: ``(taps every step-th point, grid spacing dx in m)`` for the runs' speeds (m/s)."""
     fs = np.array([c.fs_hz for c in crossings])
     dx_native = float(np.min(v_rep / fs))
     if max_frequency_hz is not None:
@@ -460,10 +528,15 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
     else:
         step = int(np.ceil(tap_m / dx_native))
         dx = tap_m / step
-    # the x range every run covers with at least half its channels
-    # the x range (around the bridge) that every run covers with at least half its channels: each
-    # channel covers its own interval of first-axle positions (its bogie's place in the train shifts it)
-    bridge = (-margin_m, span + wheelbase + margin_m)
+    return step, dx
+
+
+def _covered_range(crossings, v_rep: np.ndarray, span: float, bridge: tuple) -> tuple:
+    """First and last first-axle position (m) of the stretch around the bridge that every run covers.
+
+    Covered means: with at least half its bogie channels; each channel covers its own interval of
+    first-axle positions (its bogie's place in the train shifts it).
+    """
     probe = np.arange(-2000.0, 2000.0 + span, 0.5)
     enough = np.ones(probe.size, bool)
     for c, v in zip(crossings, v_rep):
@@ -484,97 +557,71 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
         run_lo -= 1
     while run_hi < probe.size - 1 and enough[run_hi + 1]:
         run_hi += 1
-    lo = float(probe[run_lo]) + max_offset_m + half_span_m
-    hi = float(probe[run_hi]) - max_offset_m - half_span_m
-    if not (lo < bridge[0] and hi > bridge[1]):
-        raise ParameterError("the crossings' records do not reach far enough before and after the bridge "
-                             "(they need track on both sides for the cancellation)")
-    x = np.arange(np.floor(lo / dx) * dx, hi, dx)
-    guard = half_span_m + dx
-    off_bridge = (x < bridge[0] - guard) | (x > bridge[1] + guard)
+    return float(probe[run_lo]), float(probe[run_hi])
 
-    # speeds and offsets are read from the approach only: behind the bridge the bogies still ring from
-    # it, alike in every run, which would align runs on the bridge's doing rather than the track's
-    approach = x < bridge[0] - guard
-    if approach.sum() * dx < 20.0:
-        approach = off_bridge
+
+def _smooth_ratio(crossings, v_rep: np.ndarray, x: np.ndarray, bridge: tuple, approach: np.ndarray) -> tuple:
+    """Each run's train mean on ``x`` and its power on the bridge over its power on the approach."""
+    # is there a track response to cancel?  On smooth rails the bogies' response on the bridge
+    # dwarfs what they show on the approach (noise, and the bridge felt through the car bodies)
+    raw = np.array([train_mean(c, v, c.entry_time_s, x) for c, v in zip(crossings, v_rep)])
+    on = (x >= bridge[0]) & (x <= bridge[1])
+    ratio = np.nanmean(raw[:, on] ** 2, axis=1) / np.nanmean(raw[:, approach] ** 2, axis=1)
+    return raw, ratio
+
+
+def _refined_speeds(crossings, v_rep: np.ndarray, x: np.ndarray, approach: np.ndarray, notes: list) -> np.ndarray:
+    """Speeds (m/s) refined on the approach (:func:`refine_speed`); notes runs that could not be refined."""
     speeds = v_rep.copy()
-    if refine:
-        # is there a track response to cancel?  On smooth rails the bogies' response on the bridge
-        # dwarfs what they show on the approach (noise, and the bridge felt through the car bodies)
-        raw = np.array([train_mean(c, v, c.entry_time_s, x) for c, v in zip(crossings, v_rep)])
-        on = (x >= bridge[0]) & (x <= bridge[1])
-        ratio = np.nanmean(raw[:, on] ** 2, axis=1) / np.nanmean(raw[:, approach] ** 2, axis=1)
-        if np.nanmedian(ratio) > smooth_ratio:
-            notes.append(f"the bogies' response on the bridge is {np.nanmedian(ratio):.0f}× their response on the "
-                         f"approach (median power ratio > {smooth_ratio:g}): smooth rails, no track response to "
-                         "cancel; the reported speeds and entry times are used as given and nothing is cancelled")
-            return _smooth_campaign(x, raw, v_rep, span, wheelbase, margin_m, half_span_m, tap_m, step, dx,
-                                    tuple(notes))
-        refined = thread_map(lambda c: refine_speed(c, x[approach][::2]), crossings)
-        for k, (speeds[k], share) in enumerate(refined):
-            if not np.isfinite(share):
-                notes.append(f"run {k + 1}: fewer than two instrumented bogies, its speed is not refined")
-            elif abs(speeds[k] / v_rep[k] - 1.0) > 0.02 - 1e-3:
-                notes.append(f"run {k + 1}: the refined speed lies at the ±2 % limit of the search "
-                             "(check the reported speed)")
-    means = np.array([train_mean(c, v, c.entry_time_s, x) for c, v in zip(crossings, speeds)])
-    ref = int(np.argsort(speeds)[len(speeds) // 2])
-    if refine and np.count_nonzero(approach) < 64:
-        notes.append(f"the approach holds only {np.count_nonzero(approach)} grid points ({dx:.2f} m apart): "
-                     "too few to align the runs on the track")
-    if refine:
-        # two runs each up to max_offset_m off lie up to twice that apart: the first pass, relative to
-        # the reference run, searches that far
-        reach = 2.0 * max_offset_m
-        offsets, match = relative_offsets(means, x, approach, reach, ref)
-        if np.sum(match >= min_match) < len(crossings):
-            # the reference itself may be the odd one out: take the run that most others match
-            for cand in range(len(crossings)):
-                if cand == ref:
-                    continue
-                o2, m2 = relative_offsets(means, x, approach, reach, cand)
-                if (np.sum(m2 >= min_match), np.nanmean(m2)) > (np.sum(match >= min_match), np.nanmean(match)):
-                    ref, offsets, match = cand, o2, m2
-        # Align again with every run where the first alignment puts it (all in the frame of their mean
-        # place), until the corrections settle (a quarter of a grid step; three passes at most).  A run
-        # placed against the reference alone can land on a side peak (seen: the reference 7.6 m off,
-        # another run 5.0 m the other way, 12.6 m apart; with a 12 m first search that run was put
-        # 2.2 m off and a 35 m bridge answered 11 % low).  The next pass searches ±max_offset_m around
-        # where the first put each run, and reads every approach where the run really is.
-        first = offsets.copy()
-        for _ in range(3):
-            centred = offsets - np.mean(offsets[match >= min_match])
-            again = np.array([train_mean(c, v, c.entry_time_s + o / v, x) for c, o, v in zip(crossings, centred, speeds)])
-            more, match = relative_offsets(again, x, approach, max_offset_m, ref)
-            offsets = centred + more
-            if np.max(np.abs(more[match >= min_match]), initial=0.0) <= dx / 4:
-                break
-        # at the search's limit: the last correction, or a first alignment at its limit that no pass moved
-        moved = np.abs((offsets - offsets[ref]) - first)
-        edge = (np.abs(more) > max_offset_m - 2 * dx) | ((np.abs(first) > reach - 2 * dx) & (moved < dx))
-        for k in np.flatnonzero(edge & (match >= min_match)):
-            notes.append(f"run {k + 1}: its best alignment lies at the limit of the search ({max_offset_m:g} m "
-                         f"around its first place, {reach:g} m from run {ref + 1}'s)")
-    else:
-        offsets, match = np.zeros(len(crossings)), np.full(len(crossings), np.nan)
-    used = ~(match < min_match)
-    if refine and used.sum() < max(2, int(np.ceil(0.5 * len(crossings)))):
-        notes.append(f"only {int(used.sum())} of {len(crossings)} runs share a response off the bridge (correlation "
-                     f">= {min_match:g} with run {ref + 1}'s): no shared track to cancel (smooth rails, or runs "
-                     "over different track); the reported speeds and entry times are used as given and nothing "
-                     "is cancelled")
-        means = np.array([train_mean(c, v, c.entry_time_s, x) for c, v in zip(crossings, v_rep)])
-        return _smooth_campaign(x, means, v_rep, span, wheelbase, margin_m, half_span_m, tap_m, step, dx,
-                                tuple(notes))
-    for k in np.flatnonzero(~used):
-        notes.append(f"run {k + 1} left out: its response off the bridge correlates only {match[k]:.2f} with "
-                     f"run {ref + 1}'s (another track or direction?)")
-    if refine and used.sum() >= 1:
-        offsets = np.where(used, offsets - np.mean(offsets[used]), 0.0)
-        c_entry = [c.entry_time_s + o / v for c, o, v in zip(crossings, offsets, speeds)]
-        means = np.array([train_mean(c, v, e, x) for c, v, e in zip(crossings, speeds, c_entry)])
+    refined = thread_map(lambda c: refine_speed(c, x[approach][::2]), crossings)
+    for k, (speeds[k], share) in enumerate(refined):
+        if not np.isfinite(share):
+            notes.append(f"run {k + 1}: fewer than two instrumented bogies, its speed is not refined")
+        elif abs(speeds[k] / v_rep[k] - 1.0) > 0.02 - 1e-3:
+            notes.append(f"run {k + 1}: the refined speed lies at the ±2 % limit of the search "
+                         "(check the reported speed)")
+    return speeds
 
+
+def _align_runs(crossings, speeds, means, x, approach, dx: float, ref: int, max_offset_m: float,
+                min_match: float, notes: list) -> tuple:
+    """Offsets (m) that align each run's train mean on the approach with the others' -> ``(offsets, match, ref)``."""
+    # two runs each up to max_offset_m off lie up to twice that apart: the first pass, relative to
+    # the reference run, searches that far
+    reach = 2.0 * max_offset_m
+    offsets, match = relative_offsets(means, x, approach, reach, ref)
+    if np.sum(match >= min_match) < len(crossings):
+        # the reference itself may be the odd one out: take the run that most others match
+        for cand in range(len(crossings)):
+            if cand == ref:
+                continue
+            o2, m2 = relative_offsets(means, x, approach, reach, cand)
+            if (np.sum(m2 >= min_match), np.nanmean(m2)) > (np.sum(match >= min_match), np.nanmean(match)):
+                ref, offsets, match = cand, o2, m2
+    # Align again with every run where the first alignment puts it (all in the frame of their mean
+    # place), until the corrections settle (a quarter of a grid step; three passes at most).  A run
+    # placed against the reference alone can land on a side peak of the correlation (docs/history.md,
+    # "From the docstrings").  The next pass searches ±max_offset_m around where the first put each
+    # run, and reads every approach where the run really is.
+    first = offsets.copy()
+    for _ in range(3):
+        centred = offsets - np.mean(offsets[match >= min_match])
+        again = np.array([train_mean(c, v, c.entry_time_s + o / v, x) for c, o, v in zip(crossings, centred, speeds)])
+        more, match = relative_offsets(again, x, approach, max_offset_m, ref)
+        offsets = centred + more
+        if np.max(np.abs(more[match >= min_match]), initial=0.0) <= dx / 4:
+            break
+    # at the search's limit: the last correction, or a first alignment at its limit that no pass moved
+    moved = np.abs((offsets - offsets[ref]) - first)
+    edge = (np.abs(more) > max_offset_m - 2 * dx) | ((np.abs(first) > reach - 2 * dx) & (moved < dx))
+    for k in np.flatnonzero(edge & (match >= min_match)):
+        notes.append(f"run {k + 1}: its best alignment lies at the limit of the search ({max_offset_m:g} m "
+                     f"around its first place, {reach:g} m from run {ref + 1}'s)")
+    return offsets, match, ref
+
+
+def _fit_cancellation(x, bridge, guard, off_bridge, half_span_m, step, dx, means, used, ridge, notes) -> tuple:
+    """Control window, fit mask and cancelling filters of the used runs -> ``(control, fit, residual, filters, taps)``."""
     # the control window: as long as the bridge window, held out of the fit, in the approach if it fits
     control = _control_window(x, bridge, guard, half_span_m)
     if control is None:
@@ -585,7 +632,7 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
     n_half = max(1, int(round(half_span_m / (step * dx))))
     taps = np.arange(-n_half, n_half + 1) * step
     residual = np.full_like(means, np.nan)
-    filters = np.zeros((len(crossings), len(crossings), taps.size))
+    filters = np.zeros((len(means), len(means), taps.size))
     idx = np.flatnonzero(used)
     if idx.size >= 2:
         n_param = (idx.size - 1) * taps.size
@@ -594,5 +641,4 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
                                  f"for {n_param} filter taps): give longer records before and after the bridge")
         residual[idx], f_used = _cancel(means[idx], fit, taps, ridge)
         filters[np.ix_(idx, idx)] = f_used
-    return CancelledCampaign(x, residual, means, speeds, speeds / v_rep - 1.0, offsets, match, bridge, control,
-                             fit, used, tuple(notes), filters, taps)
+    return control, fit, residual, filters, taps
