@@ -429,15 +429,23 @@ def _cmd_demo(args) -> int:
 
 # ----------------------------------------------------------------------- parser
 def _parser() -> argparse.ArgumentParser:
-    from ishm.identify import DEFAULT_METHOD, METHODS
-
     p = _Parser(prog="ishm", description="Drive-by structural health monitoring of railway bridges.",
                 epilog=EXIT_STATUSES, formatter_class=_HelpFormatter)
     p.add_argument("-v", "--verbose", action="store_true",
                    help="log each stage with its time on stderr (also after the command)")
     p.add_argument("--version", action="version", version=f"ishm {__version__}")
     sub = p.add_subparsers(dest="command", parser_class=_CommandParser, metavar="COMMAND")
+    _add_simulate_parser(sub)
+    _add_identify_parser(sub)
+    _add_map_parser(sub)
+    _add_coherence_parser(sub)
+    _add_speeds_parser(sub)
+    _add_demo_parser(sub)
+    return p
 
+
+def _add_simulate_parser(sub) -> None:
+    """The ``ishm simulate`` subcommand and its options."""
     s = sub.add_parser("simulate", help="simulate crossings over a sweep of speeds (one CSV per speed)",
                        description="Simulate a train crossing a bridge at each speed and write one crossing "
                                    "CSV per speed plus manifest.json.")
@@ -454,6 +462,11 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--yes", action="store_true",
                    help="run a sweep even if it is estimated at more than 20000 crossings, 5 GB or 2 hours")
     s.set_defaults(func=_cmd_simulate)
+
+
+def _add_identify_parser(sub) -> None:
+    """The ``ishm identify`` subcommand and its options."""
+    from ishm.identify import DEFAULT_METHOD, METHODS
 
     s = sub.add_parser("identify", help="identify the bridge frequency from crossing files",
                        description="Identify the bridge's first bending frequency from the bogie channels of "
@@ -493,6 +506,9 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("-q", "--quiet", action="store_true", help="no status line on a terminal")
     s.set_defaults(func=_cmd_identify, status_line="identify")
 
+
+def _add_map_parser(sub) -> None:
+    """The ``ishm map`` subcommand and its options."""
     s = sub.add_parser("map", help="speed-frequency map of one channel over many runs",
                        description="Spectra of one channel over many crossings stacked over speed, with "
                                    "excitation lines v·i/s, bridge/bogie/car-body frequencies and resonance "
@@ -511,6 +527,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="image file (.png, .pdf or .svg; its folder is created if missing)")
     s.set_defaults(func=_cmd_map)
 
+
+def _add_coherence_parser(sub) -> None:
+    """The ``ishm coherence`` subcommand and its options."""
     s = sub.add_parser("coherence", help="coherence of two channels, or of a channel and the axle load, across runs",
                        description="Magnitude-squared coherence of two channels, or of one channel and the axle "
                                    "load on the bridge's first mode (from the axle pattern, speed and entry time), "
@@ -531,6 +550,9 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.set_defaults(func=_cmd_coherence)
 
+
+def _add_speeds_parser(sub) -> None:
+    """The ``ishm speeds`` subcommand and its options."""
     s = sub.add_parser("speeds", help="resonance and cancellation speeds",
                        description="Resonance speeds s·n1/i and cancellation speeds 2·L·n1/(2i+1) (i >= 1).")
     s.add_argument("--frequency", type=float, required=True, help="bridge frequency n1, Hz")
@@ -541,6 +563,9 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.set_defaults(func=_cmd_speeds)
 
+
+def _add_demo_parser(sub) -> None:
+    """The ``ishm demo`` subcommand and its options."""
     s = sub.add_parser("demo", help="simulate a small campaign on the reference bridge and analyse it",
                        description="Simulate 21 crossings of the 33.3 m reference bridge (track irregularity "
                                    "and sensor noise on), analyse them and write the figures.")
@@ -549,8 +574,6 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=_cmd_demo)
-    return p
-
 
 def main(argv=None) -> int:
     """Run the command line; returns the exit status (see ``EXIT_STATUSES``)."""
