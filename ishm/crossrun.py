@@ -601,7 +601,7 @@ def _align_runs(crossings, speeds, means, x, approach, dx: float, ref: int, max_
     # Align again with every run where the first alignment puts it (all in the frame of their mean
     # place), until the corrections settle (a quarter of a grid step; three passes at most).  A run
     # placed against the reference alone can land on a side peak of the correlation (docs/history.md,
-    # "From the docstrings").  The next pass searches ±max_offset_m around where the first put each
+    # "Aligning the runs").  The next pass searches ±max_offset_m around where the first put each
     # run, and reads every approach where the run really is.
     first = offsets.copy()
     for _ in range(3):

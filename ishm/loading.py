@@ -28,11 +28,10 @@ unit forces on a unit modal mass and fits the vehicle's transmissibility
 freely, so its fitted level at the estimate is the vehicle's own times
 P/(M + m_a) (P the mean axle load, M the modal mass, m_a the train's added
 modal mass: the moving-force fit is of the loaded mode); the train's model
-gives the vehicle's own (:func:`bogie_transmissibility`) and m_a, hence M.  On the
-benchmark (seeds 1-3, 42 bridge campaigns each, 112 of them weighed so) the
-weighed mass came out 1-9 % high (median per seed) with a spread of
-0.19-0.25 in log (1σ; 0.16-0.20 robust), at most ×2.2, so it carries
-:data:`WEIGHING_MODEL_STD` of model uncertainty besides its jackknife.  Where
+gives the vehicle's own (:func:`bogie_transmissibility`) and m_a, hence M.  The
+model's own error is shared by every run, so the weighed mass carries
+:data:`WEIGHING_MODEL_STD` of model uncertainty besides its jackknife
+(docs/history.md, "Weighing the bridge", has the benchmark that set it).  Where
 the loaded fit refused, a moving-mass fit weighs the bridge from its own
 level, P/M (``loaded=False``; :func:`ishm.identify._self_weighed_moving_mass`).
 

@@ -53,8 +53,7 @@ References
    Railway Track Dynamics* (2017), Ch. 5, and used in many public codes.
 .. [2] FRA track classes 1-6, vertical profile, ``k = 0.25``, A_v in
    cm²·rad/m, Omega_c = 0.8245 rad/m: as reproduced in Lei (2017), Ch. 5,
-   and Garg & Dukkipati, *Dynamics of Railway Vehicle Systems* (1984); the
-   class table here was checked against independent public implementations.
+   and Garg & Dukkipati, *Dynamics of Railway Vehicle Systems* (1984).
 """
 
 from __future__ import annotations

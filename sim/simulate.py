@@ -473,8 +473,8 @@ def _batches(speeds_kmh: np.ndarray, n_groups: int, duration_s: Callable) -> lis
     """Split speeds into ``n_groups`` contiguous groups of about equal work.
 
     A batch costs about (steps of its slowest run) × c0 + (sum of its runs'
-    steps) × c1: a fixed cost per lock-step and a cost per run and step
-    (measured c1/c0 ≈ 1/8 for the reference train).  Each group ends at the
+    steps) × c1: a fixed cost per lock-step and a cost per run and step,
+    weighted c0 = 8, c1 = 1.  Each group ends at the
     first speed that takes its cost past an equal share of what remains.
     """
     s = np.sort(speeds_kmh)

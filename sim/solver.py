@@ -25,9 +25,8 @@ Integration
 -----------
 Newmark's rule with β = 1/12, γ = 1/2 (Fox–Goodwin) and a fixed step dt: no
 numerical damping and a fourth-order period error, so the higher bridge modes
-(113 Hz for the 33 m reference bridge) keep their frequency at a 1 ms step,
-where the average-acceleration rule (β = 1/4) is 4 % slow and moves the peak
-midspan acceleration by 3 % between 1 and 0.5 ms.  The rule is conditionally
+keep their frequency at a 1 ms step, which the average-acceleration rule
+(β = 1/4) does not.  The rule is conditionally
 stable (ω·dt < √6); the step is kept below ``OMEGA_DT_MAX``/ω_max, with ω_max
 the highest bridge mode or vehicle frequency (:func:`stable_step`).  The effective
 matrix of the coupled step has a constant vehicle block A_uu and a small
