@@ -22,8 +22,8 @@ from ishm.maps._result import (
 )
 from ishm.messages import plain
 from ishm.spectral import amplitude_spectrum, psd_welch
-from ishm.windows import approach_window, bogie_window, free_decay_window, window_samples
 from ishm.numerics import pow2_at_least
+from ishm.windows import approach_window, bogie_window, free_decay_window, window_samples
 
 #: Valid ``window`` kinds of :func:`speed_frequency_map`.
 WINDOWS = ("on-bridge", "approach", "whole", "free-decay")
