@@ -21,8 +21,8 @@ from ishm.maps._result import (
     _row_scale,
 )
 from ishm.messages import plain
-from ishm.spectral import amplitude_spectrum, psd_welch
 from ishm.numerics import pow2_at_least
+from ishm.spectral import amplitude_spectrum, psd_welch
 from ishm.windows import approach_window, bogie_window, free_decay_window, window_samples
 
 #: Valid ``window`` kinds of :func:`speed_frequency_map`.
