@@ -24,8 +24,9 @@ import numpy as np
 from ishm.errors import ParameterError
 from ishm.io.native import csv_header, npz_metadata
 from sim.bridge import Bridge
-from sim.simulate import (SimulationSettings, _batches, _crossing, _geometry, _n_groups, check_output_options,
-                          check_speeds)
+from sim.outputs import simulated_crossing
+from sim.planning import batch_count, speed_batches, sweep_geometry
+from sim.settings import SimulationSettings, check_output_options, check_speeds
 from sim.train import Train
 
 __all__ = ["SweepEstimate", "estimate_sweep", "MAX_CROSSINGS", "MAX_BYTES", "MAX_SECONDS"]
@@ -129,12 +130,12 @@ def estimate_sweep(bridge: Bridge, train: Train, speeds_kmh, settings: Simulatio
     settings = settings or SimulationSettings()
     speeds = np.sort(check_speeds(speeds_kmh))
     check_output_options(file_format, precision)
-    running, lead_in, outputs, duration = _geometry(bridge, train, settings)
+    running, lead_in, outputs, duration = sweep_geometry(bridge, train, settings)
     n_out = np.floor(duration(speeds) * settings.fs_hz + 1e-9).astype(np.int64) + 1
     n_ch = outputs.n_channels
     k = settings.oversampling(bridge, running)
-    sample = _crossing(bridge, running, settings, outputs.channels, 1.0 / (settings.fs_hz * k), lead_in,
-                       float(np.median(speeds)), np.zeros((2, n_ch)))
+    sample = simulated_crossing(bridge, running, settings, outputs.channels, 1.0 / (settings.fs_hz * k), lead_in,
+                                float(np.median(speeds)), np.zeros((2, n_ch)))
     n_total = int(n_out.sum())
     if file_format == "csv":
         digits = 17 if precision is None else int(precision)
@@ -149,7 +150,7 @@ def estimate_sweep(bridge: Bridge, train: Train, speeds_kmh, settings: Simulatio
     if scheduler is None:
         matrices = running.matrices()
         run_step = RUN_STEP_COST_PER_DOF_S * (matrices.n_body_dofs + matrices.n_wheelsets)
-        groups = _batches(speeds, _n_groups(n_batches, workers, scheduler), duration)
+        groups = speed_batches(speeds, batch_count(n_batches, workers, scheduler), duration)
         costs = []
         for g in groups:
             steps = (np.floor(duration(g) * settings.fs_hz + 1e-9) + 1) * k

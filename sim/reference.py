@@ -17,7 +17,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from sim.bridge import Bridge
-from sim.simulate import OutputMap, SimulationSettings
+from sim.outputs import OutputMap
+from sim.settings import SimulationSettings
 from sim.solver import TrackInput
 from sim.train import Train
 
