@@ -86,8 +86,14 @@ def test_schema_rejects_what_the_output_never_holds(capsys):
     unknown = dict(refusal, speed_kmh=135.0)                 # no property the output does not have
     assert _errors(IDENTIFICATION, unknown)
     more_evidence = copy.deepcopy(refusal)
-    more_evidence["evidence"]["coherence"] = {"mean": 0.8}   # evidence may grow
+    more_evidence["evidence"]["another_test"] = {"mean": 0.8}   # evidence may grow
     assert _errors(IDENTIFICATION, more_evidence) == []
+    bad_coherence = copy.deepcopy(refusal)
+    bad_coherence["evidence"]["coherence"] = {"mean": 0.8}      # but the coherence it has is as documented
+    assert _errors(IDENTIFICATION, bad_coherence)
+    none = copy.deepcopy(refusal)
+    none["evidence"]["coherence"] = {"frequency_hz": None, "reason": "no loaded frequency or candidate to examine"}
+    assert _errors(IDENTIFICATION, none) == []
 
 
 def test_old_speed_flags_layout_is_rejected():
