@@ -559,3 +559,13 @@ def test_broken_exports_raise_only_clean_errors(fuzz_dir, content, resample):
             assert "\n" not in msg and "fuzz-export.csv" in msg, msg
         else:
             assert isinstance(c, Crossing) and np.all(np.isfinite(c.data))
+
+
+def test_column_map_messages_show_numpy_numbers_as_numbers():
+    with pytest.raises(CrossingFormatError) as err:
+        ColumnMap(fs_hz=np.float64(-5.0))
+    assert str(err.value) == "column map: fs_hz = -5.0 must be a positive number"
+    with pytest.raises(CrossingFormatError) as err:
+        ChannelSpec("A", "bogie", 2, offset_m=np.float64(np.nan))
+    assert "np." not in str(err.value) and "offset_m = nan" in str(err.value)
+    assert ColumnMap(speed_kmh=np.float32(90.0)).speed_kmh == 90.0          # a numpy number is a number

@@ -1,4 +1,4 @@
-"""Reading a command's inputs: folders of crossings and their manifest, and the messages of bad rows."""
+"""ishm.io.inputs: reading many files and folders of crossings, and a simulation's manifest."""
 
 from __future__ import annotations
 
@@ -26,31 +26,7 @@ def tiny_crossing(speed_kmh: float, n_samples: int = 400) -> Crossing:
                     direction="forward", train=GEOMETRY)
 
 
-# =============================================================================== messages
-def test_a_short_row_of_a_crossing_csv_names_its_line_and_field_count(tmp_path):
-    path = write_crossing(tiny_crossing(100.0, n_samples=20), tmp_path / "short.csv", precision=8)
-    lines = path.read_text().splitlines()
-    header_at = next(k for k, line in enumerate(lines) if line.startswith("time_s"))
-    k = header_at + 6                                   # the sixth data row loses its last field
-    lines[k] = lines[k].rsplit(",", 1)[0]
-    lines.insert(header_at + 3, "")                     # a blank line above it: the line number still counts it
-    path.write_text("\n".join(lines) + "\n")
-    with pytest.raises(CrossingFormatError) as err:
-        read_crossing(path)
-    assert str(err.value) == (f"{path}, line {k + 2}: 2 fields where the header has 3; repair or delete that row "
-                              "(a truncated or ragged row)")
-
-
-def test_a_nan_cell_of_a_crossing_csv_is_shown_as_written(tmp_path):
-    path = write_crossing(tiny_crossing(100.0, n_samples=20), tmp_path / "nan.csv", precision=8)
-    lines = path.read_text().splitlines()
-    k = next(k for k, line in enumerate(lines) if line.startswith("time_s")) + 4
-    lines[k] = lines[k].rsplit(",", 1)[0] + ",NaN"
-    path.write_text("\n".join(lines) + "\n")
-    with pytest.raises(CrossingFormatError, match=rf"line {k + 1}: column 3 is 'NaN' \(empty, NaN or inf\)"):
-        read_crossing(path)
-
-
+# =============================================================================== files
 def test_three_logger_exports_read_and_identify_without_a_raw_warning():
     from ishm.identify import identify
 
@@ -62,18 +38,6 @@ def test_three_logger_exports_read_and_identify_without_a_raw_warning():
     # one instrumented bogie per run: the identification declines, and says why
     assert result.frequency_hz is None and "fewer than two instrumented bogies" in result.reason
     assert [c.extra["source_file"] for c in crossings] == [f.name for f in files]
-
-
-def test_column_map_messages_show_numpy_numbers_as_numbers():
-    from ishm.io import ChannelSpec, ColumnMap
-
-    with pytest.raises(CrossingFormatError) as err:
-        ColumnMap(fs_hz=np.float64(-5.0))
-    assert str(err.value) == "column map: fs_hz = -5.0 must be a positive number"
-    with pytest.raises(CrossingFormatError) as err:
-        ChannelSpec("A", "bogie", 2, offset_m=np.float64(np.nan))
-    assert "np." not in str(err.value) and "offset_m = nan" in str(err.value)
-    assert ColumnMap(speed_kmh=np.float32(90.0)).speed_kmh == 90.0          # a numpy number is a number
 
 
 # =============================================================================== folders

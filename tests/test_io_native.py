@@ -1,4 +1,4 @@
-"""Crossing data type and crossing CSV: exact round trips and clean errors."""
+"""The crossing files of ishm.io.native (CSV and .npz): exact round trips and clean errors."""
 
 import json
 
@@ -7,7 +7,7 @@ import pytest
 
 import sim
 from ishm import Channel, Crossing, CrossingFormatError, TrainGeometry, read_crossing, write_crossing
-from ishm.errors import IshmError, ParameterError
+from ishm.errors import IshmError
 from sim.simulate import Irregularity, SimulationSettings, simulate
 
 
@@ -46,38 +46,6 @@ def test_written_file_is_plain_csv(simulated, tmp_path):
     frame = pd.read_csv(path, comment="#")
     assert list(frame.columns) == ["time_s", *simulated.channel_names]
     assert len(frame) == simulated.n_samples
-
-
-def test_derived_fields():
-    c = Crossing(np.zeros((11, 1)), 10.0, [Channel("a")], t0_s=1.0, speed_kmh=36.0, entry_time_s=2.0,
-                 span_m=5.0, train=TrainGeometry([0.0, 2.0], (1, 1)))
-    assert c.delta_s == 0.1 and c.speed_m_s == 10.0 and c.duration_s == pytest.approx(1.0)
-    assert np.allclose(c.times_s, 1.0 + 0.1 * np.arange(11))
-    assert np.allclose(c.axle_entry_times_s(), [2.0, 2.2])      # entry + distance / speed
-    assert np.allclose(c.axle_exit_times_s(), [2.5, 2.7])       # + span / speed
-
-
-@pytest.mark.parametrize("data, message", [
-    (np.array([[0.0], [np.nan]]), "non-finite"),
-    (np.zeros((1, 1)), "at least 2"),
-])
-def test_bad_crossing_data(data, message):
-    with pytest.raises(CrossingFormatError, match=message):
-        Crossing(data, 10.0, [Channel("a")])
-
-
-def test_bad_metadata():
-    with pytest.raises(ParameterError, match="speed_kmh"):
-        Crossing(np.zeros((3, 1)), 10.0, [Channel("a")], speed_kmh=-5)
-    with pytest.raises(ParameterError, match="span_m"):
-        Crossing(np.zeros((3, 1)), 10.0, [Channel("a")], span_m=-1)
-    with pytest.raises(ParameterError, match="body"):
-        Channel("a", body="roof")
-    # a sensor's place on its body must be a distance: the bridge fit reads the bogies' geometry from it
-    for bad in (float("nan"), float("inf"), "1.0", True):
-        with pytest.raises(ParameterError, match="offset_m"):
-            Channel("a", body="bogie", index=1, offset_m=bad)
-    assert Channel("a", body="bogie", index=1, offset_m=np.float64(0.95)).offset_m == 0.95
 
 
 def _native(tmp_path, body_lines, header="time_s,a", channels=None):
@@ -153,27 +121,33 @@ def test_windows_and_old_mac_line_ends_read_the_same(simulated, tmp_path, newlin
     assert read_crossing(other).equals(read_crossing(path))
 
 
-def test_a_simulated_crossing_carries_its_trains_nominal_design(tmp_path):
-    # the train's description rides in the train metadata, through CSV and .npz; with scatter it is the
-    # nominal design (what whoever ran the train knows), not the scattered bogies
-    from ishm.io import write_crossing_npz
-    from ishm.trains import train_spec
+def two_bogie_crossing(n_samples: int) -> Crossing:
+    """Two bogie channels of seeded noise, a 20 m train over a 10 m span, 200 Hz."""
+    data = 0.01 * np.random.default_rng(100).standard_normal((n_samples, 2))
+    channels = [Channel("b1_front", "bogie", 1, "front", 1.25), Channel("b2_front", "bogie", 2, "front", 1.25)]
+    geometry = TrainGeometry([0.0, 2.5, 17.5, 20.0], (1, 1, 2, 2), 17.5, "two-bogies")
+    return Crossing(data, 200.0, channels, speed_kmh=100.0, entry_time_s=0.5, span_m=10.0, train=geometry)
 
-    nominal = sim.train_preset("shinkansen-8")
-    scattered = nominal.with_scatter(0.05, seed=2)
-    assert scattered.bodies[0].mass_kg != nominal.bodies[0].mass_kg
-    st = SimulationSettings(fs_hz=100.0, channels=("bogies",), lead_out_s=0.2)
-    c = simulate(sim.bridge_preset("fictitious-11"), scattered, [150.0], st)[0]
-    spec = train_spec("shinkansen-8")[0]
-    assert c.train.model == json.loads(json.dumps(spec))
-    for back in (read_crossing(write_crossing(c, tmp_path / "c.csv")),
-                 read_crossing(write_crossing_npz(c, tmp_path / "c.npz"))):
-        assert back.train.model == c.train.model
-        assert sim.train.train_from_dict(back.train.model).bodies[0].mass_kg == nominal.bodies[0].mass_kg
-    # a train built without a description (moving forces) says nothing, and the header has no model
-    forces = sim.train.moving_forces([0.0, 2.5], 1e5)
-    bare = simulate(sim.bridge_preset("fictitious-11"), forces, [150.0],
-                    SimulationSettings(fs_hz=100.0, channels=("bridge",), lead_out_s=0.2))[0]
-    assert bare.train.model is None and "model" not in bare.train.to_dict()
-    with pytest.raises(ParameterError, match="model must be a train description"):
-        TrainGeometry([0.0, 2.5], model=[1, 2])
+
+def test_a_short_row_of_a_crossing_csv_names_its_line_and_field_count(tmp_path):
+    path = write_crossing(two_bogie_crossing(20), tmp_path / "short.csv", precision=8)
+    lines = path.read_text().splitlines()
+    header_at = next(k for k, line in enumerate(lines) if line.startswith("time_s"))
+    k = header_at + 6                                   # the sixth data row loses its last field
+    lines[k] = lines[k].rsplit(",", 1)[0]
+    lines.insert(header_at + 3, "")                     # a blank line above it: the line number still counts it
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(CrossingFormatError) as err:
+        read_crossing(path)
+    assert str(err.value) == (f"{path}, line {k + 2}: 2 fields where the header has 3; repair or delete that row "
+                              "(a truncated or ragged row)")
+
+
+def test_a_nan_cell_of_a_crossing_csv_is_shown_as_written(tmp_path):
+    path = write_crossing(two_bogie_crossing(20), tmp_path / "nan.csv", precision=8)
+    lines = path.read_text().splitlines()
+    k = next(k for k, line in enumerate(lines) if line.startswith("time_s")) + 4
+    lines[k] = lines[k].rsplit(",", 1)[0] + ",NaN"
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(CrossingFormatError, match=rf"line {k + 1}: column 3 is 'NaN' \(empty, NaN or inf\)"):
+        read_crossing(path)

@@ -1,0 +1,55 @@
+"""sim.simulate: what a simulated crossing records, and the messages of bad speeds and settings."""
+
+import json
+
+import numpy as np
+import pytest
+
+import sim
+from ishm import TrainGeometry, read_crossing, write_crossing
+from ishm.errors import ParameterError
+from ishm.cli import main
+from sim.simulate import Irregularity, SimulationSettings, check_speeds, parse_speeds, simulate
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_a_simulated_crossing_carries_its_trains_nominal_design(tmp_path):
+    # the train's description rides in the train metadata, through CSV and .npz; with scatter it is the
+    # nominal design (what whoever ran the train knows), not the scattered bogies
+    from ishm.io import write_crossing_npz
+    from ishm.trains import train_spec
+
+    nominal = sim.train_preset("shinkansen-8")
+    scattered = nominal.with_scatter(0.05, seed=2)
+    assert scattered.bodies[0].mass_kg != nominal.bodies[0].mass_kg
+    st = SimulationSettings(fs_hz=100.0, channels=("bogies",), lead_out_s=0.2)
+    c = simulate(sim.bridge_preset("fictitious-11"), scattered, [150.0], st)[0]
+    spec = train_spec("shinkansen-8")[0]
+    assert c.train.model == json.loads(json.dumps(spec))
+    for back in (read_crossing(write_crossing(c, tmp_path / "c.csv")),
+                 read_crossing(write_crossing_npz(c, tmp_path / "c.npz"))):
+        assert back.train.model == c.train.model
+        assert sim.train.train_from_dict(back.train.model).bodies[0].mass_kg == nominal.bodies[0].mass_kg
+    # a train built without a description (moving forces) says nothing, and the header has no model
+    forces = sim.train.moving_forces([0.0, 2.5], 1e5)
+    bare = simulate(sim.bridge_preset("fictitious-11"), forces, [150.0],
+                    SimulationSettings(fs_hz=100.0, channels=("bridge",), lead_out_s=0.2))[0]
+    assert bare.train.model is None and "model" not in bare.train.to_dict()
+    with pytest.raises(ParameterError, match="model must be a train description"):
+        TrainGeometry([0.0, 2.5], model=[1, 2])
+
+
+def test_bad_speed_messages_show_plain_numbers(capsys, tmp_path):
+    code, _, err = run(capsys, "simulate", "--speeds", "-100", "--out", str(tmp_path / "o"))
+    assert code == 2
+    assert err == "ishm: error: speed -100 km/h is not valid: speeds must be > 0 km/h\n"
+    for bad in (lambda: parse_speeds("120,-2.5"), lambda: check_speeds(np.array([np.float64(-1.5)])),
+                lambda: SimulationSettings(fs_hz=np.float64(-1.0)), lambda: Irregularity(scale=np.float32(-1))):
+        with pytest.raises(ParameterError) as caught:
+            bad()
+        assert "np." not in str(caught.value) and "float64" not in str(caught.value), caught.value
