@@ -118,6 +118,7 @@ def test_workers_die_when_the_parent_is_killed_outright(tmp_path):
     assert _group_ends(proc.pid, grace_s=3.0), "worker processes outlived their killed parent"
 
 
+@pytest.mark.slow
 def test_interrupt_cancels_the_dask_futures(tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     bridge, train = sim.bridge_preset("fictitious-5", n_modes=1), sim.train_preset("quarter-car")

@@ -187,15 +187,12 @@ def test_identify_a_folder_reads_the_same_crossings_as_its_files(tmp_path, capsy
 
 
 @pytest.mark.slow
-def test_identify_reads_an_ishm_simulate_folder_through_its_manifest(tmp_path, capsys):
+def test_identify_reads_an_ishm_simulate_folder_through_its_manifest(two_runs_folder, capsys):
     import json
 
     from ishm.cli import main
 
-    out = tmp_path / "runs"
-    assert main(["simulate", "--bridge", "fictitious-11", "--speeds", "160,120", "--fs", "200", "--channels",
-                 "bogies", "--format", "npz", "--workers", "1", "--out", str(out), "-q"]) == 0
-    capsys.readouterr()
+    out = two_runs_folder                                    # written by ishm simulate --speeds 160,120
     manifest = json.loads((out / "manifest.json").read_text())
     files = [str(out / c["file"]) for c in manifest["crossings"]]
     assert main(["identify", *files, "--json"]) == 1         # two runs: refused (exit 1), with the runs listed

@@ -103,12 +103,9 @@ def test_old_speed_flags_layout_is_rejected():
 
 # ----------------------------------------------------------------------- a simulated campaign
 @pytest.fixture(scope="module")
-def campaign(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("campaign")
-    status = main(["simulate", "--speeds", "100:200:25", "--fs", "500", "--channels", "bogies", "--format", "npz",
-                   "--out", str(folder), "-q", "--seed", "3"])
-    assert status == 0
-    return sorted(str(p) for p in folder.glob("*.npz"))
+def campaign(demo_like_folder):
+    """The crossing files of the session's demo-like campaign (seven speeds on the 33.3 m bridge)."""
+    return sorted(str(p) for p in demo_like_folder.glob("crossing_*.npz"))
 
 
 @pytest.mark.slow
@@ -122,6 +119,6 @@ def campaign(tmp_path_factory):
 def test_identification_of_a_campaign_follows_the_schema(capsys, campaign, options):
     status, doc = _json_of(capsys, ["identify", *campaign, "--json", *options])
     assert _errors(IDENTIFICATION, doc) == []
-    assert len(doc["runs"]) == len(campaign) == 5
+    assert len(doc["runs"]) == len(campaign) == 7
     if options == ["--max-uncertainty", "0.0001"]:
         assert doc["frequency_hz"] is None and doc["candidate"]["frequency_hz"] > 0

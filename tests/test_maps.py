@@ -1,8 +1,10 @@
-"""Tests of ishm.maps (speed-frequency maps) and plot_speed_frequency_map.
+"""Tests of ishm.maps: speed-frequency maps, their overlays and the excitation families of a train.
 
 Analytic truths: synthetic crossings carry a sine whose frequency moves with
 the speed, f = v / s, plus a fixed line at 4.5 Hz; the map must show both.
-A small simulated sweep checks the windows, the metadata and the overlays.
+A small simulated sweep (the session's ``sweep``) checks the windows, the
+metadata and the overlays.  The excitation families are checked against train
+geometries worked out by hand.
 """
 
 from __future__ import annotations
@@ -12,11 +14,9 @@ import json
 import numpy as np
 import pytest
 
-import sim
 from ishm import Channel, Crossing, ParameterError, TrainGeometry
-from ishm.maps import FORMAT_VERSION, SpeedFrequencyMap, map_overlays, speed_frequency_map
+from ishm.maps import FORMAT_VERSION, SpeedFrequencyMap, excitation_families, map_overlays, speed_frequency_map
 from ishm.speeds import cancellation_speeds, resonance_speeds
-from sim.simulate import SimulationSettings, simulate
 
 SPACING_M = 17.5
 FIXED_HZ = 4.5
@@ -51,13 +51,6 @@ def _synthetic(speed_kmh: float, *, duration_s: float = 20.0, moving_amp: float 
 def synthetic_crossings():
     # given out of order: the map sorts by speed
     return [_synthetic(v) for v in SPEEDS_KMH[::-1]]
-
-
-@pytest.fixture(scope="module")
-def simulated_sweep():
-    return simulate(sim.bridge_preset("steel-33"), sim.train_preset("articulated-004"), [140, 180, 220, 260],
-                    SimulationSettings(fs_hz=200, channels=("b2_front", "bridge_mid"), direction="reverse"),
-                    workers=1)
 
 
 # ---------------------------------------------------------------------------
@@ -176,10 +169,11 @@ def test_npz_bad_files(tmp_path):
 
 
 # ---------------------------------------------------------------------------
-# simulated sweep
+# simulated sweep (slow: the session's campaign)
 # ---------------------------------------------------------------------------
-def test_simulated_sweep_of_bogie_b2(simulated_sweep):
-    fmap = speed_frequency_map(simulated_sweep, "b2_front", fmax_hz=25.0)
+@pytest.mark.slow
+def test_sweep_of_bogie_b2(sweep):
+    fmap = speed_frequency_map(sweep, "b2_front", fmax_hz=25.0)
     assert fmap.window == "on-bridge b2"
     assert list(fmap.speeds_kmh) == [140.0, 180.0, 220.0, 260.0]
     assert fmap.spacing_m == 17.5 and fmap.span_m == pytest.approx(33.3)
@@ -192,14 +186,15 @@ def test_simulated_sweep_of_bogie_b2(simulated_sweep):
     for i in (1, 2, 3):
         np.testing.assert_allclose(lines[i], i * v_m_s / 17.5, rtol=1e-12)
     # a bridge channel: free decay after the train has left
-    decay = speed_frequency_map(simulated_sweep, "bridge_mid", window="free-decay", fmax_hz=10.0)
+    decay = speed_frequency_map(sweep, "bridge_mid", window="free-decay", fmax_hz=10.0)
     f = decay.frequencies_hz
     for row in decay.amplitude:
         assert abs(f[np.argmax(row)] - fmap.bridge_frequency_hz) < 0.6   # ~2 s record: resolution ~0.5 Hz
 
 
-def test_overlays(simulated_sweep):
-    fmap = speed_frequency_map(simulated_sweep, "b2_front", fmax_hz=25.0,
+@pytest.mark.slow
+def test_overlays(sweep):
+    fmap = speed_frequency_map(sweep, "b2_front", fmax_hz=25.0,
                                bogie_frequency_range_hz=(4.7, 5.4), carbody_frequency_range_hz=(0.76, 1.0))
     ov = map_overlays(fmap, orders=2, speed_orders=6)
     assert [e["order"] for e in ov["excitation"]] == [1, 2]
@@ -286,35 +281,72 @@ def test_bad_inputs(synthetic_crossings):
     _one_line(e)
 
 
-def test_bridge_channel_needs_a_bogie_for_on_bridge(simulated_sweep):
+@pytest.mark.slow
+def test_bridge_channel_needs_a_bogie_for_on_bridge(sweep):
     with pytest.raises(ParameterError, match="needs bogie="):
-        speed_frequency_map(simulated_sweep, "bridge_mid")
-    fmap = speed_frequency_map(simulated_sweep, "bridge_mid", bogie=5, fmax_hz=10)
+        speed_frequency_map(sweep, "bridge_mid")
+    fmap = speed_frequency_map(sweep, "bridge_mid", bogie=5, fmax_hz=10)
     assert fmap.window == "on-bridge b5"
 
 
 # ---------------------------------------------------------------------------
 # plotting
 # ---------------------------------------------------------------------------
-def test_plot_returns_figure_with_colorbar(simulated_sweep, synthetic_crossings, tmp_path):
-    from matplotlib.figure import Figure
 
-    from ishm.plotting import plot_speed_frequency_map
 
-    fmap = speed_frequency_map(simulated_sweep, "b2_front", fmax_hz=25.0, normalisation="per-speed",
-                               bogie_frequency_range_hz=(4.7, 5.4), carbody_frequency_range_hz=(0.76, 1.0))
-    fig = plot_speed_frequency_map(fmap, fmax_hz=15.0)
-    assert isinstance(fig, Figure)
-    assert len(fig.axes) == 2
-    ax, cax = fig.axes
-    assert ax.get_xlabel() == "train speed [km/h]" and ax.get_ylabel() == "frequency [Hz]"
-    assert "maximum of its speed" in cax.get_ylabel()
-    assert ax.get_ylim()[1] <= 15.0
-    labels = ax.get_legend_handles_labels()[1]
-    assert any("v/s" in lab for lab in labels) and any("n1" in lab for lab in labels)
-    fig.savefig(tmp_path / "map.png", dpi=60)
-    # log scale, no overlays, one speed, given axes
-    fig2 = plot_speed_frequency_map(speed_frequency_map(synthetic_crossings[:1], "b2_front", window="whole"),
-                                    overlays=False, log=True)
-    assert len(fig2.axes) == 2 and fig2.axes[0].get_legend() is None
-    fig2.savefig(tmp_path / "map1.png", dpi=60)
+
+# ---------------------------------------------------------------------------
+# excitation families
+# ---------------------------------------------------------------------------
+# three conventional coaches of 25 m, two bogies each (centres 17.5 m apart in a coach, 7.5 m across the
+# coupling), wheelbase 2.5 m: axles at bogie centre -+1.25 m
+CONVENTIONAL = TrainGeometry(
+    axle_distances_m=[0.0, 2.5, 17.5, 20.0, 25.0, 27.5, 42.5, 45.0, 50.0, 52.5, 67.5, 70.0],
+    axle_bogies=(1, 1, 2, 2, 3, 3, 4, 4, 5, 5, 6, 6), bogie_spacing_m=25.0, name="three coaches")
+# six Jacobs bogies, wheelbase 2.7 m, 17.5 m apart but 16.7 m between the first two (no bogie_spacing_m)
+ARTICULATED = TrainGeometry(
+    axle_distances_m=[0.0, 2.7, 16.7, 19.4, 34.2, 36.9, 51.7, 54.4, 69.2, 71.9, 86.7, 89.4],
+    axle_bogies=(6, 6, 5, 5, 4, 4, 3, 3, 2, 2, 1, 1), name="six Jacobs bogies")
+
+
+def _crossings(train, speeds_kmh, fs_hz=100.0, duration_s=12.0):
+    t = np.arange(int(fs_hz * duration_s)) / fs_hz
+    out = []
+    for v in speeds_kmh:
+        x = np.sin(2 * np.pi * (v / 3.6 / 17.5) * t) + 0.01 * np.cos(2 * np.pi * 7.0 * t)
+        out.append(Crossing(data=x[:, None], fs_hz=fs_hz, channels=(Channel("b2_front", "bogie", 2, "front"),),
+                            speed_kmh=v, entry_time_s=1.0, span_m=20.0, train=train,
+                            extra={"bridge_frequencies_hz": [4.5]}))
+    return out
+
+
+def test_conventional_train_families_by_hand():
+    fams = [(f.key, f.distance_m, f.count) for f in excitation_families(CONVENTIONAL)]
+    # centre gaps 17.5, 7.5, 17.5, 7.5, 17.5; axle gaps 15, 5, 15, 5, 15; bogie centres 25 m apart: 4 pairs
+    assert fams == [("spacing", 25.0, 4), ("centres", 17.5, 3), ("centres", 7.5, 2), ("wheelbase", 2.5, 6),
+                    ("gap", 15.0, 3), ("gap", 5.0, 2)]
+
+
+def test_articulated_train_families_by_hand():
+    # centre gaps 16.7, 17.5 x4: 16.7 m is 1 of 5 (< 25 %) and forms no family; axle gaps 14.0, 14.8 x4
+    fams = [(f.key, f.distance_m, f.count) for f in excitation_families(ARTICULATED)]
+    assert fams == [("spacing", 17.5, 4), ("wheelbase", 2.7, 6), ("gap", 14.8, 4)]
+    single = TrainGeometry([0.0, 10.0], axle_bogies=(None, None))
+    assert excitation_families(single) == ()
+
+
+def test_map_lines_are_i_v_over_d_for_every_family():
+    fmap = speed_frequency_map(_crossings(CONVENTIONAL, [100.0, 150.0, 200.0]), "b2_front", window="whole")
+    ov = map_overlays(fmap, orders=3)
+    assert [f["distance_m"] for f in ov["families"]] == [25.0, 17.5, 7.5, 2.5, 15.0, 5.0]
+    for fam in ov["families"]:
+        for line in fam["lines"]:
+            np.testing.assert_allclose(line["frequencies_hz"], line["order"] * fmap.speeds_kmh / 3.6 / fam["distance_m"],
+                                       rtol=1e-12)
+    assert ov["families"][0]["lines"][1]["label"] == "2·v/s" and ov["families"][4]["lines"][2]["label"] == "3·v/15 m"
+
+
+def test_map_npz_round_trip_keeps_families(tmp_path):
+    fmap = speed_frequency_map(_crossings(ARTICULATED, [100.0, 150.0]), "b2_front", window="whole")
+    back = type(fmap).from_npz(fmap.to_npz(tmp_path / "m.npz"))
+    assert back.excitation_families == fmap.excitation_families and len(back.excitation_families) == 3

@@ -1,13 +1,32 @@
-"""Time history and scalogram figures: axis labels from the channels' metadata, marked windows and frequencies."""
+"""Tests of ishm.plotting: what each figure shows, read back from the drawn figure.
+
+Time histories and scalograms take their axis labels from the channels' metadata and mark the
+windows and frequencies; the speed-frequency map labels every excitation family and no two of
+its labels overlap (their extents after a draw); the coherence figure draws its chance levels.
+"""
 
 from __future__ import annotations
+
+import itertools
 
 import numpy as np
 import pytest
 
 from ishm import Channel, Crossing, ParameterError, TrainGeometry
+from ishm.coherence import campaign_coherence
+from ishm.maps import map_overlays, speed_frequency_map
 from ishm.spectral import scalogram
 from ishm.windows import approach_window, bogie_window
+
+# three conventional coaches of 25 m, two bogies each (centres 17.5 m apart in a coach, 7.5 m across the
+# coupling), wheelbase 2.5 m: axles at bogie centre -+1.25 m
+CONVENTIONAL = TrainGeometry(
+    axle_distances_m=[0.0, 2.5, 17.5, 20.0, 25.0, 27.5, 42.5, 45.0, 50.0, 52.5, 67.5, 70.0],
+    axle_bogies=(1, 1, 2, 2, 3, 3, 4, 4, 5, 5, 6, 6), bogie_spacing_m=25.0, name="three coaches")
+# six Jacobs bogies, wheelbase 2.7 m, 17.5 m apart but 16.7 m between the first two (no bogie_spacing_m)
+ARTICULATED = TrainGeometry(
+    axle_distances_m=[0.0, 2.7, 16.7, 19.4, 34.2, 36.9, 51.7, 54.4, 69.2, 71.9, 86.7, 89.4],
+    axle_bogies=(6, 6, 5, 5, 4, 4, 3, 3, 2, 2, 1, 1), name="six Jacobs bogies")
 
 
 def _crossing() -> Crossing:
@@ -33,6 +52,31 @@ def test_time_history_names_quantity_and_units():
         plot_time_history(c, ["b2_front", "bridge_mid_disp", "w1_force"])
 
 
+def _train_crossings(train, speeds_kmh, fs_hz=100.0, duration_s=12.0):
+    """A bogie channel with the line v/17.5 m and a faint 7 Hz line, for each speed (km/h)."""
+    t = np.arange(int(fs_hz * duration_s)) / fs_hz
+    out = []
+    for v in speeds_kmh:
+        x = np.sin(2 * np.pi * (v / 3.6 / 17.5) * t) + 0.01 * np.cos(2 * np.pi * 7.0 * t)
+        out.append(Crossing(data=x[:, None], fs_hz=fs_hz, channels=(Channel("b2_front", "bogie", 2, "front"),),
+                            speed_kmh=v, entry_time_s=1.0, span_m=20.0, train=train,
+                            extra={"bridge_frequencies_hz": [4.5]}))
+    return out
+
+
+def _noise_runs(lengths, seed: int = 0, fs_hz: float = 200.0):
+    """Runs with channels a (white) and b (a plus independent white noise of equal variance)."""
+    geo = TrainGeometry([0.0, 2.5, 17.5, 20.0], axle_bogies=(1, 1, 2, 2), bogie_spacing_m=17.5)
+    runs = []
+    for k, n in enumerate(lengths):
+        rng = np.random.default_rng([seed, k])
+        a = rng.standard_normal(n)
+        b = a + rng.standard_normal(n)
+        runs.append(Crossing(np.column_stack([a, b]), fs_hz, (Channel("a", "bogie", 2), Channel("b", "bogie", 2)),
+                             speed_kmh=100.0, entry_time_s=1.0, span_m=20.0, train=geo))
+    return runs
+
+
 def test_scalogram_marks_frequencies_and_bogie_windows():
     from ishm.plotting import plot_scalogram
 
@@ -48,3 +92,76 @@ def test_scalogram_marks_frequencies_and_bogie_windows():
     assert {round(w.start_s, 9) for w in windows} | {round(w.end_s, 9) for w in windows} <= edges
     assert {t.get_text() for t in ax.texts} == {"b2 approach", "b2 on-bridge"}
     assert [t.get_text() for t in ax.get_legend().get_texts()] == ["loaded n1 4.45 Hz", "unloaded n1 4.52 Hz"]
+
+
+@pytest.mark.slow
+def test_plot_returns_figure_with_colorbar(sweep, tmp_path):
+    from matplotlib.figure import Figure
+
+    from ishm.plotting import plot_speed_frequency_map
+
+    fmap = speed_frequency_map(sweep, "b2_front", fmax_hz=25.0, normalisation="per-speed",
+                               bogie_frequency_range_hz=(4.7, 5.4), carbody_frequency_range_hz=(0.76, 1.0))
+    fig = plot_speed_frequency_map(fmap, fmax_hz=15.0)
+    assert isinstance(fig, Figure)
+    assert len(fig.axes) == 2
+    ax, cax = fig.axes
+    assert ax.get_xlabel() == "train speed [km/h]" and ax.get_ylabel() == "frequency [Hz]"
+    assert "maximum of its speed" in cax.get_ylabel()
+    assert ax.get_ylim()[1] <= 15.0
+    labels = ax.get_legend_handles_labels()[1]
+    assert any("v/s" in lab for lab in labels) and any("n1" in lab for lab in labels)
+    fig.savefig(tmp_path / "map.png", dpi=60)
+    # log scale, no overlays, one speed
+    fig2 = plot_speed_frequency_map(speed_frequency_map(sweep[-1:], "b2_front", window="whole"),
+                                    overlays=False, log=True)
+    assert len(fig2.axes) == 2 and fig2.axes[0].get_legend() is None
+    fig2.savefig(tmp_path / "map1.png", dpi=60)
+
+
+@pytest.mark.parametrize("train, speeds, fmax", [
+    (CONVENTIONAL, np.arange(60.0, 301.0, 20.0), 25.0),      # six families, many resonance/cancellation speeds
+    (ARTICULATED, np.arange(100.0, 201.0, 10.0), 12.0),      # the demo's view
+])
+def test_map_labels_every_family_and_no_text_boxes_overlap(train, speeds, fmax):
+    from ishm.plotting import MAP_LABEL_GID, plot_speed_frequency_map
+
+    fmap = speed_frequency_map(_train_crossings(train, speeds), "b2_front", window="whole", fmax_hz=fmax)
+    fig = plot_speed_frequency_map(fmap)
+    fig.set_dpi(120)
+    fig.draw_without_rendering()                      # the extents as they will be drawn
+    ax = fig.axes[0]
+    texts = [t for t in ax.texts if (t.get_gid() or "").startswith(MAP_LABEL_GID)]
+    ov = map_overlays(fmap)
+    for fam in ov["families"]:
+        assert any(t.get_gid() == f"{MAP_LABEL_GID}:family:{fam['distance_m']:g}" for t in texts), fam["name"]
+    for key in ("resonance_speeds", "cancellation_speeds"):
+        for sp in ov[key]:
+            assert any(t.get_gid() == f"{MAP_LABEL_GID}:{key}:{sp['order']}" for t in texts)
+    frame = ax.get_window_extent()
+    boxes = []
+    for t in texts:
+        box = t.get_bbox_patch().get_window_extent()
+        assert frame.x0 <= box.x0 and box.x1 <= frame.x1 and frame.y0 <= box.y0 and box.y1 <= frame.y1
+        boxes.append((t.get_text(), box))
+    for (a, ba), (b, bb) in itertools.combinations(boxes, 2):
+        assert not ba.overlaps(bb), f"labels {a!r} and {b!r} overlap"
+    # the legend names every family, with long line samples
+    legend = ax.get_legend()
+    names = [t.get_text() for t in legend.get_texts()]
+    assert all(any(f"= {fam['distance_m']:g} m" in n for n in names) for fam in ov["families"])
+    assert legend.handlelength >= 4
+
+
+def test_plot_coherence_draws_chance_levels_and_the_frequency():
+    from ishm.plotting import plot_coherence
+
+    runs = _noise_runs([3000, 3600])
+    a = campaign_coherence(runs, "a", "b", window="whole")
+    fig = plot_coherence([a], frequency_hz=20.0, frequency_label="n1 20.00 Hz")
+    ax = fig.axes[0]
+    flat = [float(line.get_ydata()[0]) for line in ax.lines if len(set(line.get_ydata())) == 1]
+    assert a.significance in flat
+    assert any(set(line.get_xdata()) == {20.0} for line in ax.lines)
+    assert "n1 20.00 Hz" in [t.get_text() for t in ax.get_legend().get_texts()]
+    assert ax.get_ylim()[1] <= 1.0

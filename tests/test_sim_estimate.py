@@ -18,6 +18,7 @@ def run(capsys, *argv):
     return code, out, err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("file_format", ["csv", "npz"])
 def test_estimate_matches_the_written_sweep(tmp_path, file_format):
     bridge, train = sim.bridge_preset("steel-33"), sim.train_preset("articulated-004")
@@ -46,6 +47,7 @@ def test_a_huge_sweep_is_refused_without_yes(capsys, tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_yes_runs_a_sweep_over_the_limits(capsys, tmp_path, monkeypatch):
     monkeypatch.setattr(sim.estimate, "MAX_CROSSINGS", 1)
     base = ["simulate", "--bridge", "fictitious-11", "--train", "quarter-car", "--speeds", "120,160", "--fs", "200",

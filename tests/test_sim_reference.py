@@ -25,6 +25,7 @@ SHORT_TRAIN = train_from_dict({
 CHANNELS = ("b1_front", "b2_rear", "c1_front", "bridge_mid", "bridge_q1")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("bridge_name, speed, irregular", [
     ("steel-33", 140.0, False),
     ("fictitious-11", 200.0, True),

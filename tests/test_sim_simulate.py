@@ -18,6 +18,7 @@ def run(capsys, *argv):
     return code, out, err
 
 
+@pytest.mark.slow
 def test_a_simulated_crossing_carries_its_trains_nominal_design(tmp_path):
     # the train's description rides in the train metadata, through CSV and .npz; with scatter it is the
     # nominal design (what whoever ran the train knows), not the scattered bogies

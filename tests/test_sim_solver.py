@@ -1,10 +1,12 @@
-"""Physics checks of the simulator (sim/) against closed-form solutions.
+"""Physics checks of the simulator's coupled solver (sim.solver, run through sim.simulate) against closed forms.
 
 Every test compares the fast coupled solver with an independent result that
 does not use it: the closed-form modal solution of a damped SDOF under a
 switched-on sine (moving constant force), the static Euler–Bernoulli influence
-line, the analytic bridge and quarter-car frequencies and damping, hand-derived
-preset frequencies, and the solver's own step-size convergence.  Each tolerance
+line, the analytic bridge and quarter-car frequencies and damping, and the
+solver's own step-size convergence.  (The presets' frequencies are checked in
+test_sim_train.py, the solver against an independent stiff integration in
+test_sim_reference.py.)  Each tolerance
 is stated and justified next to its assertion.
 
 Tests marked ``xfail(strict=True)`` with a reason starting ``BUG`` or
@@ -19,7 +21,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.linalg import eigh
 
 import sim
 from sim.simulate import Irregularity, SimulationSettings, simulate
@@ -227,6 +228,7 @@ def _moving_force_errors(fs_hz):
     return out
 
 
+@pytest.mark.slow
 def test_moving_force_matches_closed_form_modal_solution():
     # Step 0.25 ms (fs 4000 Hz, one step per sample).  Tolerances:
     # * peak |acc| within 1 % (brief).  The integrator's relative period error for
@@ -246,6 +248,7 @@ def test_moving_force_matches_closed_form_modal_solution():
         assert e["rms_acc"] < 5e-3, e
 
 
+@pytest.mark.slow
 def test_moving_force_error_converges_at_second_order():
     # Halving the step (fs 2000 → 4000 Hz, one step per sample) must divide the
     # rms acceleration error vs the closed form by about 4 (a second-order method:
@@ -261,6 +264,7 @@ def test_moving_force_error_converges_at_second_order():
 # ===========================================================================
 # 2. Static deflection under a slowly moving train
 # ===========================================================================
+@pytest.mark.slow
 def test_slow_train_gives_static_influence_line():
     axles = np.array([0.0, 2.5, 12.5, 15.0])
     loads = np.array([1.5e5, 1.5e5, 1.2e5, 1.2e5])
@@ -375,6 +379,7 @@ def test_quarter_car_free_decay_on_rigid_track(wheelset_mass_kg):
     assert rel(-slope / (2 * np.pi * fn), zeta) < 1e-3
 
 
+@pytest.mark.slow
 def test_quarter_car_loads_bridge_with_its_weight():
     # Coupled load path: a sprung mass crossing at 5 km/h deflects the bridge like
     # a constant force m·g.  Compare with the simulator's own moving-force run of
@@ -402,6 +407,7 @@ def _peaks(crossings):
             for c in crossings}
 
 
+@pytest.mark.slow
 def test_time_step_convergence_smooth_track():
     # fs 1000 Hz; max step 1 ms (k = 1) vs 0.5 ms (k = 2, anti-alias filter at
     # 400 Hz, far above the 113 Hz top bridge mode and the 7.3 Hz bogie pitch).
@@ -413,6 +419,7 @@ def test_time_step_convergence_smooth_track():
             assert rel(a, b) < 5e-3, (s, a, b)
 
 
+@pytest.mark.slow
 def test_time_step_convergence_with_irregularity():
     # Same with the German low-disturbance irregularity (1–80 m, seed 3): the
     # input reaches v/λ_min = 77 Hz at 277 km/h, still resolved at 1 ms.  The
@@ -424,86 +431,13 @@ def test_time_step_convergence_with_irregularity():
 
 
 # ===========================================================================
-# 6. Preset frequencies
-# ===========================================================================
-def _mode_families(train):
-    """Rigid-track eigenfrequencies grouped by the DOF family holding most kinetic energy."""
-    m = train.matrices()
-    N = m.n_body_dofs
-    w2, V = eigh(m.stiffness[:N, :N], m.mass[:N, :N])
-    f = np.sqrt(w2) / (2 * np.pi)
-    E = np.diag(m.mass)[:N, None] * V**2
-    E /= E.sum(axis=0)
-    names = m.dof_names[:N]
-    fam = {"bogie.bounce": [], "bogie.pitch": [], "carbody.bounce": [], "carbody.pitch": []}
-    kind = {b.name: b.kind for b in train.bodies}
-    groups = {key: [i for i, s in enumerate(names)
-                    if kind[s.split(".")[0]] == key.split(".")[0] and s.endswith(key.split(".")[1])]
-              for key in fam}
-    for j in range(N):
-        share = {key: E[idx, j].sum() for key, idx in groups.items()}
-        best = max(share, key=share.get)
-        assert share[best] > 0.9          # every mode is clearly of one family
-        fam[best].append(f[j])
-    return {k: np.array(v) for k, v in fam.items()}
-
-
-def test_articulated_preset_frequencies():
-    tr = sim.train_preset("articulated-004")
-    nom = tr.nominal_frequencies_hz()
-    bog = np.array([nom[b.name] for b in tr.bogies])
-    car = np.array([nom[b.name] for b in tr.carbodies])
-    assert len(bog) == 12 and len(car) == 11
-    # Reiterer et al. (2023): n_b = 4.7–5.4 Hz, n_c = 0.76–1.0 Hz (Eqs. 9–10).
-    assert bog.min() >= 4.7 and bog.max() <= 5.4, bog
-    assert car.min() >= 0.76 and car.max() <= 1.0, car
-    # hand values: end bogie √(2·1.455e6/3200)/2π, inner √(2·1.15e6/2600)/2π,
-    # end car √(2·3.6e5/30000)/2π, inner car √(2·3.3e5/24000)/2π
-    assert nom["b1"] == pytest.approx(np.sqrt(2 * 1.455e6 / 3200) / (2 * np.pi), rel=1e-12)
-    assert nom["b5"] == pytest.approx(np.sqrt(2 * 1.15e6 / 2600) / (2 * np.pi), rel=1e-12)
-    assert nom["c1"] == pytest.approx(np.sqrt(2 * 3.6e5 / 30000) / (2 * np.pi), rel=1e-12)
-    assert nom["c5"] == pytest.approx(np.sqrt(2 * 3.3e5 / 24000) / (2 * np.pi), rel=1e-12)
-    # Rigid-track eigenfrequencies: the 12 bogie-bounce modes lie in 4.7–5.5 Hz
-    # (the secondary springs stiffen them to 5.10–5.43 Hz).
-    fam = _mode_families(tr)
-    assert fam["bogie.bounce"].size == 12
-    assert fam["bogie.bounce"].min() >= 4.7 and fam["bogie.bounce"].max() <= 5.5, fam["bogie.bounce"]
-    assert np.isclose(tr.rigid_track_frequencies_hz().max(), fam["bogie.pitch"].max())
-
-
-def test_articulated_rigid_track_carbody_bounce_as_documented():
-    # The preset documents its coupled car-body bounce eigenfrequencies on rigid track as
-    # 0.72-0.83 Hz (the paper's 0.76-1.0 Hz range holds for the Eq. 10 estimates).
-    fam = _mode_families(sim.train_preset("articulated-004"))
-    cb = fam["carbody.bounce"]
-    assert cb.size == 11
-    assert cb.min() >= 0.71 and cb.max() <= 0.84, cb   # documented 0.72-0.83 Hz, 0.01 Hz rounding
-
-
-def test_shinkansen_preset_frequencies():
-    tr = sim.train_preset("shinkansen-8")
-    nom = tr.nominal_frequencies_hz()
-    # Source data (Sogabe et al. 2014): body 40 t, truck 3.3 t, 2.6e6 N/m per
-    # wheelset (two per bogie), 6e5 N/m per bogie (two per body).
-    nb = np.sqrt(2 * 2.6e6 / 3300) / (2 * np.pi)        # 6.318 Hz
-    nc = np.sqrt(2 * 6.0e5 / 40000) / (2 * np.pi)       # 0.872 Hz
-    assert nb == pytest.approx(6.3, abs=0.05) and nc == pytest.approx(0.87, abs=0.005)
-    assert len(tr.bogies) == 16 and len(tr.carbodies) == 8
-    for b in tr.bogies:
-        assert b.mass_kg == 3300.0
-        assert nom[b.name] == pytest.approx(nb, rel=1e-12)
-    for b in tr.carbodies:
-        assert b.mass_kg == 40000.0
-        assert nom[b.name] == pytest.approx(nc, rel=1e-12)
-
-
-# ===========================================================================
-# 7. Static equilibrium start
+# 6. Static equilibrium start
 # ===========================================================================
 def _acc_channels(c):
     return [n for n in c.channel_names if c.channel(n).quantity == "acceleration"]
 
 
+@pytest.mark.slow
 def test_static_start_no_transient_before_entry():
     # k = 1 (no anti-alias filter): every acceleration channel (bogies, car bodies,
     # wheelsets, bridge) is ~0 until the leading axle reaches the bridge.
@@ -515,6 +449,7 @@ def test_static_start_no_transient_before_entry():
         assert worst < 1e-9, (c.speed_kmh, worst)
 
 
+@pytest.mark.slow
 def test_static_start_with_oversampling_quiet_until_filter_support():
     # With k = 2 the zero-phase anti-alias filter (8th-order Butterworth at
     # 0.4·fs, run forwards and backwards) spreads the entry backwards in time by
@@ -526,6 +461,7 @@ def test_static_start_with_oversampling_quiet_until_filter_support():
         assert worst < 1e-9, (c.speed_kmh, worst)
 
 
+@pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
     "INACCURACY sim/simulate.py _run_job: with oversampling (k > 1) the zero-phase "
     "sosfiltfilt anti-alias filter makes the accelerations non-zero before the first "
@@ -540,7 +476,7 @@ def test_static_start_with_oversampling_no_precursor():
 
 
 # ===========================================================================
-# 8. Axle entry and exit times
+# 7. Axle entry and exit times
 # ===========================================================================
 def test_single_force_entry_and_exit_times():
     lead_in = 12.0
@@ -571,6 +507,7 @@ def test_single_force_entry_and_exit_times():
     assert np.count_nonzero(w[on]) >= on.sum() - 2
 
 
+@pytest.mark.slow
 def test_articulated_axle_entry_and_exit_times():
     for c in artic_all_channels():
         v, t = c.speed_m_s, c.times_s
@@ -594,8 +531,9 @@ def test_articulated_axle_entry_and_exit_times():
 
 
 # ===========================================================================
-# 9. Irregularity: determinism and seeds
+# 8. Irregularity: determinism and seeds
 # ===========================================================================
+@pytest.mark.slow
 def test_irregularity_is_deterministic_and_seeded():
     base = artic_run(1e-3, IRR)
     # a second, independent run with an equal (not the same) settings object
@@ -614,12 +552,13 @@ def test_irregularity_is_deterministic_and_seeded():
 
 
 # ===========================================================================
-# 10. Contact forces: static weight
+# 9. Contact forces: static weight
 # ===========================================================================
 def _force_sum(c):
     return np.sum([c.samples(n) for n in c.channel_names if c.channel(n).quantity == "force"], axis=0)
 
 
+@pytest.mark.slow
 def test_contact_forces_carry_train_weight_on_approach():
     # On the rigid approach, at constant speed and without irregularity, the
     # contact forces are the static axle loads: their sum is the train weight
@@ -638,6 +577,7 @@ def test_contact_forces_carry_train_weight_on_approach():
                 assert np.ptp(p) < 1e-9 * weight, n
 
 
+@pytest.mark.slow
 def test_contact_forces_at_t0_equal_train_weight():
     weight = ARTIC.mass_kg * GRAVITY
     for c in artic_all_channels():
@@ -653,14 +593,3 @@ def test_quarter_car_contact_force_at_t0():
     assert f[0] == pytest.approx(10000.0 * GRAVITY, rel=1e-9)     # fails: 0 N
 
 
-@pytest.mark.parametrize("name", sim.TRAIN_PRESETS)
-@pytest.mark.parametrize("direction", ["forward", "reverse"])
-def test_analysis_geometry_equals_simulator_geometry(name, direction):
-    # ishm reads a train file's axle geometry without the simulator; both must agree exactly
-    from ishm.trains import train_geometry
-
-    t = sim.train_preset(name)
-    t = t.reverse() if direction == "reverse" else t
-    a, b = train_geometry(name, direction=direction), t.geometry()
-    assert np.allclose(a.axle_distances_m, b.axle_distances_m, atol=1e-12)
-    assert a.axle_bogies == b.axle_bogies and a.bogie_spacing_m == b.bogie_spacing_m
