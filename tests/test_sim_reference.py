@@ -36,6 +36,8 @@ def test_newmark_agrees_with_radau(bridge_name, speed, irregular):
     st = SimulationSettings(fs_hz=1000.0, channels=CHANNELS, lead_in_m=15.0, lead_out_s=0.5,
                             irregularity=irr, anti_alias=False)
     fast = simulate(bridge, SHORT_TRAIN, [speed], st)[0]
+    # the reference must run on the very rails the sweep ran on; only sim.simulate's private _plan says which
+    # track realisation (its extent) a sweep draws, and no public function returns it
     _, _, track, _ = _plan(bridge, SHORT_TRAIN, st, np.array([speed]))
     _, ref, names = reference_crossing(bridge, SHORT_TRAIN, speed, st, track=track, lead_in_m=15.0,
                                        rtol=1e-7)
