@@ -172,7 +172,7 @@ def test_npz_bad_files(tmp_path):
 # simulated sweep (slow: the session's campaign)
 # ---------------------------------------------------------------------------
 @pytest.mark.slow
-def test_sweep_of_bogie_b2(sweep):
+def test_simulated_sweep_of_bogie_b2(sweep):
     fmap = speed_frequency_map(sweep, "b2_front", fmax_hz=25.0)
     assert fmap.window == "on-bridge b2"
     assert list(fmap.speeds_kmh) == [140.0, 180.0, 220.0, 260.0]
@@ -287,12 +287,6 @@ def test_bridge_channel_needs_a_bogie_for_on_bridge(sweep):
         speed_frequency_map(sweep, "bridge_mid")
     fmap = speed_frequency_map(sweep, "bridge_mid", bogie=5, fmax_hz=10)
     assert fmap.window == "on-bridge b5"
-
-
-# ---------------------------------------------------------------------------
-# plotting
-# ---------------------------------------------------------------------------
-
 
 
 # ---------------------------------------------------------------------------
