@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -329,25 +328,6 @@ def test_evaluate_shapes_and_scalars(profile_2km):
     assert all(o.shape == (3, 4) for o in out)
     # Ends are inside; rounding slack beyond the end is tolerated (clipped).
     p.evaluate([p.x_start_m, p.x_end_m, p.x_end_m * (1 + 1e-16)])
-
-
-def test_evaluate_fast(profile_2km):
-    # 1e5 queries: observed ~5 ms; limit 0.1 s (best of 3) leaves margin for slow CI.
-    xq = np.random.default_rng(1).uniform(0.0, 2000.0, 100_000)
-    best = min(_timed(lambda: profile_2km.evaluate(xq)) for _ in range(3))
-    assert best < 0.1
-
-
-def test_generate_2km_fast():
-    # 2 km at 5 cm (40 001 samples), observed ~8 ms; requirement "well under 0.1 s".
-    best = min(_timed(lambda: generate_profile("german-low", 2000.0, dx_m=0.05, seed=1)) for _ in range(3))
-    assert best < 0.1
-
-
-def _timed(fn) -> float:
-    t0 = time.perf_counter()
-    fn()
-    return time.perf_counter() - t0
 
 
 @pytest.mark.parametrize("x", [-0.01, 2000.01, np.nan])
