@@ -54,6 +54,7 @@ def _band_power_ratio(cc, k, band=(3.0, 15.0)):
     return power(*cc.bridge_m) / power(*cc.control_m)
 
 
+@pytest.mark.slow
 def test_speed_and_position_errors_are_recovered_from_the_data(plain_campaign):
     cc = cancel_track(plain_campaign)
     # the refined speed undoes the reported error: (1 + r)(1 + correction) = 1, to 0.05 %
@@ -64,6 +65,7 @@ def test_speed_and_position_errors_are_recovered_from_the_data(plain_campaign):
     assert np.all(cc.match > 0.8) and cc.used.all()
 
 
+@pytest.mark.slow
 def test_track_cancels_off_the_bridge_and_on_plain_track(plain_campaign):
     cc = cancel_track(plain_campaign)
     x = cc.x_m
@@ -74,18 +76,21 @@ def test_track_cancels_off_the_bridge_and_on_plain_track(plain_campaign):
         assert _band_power_ratio(cc, k) < 5.0        # and no more residual there than in the control window
 
 
+@pytest.mark.slow
 def test_the_bridge_stands_out_of_the_residual(bridge_campaign):
     cc = cancel_track(bridge_campaign)
     ratios = [_band_power_ratio(cc, k) for k in range(len(bridge_campaign))]
     assert min(ratios) > 20.0, ratios
 
 
+@pytest.mark.slow
 def test_plain_track_is_refused(plain_campaign):
     r = identify(plain_campaign, band_hz=(3.0, 15.0))
     assert r.method == "cross-run-model" and r.frequency_hz is None
     assert "only 0 of 6 runs" in r.reason and r.candidate_hz is None
 
 
+@pytest.mark.slow
 def test_bridge_estimate(bridge_campaign):
     r = identify(bridge_campaign, band_hz=(3.0, 15.0))
     assert r.n_evidence == 6 and r.frequency_hz is not None, r.reason
@@ -102,6 +107,7 @@ def test_bridge_estimate(bridge_campaign):
     assert all("speed_correction" in run["details"] for run in d["runs"])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n1_hz, span_m", [(5.0, 25.0), (4.8, 30.0)])
 def test_bridge_next_to_the_bogie_frequency(n1_hz, span_m):
     # the articulated train's bogies: 4.73-4.80 Hz (Eq. 9), 5.1-5.4 Hz bounce on rigid track; the
@@ -111,11 +117,13 @@ def test_bridge_next_to_the_bogie_frequency(n1_hz, span_m):
     assert abs(r.frequency_hz - n1_hz) / n1_hz < 0.02
 
 
+@pytest.mark.slow
 def test_too_few_crossings(bridge_campaign):
     r = identify(bridge_campaign[:2], band_hz=(3.0, 15.0))
     assert r.frequency_hz is None and "at least 3 crossings" in r.reason
 
 
+@pytest.mark.slow
 def test_an_error_shared_by_all_runs_is_fitted(bridge_campaign):
     # the runs' frames are aligned to each other; where the bridge lies in them is fitted by the model
     shifted = [c.replace(entry_time_s=c.entry_time_s + 3.0 / c.speed_m_s) for c in bridge_campaign]
@@ -125,6 +133,7 @@ def test_an_error_shared_by_all_runs_is_fitted(bridge_campaign):
     assert r.runs[0].details["bridge_shift_m"] == pytest.approx(-3.0, abs=1.0)
 
 
+@pytest.mark.slow
 def test_a_place_search_narrower_than_the_grid_step_is_none(bridge_campaign):
     # places round to whole steps of the model's grid: a search within half a step is no search, and
     # gives the fit without one (also with a damping grid whose median is in it, and the joint scan)
@@ -141,6 +150,7 @@ def test_a_place_search_narrower_than_the_grid_step_is_none(bridge_campaign):
         np.testing.assert_allclose(bf.jackknife_hz, none.jackknife_hz, rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_the_distinctness_rival_is_searched_at_every_place(bridge_campaign):
     # the best candidate more than 10 % away, over the place search as well as at the fitted place
     from ishm.bridgefit import fit_bridge
@@ -154,6 +164,7 @@ def test_the_distinctness_rival_is_searched_at_every_place(bridge_campaign):
     assert bf.second_unexplained > bf.unexplained
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("band, words", [((7.6, 15.0), "edge of the search band"),
                                          ((7.0, 7.5), "too narrow")])
 def test_no_answer_without_an_interior_distinct_minimum(bridge_campaign, band, words):
@@ -161,6 +172,7 @@ def test_no_answer_without_an_interior_distinct_minimum(bridge_campaign, band, w
     assert r.frequency_hz is None and words in r.reason
 
 
+@pytest.mark.slow
 def test_records_shorter_than_the_passage_are_refused(bridge_campaign):
     cut = []
     for c in bridge_campaign:
@@ -171,6 +183,7 @@ def test_records_shorter_than_the_passage_are_refused(bridge_campaign):
     assert r.frequency_hz is None and "record the whole passage" in r.reason
 
 
+@pytest.mark.slow
 def test_bad_uncertainty_limit(bridge_campaign):
     from ishm.errors import ParameterError
 
@@ -219,6 +232,7 @@ def _frequency_dependent_masses(crossings):
     return [lambda f, n=c.train.axle_distances_m.size: matrix(f, n) for c in crossings]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("axle_mass_ratio", [0.0, 0.05, "matrices"])
 def test_a_place_k_grid_steps_on_is_the_contact_field_k_samples_on(bridge_campaign, axle_mass_ratio):
     # the bridge model's joint place scan reads one response per frequency at shifted samples; moving
@@ -259,6 +273,7 @@ def test_a_place_k_grid_steps_on_is_the_contact_field_k_samples_on(bridge_campai
     assert used.size == scanned.shape[0] == 1
 
 
+@pytest.mark.slow
 def test_dynamic_loads_of_a_uniform_acceleration_are_the_static_loads(bridge_campaign):
     # each axle's dynamic load is the train-mean bogie acceleration where its bogie is, times the mode
     # shape at the axle: an acceleration the same everywhere gives every axle the same load, i.e. the
@@ -297,6 +312,7 @@ def _filtered(cc, rows):
     return out
 
 
+@pytest.mark.slow
 def test_the_dynamic_loads_stand_in_leaves_the_bridge_out(bridge_campaign, plain_campaign):
     # the stand-in for each axle's dynamic load is the run's bogie acceleration as the other runs predict
     # it, and their records on the bridge hold their bridge responses: with a free gain that part acts as
@@ -336,6 +352,7 @@ def test_the_dynamic_loads_stand_in_leaves_the_bridge_out(bridge_campaign, plain
     assert off(raw) > 0.45 and off(clean) < 0.65 * off(raw), (off(raw), off(clean))
 
 
+@pytest.mark.slow
 def test_the_fitted_bridge_response_is_what_the_bridge_added(bridge_campaign, plain_campaign):
     # BridgeFit.bridge_response_m_s2 against the truth: the train-mean bogie acceleration over the bridge
     # minus that over the rigid one (the same track, train, noise and alignment).  Near the bridge
@@ -379,6 +396,7 @@ def test_the_fitted_bridge_response_is_what_the_bridge_added(bridge_campaign, pl
                        BridgeFitOptions(dynamic_loads=dynamic_loads, bridge_response_m_s2=np.zeros((2, 3))))
 
 
+@pytest.mark.slow
 def test_a_mass_matrix_of_one_mass_per_axle_is_that_mass(bridge_campaign):
     # the matrix path with m·I at every frequency is the scalar path: the same added mass a(t) at whole
     # grid steps, and between them a(t) read between the neighbouring steps (the scalar path places
@@ -440,6 +458,7 @@ def test_the_sensor_geometry_of_a_bogie_is_its_rigid_frame_on_its_axles():
     assert e == pytest.approx(2.0) and np.allclose(g, (1.0 + 2.0 * np.cos(4 * np.pi * kap)) / 3.0, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_the_dynamic_loads_stand_in_is_the_rail_under_each_axle():
     # on a rigid deck each wheelset's acceleration is the rail's, r̈ where it is, and its inertia is what
     # loads the deck on irregular track.  Near 18 Hz at 100-180 km/h the wavelengths are 1.5-2.8 m, about

@@ -34,6 +34,7 @@ def plain_track():
                     [100.0, 130.0, 160.0, 190.0], st, workers=2)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", METHODS)
 def test_plain_track_gives_null_with_a_reason(plain_track, method):
     r = identify(plain_track, method=method, band_hz=(2.37, 8.6))
@@ -44,12 +45,14 @@ def test_plain_track_gives_null_with_a_reason(plain_track, method):
     assert all(run["speed_flags"] == {} for run in d["runs"])            # no flags without a frequency
 
 
+@pytest.mark.slow
 def test_aligned_residual_needs_three_bogies(plain_track):
     c = plain_track[0].select(["b2_front", "b3_front"])
     r = identify([c], method="aligned-residual", band_hz=(2.37, 8.6))
     assert r.frequency_hz is None and "3 bogies" in (r.runs[0].note or "") + r.reason
 
 
+@pytest.mark.slow
 def test_bad_identify_inputs(plain_track):
     with pytest.raises(ParameterError, match="unknown method"):
         identify(plain_track, method="magic")
@@ -62,6 +65,7 @@ def test_bad_identify_inputs(plain_track):
         identify(plain_track, band_hz=(2.0, 300.0))
 
 
+@pytest.mark.slow
 def test_aligned_residual_one_run_is_one_piece_of_evidence(plain_track):
     # its bogies share the run's estimate: they must not count as independent agreeing evidence
     r = identify(plain_track[:1], method="aligned-residual", band_hz=(2.37, 8.6))
@@ -146,6 +150,7 @@ def _benchmark_module(name: str = "identify_accuracy"):
     return module
 
 
+@pytest.mark.slow
 def test_a_place_frequency_trade_off_is_refused_and_the_masses_do_not_settle_it():
     # a benchmark campaign the method was not developed on (seed 2: 8 m, n1 14.14 Hz, Shinkansen, GPS-level
     # errors): at the fitted place the best bridge is at 11.90 Hz (-15.8 %), but one 1.3 m further on explains
@@ -177,6 +182,7 @@ def test_a_place_frequency_trade_off_is_refused_and_the_masses_do_not_settle_it(
     assert float(re.search(r"without the masses \(p = ([0-9.]+)\)", u.unloaded_reason).group(1)) > 0.05
 
 
+@pytest.mark.slow
 def test_a_short_span_under_the_shinkansen_is_answered_at_its_loaded_frequency():
     # an off-grid benchmark campaign (seed 1, #26: 8.3 m, n1 18.23 Hz, 9.0 t/m, german-high track, 4 runs,
     # GPS-level errors).  There the wavelengths the bridge's frequency meets, 1.5-2.8 m, are about the
@@ -199,6 +205,7 @@ def test_a_short_span_under_the_shinkansen_is_answered_at_its_loaded_frequency()
     assert abs(d.frequency_hz - n1) < 2 * d.uncertainty_hz
 
 
+@pytest.mark.slow
 def test_off_the_grid_a_moving_mass_answer_the_masses_do_not_decide_is_refused():
     # a campaign of the off-grid development sweep: 30.4 m, n1 3.93 Hz, a light deck (8.5 t/m), the
     # regional EMU, german-high track, 5 runs (3 with bridge evidence), GPS errors.  The loaded fit
@@ -229,6 +236,7 @@ def test_off_the_grid_a_moving_mass_answer_the_masses_do_not_decide_is_refused()
     assert refused / spec["n1_hz"] - 1 < -0.10                      # the answer it would have given, far off
 
 
+@pytest.mark.slow
 def test_on_a_short_span_the_loaded_fit_reaches_its_least_misfit():
     from ishm.identification import WEIGHED
 
@@ -261,6 +269,7 @@ def _without_dynamic_loads(cancelled, crossings, span_m, band_hz, options=Bridge
     return fit_bridge(cancelled, crossings, span_m, band_hz, dataclasses.replace(options, dynamic_loads=False))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key", [0, 5])
 def test_on_rough_track_the_axles_dynamic_loads_keep_the_answer_honest(key):
     # the benchmark's campaign machinery on FRA class 4 track (12 mm rms over 1-80 m, six times the
@@ -302,6 +311,7 @@ def _three_run_campaign():
     return crossings, spec
 
 
+@pytest.mark.slow
 def test_three_runs_give_no_confident_answer_more_than_5_percent_off():
     # the generality stress test, outside the benchmark's 6 runs: a 17 m, 7.32 Hz campaign (key 0) of 3 runs.
     # Each run's dynamic-load stand-in comes from the 2 others, and its 3 runs meet the bridge's frequency
@@ -318,6 +328,7 @@ def test_three_runs_give_no_confident_answer_more_than_5_percent_off():
     assert r.unloaded_hz is None and r.unloaded_reason.endswith("not fitted: only 3 runs, as above"), r.unloaded_reason
 
 
+@pytest.mark.slow
 def test_with_one_bogie_instrumented_the_two_models_of_the_axles_loads_agree():
     # the 17 m, 7.32 Hz campaign of the rough-track test on the benchmark's german-low track, with one
     # bogie instrumented (b2): with the axles' dynamic loads (that bogie's predicted acceleration standing
@@ -336,6 +347,7 @@ def test_with_one_bogie_instrumented_the_two_models_of_the_axles_loads_agree():
     assert abs(r.frequency_hz / spec["n1_hz"] - 1) < 0.01 and abs(r.frequency_hz - spec["n1_hz"]) < 2 * r.uncertainty_hz
 
 
+@pytest.mark.slow
 def test_a_run_far_off_by_gps_is_realigned_where_it_lies():
     # a benchmark campaign the method was not developed on (seed 3: 35 m, n1 6.30 Hz, Shinkansen): the
     # reference run's reported entry is 7.6 m off (2.5 sigma of the 3 m GPS error) and another run's 5.0 m
@@ -363,6 +375,7 @@ def test_a_run_far_off_by_gps_is_realigned_where_it_lies():
     assert abs(r.frequency_hz / (spec["n1_hz"] / np.sqrt(1.0 + ratio)) - 1) < 0.02
 
 
+@pytest.mark.slow
 def test_the_bridges_place_is_in_the_uncertainty():
     # a benchmark campaign (seed 2: 35 m, n1 6.30 Hz, Shinkansen, ζ 1.5 %): the runs' reported entries are
     # 1.3 m off in their mean, the error all runs share, which no cross-run alignment can see.  Place and
@@ -396,6 +409,7 @@ def test_the_bridges_place_is_in_the_uncertainty():
         assert abs(r.frequency_hz - placed.frequency_hz) <= 2 * r.uncertainty_hz
 
 
+@pytest.mark.slow
 def test_runs_far_apart_by_poor_gps_are_all_aligned():
     # GPS errors of 8 m (1 sigma) rather than the benchmark's 3 m, drawn (seed 5) on a benchmark campaign
     # (17 m, n1 7.32 Hz, articulated): runs up to 28.9 m apart.  Placed against the reference alone within
@@ -464,6 +478,7 @@ def test_half_the_load_models_difference_joins_the_uncertainty(monkeypatch):
                              "axles' loads (7.00 Hz with their dynamic loads, 7.28 ± 0.05 Hz"), reason
 
 
+@pytest.mark.slow
 def test_the_moving_mass_fit_is_not_confidently_wrong_where_the_load_models_disagreed():
     # a campaign of benchmarks/identify_offgrid.py --seed 2 (#25): 26.8 m, n1 4.53 Hz, 9.3 t/m, the regional
     # EMU, 6 runs.  The loaded fit refused: 3.91 Hz with the axles' dynamic loads, 4.49 Hz with their weight
@@ -481,6 +496,7 @@ def test_the_moving_mass_fit_is_not_confidently_wrong_where_the_load_models_disa
     assert r.frequency_hz is None or abs(r.frequency_hz - n1) <= 2 * r.uncertainty_hz, (r.frequency_hz, r.uncertainty_hz)
 
 
+@pytest.mark.slow
 def test_the_weighed_moving_mass_fit_carries_the_loaded_fits_load_model_term(monkeypatch):
     # the benchmark's seed-1 campaign on 8 m (mid level, the articulated train, german-low track): the loaded
     # frequency swings by more than 1 % over the passage, so the default's unloaded n1 (the bridge weighed) is
@@ -577,6 +593,7 @@ def test_the_moving_mass_fit_weighs_the_bridge_itself_until_the_mass_settles(mon
     assert "weighing swung within 5.0 %" in out.reason and "(1.2 %, more than 1.1 %)" in out.reason
 
 
+@pytest.mark.slow
 def test_the_default_answers_where_the_loaded_fit_refused_with_the_bridge_weighed_by_the_moving_mass_fit():
     # benchmark seed 1, 5 m (n1 27.01 Hz), Shinkansen, ζ 2.5 %: the loaded fit's answer depends on the model of
     # the axles' loads (26.26 Hz with their dynamic loads, 24.68 Hz with their weight alone), so it is refused
@@ -601,6 +618,7 @@ def test_the_default_answers_where_the_loaded_fit_refused_with_the_bridge_weighe
     assert "in the moving-mass fit (the loaded fit refused)" in r.summary()
 
 
+@pytest.mark.slow
 def test_the_default_answers_the_unloaded_n1_with_the_train_the_crossings_describe():
     # ishm simulate writes the train's nominal design into every crossing; by default identify weighs the
     # train with it, weighs the bridge from its response, and answers the unloaded n1 (smooth rails,

@@ -17,6 +17,7 @@ from sim.simulate import SimulationSettings, simulate
 SPEEDS_KMH = [80.0, 100.0, 115.0, 130.0, 145.0, 160.0, 180.0, 200.0]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("bridge", ["steel-33", "fictitious-11", "fictitious-5"])
 def test_reference_bridge_smooth_rails(bridge):
     b = sim.bridge_preset(bridge)
@@ -41,6 +42,7 @@ def test_reference_bridge_smooth_rails(bridge):
     assert abs(r.unloaded_hz - n1) < abs(loaded["frequency_hz"] - n1)
 
 
+@pytest.mark.slow
 def test_runs_near_a_resonance_speed_do_not_decide_alone():
     # The demo's campaign (steel-33, bogie scatter, irregularity, roughness, noise) cut to its 12 runs
     # at 100-155 km/h: they include the second resonance speed (~141 km/h), whose runs carry 10-40x the

@@ -73,6 +73,7 @@ def _loaded(f_hz, unc_hz, reason=None, candidate_hz=None):
                            reason=reason, candidate=None if candidate_hz is None else Candidate(candidate_hz, None))
 
 
+@pytest.mark.slow
 def test_each_crossing_adds_its_own_trains_mass():
     # runs of two different trains: the ratio is each run's own, averaged (not the first run's for all)
     import sim
@@ -91,6 +92,7 @@ def test_each_crossing_adds_its_own_trains_mass():
     assert refused.frequency_hz is None and refused.reason
 
 
+@pytest.mark.slow
 def test_moving_mass_answer_carries_both_models_and_the_spread():
     # the unloaded answer of the moving-mass fit: its uncertainty joins half the difference from the
     # loaded answer corrected by the mean added mass (when the loaded fit answered) and the loaded
@@ -345,6 +347,7 @@ def test_identify_takes_the_train_model_or_the_unsprung_mass():
         identify([], train_model="shinkansen-8", bridge_mass_kg_m=-5.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n1_hz", [3.5, 7.0])
 def test_the_train_models_moving_mass_fit_finds_the_unloaded_frequency(n1_hz):
     # A Shinkansen on smooth rails over a 25 m bridge, below (3.5 Hz) and above (7.0 Hz) its bogies'
@@ -382,6 +385,7 @@ def test_the_train_models_moving_mass_fit_finds_the_unloaded_frequency(n1_hz):
     assert "weighed from its response" in weighed.summary()
 
 
+@pytest.mark.slow
 def test_the_masses_uncertainty_joins_the_unloaded_uncertainty():
     # f_u ∝ sqrt(1 + r), r ∝ the masses' ratio: a relative uncertainty ε of it adds (f_u/2)·r/(1 + r)·ε
     import dataclasses
@@ -441,6 +445,7 @@ def test_a_bogie_frame_on_its_primary_springs_follows_the_rail_as_one_mass_on_a_
         bogie_transmissibility(train, [Channel("b2", "bogie", 2, "front", 1.0, "acceleration", "m/s2")], 4.0)
 
 
+@pytest.mark.slow
 def test_the_modal_mass_comes_back_from_a_response_level_of_load_over_mass():
     # the fit's transmissibility at the estimate is the vehicle's own times P/(M + m_a) (unit forces on a
     # unit modal mass, fitted at the loaded frequency): a level made from a known M and the train's added
@@ -481,6 +486,7 @@ def test_the_modal_mass_comes_back_from_a_response_level_of_load_over_mass():
     assert abs(m / modal - 1.0) < 1e-12 and jack < 1e-12
 
 
+@pytest.mark.slow
 def test_nothing_is_weighed_without_a_bridge_fit_or_with_another_method():
     # the weighing needs a bridge fit (the loaded fit's answer, or where it refused the moving-mass fit's own
     # level): without one nothing is weighed and the reason says so; methods other than cross-run-model do
