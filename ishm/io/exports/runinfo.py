@@ -68,19 +68,24 @@ class Speed:
     extra: dict | None = None
 
 
+def _column_in_units(table: Table, column: str, units: str | None, kind: str, choices: str) -> tuple:
+    """(index, values in km/h for ``kind="speed"`` or m for ``"position"``) of a column whose unit must be given."""
+    j = table.find(column, f"{kind} column")
+    u, factor, _ = table.unit_of(j, units, kind, f"{kind}_units")
+    if u is None:
+        raise CrossingFormatError(
+            f"{table.source}, column {table.header[j]!r}: the header gives no {kind} unit; set {kind}_units = "
+            f"{choices} in the column map"
+        )
+    return j, table.floats(j) * factor
+
+
 def read_speed(table: Table, cm: ColumnMap, log: ReadLog) -> Speed:
     """The map's constant speed, or the mean of its speed column if that varies little enough."""
     if cm.speed_column is None:
         return Speed(cm.speed_kmh)
     src = table.source
-    j = table.find(cm.speed_column, "speed column")
-    u, factor, written = table.unit_of(j, cm.speed_units, "speed", "speed_units")
-    if u is None:
-        raise CrossingFormatError(
-            f"{src}, column {table.header[j]!r}: the header gives no speed unit; set speed_units = \"km/h\" "
-            "or \"m/s\" in the column map"
-        )
-    speeds = table.floats(j) * factor
+    j, speeds = _column_in_units(table, cm.speed_column, cm.speed_units, "speed", '"km/h" or "m/s"')
     mean = float(np.mean(speeds))
     if not mean > 0:
         raise CrossingFormatError(f"{src}, column {table.header[j]!r}: the mean speed is {mean:.4g} km/h; "
@@ -113,14 +118,7 @@ def read_entry_time(table: Table, cm: ColumnMap, timebase: TimeBase, log: ReadLo
 
 def _entry_from_position(table: Table, cm: ColumnMap, timebase: TimeBase, log: ReadLog) -> tuple:
     src = table.source
-    j = table.find(cm.position_column, "position column")
-    u, factor, written = table.unit_of(j, cm.position_units, "position", "position_units")
-    if u is None:
-        raise CrossingFormatError(
-            f"{src}, column {table.header[j]!r}: the header gives no position unit; set position_units = "
-            "\"m\" or \"km\" in the column map"
-        )
-    pos = table.floats(j) * factor
+    j, pos = _column_in_units(table, cm.position_column, cm.position_units, "position", '"m" or "km"')
     entry = _reach_time(timebase.times_s, pos - cm.bridge_start_m)
     if entry is None:
         raise CrossingFormatError(
