@@ -65,6 +65,16 @@ def _check_positive_int(value: Any, name: str) -> int:
     return int(value)
 
 
+def _resolve_nfft(nfft: Any, n_min: int, what: str) -> int:
+    """DFT length in samples: ``nfft`` checked to be an integer >= ``n_min`` (named ``what``), default ``n_min``."""
+    if nfft is None:
+        return n_min
+    nfft_ = _check_positive_int(nfft, "nfft")
+    if nfft_ < n_min:
+        raise ParameterError(f"nfft={plain(nfft)} must be >= {what}={n_min}")
+    return nfft_
+
+
 def _check_detrend(detrend: Any) -> str | None:
     if detrend is None or detrend is False:
         return None

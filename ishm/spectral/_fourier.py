@@ -20,9 +20,9 @@ from ishm.spectral._checks import (
     _as_signal,
     _check_detrend,
     _check_fs,
-    _check_positive_int,
     _get_window,
     _one_sided_factor,
+    _resolve_nfft,
 )
 
 
@@ -81,12 +81,7 @@ def fourier(
     fs = _check_fs(fs_hz)
     xt = _as_signal(x, "x", axis)
     n = xt.shape[-1]
-    if nfft is None:
-        nfft_ = n
-    else:
-        nfft_ = _check_positive_int(nfft, "nfft")
-        if nfft_ < n:
-            raise ParameterError(f"nfft={plain(nfft)} must be >= the number of samples n={n}")
+    nfft_ = _resolve_nfft(nfft, n, "the number of samples n")
     w = _get_window(window, n)
     xt = _apply_detrend(xt, _check_detrend(detrend))
     X = np.fft.rfft(xt * w, n=nfft_, axis=-1)

@@ -21,6 +21,7 @@ from ishm.spectral._checks import (
     _check_positive_int,
     _get_window,
     _one_sided_factor,
+    _resolve_nfft,
 )
 from ishm.spectral._fourier import fourier
 
@@ -74,12 +75,7 @@ def _resolve_segments(
         noverlap_ = int(noverlap)
         if not 0 <= noverlap_ < nperseg_:
             raise ParameterError(f"noverlap={plain(noverlap)} must be an integer in [0, nperseg={nperseg_})")
-    if nfft is None:
-        nfft_ = nperseg_
-    else:
-        nfft_ = _check_positive_int(nfft, "nfft")
-        if nfft_ < nperseg_:
-            raise ParameterError(f"nfft={plain(nfft)} must be >= nperseg={nperseg_}")
+    nfft_ = _resolve_nfft(nfft, nperseg_, "nperseg")
     w = _get_window(window, nperseg_)
     return w, nperseg_, noverlap_, nfft_
 
