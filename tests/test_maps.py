@@ -18,6 +18,8 @@ from ishm import Channel, Crossing, ParameterError, TrainGeometry
 from ishm.maps import FORMAT_VERSION, SpeedFrequencyMap, excitation_families, map_overlays, speed_frequency_map
 from ishm.speeds import cancellation_speeds, resonance_speeds
 
+from _trains import ARTICULATED, CONVENTIONAL, train_crossings
+
 SPACING_M = 17.5
 FIXED_HZ = 4.5
 FS_HZ = 100.0
@@ -292,26 +294,6 @@ def test_bridge_channel_needs_a_bogie_for_on_bridge(sweep):
 # ---------------------------------------------------------------------------
 # excitation families
 # ---------------------------------------------------------------------------
-# three conventional coaches of 25 m, two bogies each (centres 17.5 m apart in a coach, 7.5 m across the
-# coupling), wheelbase 2.5 m: axles at bogie centre -+1.25 m
-CONVENTIONAL = TrainGeometry(
-    axle_distances_m=[0.0, 2.5, 17.5, 20.0, 25.0, 27.5, 42.5, 45.0, 50.0, 52.5, 67.5, 70.0],
-    axle_bogies=(1, 1, 2, 2, 3, 3, 4, 4, 5, 5, 6, 6), bogie_spacing_m=25.0, name="three coaches")
-# six Jacobs bogies, wheelbase 2.7 m, 17.5 m apart but 16.7 m between the first two (no bogie_spacing_m)
-ARTICULATED = TrainGeometry(
-    axle_distances_m=[0.0, 2.7, 16.7, 19.4, 34.2, 36.9, 51.7, 54.4, 69.2, 71.9, 86.7, 89.4],
-    axle_bogies=(6, 6, 5, 5, 4, 4, 3, 3, 2, 2, 1, 1), name="six Jacobs bogies")
-
-
-def _crossings(train, speeds_kmh, fs_hz=100.0, duration_s=12.0):
-    t = np.arange(int(fs_hz * duration_s)) / fs_hz
-    out = []
-    for v in speeds_kmh:
-        x = np.sin(2 * np.pi * (v / 3.6 / 17.5) * t) + 0.01 * np.cos(2 * np.pi * 7.0 * t)
-        out.append(Crossing(data=x[:, None], fs_hz=fs_hz, channels=(Channel("b2_front", "bogie", 2, "front"),),
-                            speed_kmh=v, entry_time_s=1.0, span_m=20.0, train=train,
-                            extra={"bridge_frequencies_hz": [4.5]}))
-    return out
 
 
 def test_conventional_train_families_by_hand():
@@ -330,7 +312,7 @@ def test_articulated_train_families_by_hand():
 
 
 def test_map_lines_are_i_v_over_d_for_every_family():
-    fmap = speed_frequency_map(_crossings(CONVENTIONAL, [100.0, 150.0, 200.0]), "b2_front", window="whole")
+    fmap = speed_frequency_map(train_crossings(CONVENTIONAL, [100.0, 150.0, 200.0]), "b2_front", window="whole")
     ov = map_overlays(fmap, orders=3)
     assert [f["distance_m"] for f in ov["families"]] == [25.0, 17.5, 7.5, 2.5, 15.0, 5.0]
     for fam in ov["families"]:
@@ -341,6 +323,6 @@ def test_map_lines_are_i_v_over_d_for_every_family():
 
 
 def test_map_npz_round_trip_keeps_families(tmp_path):
-    fmap = speed_frequency_map(_crossings(ARTICULATED, [100.0, 150.0]), "b2_front", window="whole")
+    fmap = speed_frequency_map(train_crossings(ARTICULATED, [100.0, 150.0]), "b2_front", window="whole")
     back = type(fmap).from_npz(fmap.to_npz(tmp_path / "m.npz"))
     assert back.excitation_families == fmap.excitation_families and len(back.excitation_families) == 3
