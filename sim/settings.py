@@ -27,6 +27,14 @@ def _show(value) -> str:
     return repr(value.item() if isinstance(value, np.generic) else value)
 
 
+def _finite(value) -> bool:
+    """True if ``value`` is a finite real number (not nan, not ±inf)."""
+    try:
+        return bool(np.isfinite(value))
+    except TypeError:
+        return False
+
+
 CHANNEL_GROUPS = ("bogies", "carbodies", "masses", "wheelsets", "bridge", "forces", "default", "all")
 
 
@@ -67,12 +75,18 @@ class Irregularity:
     def __post_init__(self):
         psd_function(self.psd)
         object.__setattr__(self, "wavelength_band_m", tuple(float(x) for x in self.wavelength_band_m))
-        if not self.scale >= 0:
-            raise ParameterError(f"irregularity scale={_show(self.scale)} must be >= 0")
-        if not self.wheel_roughness >= 0:
-            raise ParameterError(f"wheel_roughness={_show(self.wheel_roughness)} must be >= 0")
-        if not self.fade_m > 0:
-            raise ParameterError(f"fade_m={_show(self.fade_m)} must be > 0 m")
+        if not (_finite(self.scale) and self.scale >= 0):
+            raise ParameterError(f"irregularity scale={_show(self.scale)} must be a finite number >= 0")
+        if not (_finite(self.wheel_roughness) and self.wheel_roughness >= 0):
+            raise ParameterError(f"wheel_roughness={_show(self.wheel_roughness)} must be a finite number >= 0")
+        if not (_finite(self.fade_m) and self.fade_m > 0):
+            raise ParameterError(f"fade_m={_show(self.fade_m)} must be a finite distance > 0 m")
+        if not (_finite(self.dx_m) and self.dx_m > 0):
+            raise ParameterError(f"dx_m={_show(self.dx_m)} must be a finite grid spacing > 0 m")
+        band = self.wavelength_band_m
+        if not (len(band) == 2 and all(_finite(x) for x in band) and 0 < band[0] < band[1]):
+            shown = ", ".join(f"{x:g}" for x in band)
+            raise ParameterError(f"wavelength_band_m=({shown}) must be two finite wavelengths 0 < MIN < MAX in m")
 
     def track_input(self, x_start_m: float, x_end_m: float, n_wheels: int) -> TrackInput:
         """Profiles covering [x_start_m, x_end_m] (one per wheel if wheel_roughness)."""
@@ -151,18 +165,20 @@ class SimulationSettings:
     seed: int = 0
 
     def __post_init__(self):
-        if not (np.isfinite(self.fs_hz) and self.fs_hz > 0):
-            raise ParameterError(f"fs_hz={_show(self.fs_hz)} must be a positive sampling rate in Hz")
-        if not (self.max_step_s > 0):
-            raise ParameterError(f"max_step_s={_show(self.max_step_s)} must be > 0 s")
-        if self.noise_rms_m_s2 < 0:
-            raise ParameterError(f"noise_rms_m_s2={_show(self.noise_rms_m_s2)} must be >= 0 m/s²")
-        if self.quantisation_m_s2 is not None and not self.quantisation_m_s2 > 0:
-            raise ParameterError(f"quantisation_m_s2={_show(self.quantisation_m_s2)} must be > 0 m/s² or None")
-        if self.lead_in_m is not None and not self.lead_in_m >= 0:
-            raise ParameterError(f"lead_in_m={_show(self.lead_in_m)} must be >= 0 m")
-        if not self.lead_out_s >= 0:
-            raise ParameterError(f"lead_out_s={_show(self.lead_out_s)} must be >= 0 s")
+        if not (_finite(self.fs_hz) and self.fs_hz > 0):
+            raise ParameterError(f"fs_hz={_show(self.fs_hz)} must be a finite sampling rate > 0 Hz")
+        if not (_finite(self.max_step_s) and self.max_step_s > 0):
+            raise ParameterError(f"max_step_s={_show(self.max_step_s)} must be a finite step > 0 s")
+        if not (_finite(self.noise_rms_m_s2) and self.noise_rms_m_s2 >= 0):
+            raise ParameterError(f"noise_rms_m_s2={_show(self.noise_rms_m_s2)} must be a finite rms >= 0 m/s² "
+                                 "(0 for none)")
+        q = self.quantisation_m_s2
+        if q is not None and not (_finite(q) and q > 0):
+            raise ParameterError(f"quantisation_m_s2={_show(q)} must be a finite resolution > 0 m/s², or None")
+        if self.lead_in_m is not None and not (_finite(self.lead_in_m) and self.lead_in_m >= 0):
+            raise ParameterError(f"lead_in_m={_show(self.lead_in_m)} must be a finite distance >= 0 m, or None")
+        if not (_finite(self.lead_out_s) and self.lead_out_s >= 0):
+            raise ParameterError(f"lead_out_s={_show(self.lead_out_s)} must be a finite time >= 0 s")
         if self.direction not in ("forward", "reverse"):
             raise ParameterError(f"direction={self.direction!r} must be 'forward' or 'reverse'")
         for p in self.bridge_points:

@@ -54,3 +54,39 @@ def test_bad_speed_messages_show_plain_numbers(capsys, tmp_path):
         with pytest.raises(ParameterError) as caught:
             bad()
         assert "np." not in str(caught.value) and "float64" not in str(caught.value), caught.value
+
+
+@pytest.mark.parametrize("option, value, setting", [
+    ("--noise", "nan", "noise_rms_m_s2"), ("--noise", "inf", "noise_rms_m_s2"), ("--noise", "-1", "noise_rms_m_s2"),
+    ("--quantisation", "inf", "quantisation_m_s2"), ("--quantisation", "nan", "quantisation_m_s2"),
+    ("--fs", "inf", "fs_hz"), ("--wheel-roughness", "nan", "wheel_roughness"),
+    ("--band", "1,inf", "wavelength_band_m"), ("--band", "nan,80", "wavelength_band_m"),
+])
+def test_simulate_refuses_a_non_finite_setting_with_one_line(capsys, tmp_path, option, value, setting):
+    out = tmp_path / "o"
+    code, stdout, err = run(capsys, "simulate", "--speeds", "100", "--fs", "500", "--channels", "bogies",
+                            "--format", "npz", "--workers", "1", "--out", str(out), option, value)
+    assert code == 2
+    assert err.count("\n") == 1 and setting in err and "finite" in err, err
+    assert "Traceback" not in err and stdout == ""
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("kwargs, setting", [
+    ({"lead_out_s": float("inf")}, "lead_out_s"), ({"lead_out_s": float("nan")}, "lead_out_s"),
+    ({"lead_in_m": float("inf")}, "lead_in_m"), ({"max_step_s": float("inf")}, "max_step_s"),
+    ({"noise_rms_m_s2": np.float64("nan")}, "noise_rms_m_s2"), ({"quantisation_m_s2": float("inf")}, "quantisation_m_s2"),
+])
+def test_settings_refuse_non_finite_values(kwargs, setting):
+    with pytest.raises(ParameterError, match=setting) as caught:
+        SimulationSettings(**kwargs)
+    assert "finite" in str(caught.value) and "np." not in str(caught.value)
+
+
+@pytest.mark.parametrize("kwargs, setting", [
+    ({"scale": float("inf")}, "scale"), ({"fade_m": float("inf")}, "fade_m"), ({"dx_m": float("nan")}, "dx_m"),
+    ({"wavelength_band_m": (1.0,)}, "wavelength_band_m"),
+])
+def test_irregularity_refuses_non_finite_values(kwargs, setting):
+    with pytest.raises(ParameterError, match=setting):
+        Irregularity(**kwargs)
