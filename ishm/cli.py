@@ -372,8 +372,8 @@ def _cmd_coherence(args) -> int:
     out = None if args.out is None else Path(args.out)
     if out is not None and out.suffix.lower() not in (".png", ".pdf", ".svg"):
         raise IshmError(f"--out {out} must end in .png, .pdf or .svg")
-    if out is not None and not out.parent.is_dir():
-        raise IshmError(f"cannot write {out}: folder {out.parent} does not exist")
+    if out is not None:
+        check_output(out, FILE, option="--out")
     if args.frequency is not None and not (0 < args.frequency < float("inf")):
         raise IshmError(f"--frequency {args.frequency!r} must be a positive frequency in Hz")
     crossings = _read_inputs(args)
@@ -388,21 +388,33 @@ def _cmd_coherence(args) -> int:
         value = result.at(n1)
         at = {"frequency_hz": float(n1), "from": n1_from, "coherence": value,
               "significant": bool(value > result.significance)}
-    if out is not None:
-        from ishm.plotting import plot_coherence
+    with StatusLine.paused():                # the answer stands whatever happens to the figure
+        _print_coherence(result, at, n1, n1_from, as_json=args.json)
+        sys.stdout.flush()
+    if out is None:
+        return 0
+    from ishm.plotting import plot_coherence, save_figure
 
-        fig = plot_coherence(result, frequency_hz=n1, frequency_label=None if n1 is None else f"n1 {n1:.2f} Hz")
-        part = out.with_name(f".{out.name}.part")
-        try:
-            fig.savefig(part, format=out.suffix[1:].lower(), dpi=130)
-            os.replace(part, out)
-        except OSError as exc:
-            part.unlink(missing_ok=True)
-            raise IshmError(f"cannot write {out}: {exc.strerror or exc}") from None
-    if args.json:
+    fig = plot_coherence(result, frequency_hz=n1, frequency_label=None if n1 is None else f"n1 {n1:.2f} Hz")
+    try:
+        save_figure(fig, make_output(out, FILE, option="--out"))
+    except IshmError as exc:
+        print(f"ishm: error: {exc} (the answer above stands)", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"ishm: error: cannot write {out}: {exc.strerror or exc} (the answer above stands)", file=sys.stderr)
+        return 2
+    if not args.json:
+        print(f"wrote {out}")
+    return 0
+
+
+def _print_coherence(result, at, n1, n1_from, *, as_json: bool) -> None:
+    """The coherence answer on stdout: one JSON object, or the summary lines."""
+    if as_json:
         print(json.dumps({"format": "ishm-coherence", "version": 1, **result.to_dict(), "at_n1": at},
                          indent=1, allow_nan=False))
-        return 0
+        return
     print(f"coherence of {result.channel_a} and {result.channel_b}, {result.window}"
           + ("" if result.bogie is None else f" (bogie b{result.bogie})")
           + f": {result.n_runs} runs, {result.n_segments} segments of {result.segment_s:.3g} s "
@@ -413,9 +425,6 @@ def _cmd_coherence(args) -> int:
               + ("significant" if at["significant"] else "not significant"))
     for reason in result.skipped:
         print(f"left out: {reason}")
-    if out is not None:
-        print(f"wrote {out}")
-    return 0
 
 
 def _cmd_demo(args) -> int:

@@ -9,10 +9,27 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["plot_time_history", "plot_spectra", "plot_identification", "plot_scalogram",
-           "write_identification_figures"]
+           "write_identification_figures", "save_figure"]
 
 _KIND_COLOURS = {"on-bridge": "tab:orange", "approach": "tab:blue", "free-decay": "tab:green"}
 _WINDOW_TEXT = {"on-bridge": "on the bridge", "approach": "on the approach", "whole": "whole record"}
+
+
+def save_figure(fig, path, *, dpi: int = 130):
+    """Write ``fig`` to ``path`` under a temporary name and rename it, so a figure is complete or absent.
+
+    The format is the suffix of ``path`` (``.png``, ``.pdf``, ``.svg``);
+    ``dpi`` is the resolution of a raster format, dots per inch.  The folder
+    of ``path`` must exist.  Returns ``path`` as a :class:`~pathlib.Path`.
+    """
+    from pathlib import Path
+
+    from ishm.io.atomic import atomic_write
+
+    path = Path(path)
+    with atomic_write(path, "wb") as fh:
+        fig.savefig(fh, format=path.suffix[1:].lower(), dpi=dpi)
+    return path
 
 
 def _axes(ax, figsize=(9, 4)):

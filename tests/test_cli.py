@@ -392,3 +392,37 @@ def test_coherence_bad_input_one_line_exit_2(noise_files, capsys, extra, match):
 def test_coherence_one_file_is_not_enough(noise_files, capsys):
     assert main(["coherence", noise_files[0], "-a", "a", "-b", "b", "--window", "whole"]) == 2
     assert "at least 2 crossings (got 1)" in capsys.readouterr().err
+
+
+def test_coherence_out_creates_missing_folders_as_the_other_commands_do(noise_files, tmp_path, capsys):
+    fig = tmp_path / "new" / "deeper" / "c.png"
+    assert main(["coherence", *noise_files, "-a", "a", "-b", "b", "--window", "whole", "--out", str(fig)]) == 0
+    out = capsys.readouterr().out
+    assert fig.stat().st_size > 0 and not list(fig.parent.glob(".*part"))
+    lines = out.splitlines()
+    assert lines[0].startswith("coherence of a and b") and lines[-1] == f"wrote {fig}"   # the answer first
+
+
+def test_coherence_out_under_a_file_is_refused_before_any_work(noise_files, tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    code = main(["coherence", *noise_files, "-a", "a", "-b", "b", "--window", "whole",
+                 "--out", str(blocker / "c.png")])
+    out, err = capsys.readouterr()
+    assert code == 2 and out == "" and err.count("\n") == 1 and "--out" in err and "is a file" in err
+    assert blocker.read_text() == "x"
+
+
+def test_coherence_answer_stands_when_its_figure_cannot_be_written(noise_files, tmp_path, capsys, monkeypatch):
+    import ishm.plotting
+
+    def refuse(fig, path, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(ishm.plotting, "save_figure", refuse)
+    fig = tmp_path / "c.png"
+    code = main(["coherence", *noise_files, "-a", "a", "-b", "b", "--window", "whole", "--out", str(fig), "--json"])
+    out, err = capsys.readouterr()
+    assert code == 2 and json.loads(out)["n_runs"] == 3
+    assert err.count("\n") == 1 and "No space left" in err and "answer above stands" in err
+    assert not fig.exists()
