@@ -345,7 +345,7 @@ def _write_figures(result, crossings, args) -> int:
 
 def _cmd_map(args) -> int:
     from ishm.maps import speed_frequency_map
-    from ishm.plotting import plot_speed_frequency_map
+    from ishm.plotting import plot_speed_frequency_map, save_figure
 
     out = Path(args.out)
     if out.suffix.lower() not in (".png", ".pdf", ".svg"):
@@ -357,7 +357,7 @@ def _cmd_map(args) -> int:
     fig = plot_speed_frequency_map(fmap, fmax_hz=args.fmax, log=args.log)
     make_output(out, FILE, option="--out")
     log.info("writing %s and its data %s", out, out.with_suffix(".npz").name)
-    fig.savefig(out, dpi=130)
+    save_figure(fig, out, dpi=130)
     fmap.to_npz(out.with_suffix(".npz"))
     print(f"wrote {out} and {out.with_suffix('.npz').name} ({len(fmap.speeds_kmh)} speeds, channel {args.channel_name})")
     return 0

@@ -36,7 +36,7 @@ def run_demo(out, *, workers=None, progress=None) -> str:
     from ishm.io import read_crossing
     from ishm.maps import speed_frequency_map
     from ishm.plotting import (plot_identification, plot_scalogram, plot_spectra, plot_speed_frequency_map,
-                               plot_time_history)
+                               plot_time_history, save_figure)
     from ishm.spectral import amplitude_spectrum, scalogram
     from ishm.vehicle import TrainModel
     from ishm.windows import approach_window, bogie_window
@@ -63,41 +63,43 @@ def run_demo(out, *, workers=None, progress=None) -> str:
     # as `ishm identify` does by default: the train's model from the crossings (ishm simulate writes the
     # nominal design), the deck weighed from the level of its response to the train's weight
     default = identify(crossings, files=[f.name for f in files])
-    (out / "identification.json").write_text(json.dumps(default.to_dict(), indent=1))
+    _write_json(default.to_dict(), out / "identification.json")
     # and with what a user may have besides: the train's model from the rolling stock (the nominal
     # preset: the simulated train's bogies scatter about it) and the deck's mass per length from the
     # drawings (here: the simulated bridge's own)
     given_mass = identify(crossings, files=[f.name for f in files], train_model="articulated-004",
                           bridge_mass_kg_m=bridge.mass_per_length_kg_m)
-    (out / "identification_given_bridge_mass.json").write_text(json.dumps(given_mass.to_dict(), indent=1))
-    plot_identification(default).savefig(out / "identification.png", dpi=120)
+    _write_json(given_mass.to_dict(), out / "identification_given_bridge_mass.json")
+    save_figure(plot_identification(default), out / "identification.png", dpi=120)
 
     c135 = crossings[DEMO_SPEEDS_KMH.index(135.0)]
     w_on, w_app = bogie_window(c135, 2), approach_window(c135, 2)
-    plot_time_history(c135, ["b2_front", "bridge_mid"], [w_app, w_on],
-                      title="135 km/h: bogie b2 on the approach and on the bridge").savefig(
-        out / "time_history_135kmh.png", dpi=120)
+    save_figure(plot_time_history(c135, ["b2_front", "bridge_mid"], [w_app, w_on],
+                                  title="135 km/h: bogie b2 on the approach and on the bridge"),
+                out / "time_history_135kmh.png", dpi=120)
     f, a_on = amplitude_spectrum(c135.samples("b2_front")[w_on.indices(c135)], c135.fs_hz, pad_to_resolution_hz=0.02)
     f2, a_app = amplitude_spectrum(c135.samples("b2_front")[w_app.indices(c135)], c135.fs_hz,
                                    pad_to_resolution_hz=0.02)
     nominal = TrainModel.preset("articulated-004").nominal_frequencies_hz()
     nb = [v for k, v in nominal.items() if k.startswith("b")]
     v = c135.speed_m_s
-    plot_spectra([(f, a_on, "on the bridge", None), (f2, a_app, "approach", {"ls": ":"})], fmax_hz=12.0,
-                 lines=[(bridge.frequency_hz, "n1 (unloaded)", "k")] + [(i * v / 17.5, "v·i/s" if i == 1 else None,
-                                                                         "tab:orange") for i in range(1, 6)],
-                 bands=[(min(nb), max(nb), "bogie n_b (Eq. 9)", "tab:red")],
-                 title="bogie b2 front at 135 km/h", ylabel="amplitude [m/s²]").savefig(out / "spectra_b2.png", dpi=120)
+    excitation = [(i * v / 17.5, "v·i/s" if i == 1 else None, "tab:orange") for i in range(1, 6)]
+    save_figure(plot_spectra([(f, a_on, "on the bridge", None), (f2, a_app, "approach", {"ls": ":"})], fmax_hz=12.0,
+                             lines=[(bridge.frequency_hz, "n1 (unloaded)", "k")] + excitation,
+                             bands=[(min(nb), max(nb), "bogie n_b (Eq. 9)", "tab:red")],
+                             title="bogie b2 front at 135 km/h", ylabel="amplitude [m/s²]"),
+                out / "spectra_b2.png", dpi=120)
     fmap = speed_frequency_map(crossings, "b2_front", fmax_hz=12.0, normalisation="per-speed",
                                bridge_frequency_hz=bridge.frequency_hz)
     fmap.to_npz(out / "map_b2_front.npz")
-    plot_speed_frequency_map(fmap, fmax_hz=12.0).savefig(out / "map_b2_front.png", dpi=120)
+    save_figure(plot_speed_frequency_map(fmap, fmax_hz=12.0), out / "map_b2_front.png", dpi=120)
     scal = scalogram(c135.samples("b2_front"), c135.fs_hz, frequencies_hz=np.linspace(0.5, 12.0, 70))
     marks = [(f_hz, label) for f_hz, label in ((default.loaded["frequency_hz"], "identified (loaded)"),
                                                (default.frequency_hz, "identified n1")) if f_hz is not None]
-    plot_scalogram(scal, t0_s=c135.t0_s, windows=[w_app, w_on], frequencies=marks,
-                   title="b2 front at 135 km/h: wavelet scalogram, b2's windows and the identified frequency").savefig(
-        out / "scalogram_b2_135kmh.png", dpi=120)
+    save_figure(plot_scalogram(scal, t0_s=c135.t0_s, windows=[w_app, w_on], frequencies=marks,
+                               title="b2 front at 135 km/h: wavelet scalogram, b2's windows and the identified "
+                                     "frequency"),
+                out / "scalogram_b2_135kmh.png", dpi=120)
 
     lines = [f"demo: {len(crossings)} crossings of bridge steel-33 (n1 = {bridge.frequency_hz:.2f} Hz unloaded, "
              f"by design) at {DEMO_SPEEDS_KMH[0]:.0f}-{DEMO_SPEEDS_KMH[-1]:.0f} km/h, track irregularity, "
@@ -108,3 +110,11 @@ def run_demo(out, *, workers=None, progress=None) -> str:
                 if given_mass.unloaded_hz is not None else f"no unloaded estimate ({given_mass.unloaded_reason})"),
              f"figures, identification.json (the default) and identification_given_bridge_mass.json in {out}"]
     return "\n".join(lines)
+
+
+def _write_json(value, path) -> None:
+    """Write ``value`` as indented JSON (no NaN or infinity) to ``path``, atomically."""
+    from ishm.io.atomic import atomic_write
+
+    with atomic_write(path, "w", encoding="utf-8") as fh:
+        fh.write(json.dumps(value, indent=1, allow_nan=False) + "\n")

@@ -535,9 +535,7 @@ def write_identification_figures(result, crossings, folder, *, files=None, fmax_
     written = []
 
     def save(fig, name):
-        path = folder / name
-        fig.savefig(path, dpi=120)
-        written.append(path)
+        written.append(save_figure(fig, folder / name, dpi=120))
 
     save(plot_identification(result), "identification.png")
     lo, hi = result.band_hz

@@ -122,6 +122,8 @@ def test_identify_json_contract(capsys, two_runs, tmp_path):
     doc = json.loads(out, parse_constant=lambda c: pytest.fail(f"{c} in the JSON"))   # strict JSON: no NaN
     assert code == (1 if doc["frequency_hz"] is None else 0), err                     # 1: refused
     assert {"frequency_hz", "uncertainty_hz", "runs", "method", "unloaded"} <= set(doc)
+    figures = list((tmp_path / "fig").iterdir())
+    assert figures and not [p for p in figures if p.name.startswith(".")]       # renamed into place, none left
     assert doc["unloaded"]["frequency_hz"] is None and doc["unloaded"]["reason"]   # not weighed: says so
     assert doc["version"] == 2 and doc["refers_to"] == doc["loaded"]["refers_to"]  # so the answer is the loaded one
     # the train's model (the crossings' own, or named) without the bridge's mass: two runs make no bridge fit,
@@ -341,6 +343,7 @@ def test_map_creates_a_missing_folder_as_simulate_and_identify_do(capsys, two_ru
     code, out, err = run(capsys, "map", *two_runs, "-c", "b2_front", "--fmax", "20", "--out", str(out_png))
     assert code == 0, err
     assert out_png.stat().st_size > 10_000 and out_png.with_suffix(".npz").exists()
+    assert sorted(p.name for p in out_png.parent.iterdir()) == ["map.npz", "map.png"]     # no temporaries left
 
 
 # ----------------------------------------------------------------------- ishm coherence
@@ -426,3 +429,4 @@ def test_coherence_answer_stands_when_its_figure_cannot_be_written(noise_files, 
     assert code == 2 and json.loads(out)["n_runs"] == 3
     assert err.count("\n") == 1 and "No space left" in err and "answer above stands" in err
     assert not fig.exists()
+

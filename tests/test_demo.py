@@ -22,6 +22,7 @@ def test_demo_runs_end_to_end(capsys, tmp_path):
                 "identification.png"):
         assert (tmp_path / fig).stat().st_size > 10_000, fig
     assert len(list((tmp_path / "crossings").glob("*.csv"))) == 21
+    assert not list(tmp_path.rglob(".*.part"))                          # every file written atomically
     doc = json.loads((tmp_path / "identification_given_bridge_mass.json").read_text())
     assert "frequency_hz" in doc and (doc["frequency_hz"] is not None or doc["reason"])
     # given the train's model and the deck's mass, the demo's unloaded estimate is the bridge's design

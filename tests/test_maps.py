@@ -150,6 +150,7 @@ def test_npz_round_trip_is_exact(tmp_path, synthetic_crossings):
                                bogie_frequency_range_hz=(4.7, 5.4), carbody_frequency_range_hz=(0.76, 1.0))
     path = fmap.to_npz(tmp_path / "map")
     assert path.name == "map.npz"
+    assert [p.name for p in tmp_path.iterdir()] == ["map.npz"]          # written under a temporary name, renamed
     back = SpeedFrequencyMap.from_npz(path)
     for name in ("speeds_kmh", "frequencies_hz", "amplitude", "scale", "n_averaged"):
         assert np.array_equal(getattr(back, name), getattr(fmap, name)), name

@@ -144,3 +144,31 @@ def test_plot_coherence_draws_chance_levels_and_the_frequency():
     assert any(set(line.get_xdata()) == {20.0} for line in ax.lines)
     assert "n1 20.00 Hz" in [t.get_text() for t in ax.get_legend().get_texts()]
     assert ax.get_ylim()[1] <= 1.0
+
+
+# ----------------------------------------------------------------------- save_figure
+@pytest.mark.parametrize("suffix, magic", [(".png", b"\x89PNG"), (".pdf", b"%PDF"), (".svg", b"<?xml")])
+def test_save_figure_writes_the_format_of_the_suffix_and_no_temporary(tmp_path, suffix, magic):
+    from ishm.plotting import plot_time_history, save_figure
+
+    path = save_figure(plot_time_history(_crossing(), ["b2_front"]), tmp_path / f"f{suffix}")
+    assert path.read_bytes().startswith(magic)
+    assert [p.name for p in tmp_path.iterdir()] == [f"f{suffix}"]
+
+
+def test_save_figure_interrupted_leaves_the_old_file_and_no_temporary(tmp_path):
+    from ishm.plotting import plot_time_history, save_figure
+
+    fig = plot_time_history(_crossing(), ["b2_front"])
+    target = tmp_path / "f.png"
+    target.write_bytes(b"the previous figure")
+
+    def interrupted(fh, **kwargs):                  # SIGTERM half-way through the write
+        fh.write(b"\x89PNG half")
+        raise KeyboardInterrupt
+
+    fig.savefig = interrupted
+    with pytest.raises(KeyboardInterrupt):
+        save_figure(fig, target)
+    assert target.read_bytes() == b"the previous figure"
+    assert [p.name for p in tmp_path.iterdir()] == ["f.png"]

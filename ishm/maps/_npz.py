@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ishm.errors import ParameterError
+from ishm.io.atomic import atomic_write
 from ishm.messages import plain
 
 #: Version of the ``to_npz`` / ``from_npz`` layout.
@@ -22,7 +23,8 @@ def _write_npz(fmap, path) -> Path:
         path = path.with_name(path.name + ".npz")
     arrays = {name: np.asarray(getattr(fmap, name)) for name in _NPZ_ARRAYS}
     try:
-        np.savez(path, parameters=np.array(json.dumps(fmap.parameters())), **arrays)
+        with atomic_write(path) as fh:
+            np.savez(fh, parameters=np.array(json.dumps(fmap.parameters())), **arrays)
     except OSError as exc:
         raise ParameterError(f"cannot write speed-frequency map {path}: {exc.strerror or exc}") from None
     return path
