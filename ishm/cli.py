@@ -38,6 +38,10 @@ EXIT_STATUSES = """exit status:
   143  terminated (SIGTERM)"""
 
 
+#: The subcommands, as a bare ``ishm`` lists them.
+COMMANDS = ("simulate", "identify", "map", "speeds", "coherence", "demo")
+
+
 class _UsageError(Exception):
     pass
 
@@ -595,8 +599,7 @@ def main(argv=None) -> int:
         except SystemExit as exc:      # --help and --version: printed, and done
             return int(exc.code or 0)
         if args.command is None:
-            parser.print_help()
-            return 2
+            parser.error(f"a command is required: {', '.join(COMMANDS)}")
         with command_logging(verbose=args.verbose, status=_status_line(args), start=started):
             return int(args.func(args) or 0)
     except _UsageError as exc:

@@ -430,3 +430,13 @@ def test_coherence_answer_stands_when_its_figure_cannot_be_written(noise_files, 
     assert err.count("\n") == 1 and "No space left" in err and "answer above stands" in err
     assert not fig.exists()
 
+
+def test_a_bare_ishm_says_in_one_line_that_a_command_is_required(capsys):
+    from ishm.cli import COMMANDS
+
+    code, out, err = run(capsys)
+    assert code == 2 and out == ""
+    assert err == f"ishm: a command is required: {', '.join(COMMANDS)} (see 'ishm --help')\n"
+    for command in COMMANDS:                          # every command listed is one, and none is missing
+        assert run(capsys, command, "--help")[0] == 0
+    assert set(re.findall(r"^    (\w+) ", run(capsys, "--help")[1], re.M)) == set(COMMANDS)
