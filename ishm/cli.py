@@ -72,6 +72,17 @@ class _HelpFormatter(argparse.HelpFormatter):
 
 
 # ----------------------------------------------------------------------- helpers
+def _workers(text: str) -> int:
+    """``--workers``: a whole number of processes >= 1."""
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of processes >= 1 (leave it out for all cores)")
+    return n
+
+
 def _float_pair(text: str) -> tuple:
     try:
         a, b = (float(x) for x in text.split(","))
@@ -466,7 +477,7 @@ def _add_simulate_parser(sub) -> None:
                    help="km/h: 135, a list 135,150,160, or a range START:STOP:STEP such as 60:420:1")
     _add_simulation_options(s)
     s.add_argument("--out", required=True, help="output folder (created, with its parents, if missing)")
-    s.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    s.add_argument("--workers", type=_workers, default=None, help="processes, >= 1 (default: all cores)")
     s.add_argument("--scheduler", default=None, help="address of a Dask scheduler to run on (pip install 'ishm[dask]')")
     s.add_argument("--precision", type=int, default=10, help="significant digits in the CSV (default 10)")
     s.add_argument("--format", dest="file_format", choices=("csv", "npz"), default="csv",
@@ -584,7 +595,7 @@ def _add_demo_parser(sub) -> None:
                                    "and sensor noise on), analyse them and write the figures.")
     s.add_argument("--out", default="ishm-demo",
                    help="output folder (default ./ishm-demo; created, with its parents, if missing)")
-    s.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    s.add_argument("--workers", type=_workers, default=None, help="processes, >= 1 (default: all cores)")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=_cmd_demo)
 

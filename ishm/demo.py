@@ -40,8 +40,10 @@ def run_demo(out, *, workers=None, progress=None) -> str:
     from ishm.spectral import amplitude_spectrum, scalogram
     from ishm.vehicle import TrainModel
     from ishm.windows import approach_window, bogie_window
+    from sim.execute import worker_count
     from sim.simulate import Irregularity, SimulationSettings, simulate_to_folder
 
+    worker_count(workers)                      # a bad count is refused before the folder is made
     out = Path(out)
     try:
         out.mkdir(parents=True, exist_ok=True)

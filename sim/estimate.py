@@ -16,7 +16,6 @@ A sweep over any of :data:`MAX_CROSSINGS`, :data:`MAX_BYTES` or
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,6 +23,7 @@ import numpy as np
 from ishm.errors import ParameterError
 from ishm.io.native import csv_header, npz_metadata
 from sim.bridge import Bridge
+from sim.execute import worker_count
 from sim.outputs import simulated_crossing
 from sim.planning import batch_count, speed_batches, sweep_geometry
 from sim.settings import SimulationSettings, check_output_options, check_speeds
@@ -145,12 +145,13 @@ def estimate_sweep(bridge: Bridge, train: Train, speeds_kmh, settings: Simulatio
     else:
         size = speeds.size * (len(npz_metadata(sample).encode()) + NPZ_OVERHEAD_BYTES) + n_total * n_ch * 8.0
         write_cost = NPZ_VALUE_COST_S * n_ch
-    n_workers = (os.cpu_count() or 1) if workers is None else max(1, int(workers))
+    n_workers = worker_count(workers)
     seconds = None
     if scheduler is None:
         matrices = running.matrices()
         run_step = RUN_STEP_COST_PER_DOF_S * (matrices.n_body_dofs + matrices.n_wheelsets)
         groups = speed_batches(speeds, batch_count(n_batches, workers, scheduler), duration)
+        n_workers = min(n_workers, len(groups))          # as execute: one batch runs in this process
         costs = []
         for g in groups:
             steps = (np.floor(duration(g) * settings.fs_hz + 1e-9) + 1) * k

@@ -13,6 +13,7 @@ their parent dies (:func:`ishm.interrupt.init_worker`).
 from __future__ import annotations
 
 import functools
+import numbers
 import logging
 import multiprocessing
 import os
@@ -22,9 +23,10 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Callable, Sequence
 
 from ishm.errors import ParameterError
+from ishm.messages import plain
 from ishm.interrupt import init_worker, signals_deferred
 
-__all__ = ["execute", "stop_requested", "STOP_GRACE_S"]
+__all__ = ["execute", "stop_requested", "worker_count", "STOP_GRACE_S"]
 
 log = logging.getLogger(__name__)
 
@@ -49,6 +51,22 @@ class _Progress:
             self.progress(self.done, self.total)
 
 
+def worker_count(workers: int | None) -> int:
+    """The number of local processes ``workers`` asks for: ``None`` is one per core.
+
+    Raises
+    ------
+    ParameterError
+        Unless ``workers`` is ``None`` or a whole number >= 1.
+    """
+    if workers is None:
+        return os.cpu_count() or 1
+    if isinstance(workers, bool) or not isinstance(workers, numbers.Integral) or workers < 1:
+        raise ParameterError(f"workers={plain(workers)} must be a whole number of processes >= 1, "
+                             "or None for one per core")
+    return int(workers)
+
+
 def execute(fn: Callable, jobs: Sequence, *, workers: int | None = 1, scheduler: str | None = None,
             progress: Callable | None = None, weights: Sequence[int] | None = None) -> list:
     """``[fn(job) for job in jobs]`` in this process, on ``workers`` processes or on a Dask cluster.
@@ -60,7 +78,7 @@ def execute(fn: Callable, jobs: Sequence, *, workers: int | None = 1, scheduler:
         ``fn(job, stop_event=NAME)`` (see :func:`stop_requested`).
     jobs : sequence
     workers : int or None
-        Local processes; ``None`` for one per core, 1 (or one job) to run here.
+        Local processes (>= 1); ``None`` for one per core, 1 (or one job) to run here.
     scheduler : str or None
         Address of a Dask scheduler to run on instead.
     progress : callable(done, total) or None
@@ -74,9 +92,9 @@ def execute(fn: Callable, jobs: Sequence, *, workers: int | None = 1, scheduler:
         ``fn(job)`` per job, in the order of ``jobs``.
     """
     report = _Progress(progress, [1] * len(jobs) if weights is None else weights)
+    workers = worker_count(workers)
     if scheduler is not None:
         return _on_dask(fn, jobs, scheduler, report)
-    workers = (os.cpu_count() or 1) if workers is None else int(workers)
     if workers <= 1 or len(jobs) <= 1:
         results = []
         for i, job in enumerate(jobs):

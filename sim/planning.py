@@ -11,7 +11,6 @@ sweep through here, so they agree on what it will be.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from typing import Callable
 
@@ -20,6 +19,7 @@ import numpy as np
 from ishm.errors import ParameterError
 from ishm.messages import plain
 from sim.bridge import Bridge
+from sim.execute import worker_count
 from sim.outputs import OutputMap
 from sim.settings import SimulationSettings
 from sim.solver import TrackInput
@@ -188,5 +188,5 @@ def batch_count(n_batches: int | None, workers: int | None, scheduler: str | Non
         return int(n_batches)
     if scheduler is not None:
         return 16
-    w = (os.cpu_count() or 1) if workers is None else int(workers)
+    w = worker_count(workers)
     return 1 if w <= 1 else 2 * w

@@ -32,7 +32,7 @@ from ishm.interrupt import Interrupted, signal_of, signals_deferred
 from ishm.io.atomic import atomic_write, remove_temporaries
 from sim.bridge import Bridge
 from sim.estimate import estimate_sweep
-from sim.execute import execute, stop_requested
+from sim.execute import execute, stop_requested, worker_count
 from sim.outputs import OutputMap, simulated_crossing
 from sim.planning import SweepJob, batch_count, plan_sweep, speed_batches
 from sim.settings import CHANNEL_GROUPS, Irregularity, SimulationSettings, check_output_options, check_speeds
@@ -181,6 +181,7 @@ def simulate(bridge: Bridge, train: Train, speeds_kmh, settings: SimulationSetti
     """
     settings = settings or SimulationSettings()
     speeds = check_speeds(speeds_kmh)
+    worker_count(workers)
     running, lead_in, track, duration = plan_sweep(bridge, train, settings, speeds)
     groups = speed_batches(speeds, batch_count(n_batches, workers, scheduler), duration)
     jobs = [SweepJob(bridge, running, settings, b, track, lead_in) for b in groups]
@@ -234,6 +235,7 @@ def simulate_to_folder(bridge: Bridge, train: Train, speeds_kmh, folder, setting
     settings = settings or SimulationSettings()
     speeds = check_speeds(speeds_kmh)
     check_output_options(file_format, precision)
+    worker_count(workers)
     running, lead_in, track, duration = plan_sweep(bridge, train, settings, speeds)   # validates before any write
     folder = Path(folder)
     _check_folder(folder)

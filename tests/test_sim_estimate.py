@@ -62,3 +62,42 @@ def test_yes_runs_a_sweep_over_the_limits(capsys, tmp_path, monkeypatch):
     assert len(json.loads((out / "manifest.json").read_text())["crossings"]) == 2
     code, stdout, err = run(capsys, *base, "--out", str(tmp_path / "q"), "--yes", "-q")
     assert code == 0 and err == "" and stdout == ""
+
+
+def test_the_estimate_counts_the_workers_that_will_run():
+    # one crossing is one batch, which execute runs in this process whatever --workers says
+    bridge, train = sim.bridge_preset("fictitious-11"), sim.train_preset("quarter-car")
+    settings = SimulationSettings(fs_hz=200)
+    one = estimate_sweep(bridge, train, [120.0], settings, file_format="npz", workers=2)
+    assert one.workers == 1 and one.describe().endswith("on 1 worker")
+    three = estimate_sweep(bridge, train, [100.0, 120.0, 140.0], settings, file_format="npz", workers=2, n_batches=3)
+    assert three.workers == 2 and three.describe().endswith("on 2 workers")
+    assert estimate_sweep(bridge, train, [100.0, 120.0], settings, file_format="npz", workers=8).workers == 2
+
+
+@pytest.mark.parametrize("workers", [0, -3, 1.5, True])
+def test_library_functions_refuse_a_worker_count_below_one(tmp_path, workers):
+    from ishm.errors import ParameterError
+    from sim.execute import execute
+    from sim.simulate import simulate
+
+    bridge, train = sim.bridge_preset("fictitious-11"), sim.train_preset("quarter-car")
+    settings = SimulationSettings(fs_hz=200)
+    calls = [lambda: execute(abs, [1, 2], workers=workers),
+             lambda: estimate_sweep(bridge, train, [120.0], settings, workers=workers),
+             lambda: simulate(bridge, train, [120.0], settings, workers=workers, n_batches=1),
+             lambda: simulate_to_folder(bridge, train, [120.0], tmp_path / "o", settings, workers=workers)]
+    for call in calls:
+        with pytest.raises(ParameterError, match=r"workers=.* must be a whole number of processes >= 1"):
+            call()
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("command", [["simulate", "--speeds", "100"], ["demo"]])
+@pytest.mark.parametrize("value", ["0", "-3", "two"])
+def test_cli_refuses_workers_below_one_in_one_line(capsys, tmp_path, command, value):
+    out = tmp_path / "o"
+    code, stdout, err = run(capsys, *command, "--out", str(out), "--workers", value)
+    assert code == 2 and stdout == "" and err.count("\n") == 1
+    assert "--workers" in err and "number of processes >= 1" in err, err
+    assert not out.exists()
