@@ -665,3 +665,20 @@ def test_the_default_answers_the_unloaded_n1_with_the_train_the_crossings_descri
     r = identify([c.replace(train=dataclasses.replace(c.train, model=geo)) for c in runs])
     assert r.refers_to == LOADED and r.frequency_hz == loaded
     assert "no full model of the train" in r.unloaded_reason and "needs 'mass_kg'" in r.unloaded_reason
+
+
+@pytest.mark.parametrize("keyword, value, needs", [
+    ("resolution_hz", 0, "resolution_hz=0 must be a positive frequency step, Hz"),
+    ("resolution_hz", -1.0, "resolution_hz=-1.0 must be a positive"),
+    ("resolution_hz", float("nan"), "resolution_hz=nan must be a positive"),
+    ("max_chance", 0.0, r"max_chance=0.0 must be a probability in \(0, 1\]"),
+    ("max_chance", 1.5, r"max_chance=1.5 must be a probability in \(0, 1\]"),
+    ("max_spread", -0.5, "max_spread=-0.5 must be a positive fraction of the window resolution"),
+    ("max_spread", "wide", "max_spread='wide' must be a positive fraction"),
+    ("max_rel_uncertainty", np.float64(-1.0), r"max_rel_uncertainty=-1.0 must be a positive fraction"),
+])
+def test_identifys_thresholds_out_of_range_are_refused_by_name(keyword, value, needs):
+    # checked before the crossings: one line naming the argument, its value as typed, range and units
+    with pytest.raises(ParameterError, match=needs) as caught:
+        identify([], **{keyword: value})
+    assert "\n" not in str(caught.value) and "np." not in str(caught.value)

@@ -11,6 +11,7 @@ import numpy as np
 from ishm.errors import ParameterError
 from ishm.identification.masses import Masses, resolve_masses
 from ishm.identification.spectra import bogie_channels
+from ishm.messages import plain
 
 __all__ = ["Setup", "validate", "en1991_frequency_band", "METHODS", "DEFAULT_METHOD"]
 
@@ -68,8 +69,8 @@ def validate(crossings, *, band_hz, resolution_hz, method, files, max_chance, ma
                             train_model=train_model, mass_uncertainty=mass_uncertainty)
     if method not in METHODS:
         raise ParameterError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
-    if not (np.isfinite(max_rel_uncertainty) and max_rel_uncertainty > 0):
-        raise ParameterError(f"max_rel_uncertainty={max_rel_uncertainty!r} must be a positive fraction (0.025 = 2.5 %)")
+    max_rel_uncertainty, resolution_hz, max_chance, max_spread = _thresholds(
+        max_rel_uncertainty, resolution_hz, max_chance, max_spread)
     if not crossings:
         raise ParameterError("no crossing given: give at least one crossing file")
     files = list(files) if files is not None else [f"run {i + 1}" for i in range(len(crossings))]
@@ -95,6 +96,34 @@ def validate(crossings, *, band_hz, resolution_hz, method, files, max_chance, ma
     logger.info("validation: %d crossings of a %.2f m span, band %.2f-%.2f Hz, method %s, masses: %s (%.2f s)",
                 len(crossings), span, band[0], band[1], method, masses.kind, time.perf_counter() - start)
     return setup
+
+
+def _thresholds(max_rel_uncertainty, resolution_hz, max_chance, max_spread) -> tuple:
+    """identify's numeric thresholds as floats, checked: ParameterError names the one out of its range."""
+    checks = (
+        ("max_rel_uncertainty", max_rel_uncertainty, lambda v: v > 0, "must be a positive fraction (0.025 = 2.5 %)"),
+        ("resolution_hz", resolution_hz, lambda v: v > 0, "must be a positive frequency step, Hz (default 0.05)"),
+        ("max_chance", max_chance, lambda v: 0 < v <= 1, "must be a probability in (0, 1] (0.05 = 5 %)"),
+        ("max_spread", max_spread, lambda v: v > 0,
+         "must be a positive fraction of the window resolution 1/T (0.5 = half of it)"),
+    )
+    values = []
+    for name, value, in_range, requirement in checks:
+        v = _as_float(value)
+        if not (np.isfinite(v) and in_range(v)):
+            raise ParameterError(f"{name}={plain(value)} {requirement}")
+        values.append(v)
+    return tuple(values)
+
+
+def _as_float(value) -> float:
+    """``value`` as a float, nan for a bool or anything that is no number."""
+    if isinstance(value, bool):
+        return float("nan")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return float("nan")
 
 
 def _search_band(span_m: float, band_hz) -> tuple:
