@@ -396,6 +396,8 @@ def test_bad_inputs_are_one_line_parameter_errors():
         campaign_coherence(runs + other_rate, "a", "b", window="whole")
     with pytest.raises(ParameterError, match="positive frequency"):
         coherence_evidence(runs, float("nan"))
+    with pytest.raises(ParameterError, match=r"^frequency_hz=-1.0 must be a positive frequency in Hz$"):
+        coherence_evidence(runs, np.float64(-1.0))          # the number, not its numpy repr
 
 
 def test_leading_bogie_approach_has_no_load_on_the_span_and_is_skipped():

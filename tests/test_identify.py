@@ -682,3 +682,10 @@ def test_identifys_thresholds_out_of_range_are_refused_by_name(keyword, value, n
     with pytest.raises(ParameterError, match=needs) as caught:
         identify([], **{keyword: value})
     assert "\n" not in str(caught.value) and "np." not in str(caught.value)
+
+
+def test_numpy_values_read_in_messages_as_the_numbers_they_hold():
+    with pytest.raises(ParameterError, match=r"^span_m=-3.0 must be > 0 m$"):
+        en1991_frequency_band(np.float64(-3.0))
+    with pytest.raises(ParameterError, match=r"^mass_uncertainty=1.5 must be a fraction in \[0, 1\)"):
+        identify([], mass_uncertainty=np.float64(1.5))

@@ -13,6 +13,7 @@ from ishm.coherence._pair import _window_slice
 from ishm.coherence._significance import DEFAULT_ALPHA, _check_alpha, _effective, coherence_significance
 from ishm.crossing import Crossing
 from ishm.errors import ParameterError
+from ishm.messages import plain
 from ishm.spectral._welch import _resolve_segments, _welch_cross
 from ishm.windows import Window
 
@@ -99,7 +100,7 @@ class CampaignCoherence:
         """Coherence at the bin nearest ``frequency_hz`` (Hz)."""
         f = float(frequency_hz)
         if not (math.isfinite(f) and self.f_hz[0] <= f <= self.f_hz[-1]):
-            raise ParameterError(f"frequency_hz={frequency_hz!r} must lie in [0, {self.f_hz[-1]:g}] Hz")
+            raise ParameterError(f"frequency_hz={plain(frequency_hz)} must lie in [0, {self.f_hz[-1]:g}] Hz")
         return float(self.coherence[int(np.argmin(np.abs(self.f_hz - f)))])
 
     def to_dict(self, *, spectrum: bool = True) -> dict[str, Any]:
@@ -292,7 +293,7 @@ def _campaign_nperseg(pairs, nperseg) -> int:
     if nperseg is None:
         return 2 * (n_min // (SEGMENTS_IN_SHORTEST + 1))     # n = 3 nperseg holds 5 half-overlapping segments
     if isinstance(nperseg, (bool, np.bool_)) or not isinstance(nperseg, (int, np.integer)) or nperseg < 8:
-        raise ParameterError(f"nperseg={nperseg!r} must be an integer >= 8 (samples)")
+        raise ParameterError(f"nperseg={plain(nperseg)} must be an integer >= 8 (samples)")
     return int(nperseg)
 
 

@@ -11,6 +11,7 @@ import numpy as np
 from ishm.coherence._campaign import CampaignCoherence, campaign_coherence
 from ishm.coherence._significance import DEFAULT_ALPHA
 from ishm.errors import ParameterError
+from ishm.messages import plain
 
 
 @dataclass(frozen=True, eq=False)
@@ -153,7 +154,7 @@ def coherence_evidence(crossings, frequency_hz: float, *, channel: str | None = 
     f = float(frequency_hz) if isinstance(frequency_hz, (int, float, np.number)) \
         and not isinstance(frequency_hz, (bool, np.bool_)) else math.nan
     if not (math.isfinite(f) and f > 0):
-        raise ParameterError(f"frequency_hz={frequency_hz!r} must be a positive frequency in Hz")
+        raise ParameterError(f"frequency_hz={plain(frequency_hz)} must be a positive frequency in Hz")
     crossings = list(crossings)
     name = channel if channel is not None else _evidence_channel(crossings)
     on = campaign_coherence(crossings, name, excitation=True, window="on-bridge", nperseg=nperseg, alpha=alpha,

@@ -12,6 +12,7 @@ from ishm.coherence._pair import CoherenceResult, _coherence, _window_slice
 from ishm.coherence._significance import DEFAULT_ALPHA
 from ishm.crossing import Crossing
 from ishm.errors import ParameterError
+from ishm.messages import plain
 from ishm.speeds import KMH_PER_M_S, _orders, _positive
 from ishm.windows import Window
 
@@ -22,7 +23,7 @@ _AT_NAMES = ("entry", "midspan", "exit")
 
 def _check_mode(mode: Any) -> int:
     if isinstance(mode, (bool, np.bool_)) or not isinstance(mode, (int, np.integer)) or mode < 1:
-        raise ParameterError(f"mode={mode!r} must be a bending mode number 1, 2, 3, ...")
+        raise ParameterError(f"mode={plain(mode)} must be a bending mode number 1, 2, 3, ...")
     return int(mode)
 
 
@@ -45,7 +46,7 @@ def _position(crossing: Crossing, at: Any) -> float:
     if isinstance(at, str):
         if at not in _AT_NAMES:
             raise ParameterError(
-                f"at={at!r} must be 'entry', 'midspan', 'exit' or a position in m on the span"
+                f"at={plain(at)} must be 'entry', 'midspan', 'exit' or a position in m on the span"
             )
         L = _need_span(crossing, f"impulses at {at!r}")
         return 0.5 * L if at == "midspan" else L
@@ -54,10 +55,10 @@ def _position(crossing: Crossing, at: Any) -> float:
     except (TypeError, ValueError):
         x = math.nan
     if isinstance(at, (bool, np.bool_)) or not math.isfinite(x):
-        raise ParameterError(f"at={at!r} must be 'entry', 'midspan', 'exit' or a position in m on the span")
+        raise ParameterError(f"at={plain(at)} must be 'entry', 'midspan', 'exit' or a position in m on the span")
     L = _need_span(crossing, "impulses at a position")
     if not 0.0 <= x <= L:
-        raise ParameterError(f"at={at!r} m must lie on the span, 0 <= x <= span_m = {L:g} m")
+        raise ParameterError(f"at={plain(at)} m must lie on the span, 0 <= x <= span_m = {L:g} m")
     return x
 
 

@@ -17,6 +17,7 @@ from ishm.coherence._significance import (
 )
 from ishm.crossing import Crossing
 from ishm.errors import ParameterError
+from ishm.messages import plain
 from ishm.spectral import coherence as _welch_coherence
 from ishm.spectral._welch import _resolve_segments
 from ishm.windows import Window
@@ -95,7 +96,7 @@ class CoherenceResult:
         f = float(frequency_hz)
         if not (math.isfinite(f) and self.f_hz[0] <= f <= self.f_hz[-1]):
             raise ParameterError(
-                f"frequency_hz={frequency_hz!r} must lie in [0, {self.f_hz[-1]:g}] Hz"
+                f"frequency_hz={plain(frequency_hz)} must lie in [0, {self.f_hz[-1]:g}] Hz"
             )
         return float(self.coherence[int(np.argmin(np.abs(self.f_hz - f)))])
 
@@ -155,7 +156,7 @@ def _coherence(crossing: Crossing, x: np.ndarray, y: np.ndarray, sl: slice, *, n
             else default_nperseg(n)
     else:
         if isinstance(nperseg, (bool, np.bool_)) or not isinstance(nperseg, (int, np.integer)) or nperseg < 2:
-            raise ParameterError(f"nperseg={nperseg!r} must be an integer >= 2 (samples)")
+            raise ParameterError(f"nperseg={plain(nperseg)} must be an integer >= 2 (samples)")
         nperseg_ = int(nperseg)
         if nperseg_ > n:
             raise ParameterError(

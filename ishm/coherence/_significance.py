@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from ishm.errors import ParameterError
+from ishm.messages import plain
 from ishm.spectral._welch import _resolve_segments
 
 #: Default significance level alpha (a 95 % threshold).
@@ -22,7 +23,7 @@ def _check_alpha(alpha: Any) -> float:
     except (TypeError, ValueError):
         a = math.nan
     if isinstance(alpha, (bool, np.bool_)) or not (0.0 < a < 1.0):
-        raise ParameterError(f"alpha={alpha!r} must be a significance level in (0, 1), e.g. 0.05")
+        raise ParameterError(f"alpha={plain(alpha)} must be a significance level in (0, 1), e.g. 0.05")
     return a
 
 
@@ -49,7 +50,7 @@ def coherence_significance(n_effective: float, alpha: float = DEFAULT_ALPHA) -> 
     a = _check_alpha(alpha)
     n = float(n_effective)
     if not math.isfinite(n) or n <= 0:
-        raise ParameterError(f"n_effective={n_effective!r} must be a finite number of segments > 0")
+        raise ParameterError(f"n_effective={plain(n_effective)} must be a finite number of segments > 0")
     if n <= 1.0:
         return 1.0
     return float(1.0 - a ** (1.0 / (n - 1.0)))
@@ -97,9 +98,9 @@ def effective_segments(n_segments: int, nperseg: int, noverlap: int | None = Non
     """
     if isinstance(n_segments, (bool, np.bool_)) or not isinstance(n_segments, (int, np.integer)) \
             or n_segments < 1:
-        raise ParameterError(f"n_segments={n_segments!r} must be a positive integer")
+        raise ParameterError(f"n_segments={plain(n_segments)} must be a positive integer")
     if isinstance(nperseg, (bool, np.bool_)) or not isinstance(nperseg, (int, np.integer)) or nperseg < 1:
-        raise ParameterError(f"nperseg={nperseg!r} must be a positive integer")
+        raise ParameterError(f"nperseg={plain(nperseg)} must be a positive integer")
     w, nperseg_, noverlap_, _ = _resolve_segments(int(nperseg), taper, int(nperseg), noverlap, None,
                                                   stacklevel=2)
     return _effective(int(n_segments), w, nperseg_ - noverlap_)

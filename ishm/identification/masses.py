@@ -16,6 +16,7 @@ import numpy as np
 
 from ishm.errors import IshmError, ParameterError
 from ishm.identification.spectra import bogie_channels
+from ishm.messages import plain
 
 __all__ = ["Masses", "resolve_masses", "crossings_model", "passage", "over_modal_mass",
            "NONE", "UNSPRUNG", "TRAIN_MODEL", "WEIGH", "FROM_CROSSINGS"]
@@ -80,7 +81,7 @@ def resolve_masses(crossings: list, files, *, unsprung_mass_kg, bridge_mass_kg_m
     """
     if not (isinstance(mass_uncertainty, numbers.Real) and not isinstance(mass_uncertainty, bool)
             and 0.0 <= mass_uncertainty < 1.0):
-        raise ParameterError(f"mass_uncertainty={mass_uncertainty!r} must be a fraction in [0, 1) (0.1 = 10 %)")
+        raise ParameterError(f"mass_uncertainty={plain(mass_uncertainty)} must be a fraction in [0, 1) (0.1 = 10 %)")
     no_model_why, from_crossings = None, False
     if isinstance(train_model, str) and train_model == FROM_CROSSINGS:
         train_model, no_model_why = (None, None) if unsprung_mass_kg is not None else crossings_model(crossings)
@@ -137,7 +138,7 @@ def _positive_mass(name: str, value) -> float:
     except (TypeError, ValueError):
         v = float("nan")
     if not (np.isfinite(v) and v > 0):
-        raise ParameterError(f"{name}={value!r} must be a positive mass (kg, kg/m)")
+        raise ParameterError(f"{name}={plain(value)} must be a positive mass (kg, kg/m)")
     return v
 
 

@@ -50,7 +50,7 @@ def en1991_frequency_band(span_m: float) -> tuple:
     """
     L = float(span_m)
     if not L > 0:
-        raise ParameterError(f"span_m={span_m!r} must be > 0 m")
+        raise ParameterError(f"span_m={plain(span_m)} must be > 0 m")
     upper = 94.76 * L**-0.748
     lower = 80.0 / L if L <= 20.0 else 23.58 * L**-0.592
     return lower, upper
@@ -78,7 +78,7 @@ def validate(crossings, *, band_hz, resolution_hz, method, files, max_chance, ma
     if None in spans:
         raise ParameterError("a crossing has no span: give span_m (m) in its metadata or column map")
     if max(spans) - min(spans) > 1e-6 * max(spans):
-        raise ParameterError(f"crossings of different spans {sorted(spans)} m: identify one bridge at a time")
+        raise ParameterError(f"crossings of different spans {plain(sorted(spans))} m: identify one bridge at a time")
     span = crossings[0].span_m
     for c, name in zip(crossings, files):
         missing = [k for k in ("speed_kmh", "entry_time_s", "train") if getattr(c, k) is None]
@@ -133,5 +133,5 @@ def _search_band(span_m: float, band_hz) -> tuple:
         return (lo / 1.25, hi * 1.25)
     band = (float(band_hz[0]), float(band_hz[1]))
     if not (0 < band[0] < band[1]):
-        raise ParameterError(f"band_hz={band_hz!r} must be (low, high) with 0 < low < high, Hz")
+        raise ParameterError(f"band_hz={plain(band_hz)} must be (low, high) with 0 < low < high, Hz")
     return band
