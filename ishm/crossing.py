@@ -73,6 +73,13 @@ class Channel:
     units : str
         Units of the samples; always the SI unit of ``quantity`` inside a
         :class:`Crossing` (readers convert, e.g. from g).
+
+    Examples
+    --------
+    >>> from ishm import Channel
+    >>> ch = Channel("b2_front", "bogie", 2, "front")
+    >>> ch.quantity, ch.units
+    ('acceleration', 'm/s2')
     """
 
     name: str
@@ -135,6 +142,15 @@ class TrainGeometry:
         values.  :func:`ishm.identification.identify` weighs the train's mass with it
         for the unloaded estimate when no other masses are given; ``None``
         when the crossing does not say.
+
+    Examples
+    --------
+    Two bogies of two axles 2.5 m apart, 17.5 m between the bogies' first axles:
+
+    >>> from ishm import TrainGeometry
+    >>> t = TrainGeometry([0.0, 2.5, 17.5, 20.0], (1, 1, 2, 2), bogie_spacing_m=17.5)
+    >>> t.n_axles, t.bogies, t.length_m
+    (4, (1, 2), 20.0)
     """
 
     axle_distances_m: np.ndarray
@@ -250,6 +266,15 @@ class Crossing:
     extra : dict
         Any further metadata (bridge preset, seed, source file, …); must be
         JSON-serialisable to be written to a crossing CSV.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ishm import Channel, Crossing
+    >>> c = Crossing(np.zeros((500, 1)), 100.0, [Channel("b2_front", "bogie", 2, "front")],
+    ...              speed_kmh=72.0, entry_time_s=1.0, span_m=33.3)
+    >>> c.duration_s, c.speed_m_s, c.channel_names
+    (4.99, 20.0, ('b2_front',))
     """
 
     data: np.ndarray

@@ -216,6 +216,22 @@ def campaign_coherence(
         Unknown channel or window, both or neither of ``channel_b`` and
         ``excitation``, differing sampling rates, fewer than ``min_runs``
         usable runs (the message gives each left-out run's reason).
+
+    Examples
+    --------
+    Three runs where ``b`` is ``a`` with 10 % noise (coherence 1/(1 + 0.1²) ≈ 0.99):
+
+    >>> import numpy as np
+    >>> import ishm
+    >>> rng = np.random.default_rng(1)
+    >>> runs = []
+    >>> for speed in (100.0, 120.0, 140.0):
+    ...     x = rng.normal(size=2000)
+    ...     runs.append(ishm.Crossing(np.column_stack([x, x + 0.1 * rng.normal(size=2000)]), 200.0,
+    ...                               [ishm.Channel("a"), ishm.Channel("b")], speed_kmh=speed))
+    >>> coh = ishm.campaign_coherence(runs, "a", "b", window="whole", nperseg=256)
+    >>> round(float(coh.at(20.0)), 2), coh.n_runs
+    (0.99, 3)
     """
     crossings = list(crossings)
     a, fs_hz = _check_campaign(crossings, channel_a, channel_b, excitation, window, min_runs, alpha, files)

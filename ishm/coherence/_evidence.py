@@ -150,6 +150,14 @@ def coherence_evidence(crossings, frequency_hz: float, *, channel: str | None = 
     ------
     ishm.errors.ParameterError
         Bad frequency, no suitable channel, fewer than 2 usable runs.
+
+    Examples
+    --------
+    >>> import ishm
+    >>> crossings = ishm.read("runs/")                                   # doctest: +SKIP
+    >>> ev = ishm.coherence_evidence(crossings, 4.46)                    # doctest: +SKIP
+    >>> ev.to_dict()["verdict"]                                          # doctest: +SKIP
+    'supports'
     """
     f = float(frequency_hz) if isinstance(frequency_hz, (int, float, np.number)) \
         and not isinstance(frequency_hz, (bool, np.bool_)) else math.nan

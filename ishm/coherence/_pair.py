@@ -257,6 +257,18 @@ def channel_coherence(
         Unknown channel, window not inside the record, ``nperseg`` larger than
         the samples analysed or leaving a single segment, invalid
         ``noverlap``/``nfft``/``taper``/``alpha``.
+
+    Examples
+    --------
+    A channel and a scaled copy of it are fully coherent:
+
+    >>> import numpy as np
+    >>> import ishm
+    >>> x = np.random.default_rng(0).normal(size=2000)
+    >>> c = ishm.Crossing(np.column_stack([x, 2 * x]), 200.0, [ishm.Channel("a"), ishm.Channel("b")])
+    >>> r = ishm.channel_coherence(c, "a", "b", nperseg=256)
+    >>> bool(np.allclose(r.coherence, 1.0))
+    True
     """
     x = crossing.samples(a)
     y = crossing.samples(b)

@@ -153,6 +153,13 @@ class Estimate:
     ``candidate`` is the estimate the refusal rules judged (kept whether or not it stood; the JSON
     shows it only beside a refusal); ``evidence`` what the estimate rests on
     (:class:`LoadedEvidence` or :class:`UnloadedEvidence`).
+
+    Examples
+    --------
+    >>> from ishm import Estimate
+    >>> e = Estimate(4.52, 0.02, None, None, None)
+    >>> e.frequency_hz, e.uncertainty_hz, e.candidate_hz
+    (4.52, 0.02, None)
     """
 
     frequency_hz: float | None
@@ -183,6 +190,16 @@ class Identification:
     and ``candidate_hz`` give: the unloaded estimate when its masses were at hand, else the
     loaded one; ``refers_to`` says which, :data:`UNLOADED` or :data:`LOADED`), the
     ``loaded_estimate`` and the ``unloaded_estimate``.
+
+    Examples
+    --------
+    >>> import ishm
+    >>> result = ishm.identify(ishm.read("runs/"))                          # doctest: +SKIP
+    >>> result.frequency_hz, result.uncertainty_hz, result.refers_to        # doctest: +SKIP
+    (4.516, 0.023, 'unloaded first bending frequency n1: ...')
+    >>> result.loaded["frequency_hz"], result.unloaded_method               # doctest: +SKIP
+    (4.46, 'moving-mass fit')
+    >>> print(result.summary())                                             # doctest: +SKIP
     """
 
     answer: Estimate

@@ -66,6 +66,18 @@ def write_crossing(crossing: Crossing, path, *, precision: int | None = 10) -> P
     -------
     Path
         The written file.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> import numpy as np
+    >>> import ishm
+    >>> c = ishm.Crossing(np.arange(100.0)[:, None] / 8, 100.0,
+    ...                   [ishm.Channel("b2_front", "bogie", 2, "front")], speed_kmh=120.0)
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     back = ishm.read_crossing(ishm.write_crossing(c, pathlib.Path(folder) / "run.csv"))
+    >>> back.speed_kmh, bool(np.array_equal(back.samples("b2_front"), c.samples("b2_front")))
+    (120.0, True)
     """
     path = Path(path)
     if precision is not None and not (1 <= int(precision) <= 17):
@@ -171,10 +183,26 @@ def is_native(text: str) -> bool:
 def read_crossing(path) -> Crossing:
     """Read a crossing CSV (or ``.npz``) written by :func:`write_crossing`, :func:`write_crossing_npz` or ``ishm simulate``.
 
+    Parameters
+    ----------
+    path : str or Path
+        The file; a name ending ``.npz`` is read as the binary format, any other as the CSV.
+
+    Returns
+    -------
+    Crossing
+
     Raises
     ------
     CrossingFormatError
         With a one-line message naming the file, the line and the fix.
+
+    Examples
+    --------
+    >>> import ishm
+    >>> c = ishm.read_crossing("runs/run_120kmh.csv")          # doctest: +SKIP
+    >>> c.speed_kmh, c.channel_names[:2]                       # doctest: +SKIP
+    (120.0, ('b1_front', 'b1_rear'))
     """
     path = Path(path)
     if path.suffix == ".npz" and path.is_file():

@@ -184,6 +184,13 @@ def speed_frequency_map(
         For an empty input, an unknown option, a crossing without a speed or
         without ``channel`` (the message names the crossing's index, speed and
         file), a window outside the record, or a band without bins.
+
+    Examples
+    --------
+    >>> import ishm
+    >>> m = ishm.speed_frequency_map(ishm.read("runs/"), "b2_front", fmax_hz=20.0)   # doctest: +SKIP
+    >>> m.shape, m.resolution_hz                                                    # doctest: +SKIP
+    ((6, 401), 0.05)
     """
     crossings = _checked_crossings(crossings)
     res, fmax = _checked_options(channel, window, spectrum, normalisation, window_function, resolution_hz,

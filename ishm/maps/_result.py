@@ -141,6 +141,14 @@ class SpeedFrequencyMap:
     excitation_families : tuple of ExcitationFamily
         The distances of the train's axle pattern whose lines ``i · v / d``
         the overlays draw (:func:`excitation_families`); empty when unknown.
+
+    Examples
+    --------
+    >>> import ishm
+    >>> m = ishm.speed_frequency_map(ishm.read("runs/"), "b2_front")     # doctest: +SKIP
+    >>> m.to_npz("map.npz")                                             # doctest: +SKIP
+    >>> ishm.SpeedFrequencyMap.from_npz("map.npz").shape == m.shape      # doctest: +SKIP
+    True
     """
 
     speeds_kmh: np.ndarray
