@@ -487,18 +487,13 @@ def test_the_modal_mass_comes_back_from_a_response_level_of_load_over_mass():
 
 
 @pytest.mark.slow
-def test_nothing_is_weighed_without_a_bridge_fit_or_with_another_method():
-    # the weighing needs a bridge fit (the loaded fit's answer, or where it refused the moving-mass fit's own
-    # level): without one nothing is weighed and the reason says so; methods other than cross-run-model do
-    # not weigh at all
+def test_nothing_is_weighed_with_another_method():
+    # only cross-run-model weighs the bridge (from its fitted response); the other methods say so
     import sim
     from sim.simulate import SimulationSettings, simulate
 
     from ishm.identification import identify
-    from ishm.identification.unloaded import weighed_moving_mass
 
-    out = weighed_moving_mass(None, None, None, [], 11.0, (5.0, 20.0), 0.025, None)
-    assert out.bridge_mass_kg_m is None and out.frequency_hz is None and "not weighed" in out.reason
     runs = simulate(sim.bridge_preset("fictitious-11"), sim.train_preset("articulated-004"), [120.0, 150.0],
                     SimulationSettings(fs_hz=100.0, channels=("bogies",), lead_out_s=0.2))
     r = identify(runs, method="cross-run-spectrum", train_model="articulated-004", mass_uncertainty=0.1)

@@ -160,8 +160,11 @@ def judge_loaded(setup, cancellation, bf):
                                      details={**r.details, "bridge_shift_m": bf.shift_m,
                                               "power_weighted_estimate_hz": bf.power_weighted_hz})
                  for i, r in enumerate(cancellation.runs))
-    evidence = LoadedEvidence(setup.method, setup.band_hz, runs, cancellation.n_evidence, cancellation.n_evidence,
-                              bf.frequencies_hz, 1.0 - bf.profile)
+    # one model is fitted to all the evidence at once, so every piece of it counts as consistent (the
+    # consensus baselines count their agreeing pieces; a refused cancellation or fit counts none)
+    evidence = LoadedEvidence(setup.method, setup.band_hz, runs, n_evidence=cancellation.n_evidence,
+                              n_consistent=cancellation.n_evidence, spectrum_f_hz=bf.frequencies_hz,
+                              spectrum=1.0 - bf.profile)
     candidate = Candidate(f_hat, unc)
     if reason:
         estimate = loaded_estimate(evidence, reason=reason, candidate=candidate)

@@ -223,8 +223,6 @@ class Identification:
     unloaded_hz = _view("unloaded_estimate", "frequency_hz", "The unloaded n1, Hz (None: none).")
     unloaded_uncertainty_hz = _view("unloaded_estimate", "uncertainty_hz", "Its uncertainty, Hz.")
     unloaded_reason = _view("unloaded_estimate", "reason", "Why there is no unloaded estimate.")
-    unloaded_candidate_hz = _view("unloaded_estimate", "candidate_hz", "A refused unloaded estimate, Hz.")
-    unloaded_candidate_uncertainty_hz = _view("unloaded_estimate", "candidate_uncertainty_hz", "Its uncertainty, Hz.")
     unloaded_method = _view("_unloaded_evidence", "method", "MOVING_MASS or MASS_CORRECTION.")
     added_mass_ratio = _view("_unloaded_evidence", "added_mass_ratio", "The train's mean added-mass ratio.")
     loaded_frequency_spread = _view("_unloaded_evidence", "loaded_frequency_spread",
@@ -243,31 +241,6 @@ class Identification:
     @property
     def _unloaded_evidence(self) -> UnloadedEvidence:
         return self.unloaded_estimate.evidence
-
-    def _loaded_beside(self, name: str):
-        """The loaded estimate's ``name`` when the answer is the unloaded n1, else None."""
-        return getattr(self.loaded_estimate, name) if self.refers_to == UNLOADED else None
-
-    @property
-    def loaded_hz(self):
-        """The loaded answer (Hz) when ``frequency_hz`` is the unloaded n1, else None (:attr:`loaded`)."""
-        return self._loaded_beside("frequency_hz")
-
-    @property
-    def loaded_uncertainty_hz(self):
-        return self._loaded_beside("uncertainty_hz")
-
-    @property
-    def loaded_reason(self):
-        return self._loaded_beside("reason")
-
-    @property
-    def loaded_candidate_hz(self):
-        return self._loaded_beside("candidate_hz")
-
-    @property
-    def loaded_candidate_uncertainty_hz(self):
-        return self._loaded_beside("candidate_uncertainty_hz")
 
     @property
     def loaded(self) -> dict:

@@ -175,9 +175,6 @@ def self_weighed_moving_mass(bf, cc, crossings, span, band, max_rel_uncertainty,
     """
     from ishm.loading import WEIGHING_MODEL_STD, modal_mass_from_response
 
-    if bf is None:
-        return MovingMassFit(reason="the bridge was not weighed (its mass per length was not given): there is no "
-                                    "bridge fit to weigh it with")
     used = [c for c, u in zip(crossings, cc.used) if u]
     try:
         modal, _ = modal_mass_from_response(bf.transmissibility, used, weigh.train, bf.frequency_hz)
