@@ -155,7 +155,7 @@ def test_where_the_loaded_fit_refused_the_masses_must_explain_more_than_the_fit_
     for without, decides in ((0.51, False), (0.70, True)):
         def fit(*args, without=without, **kw):
             calls.append((args, kw))
-            return types.SimpleNamespace(unexplained=without)
+            return types.SimpleNamespace(unexplained=without, frequency_hz=5.0)
         monkeypatch.setattr(bridgefit, "fit_bridge", fit)
         p = float(f_distribution.sf(((without - 0.50) / 8) / (0.50 / (330.0 - 8)), 8, 330.0 - 8))
         assert (p <= DISTINCT_LEVEL) == decides

@@ -5,7 +5,7 @@ to the train's axles (their weight, and their dynamic loads as the bogies measur
 through a vehicle transmissibility fitted alongside and through the same cancellation as the
 data; the frequency with the least misfit is the estimate.  The loaded fit has the axles as
 moving forces; the moving-mass fits carry the axles' masses too (the unloaded estimate,
-:mod:`ishm.identification.unloaded`).  Each function here is one way of calling it.
+:mod:`ishm.identification.unloaded`).
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from __future__ import annotations
 import logging
 import time
 
-__all__ = ["fit_loaded", "fit_moving_mass", "fit_without_masses", "fit_weighed", "fit_self_weighed"]
+__all__ = ["fit_loaded", "fit_moving_mass"]
 
 logger = logging.getLogger(__name__)
 
@@ -34,38 +34,32 @@ def fit_loaded(cancelled, crossings, span, band):
     return bf
 
 
-def fit_moving_mass(cancelled, crossings, span, band, response, mass: dict):
-    """The moving-mass fit with the masses given: ``mass`` is ``{"axle_mass_ratio": r}`` or
-    ``{"axle_mass_matrices": [...]}``; ``response`` the loaded fit's bridge response (m/s²) or None."""
+def fit_moving_mass(cancelled, crossings, span, band, *, response=None, **mass):
+    """The moving-mass fit: the bridge model with the axles' masses searched over every place.
+
+    ``mass`` is the axles' mass as :class:`~ishm.bridgefit.BridgeFitOptions` takes it,
+    ``axle_mass_ratio=r`` (unsprung mass per axle over the modal mass) or
+    ``axle_mass_matrices=[...]`` (per crossing, a function of frequency, Hz); none: the same search
+    without the masses, the fit the masses are tested against.  ``response`` is the bridge response
+    (m/s²) the dynamic loads' stand-in leaves, the loaded fit's where it answered; None: the fit
+    makes its own weight-only fit.  ``span`` in m, ``band`` (Hz) the search band.  Returns the
+    :class:`~ishm.bridgefit.BridgeFit`; raises ParameterError where no fit can be made.
+    """
     from ishm.bridgefit import BridgeFitOptions, fit_bridge
 
+    start = time.perf_counter()
     options = BridgeFitOptions(scan_all_shifts=True, bridge_response_m_s2=response, **mass)
-    return fit_bridge(cancelled, crossings, span, band, options)
+    bf = fit_bridge(cancelled, crossings, span, band, options)
+    logger.info("fit: the moving-mass bridge %s, %s, at %.3f Hz (%.2f s)", _masses_fitted(mass),
+                "with the loaded fit's response" if response is not None else "with its own weight-only response",
+                bf.frequency_hz, time.perf_counter() - start)
+    return bf
 
 
-def fit_without_masses(cancelled, crossings, span, band):
-    """The moving-mass fit's search without the masses (the place searched over the whole grid): the
-    fit the masses are tested against."""
-    from ishm.bridgefit import BridgeFitOptions, fit_bridge
-
-    # its misfit alone, but searched as the moving-mass fit was (the place's scan also restarts the search)
-    options = BridgeFitOptions(scan_all_shifts=True)
-    return fit_bridge(cancelled, crossings, span, band, options)
-
-
-def fit_weighed(cancelled, crossings, span, band, response, ratio):
-    """The moving-mass fit with the bridge weighed by the loaded fit: ``ratio`` the axles' mass matrices
-    over the weighed modal mass, ``response`` the loaded fit's bridge response (m/s²)."""
-    from ishm.bridgefit import BridgeFitOptions, fit_bridge
-
-    options = BridgeFitOptions(scan_all_shifts=True, bridge_response_m_s2=response, axle_mass_matrices=ratio)
-    return fit_bridge(cancelled, crossings, span, band, options)
-
-
-def fit_self_weighed(cancelled, crossings, span, band, ratio):
-    """One moving-mass fit of the bridge's own weighing: ``ratio`` the axles' mass matrices over the
-    modal mass it is fitted with (no bridge response given: the fit makes its own)."""
-    from ishm.bridgefit import BridgeFitOptions, fit_bridge
-
-    options = BridgeFitOptions(scan_all_shifts=True, axle_mass_matrices=ratio)
-    return fit_bridge(cancelled, crossings, span, band, options)
+def _masses_fitted(mass: dict) -> str:
+    """What the moving-mass fit carried, for the log."""
+    if "axle_mass_ratio" in mass:
+        return f"with the axles' mass ratio {mass['axle_mass_ratio']:.4g}"
+    if "axle_mass_matrices" in mass:
+        return f"with the axles' apparent masses of {len(mass['axle_mass_matrices'])} crossings"
+    return "without the axles' masses"

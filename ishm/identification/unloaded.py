@@ -94,7 +94,7 @@ def moving_mass(setup, loaded: Estimate, bf, cc) -> MovingMassFit:
     ratio = masses.axle_mass_ratio(span)
     mass = {"axle_mass_matrices": ratio} if isinstance(ratio, list) else {"axle_mass_ratio": ratio}
     try:
-        bf_u = fit.fit_moving_mass(cc, setup.crossings, span, band, response, mass)
+        bf_u = fit.fit_moving_mass(cc, setup.crossings, span, band, response=response, **mass)
     except ParameterError as exc:
         return MovingMassFit(MOVING_MASS, reason=str(exc))
     unc_u, reason_u = judge.judge_fit(bf_u, band, max_rel, loaded=bf if reason is None else None)
@@ -113,7 +113,8 @@ def masses_decide(bf_u, cc, crossings, span, band):
     where the loaded frequency swings over the passage.
     """
     try:
-        bf_0 = fit.fit_without_masses(cc, crossings, span, band)
+        # its misfit alone, but searched as the moving-mass fit was (over every place)
+        bf_0 = fit.fit_moving_mass(cc, crossings, span, band)
     except ParameterError as exc:
         return f"the loaded fit refused, and the same fit without the masses, to test theirs, failed: {exc}"
     return refusals.masses_do_not_decide(bf_u, bf_0)
@@ -151,7 +152,7 @@ def weighed_moving_mass(bf, response, cc, crossings, span, band, max_rel_uncerta
         return MovingMassFit(MASS_CORRECTION, **bridge)
     ratio = over_modal_mass(weigh.axle_mass, modal)
     try:
-        bf_u = fit.fit_weighed(cc, crossings, span, band, response, ratio)
+        bf_u = fit.fit_moving_mass(cc, crossings, span, band, response=response, axle_mass_matrices=ratio)
     except ParameterError as exc:
         return MovingMassFit(MOVING_MASS, reason=str(exc), **bridge)
     unc_u, reason_u = judge.judge_fit(bf_u, band, max_rel_uncertainty, loaded=bf)
@@ -191,7 +192,7 @@ def self_weighed_moving_mass(bf, cc, crossings, span, band, max_rel_uncertainty,
     for _ in range(SELF_WEIGHING_FITS):
         ratio = over_modal_mass(weigh.axle_mass, modal)
         try:
-            bf_u = fit.fit_self_weighed(cc, crossings, span, band, ratio)
+            bf_u = fit.fit_moving_mass(cc, crossings, span, band, axle_mass_matrices=ratio)
             weighed, jack = modal_mass_from_response(bf_u.transmissibility, used, weigh.train, bf_u.frequency_hz,
                                                      loaded=False)
         except ParameterError as exc:
