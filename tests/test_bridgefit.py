@@ -179,7 +179,7 @@ def test_the_place_adds_the_range_a_bridge_elsewhere_fits_as_well():
     # interpolated on a grid of 0.5 % steps (to 0.1 % here)
     from scipy.special import fdtri
 
-    from ishm.bridgefit.place import place_doubt
+    from ishm.bridgefit.place_doubt import place_doubt
 
     f0, a, p, dof = 5.0, 4.0, 14, 400.0
     shifts = np.arange(-4.0, 4.01, 1.0)
@@ -197,10 +197,10 @@ def test_the_place_adds_the_range_a_bridge_elsewhere_fits_as_well():
     assert std == 0.0 and lo == pytest.approx(f0 * np.exp(-half), rel=1e-3)
     # the valley back is lower: the scan returns its floor, place and frequency, where the fit's search
     # starts again (the fine steps are h/3 = 0.5 % apart: the floor found within a·(h/6)² of the truth)
-    _, _, (m_low, place, f_low) = place_doubt(_two_valleys(f0, a, -0.005), HERE, (2.0, 9.0), f0, 0.0, 0.1, shifts,
-                                               np.log1p(0.015), p, dof)
-    assert place == pytest.approx(-1.5) and f_low == pytest.approx(0.96 * f0, rel=0.003)
-    assert m_low == pytest.approx(0.095, abs=a * (np.log1p(0.015) / 6) ** 2)
+    low = place_doubt(_two_valleys(f0, a, -0.005), HERE, (2.0, 9.0), f0, 0.0, 0.1, shifts, np.log1p(0.015), p,
+                      dof).lowest
+    assert low.shift_m == pytest.approx(-1.5) and low.frequency_hz == pytest.approx(0.96 * f0, rel=0.003)
+    assert low.misfit == pytest.approx(0.095, abs=a * (np.log1p(0.015) / 6) ** 2)
 
 
 def test_the_place_scan_finds_a_narrow_valley_between_the_searchs_steps_and_one_at_its_edge():
@@ -211,7 +211,7 @@ def test_the_place_scan_finds_a_narrow_valley_between_the_searchs_steps_and_one_
     # all still join the range with the place free, as a scan of every fine step has them
     from scipy.special import fdtri
 
-    from ishm.bridgefit.place import place_doubt
+    from ishm.bridgefit.place_doubt import place_doubt
 
     f0, p, dof, h = 5.0, 14, 400.0, np.log1p(0.015)
     shifts = np.arange(-4.0, 4.01, 1.0)

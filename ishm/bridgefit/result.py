@@ -63,7 +63,7 @@ class BridgeFit:
         found (the distinctness test's F test, at :data:`PLACE_LEVEL`) can reach farther from it
         than those at the fitted place alone; each farthest reach d taken as two of this
         uncertainty, the excess sqrt(d_free² − d_here²)/2, relative to the estimate (see
-        :func:`ishm.bridgefit.place.place_doubt` for how conservative that is).  0 without a place search or with too
+        :func:`ishm.bridgefit.place_doubt.place_doubt` for how conservative that is).  0 without a place search or with too
         few degrees of freedom; NaN if not computed (:attr:`BridgeFitOptions.place_doubt`).
     place_range_hz : (float, float)
         From the lowest to the highest of those frequencies with the place free, Hz (there can be

@@ -32,7 +32,7 @@ import numpy as np
 
 from ishm.bridgefit.model import BridgeModel
 from ishm.bridgefit.options import BridgeFitOptions
-from ishm.bridgefit.place import NO_POINT, LowerPoint, place_doubt
+from ishm.bridgefit.place_doubt import NO_POINT, MisfitPoint, place_doubt
 from ishm.bridgefit.result import BridgeFit
 from ishm.bridgefit.state import ModelState
 from ishm.numerics import bounded_min, effective_samples, jackknife_pick, parabolic_min
@@ -100,13 +100,6 @@ class RoundStart(NamedTuple):
     place: float | None
 
 
-class Rival(NamedTuple):
-    """The least misfit more than 10 % from the estimate: misfit, frequency (Hz), place (m)."""
-
-    misfit: float
-    frequency_hz: float
-    shift_m: float
-
 
 @dataclass(frozen=True, eq=False)
 class Round:
@@ -119,7 +112,7 @@ class Round:
     profile: np.ndarray          # (n_grid, weighting, 1 + run)
     f_hat: float
     best: float
-    rival: Rival
+    rival: MisfitPoint           # the best rival more than 10 % from the estimate
     run_dof: np.ndarray
     run_sum_sq: np.ndarray
     dof: float
@@ -129,7 +122,7 @@ class Round:
     n_parameters: int
     place_std: float
     place_range: tuple
-    lowest: LowerPoint
+    lowest: MisfitPoint          # the least misfit within 10 % of the estimate at another place
 
 
 class PlainFit(NamedTuple):
@@ -169,7 +162,7 @@ def _plain_fit(space: _Space, state: ModelState, ip: int, j_p: int, zeta: float)
     return PlainFit(f_power, best_power, space.profile(state, zeta_p)[:, 1])
 
 
-def _rival(space: _Space, state: ModelState, prof: np.ndarray, rivals, f_hat: float, zeta: float) -> Rival:
+def _rival(space: _Space, state: ModelState, prof: np.ndarray, rivals, f_hat: float, zeta: float) -> MisfitPoint:
     """The best rival more than 10 % from ``f_hat``, here or at any place the shift grid allows (a
     bridge elsewhere within the GPS error at another frequency is as much a rival as one here).
 
@@ -178,13 +171,14 @@ def _rival(space: _Space, state: ModelState, prof: np.ndarray, rivals, f_hat: fl
     than 10 % from the estimate on the rival's side of it and inside the band.
     """
     grid, step = space.grid, space.options.step
-    second = Rival(float("nan"), float("nan"), float("nan"))
+    second = MisfitPoint(misfit=float("nan"), frequency_hz=float("nan"), shift_m=float("nan"))
     places, there, rival_grid = rivals
     far_fine = np.abs(np.log(grid / f_hat)) > np.log(1.1)
     far = np.abs(np.log(rival_grid / f_hat)) > np.log(1.1)
     if far.any():
         j, k = np.unravel_index(int(np.argmin(there[:, far])), there[:, far].shape)
-        second = Rival(float(there[j, far][k]), float(rival_grid[far][k]), float(places[j]))
+        second = MisfitPoint(misfit=float(there[j, far][k]), frequency_hz=float(rival_grid[far][k]),
+                             shift_m=float(places[j]))
         if rival_grid.size < grid.size:
             second_f = second.frequency_hz
             side = grid[far_fine & ((grid > f_hat) if second_f > f_hat else (grid < f_hat))]
@@ -193,12 +187,13 @@ def _rival(space: _Space, state: ModelState, prof: np.ndarray, rivals, f_hat: fl
             there_state = state.at(second.shift_m)
             f_r, m_r = bounded_min(lambda f: space.misfit(there_state, 0, f, zeta), lo, hi, 1e-3 * second_f)
             if m_r < second.misfit:
-                second = Rival(float(m_r), float(f_r), second.shift_m)
+                second = MisfitPoint(misfit=float(m_r), frequency_hz=float(f_r), shift_m=second.shift_m)
     if far_fine.any():
         # at the estimate's place the profile is on the whole grid
         k = int(np.argmin(prof[far_fine, 0, 0]))
         if not float(prof[far_fine, 0, 0][k]) >= second.misfit:
-            second = Rival(float(prof[far_fine, 0, 0][k]), float(grid[far_fine][k]), state.shift_m)
+            second = MisfitPoint(misfit=float(prof[far_fine, 0, 0][k]), frequency_hz=float(grid[far_fine][k]),
+                             shift_m=state.shift_m)
     return second
 
 
@@ -209,7 +204,8 @@ def _satterthwaite(run_sum_sq: np.ndarray, run_dof: np.ndarray, keep: np.ndarray
     return float(q[keep].sum() ** 2 / np.sum(q[keep] ** 2 / np.maximum(run_dof[keep], 1.0))) if q[keep].sum() > 0 else 0.0
 
 
-def _lower_point(space: _Space, state: ModelState, rivals, f_hat: float, zeta: float, lowest: LowerPoint) -> LowerPoint:
+def _lower_point(space: _Space, state: ModelState, rivals, f_hat: float, zeta: float,
+                 lowest: MisfitPoint) -> MisfitPoint:
     """The least misfit within 10 % of ``f_hat`` at another place: of ``lowest`` (the place's
     doubt scan's), the rivals' scan and the place tuned again at the estimate's frequency and
     damping (the round tuned it at the start's), one step of the search either side."""
@@ -219,12 +215,13 @@ def _lower_point(space: _Space, state: ModelState, rivals, f_hat: float, zeta: f
     if shifts.size > 1 and near.any():
         j, k = np.unravel_index(int(np.argmin(there[:, near])), there[:, near].shape)
         if there[:, near][j, k] < lowest.misfit:
-            lowest = LowerPoint(float(there[:, near][j, k]), float(places[j]), float(rival_grid[near][k]))
+            lowest = MisfitPoint(misfit=float(there[:, near][j, k]), frequency_hz=float(rival_grid[near][k]),
+                                  shift_m=float(places[j]))
     if shifts.size > 1:
         j_here = int(np.argmin(np.abs(shifts - state.shift_m)))
         s_near, m_near = space.tune_place(state, 0, f_hat, zeta, j_here)
         if m_near < lowest.misfit:
-            lowest = LowerPoint(m_near, s_near, float(f_hat))
+            lowest = MisfitPoint(misfit=m_near, frequency_hz=float(f_hat), shift_m=s_near)
     return lowest
 
 

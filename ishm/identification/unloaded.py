@@ -51,22 +51,22 @@ class MovingMassFit:
     bridge_mass_rel_uncertainty: float | None = None
 
 
-def estimate_unloaded(setup, loaded: Estimate, bf=None, cc=None) -> Estimate:
+def estimate_unloaded(setup, loaded: Estimate, bf=None, cancelled=None) -> Estimate:
     """The unloaded-estimate stage: the unloaded :class:`~ishm.identification.result.Estimate`.
 
-    ``loaded`` is the loaded estimate, ``bf`` the loaded bridge fit and ``cc`` the cancellation it
+    ``loaded`` is the loaded estimate, ``bf`` the loaded bridge fit and ``cancelled`` the cross-run cancellation it
     was fitted to (None where no fit was made).  Without masses the estimate is None with the
     reason why.  Only the evidence is held against ``max_rel_uncertainty`` (:func:`added_mass_estimate`).
     """
     start = time.perf_counter()
-    estimate = _finished(setup, loaded, moving_mass(setup, loaded, bf, cc))
+    estimate = _finished(setup, loaded, moving_mass(setup, loaded, bf, cancelled))
     logger.info("unloaded estimate: %s (%.2f s)",
                 f"{estimate.frequency_hz:.3f} ± {estimate.uncertainty_hz:.3f} Hz by the {estimate.evidence.method}"
                 if estimate.frequency_hz is not None else f"none: {estimate.reason}", time.perf_counter() - start)
     return estimate
 
 
-def moving_mass(setup, loaded: Estimate, bf, cc) -> MovingMassFit:
+def moving_mass(setup, loaded: Estimate, bf, cancelled) -> MovingMassFit:
     """The moving-mass fits of cross-run-model (the masses' kind permitting) after the loaded fit ``bf``.
 
     Where the moving-force answer stands, its bridge response leaves the dynamic loads' stand-in (no
@@ -89,21 +89,21 @@ def moving_mass(setup, loaded: Estimate, bf, cc) -> MovingMassFit:
     reason = loaded.reason
     response = bf.bridge_response_m_s2 if reason is None else None
     if masses.kind == WEIGH:
-        return weighed_moving_mass(bf, response, cc, setup.crossings, span, band, max_rel, masses)
+        return weighed_moving_mass(bf, response, cancelled, setup.crossings, span, band, max_rel, masses)
     # the axles as moving masses too: the unloaded frequency from the fit itself
     ratio = masses.axle_mass_ratio(span)
     mass = {"axle_mass_matrices": ratio} if isinstance(ratio, list) else {"axle_mass_ratio": ratio}
     try:
-        bf_u = fit.fit_moving_mass(cc, setup.crossings, span, band, response=response, **mass)
+        bf_u = fit.fit_moving_mass(cancelled, setup.crossings, span, band, response=response, **mass)
     except ParameterError as exc:
         return MovingMassFit(MOVING_MASS, reason=str(exc))
     unc_u, reason_u = judge.judge_fit(bf_u, band, max_rel, loaded=bf if reason is None else None)
     if reason is not None and reason_u is None:
-        reason_u = masses_decide(bf_u, cc, setup.crossings, span, band)
+        reason_u = masses_decide(bf_u, cancelled, setup.crossings, span, band)
     return MovingMassFit(MOVING_MASS, bf_u.frequency_hz, unc_u, reason_u)
 
 
-def masses_decide(bf_u, cc, crossings, span, band):
+def masses_decide(bf_u, cancelled, crossings, span, band):
     """Why a moving-mass answer cannot stand where the loaded fit refused (or None when it can).
 
     The two fits see the same residuals with nearly the same model; the masses add no free
@@ -114,13 +114,13 @@ def masses_decide(bf_u, cc, crossings, span, band):
     """
     try:
         # its misfit alone, but searched as the moving-mass fit was (over every place)
-        bf_0 = fit.fit_moving_mass(cc, crossings, span, band)
+        bf_0 = fit.fit_moving_mass(cancelled, crossings, span, band)
     except ParameterError as exc:
         return f"the loaded fit refused, and the same fit without the masses, to test theirs, failed: {exc}"
     return refusals.masses_do_not_decide(bf_u, bf_0)
 
 
-def weighed_moving_mass(bf, response, cc, crossings, span, band, max_rel_uncertainty, weigh) -> MovingMassFit:
+def weighed_moving_mass(bf, response, cancelled, crossings, span, band, max_rel_uncertainty, weigh) -> MovingMassFit:
     """The moving-mass fit with the bridge weighed from its own response (its mass per length not given).
 
     The fitted level of the bridge's response to the train's weight, against the level the train's
@@ -136,8 +136,8 @@ def weighed_moving_mass(bf, response, cc, crossings, span, band, max_rel_uncerta
     from ishm.loading import WEIGHING_MODEL_STD, modal_mass_from_response
 
     if response is None:
-        return self_weighed_moving_mass(bf, cc, crossings, span, band, max_rel_uncertainty, weigh)
-    used = [c for c, u in zip(crossings, cc.used) if u]
+        return self_weighed_moving_mass(bf, cancelled, crossings, span, band, max_rel_uncertainty, weigh)
+    used = [c for c, u in zip(crossings, cancelled.used) if u]
     try:
         modal, jack = modal_mass_from_response(bf.transmissibility, used, weigh.train, bf.frequency_hz)
     except ParameterError as exc:
@@ -152,14 +152,14 @@ def weighed_moving_mass(bf, response, cc, crossings, span, band, max_rel_uncerta
         return MovingMassFit(MASS_CORRECTION, **bridge)
     ratio = over_modal_mass(weigh.axle_mass, modal)
     try:
-        bf_u = fit.fit_moving_mass(cc, crossings, span, band, response=response, axle_mass_matrices=ratio)
+        bf_u = fit.fit_moving_mass(cancelled, crossings, span, band, response=response, axle_mass_matrices=ratio)
     except ParameterError as exc:
         return MovingMassFit(MOVING_MASS, reason=str(exc), **bridge)
     unc_u, reason_u = judge.judge_fit(bf_u, band, max_rel_uncertainty, loaded=bf)
     return MovingMassFit(MOVING_MASS, bf_u.frequency_hz, unc_u, reason_u, **bridge)
 
 
-def self_weighed_moving_mass(bf, cc, crossings, span, band, max_rel_uncertainty, weigh) -> MovingMassFit:
+def self_weighed_moving_mass(bf, cancelled, crossings, span, band, max_rel_uncertainty, weigh) -> MovingMassFit:
     """The moving-mass fit weighing the bridge itself, where the loaded fit ``bf`` refused.
 
     A refused loaded fit's level only starts the search: the moving-mass fit is made with the mass
@@ -176,7 +176,7 @@ def self_weighed_moving_mass(bf, cc, crossings, span, band, max_rel_uncertainty,
     """
     from ishm.loading import WEIGHING_MODEL_STD, modal_mass_from_response
 
-    used = [c for c, u in zip(crossings, cc.used) if u]
+    used = [c for c, u in zip(crossings, cancelled.used) if u]
     try:
         modal, _ = modal_mass_from_response(bf.transmissibility, used, weigh.train, bf.frequency_hz)
     except ParameterError as exc:
@@ -192,7 +192,7 @@ def self_weighed_moving_mass(bf, cc, crossings, span, band, max_rel_uncertainty,
     for _ in range(SELF_WEIGHING_FITS):
         ratio = over_modal_mass(weigh.axle_mass, modal)
         try:
-            bf_u = fit.fit_moving_mass(cc, crossings, span, band, axle_mass_matrices=ratio)
+            bf_u = fit.fit_moving_mass(cancelled, crossings, span, band, axle_mass_matrices=ratio)
             weighed, jack = modal_mass_from_response(bf_u.transmissibility, used, weigh.train, bf_u.frequency_hz,
                                                      loaded=False)
         except ParameterError as exc:
@@ -225,7 +225,7 @@ def self_weighed_moving_mass(bf, cc, crossings, span, band, max_rel_uncertainty,
         reason_u = refusals.weighing_swing_too_uncertain(bf_u.frequency_hz, unc_u, swing[0], listed(),
                                                          max_rel_uncertainty)
     if reason_u is None:
-        reason_u = masses_decide(bf_u, cc, crossings, span, band)
+        reason_u = masses_decide(bf_u, cancelled, crossings, span, band)
     return MovingMassFit(MOVING_MASS, bf_u.frequency_hz, unc_u, reason_u, **bridge)
 
 

@@ -13,23 +13,26 @@ from typing import NamedTuple
 import numpy as np
 from scipy.special import fdtri
 
-__all__ = ["PLACE_LEVEL", "LowerPoint", "PlaceDoubt", "place_doubt"]
+__all__ = ["PLACE_LEVEL", "MisfitPoint", "NO_POINT", "PlaceDoubt", "place_doubt"]
 
 #: Level of the F test by which a bridge elsewhere within the place search, at another frequency within
 #: 10 %, fits as well as the estimate (:attr:`BridgeFit.place_rel_std`): the distinctness test's.
 PLACE_LEVEL = 0.05
 
 
-class LowerPoint(NamedTuple):
-    """The least misfit a scan found near the estimate: its misfit (share), place (m) and frequency (Hz)."""
+class MisfitPoint(NamedTuple):
+    """A point a misfit scan found: its misfit (share of the residual power), frequency (Hz) and place (m).
+
+    The least misfit near the estimate (:attr:`PlaceDoubt.lowest`) and the best rival far from it.
+    """
 
     misfit: float
-    shift_m: float
     frequency_hz: float
+    shift_m: float
 
 
 #: No point found (no scan made).
-NO_POINT = LowerPoint(float("inf"), float("nan"), float("nan"))
+NO_POINT = MisfitPoint(misfit=float("inf"), frequency_hz=float("nan"), shift_m=float("nan"))
 
 
 class PlaceDoubt(NamedTuple):
@@ -42,13 +45,13 @@ class PlaceDoubt(NamedTuple):
     range_hz : (float, float)
         From the lowest to the highest frequency a bridge at any place fits not significantly
         worse than the least misfit found, Hz.
-    lowest : LowerPoint
+    lowest : MisfitPoint
         The least misfit scanned, with its place and frequency.
     """
 
     rel_std: float
     range_hz: tuple
-    lowest: LowerPoint
+    lowest: MisfitPoint
 
 
 def _valley_floors(x: np.ndarray, m: np.ndarray) -> np.ndarray:
@@ -170,5 +173,5 @@ def place_doubt(model, state, band_hz, f_hat: float, zeta: float, best: float, s
     lo_f, hi_f = _range(free, level, fine, f_hat)
     reach_here, reach_free = max(hi_h - f_hat, f_hat - lo_h), max(hi_f - f_hat, f_hat - lo_f)
     j, k = np.unravel_index(int(np.argmin(scanned)), scanned.shape)
-    lowest = LowerPoint(float(scanned[j, k]), float(used[j]), float(fine[k]))
+    lowest = MisfitPoint(misfit=float(scanned[j, k]), frequency_hz=float(fine[k]), shift_m=float(used[j]))
     return PlaceDoubt(float(np.sqrt(max(0.0, reach_free ** 2 - reach_here ** 2)) / 2.0 / f_hat), (lo_f, hi_f), lowest)
