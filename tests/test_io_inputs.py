@@ -200,3 +200,47 @@ def test_identify_reads_an_ishm_simulate_folder_through_its_manifest(two_runs_fo
     assert main(["identify", str(out), "--json"]) == 1
     assert capsys.readouterr().out == listed
     assert sorted(run["file"] for run in json.loads(listed)["runs"]) == sorted(c["file"] for c in manifest["crossings"])
+
+
+# =============================================================================== read and read_many
+@pytest.mark.parametrize("reader", ["read", "read_many"])
+def test_no_input_files_is_one_clear_line(reader):
+    import ishm.io
+
+    with pytest.raises(CrossingFormatError, match=r"^no input files given: give crossing files") as caught:
+        getattr(ishm.io, reader)([])
+    assert "\n" not in str(caught.value)
+
+
+def test_an_upper_case_npz_suffix_is_read_as_the_binary_format(tmp_path):
+    # the folder listing takes .NPZ as a crossing file: the reader must take it as npz too
+    from ishm.io import read, write_crossing_npz
+
+    written = write_crossing_npz(tiny_crossing(120.0), tmp_path / "run.npz").rename(tmp_path / "RUN.NPZ")
+    for crossings in (read(written), read(tmp_path), [read_crossing(written)]):
+        assert len(crossings) == 1 and crossings[0].equals(tiny_crossing(120.0))
+
+
+def test_a_manifest_given_as_a_file_says_to_give_its_folder(tmp_path):
+    from ishm.io import read
+
+    _campaign(tmp_path / "runs")
+    with pytest.raises(CrossingFormatError, match=r"is the manifest of an `ishm simulate` folder, not a crossing; "
+                                                  r"give the folder .*runs to read the crossings it lists$"):
+        read(tmp_path / "runs" / "manifest.json")
+    assert [c.speed_kmh for c in read(tmp_path / "runs")] == [120.0, 90.0, 150.0]
+
+
+@pytest.mark.parametrize("reader", ["read", "read_many"])
+def test_warnings_name_the_line_that_called_the_reader(tmp_path, reader):
+    import ishm.io
+    from ishm.io import ChannelSpec, ColumnMap
+
+    t = np.arange(60) / 100.0
+    path = tmp_path / "log.csv"                                   # its time column has no unit: assumed s, warned
+    path.write_text("t,A (m/s2)\n" + "".join(f"{ti:.10g},{np.sin(ti):.10g}\n" for ti in t), encoding="utf-8")
+    column_map = ColumnMap(time_column="t", speed_kmh=100.0, entry_time_s=0.1, span_m=10.0, train=GEOMETRY,
+                           direction="forward", channels=(ChannelSpec("A", "bogie", 2, "front", 1.25),))
+    with pytest.warns(UserWarning, match="assumed seconds") as caught:
+        getattr(ishm.io, reader)([path], column_map)
+    assert {Path(w.filename).name for w in caught} == {Path(__file__).name}

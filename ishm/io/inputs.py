@@ -80,12 +80,16 @@ def expand_inputs(paths) -> list:
     ------
     CrossingFormatError
         For a folder that holds no crossing file, a manifest that cannot be
-        read, or a manifest that lists a file missing from its folder.
+        read, a manifest that lists a file missing from its folder, or a
+        manifest given instead of its folder.
     """
     if isinstance(paths, (str, os.PathLike)):
         paths = [paths]
     files: list = []
     for path in map(Path, paths):
+        if path.name == MANIFEST_NAME and not path.is_dir():
+            raise CrossingFormatError(f"{path} is the manifest of an `ishm simulate` folder, not a crossing; give the "
+                                      f"folder {path.parent} to read the crossings it lists")
         files.extend(_folder_crossings(path) if path.is_dir() else [path])
     return files
 
@@ -203,8 +207,9 @@ def read(paths, column_map=None) -> list:
     Raises
     ------
     ishm.CrossingFormatError
-        A file that cannot be read, a folder with no crossing files, or a
-        manifest that lists a missing file; the message names it.
+        No paths, a file that cannot be read, a folder with no crossing files,
+        a manifest that lists a missing file, or a manifest given instead of
+        its folder; the message names it.
 
     Examples
     --------
@@ -213,18 +218,27 @@ def read(paths, column_map=None) -> list:
     >>> [c.speed_kmh for c in crossings]                     # doctest: +SKIP
     [100.0, 120.0, 140.0, 160.0, 180.0, 200.0]
     """
-    if isinstance(paths, (str, os.PathLike)):
-        paths = [paths]
-    return read_many(list(paths), column_map)
+    return _read_campaign(paths, column_map)
 
 
 def read_many(paths, column_map=None) -> list:
-    """:func:`read_any` for the files :func:`expand_inputs` finds in ``paths``, parsed in parallel.
+    """:func:`read_any` for the files :func:`expand_inputs` finds in ``paths``, parsed in parallel: :func:`read`.
 
     The crossings come in the order of the files; the first bad file (in that
-    order) raises.
+    order) raises, and so does an empty ``paths``.
     """
+    return _read_campaign(paths, column_map)
+
+
+def _read_campaign(paths, column_map) -> list:
+    """:func:`read` and :func:`read_many`: their warnings name the line that called them."""
     from ishm._threads import thread_map
+
+    if isinstance(paths, (str, os.PathLike)):
+        paths = [paths]
+    paths = list(paths)
+    if not paths:
+        raise CrossingFormatError("no input files given: give crossing files, data-logger exports or folders of them")
 
     def guarded(path):
         try:
@@ -238,14 +252,14 @@ def read_many(paths, column_map=None) -> list:
             raise exc from None
         crossing, warned = result
         for msg in warned:
-            warnings.warn(msg, stacklevel=2)
+            warnings.warn(msg, stacklevel=3)      # 1: here, 2: read or read_many, 3: their caller
         out.append(crossing)
     return out
 
 
 def _read_any(path: Path, column_map) -> tuple:
     """(crossing, warning messages) of one file of either kind."""
-    if path.suffix == ".npz" and path.is_file():
+    if path.suffix.lower() == ".npz" and path.is_file():
         return read_crossing(path), []
     text = read_text(path)
     if is_native(text):

@@ -205,7 +205,7 @@ def read_crossing(path) -> Crossing:
     (120.0, ('b1_front', 'b1_rear'))
     """
     path = Path(path)
-    if path.suffix == ".npz" and path.is_file():
+    if path.suffix.lower() == ".npz" and path.is_file():
         return _read_npz(path)
     text = _open_text(path)
     if not is_native(text):
