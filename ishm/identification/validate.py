@@ -11,6 +11,7 @@ import numpy as np
 from ishm.errors import ParameterError
 from ishm.identification.masses import Masses, resolve_masses
 from ishm.identification.spectra import bogie_channels
+from ishm.messages import plain
 
 __all__ = ["Setup", "validate", "en1991_frequency_band", "METHODS", "DEFAULT_METHOD"]
 
@@ -49,7 +50,7 @@ def en1991_frequency_band(span_m: float) -> tuple:
     """
     L = float(span_m)
     if not L > 0:
-        raise ParameterError(f"span_m={span_m!r} must be > 0 m")
+        raise ParameterError(f"span_m={plain(span_m)} must be > 0 m")
     upper = 94.76 * L**-0.748
     lower = 80.0 / L if L <= 20.0 else 23.58 * L**-0.592
     return lower, upper
@@ -68,8 +69,8 @@ def validate(crossings, *, band_hz, resolution_hz, method, files, max_chance, ma
                             train_model=train_model, mass_uncertainty=mass_uncertainty)
     if method not in METHODS:
         raise ParameterError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
-    if not (np.isfinite(max_rel_uncertainty) and max_rel_uncertainty > 0):
-        raise ParameterError(f"max_rel_uncertainty={max_rel_uncertainty!r} must be a positive fraction (0.025 = 2.5 %)")
+    max_rel_uncertainty, resolution_hz, max_chance, max_spread = _thresholds(
+        max_rel_uncertainty, resolution_hz, max_chance, max_spread)
     if not crossings:
         raise ParameterError("no crossing given: give at least one crossing file")
     files = list(files) if files is not None else [f"run {i + 1}" for i in range(len(crossings))]
@@ -77,7 +78,7 @@ def validate(crossings, *, band_hz, resolution_hz, method, files, max_chance, ma
     if None in spans:
         raise ParameterError("a crossing has no span: give span_m (m) in its metadata or column map")
     if max(spans) - min(spans) > 1e-6 * max(spans):
-        raise ParameterError(f"crossings of different spans {sorted(spans)} m: identify one bridge at a time")
+        raise ParameterError(f"crossings of different spans {plain(sorted(spans))} m: identify one bridge at a time")
     span = crossings[0].span_m
     for c, name in zip(crossings, files):
         missing = [k for k in ("speed_kmh", "entry_time_s", "train") if getattr(c, k) is None]
@@ -97,6 +98,34 @@ def validate(crossings, *, band_hz, resolution_hz, method, files, max_chance, ma
     return setup
 
 
+def _thresholds(max_rel_uncertainty, resolution_hz, max_chance, max_spread) -> tuple:
+    """identify's numeric thresholds as floats, checked: ParameterError names the one out of its range."""
+    checks = (
+        ("max_rel_uncertainty", max_rel_uncertainty, lambda v: v > 0, "must be a positive fraction (0.025 = 2.5 %)"),
+        ("resolution_hz", resolution_hz, lambda v: v > 0, "must be a positive frequency step, Hz (default 0.05)"),
+        ("max_chance", max_chance, lambda v: 0 < v <= 1, "must be a probability in (0, 1] (0.05 = 5 %)"),
+        ("max_spread", max_spread, lambda v: v > 0,
+         "must be a positive fraction of the window resolution 1/T (0.5 = half of it)"),
+    )
+    values = []
+    for name, value, in_range, requirement in checks:
+        v = _as_float(value)
+        if not (np.isfinite(v) and in_range(v)):
+            raise ParameterError(f"{name}={plain(value)} {requirement}")
+        values.append(v)
+    return tuple(values)
+
+
+def _as_float(value) -> float:
+    """``value`` as a float, nan for a bool or anything that is no number."""
+    if isinstance(value, bool):
+        return float("nan")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return float("nan")
+
+
 def _search_band(span_m: float, band_hz) -> tuple:
     """The search band, Hz: ``band_hz`` checked, or the EN 1991-2 band widened ×1.25 on both sides."""
     if band_hz is None:
@@ -104,5 +133,5 @@ def _search_band(span_m: float, band_hz) -> tuple:
         return (lo / 1.25, hi * 1.25)
     band = (float(band_hz[0]), float(band_hz[1]))
     if not (0 < band[0] < band[1]):
-        raise ParameterError(f"band_hz={band_hz!r} must be (low, high) with 0 < low < high, Hz")
+        raise ParameterError(f"band_hz={plain(band_hz)} must be (low, high) with 0 < low < high, Hz")
     return band
