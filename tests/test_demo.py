@@ -31,8 +31,8 @@ def test_demo_runs_end_to_end(capsys, tmp_path):
     assert doc["unloaded"]["mass_model"] == "train model articulated-004"
     assert doc["frequency_hz"] == doc["unloaded"]["frequency_hz"]           # the answer is the unloaded n1
     # and by default, the train's model from the crossings and no deck mass, the deck is weighed from its
-    # response (measured 7905 kg/m against the design's 7188, +10 %) and the unloaded estimate stays within
-    # 1 % (measured 4.517 Hz)
+    # response (measured 7807 kg/m against the design's 7188, +9 %) and the unloaded estimate stays within
+    # 1 % (measured 4.519 Hz)
     default = json.loads((tmp_path / "identification.json").read_text())
     assert default["frequency_hz"] == default["unloaded"]["frequency_hz"]
     weighed = default["unloaded"]
@@ -42,3 +42,9 @@ def test_demo_runs_end_to_end(capsys, tmp_path):
     assert weighed["bridge_mass_from"].startswith("weighed")
     assert weighed["bridge_mass_kg_m"] == pytest.approx(sim.bridge_preset("steel-33").mass_per_length_kg_m, rel=0.3)
     assert weighed["frequency_hz"] == pytest.approx(sim.bridge_preset("steel-33").frequency_hz, rel=0.01)
+    # the coherence of a bogie with the axles' load on the bridge at the loaded answer is significant with the
+    # bogie on the bridge and not with it on the approach (measured 0.073 and 0.013, chance level 0.021)
+    coherence = default["evidence"]["coherence"]
+    assert coherence["frequency_hz"] == pytest.approx(default["loaded"]["frequency_hz"])
+    assert coherence["on_bridge"]["significant"] and not coherence["approach"]["significant"]
+    assert coherence["supports_bridge"]
