@@ -272,7 +272,8 @@ def _add_input_options(p: argparse.ArgumentParser):
     g.add_argument("--direction", choices=("forward", "reverse"))
 
 
-def _read_inputs(args):
+def _read_inputs(args) -> tuple:
+    """The crossings the command's paths stand for, and their files (a folder's crossing files, as read)."""
     from ishm.io import ColumnMap, expand_inputs, read_many
 
     options = dict(map_file=args.map_file, time_column=args.time_column, time_index=args.time_index,
@@ -280,12 +281,11 @@ def _read_inputs(args):
                    units=args.units, span_m=args.span_m, train=args.train, direction=args.direction)
     given = {k: v for k, v in options.items() if v not in (None, [], ())}
     column_map = ColumnMap.from_options(**given) if given else None
-    paths = args.files
-    args.files = [str(p) for p in expand_inputs(paths)]     # a folder: the crossing files in it, named as read
-    crossings = read_many(args.files, column_map)
-    log.info("read %d crossing(s) from %d path(s), %.1f s of records in all", len(crossings), len(paths),
+    files = [str(p) for p in expand_inputs(args.files)]
+    crossings = read_many(files, column_map)
+    log.info("read %d crossing(s) from %d path(s), %.1f s of records in all", len(crossings), len(args.files),
              sum(c.duration_s for c in crossings))
-    return crossings
+    return crossings, files
 
 
 def _cmd_identify(args) -> int:
@@ -318,11 +318,8 @@ def _cmd_identify(args) -> int:
             raise IshmError(f"{flag} {value!r} must be a positive mass (kg per axle, kg/m)")
     if args.plot:
         check_output(args.plot, FOLDER, option="--plot")
-    crossings = _read_inputs(args)
-    band = None
-    if args.band is not None:
-        band = args.band
-    result = identify(crossings, band_hz=band, files=[Path(f).name for f in args.files], method=args.method,
+    crossings, files = _read_inputs(args)
+    result = identify(crossings, band_hz=args.band, files=[Path(f).name for f in files], method=args.method,
                       max_rel_uncertainty=args.max_uncertainty, unsprung_mass_kg=args.unsprung_mass,
                       bridge_mass_kg_m=args.bridge_mass, train_model=train_model,
                       mass_uncertainty=args.mass_uncertainty)
@@ -334,18 +331,18 @@ def _cmd_identify(args) -> int:
         sys.stdout.flush()
     status = 1 if result.frequency_hz is None else 0
     if args.plot:
-        return _write_figures(result, crossings, args) or status
+        return _write_figures(result, crossings, files, args) or status
     return status
 
 
-def _write_figures(result, crossings, args) -> int:
+def _write_figures(result, crossings, files, args) -> int:
     """The identification's figures in ``--plot``; 0, or 2 after one line on stderr when they cannot be written."""
     from ishm.plotting import write_identification_figures
 
     log.info("writing figures to %s", args.plot)
     try:
         folder = make_output(args.plot, FOLDER, option="--plot")
-        written = write_identification_figures(result, crossings, folder, files=args.files)
+        written = write_identification_figures(result, crossings, folder, files=files)
     except IshmError as exc:
         print(f"ishm: error: {exc} (the answer above stands)", file=sys.stderr)
         return 2
@@ -366,7 +363,7 @@ def _cmd_map(args) -> int:
     if out.suffix.lower() not in (".png", ".pdf", ".svg"):
         raise IshmError(f"--out {out} must end in .png, .pdf or .svg (the map data goes beside it as .npz)")
     check_output(out, FILE, option="--out")
-    crossings = _read_inputs(args)
+    crossings, _ = _read_inputs(args)
     fmap = speed_frequency_map(crossings, args.channel_name, window=args.window, bogie=args.bogie,
                                fmax_hz=args.fmax, resolution_hz=args.resolution, normalisation=args.normalise)
     fig = plot_speed_frequency_map(fmap, fmax_hz=args.fmax, log=args.log)
@@ -391,10 +388,10 @@ def _cmd_coherence(args) -> int:
         check_output(out, FILE, option="--out")
     if args.frequency is not None and not (0 < args.frequency < float("inf")):
         raise IshmError(f"--frequency {args.frequency!r} must be a positive frequency in Hz")
-    crossings = _read_inputs(args)
+    crossings, files = _read_inputs(args)
     result = campaign_coherence(crossings, args.channel_a, args.channel_b, excitation=args.excitation,
                                 window=args.window, bogie=args.bogie, alpha=args.alpha,
-                                files=[Path(f).name for f in args.files])
+                                files=[Path(f).name for f in files])
     n1, n1_from = args.frequency, "given (--frequency)"
     if n1 is None:
         n1, n1_from = metadata_bridge_frequency(crossings), "the crossings' metadata"
