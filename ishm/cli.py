@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
 import os
 import sys
 import time
@@ -153,10 +154,34 @@ def _fractions(text: str) -> tuple:
         raise IshmError(f"--bridge-points {text!r} must be fractions of the span like 0.25,0.5") from None
 
 
+#: Simulation options checked by their own names before the library sees them:
+#: (option, attribute, is the value valid, what it must be).
+_SIMULATION_CHECKS = (
+    ("--fs", "fs", lambda v: math.isfinite(v) and v > 0, "a finite, positive sampling rate, Hz"),
+    ("--modes", "modes", lambda v: v >= 1, "a whole number of bending modes >= 1"),
+    ("--scatter", "scatter", lambda v: 0 <= v <= 0.2, "a relative standard deviation in [0, 0.2] (0.03 = 3 %)"),
+    ("--noise", "noise", lambda v: math.isfinite(v) and v >= 0, "a finite rms >= 0, m/s² (0 for none)"),
+    ("--wheel-roughness", "wheel_roughness", lambda v: math.isfinite(v) and v >= 0,
+     "a finite level >= 0, relative to the shared profile"),
+    ("--quantisation", "quantisation", lambda v: v is None or (math.isfinite(v) and v > 0),
+     "a finite, positive resolution, m/s²"),
+)
+
+
+def _check_simulation_options(args) -> None:
+    """Refuse a simulation option outside its range, naming the option as the user typed it."""
+    for option, attribute, valid, what in _SIMULATION_CHECKS:
+        value = getattr(args, attribute)
+        if not valid(value):
+            raise IshmError(f"{option} {value:g} must be {what}")
+
+
 def _build(args):
     """Bridge, train and settings from parsed simulation options."""
     import sim
     from sim.simulate import Irregularity, SimulationSettings
+
+    _check_simulation_options(args)
 
     custom = [args.span, args.ei, args.frequency, args.mass, args.damping]
     if any(v is not None for v in custom):
@@ -230,6 +255,9 @@ def _cmd_speeds(args) -> int:
             runs = tuple(float(x) for x in args.runs.split(","))
         except ValueError:
             raise IshmError(f"--runs {args.runs!r} must be speeds in km/h like 135,150") from None
+        bad = [v for v in runs if not (math.isfinite(v) and v > 0)]
+        if bad:
+            raise IshmError(f"--runs {args.runs} holds {bad[0]:g}: run speeds must be positive, km/h")
     report = speed_report(args.frequency, args.span, args.spacing, run_speeds_kmh=runs,
                           max_speed_kmh=args.max_speed)
     if args.json:

@@ -67,7 +67,8 @@ def test_simulate_refuses_a_non_finite_setting_with_one_line(capsys, tmp_path, o
     code, stdout, err = run(capsys, "simulate", "--speeds", "100", "--fs", "500", "--channels", "bogies",
                             "--format", "npz", "--workers", "1", "--out", str(out), option, value)
     assert code == 2
-    assert err.count("\n") == 1 and setting in err and "finite" in err, err
+    assert err.count("\n") == 1 and "finite" in err, err
+    assert f"{option} {value}" in err or setting in err, err      # the option as typed, or the library's setting
     assert "Traceback" not in err and stdout == ""
     assert not out.exists()
 
