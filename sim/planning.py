@@ -11,6 +11,8 @@ sweep through here, so they agree on what it will be.
 
 from __future__ import annotations
 
+import dataclasses
+import logging
 from dataclasses import dataclass
 from typing import Callable
 
@@ -25,7 +27,9 @@ from sim.settings import SimulationSettings
 from sim.solver import TrackInput
 from sim.train import Train
 
-__all__ = ["SweepJob", "sweep_geometry", "plan_sweep", "speed_batches", "batch_count"]
+log = logging.getLogger(__name__)
+
+__all__ = ["SweepJob", "sweep_geometry", "plan_sweep", "batch_tracks", "speed_batches", "batch_count"]
 
 
 @dataclass
@@ -116,21 +120,69 @@ def plan_sweep(bridge: Bridge, train: Train, settings: SimulationSettings, speed
         Distance from the leading axle to the bridge at t = 0, m.
     track : TrackInput
         Flat rails, or the irregularity's profile from where the last axle
-        starts to the furthest the leading axle gets at any of the speeds.
+        starts to the furthest the leading axle gets at any of the speeds
+        (its shared profile only, if it differs from run to run: see
+        :func:`batch_tracks`).
     duration_s : callable
         Record length, s, as a function of speeds in km/h (:func:`sweep_geometry`).
     """
     running, lead_in, _, duration = sweep_geometry(bridge, train, settings)
     ax = running.axle_x_m
-    axle_len = float(ax[-1] - ax[0])
-    v = speeds_kmh / 3.6
-    x_end = float(np.max(v * duration(speeds_kmh) - lead_in)) + 1.0      # furthest the leading axle gets
-    x_start = -(lead_in + axle_len) - 1.0                                  # where the last axle starts
+    x_start, x_end = _track_extent(running, lead_in, duration, speeds_kmh)
     if settings.irregularity is None:
         track = TrackInput.flat(len(ax))
+    elif settings.irregularity.varies_per_run:      # the runs' own inputs are built per batch (batch_tracks)
+        shared = dataclasses.replace(settings.irregularity, wheel_roughness=0.0, out_of_round=None)
+        track = shared.track_input(x_start, x_end, len(ax))
     else:
         track = settings.irregularity.track_input(x_start, x_end, len(ax))
     return running, lead_in, track, duration
+
+
+def _track_extent(running: Train, lead_in_m: float, duration_s: Callable, speeds_kmh: np.ndarray) -> tuple:
+    """From where the last axle starts to the furthest the leading axle gets at any of the speeds, m."""
+    ax = running.axle_x_m
+    axle_len = float(ax[-1] - ax[0])
+    v = speeds_kmh / 3.6
+    x_end = float(np.max(v * duration_s(speeds_kmh) - lead_in_m)) + 1.0
+    x_start = -(lead_in_m + axle_len) - 1.0
+    return x_start, x_end
+
+
+def batch_tracks(bridge: Bridge, train: Train, settings: SimulationSettings, speeds_kmh: np.ndarray,
+                 groups: list, track: TrackInput) -> list:
+    """The track under each batch of speeds: ``track`` for all, unless the input differs from run to run.
+
+    Parameters
+    ----------
+    bridge, train, settings
+        As for :func:`plan_sweep`.
+    speeds_kmh : numpy.ndarray
+        All the sweep's speeds, km/h (they fix the track's extent).
+    groups : list of numpy.ndarray
+        The batches' speeds, km/h (:func:`speed_batches`).
+    track : TrackInput
+        The sweep's track (:func:`plan_sweep`).
+
+    Returns
+    -------
+    list of TrackInput
+        One per batch; when the irregularity varies per run
+        (:attr:`sim.settings.Irregularity.varies_per_run`), one profile per run
+        of the batch and wheel, its runs in ascending speed, as the solver
+        integrates them.
+    """
+    irregularity = settings.irregularity
+    if irregularity is None or not irregularity.varies_per_run:
+        return [track] * len(groups)
+    if irregularity.seed is None:      # one shared track for the whole sweep, however it is batched
+        seed = int(np.random.SeedSequence().generate_state(1)[0])
+        log.info("irregularity seed None: this sweep's profiles are drawn with seed %d", seed)
+        irregularity = dataclasses.replace(irregularity, seed=seed)
+    running, lead_in, _, duration = sweep_geometry(bridge, train, settings)
+    x_start, x_end = _track_extent(running, lead_in, duration, speeds_kmh)
+    n_wheels = len(running.axle_x_m)
+    return [irregularity.track_input(x_start, x_end, n_wheels, np.sort(g)) for g in groups]
 
 
 def speed_batches(speeds_kmh: np.ndarray, n_groups: int, duration_s: Callable) -> list:

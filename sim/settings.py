@@ -2,7 +2,7 @@
 
 :class:`SimulationSettings` holds everything about a simulation except the
 bridge, the train and the speeds; :class:`Irregularity` the rails' vertical
-profile.  :func:`check_speeds` and :func:`check_output_options` check the
+profile and what the wheels add to it (:class:`WheelOutOfRound`).  :func:`check_speeds` and :func:`check_output_options` check the
 speeds (km/h) and the file options of a sweep before any work.
 """
 
@@ -15,11 +15,11 @@ import numpy as np
 
 from ishm.errors import ParameterError
 from sim.bridge import Bridge
-from sim.irregularity import generate_profile, psd_function
+from sim.irregularity import generate_profile, out_of_round_profile, psd_function
 from sim.solver import TrackInput, stable_step
 from sim.train import Train
 
-__all__ = ["Irregularity", "SimulationSettings", "CHANNEL_GROUPS", "check_speeds", "check_output_options"]
+__all__ = ["WheelOutOfRound", "Irregularity", "SimulationSettings", "CHANNEL_GROUPS", "check_speeds", "check_output_options"]
 
 
 def _show(value) -> str:
@@ -38,6 +38,73 @@ def _finite(value) -> bool:
 CHANNEL_GROUPS = ("bogies", "carbodies", "masses", "wheelsets", "bridge", "forces", "default", "all")
 
 
+#: Fewest grid samples per out-of-roundness wavelength (the cubic spline's curvature is then a few % off).
+_MIN_SAMPLES_PER_WHEEL_WAVELENGTH = 8
+
+
+@dataclass(frozen=True)
+class WheelOutOfRound:
+    """Periodic out-of-roundness of every wheelset's wheels.
+
+    Each wheelset's radial deviation along its rolled distance is
+    ``r(x) = sum_k A_k cos(n_k * 2*pi * x / (pi*D) + psi_k + n_k * theta)``
+    (:func:`sim.irregularity.out_of_round_profile`): the wheel's shape
+    (amplitudes ``A_k`` and phases ``psi_k``) is the same in every run, the
+    angle ``theta`` at which it reaches the bridge is drawn anew for every run
+    (seeded by the irregularity's seed and the run's speed).  The deviation
+    is added to the rail input under that wheelset.
+
+    Parameters
+    ----------
+    amplitudes_m : sequence of float, or sequence of sequences
+        ``A_k`` [m], one per order (the same for every wheelset), or one row
+        per wheelset in the train's axle order (as it runs).  Real wheels have
+        hundredths to a tenth of a millimetre (1e-5 to 1e-4 m).
+    orders : sequence of int
+        Harmonic orders ``n_k`` >= 1: 1 eccentricity, 2 ovality, 3 triangular,
+        higher ones polygons.
+    diameter_m : float
+        Wheel diameter ``D`` [m].
+    """
+
+    amplitudes_m: tuple = (5.0e-5, 2.0e-5, 1.0e-5)
+    orders: tuple = (1, 2, 3)
+    diameter_m: float = 0.92
+
+    def __post_init__(self):
+        orders = tuple(self.orders)
+        if not orders or not all(isinstance(n, (int, np.integer)) and not isinstance(n, bool) and n >= 1
+                                 for n in orders):
+            raise ParameterError(f"out-of-roundness orders={list(orders)} must be integers >= 1")
+        object.__setattr__(self, "orders", tuple(int(n) for n in orders))
+        amp = np.asarray(self.amplitudes_m, dtype=float)
+        if amp.ndim not in (1, 2) or amp.shape[-1] != len(orders) or not np.all(np.isfinite(amp) & (amp >= 0)):
+            raise ParameterError(f"out-of-roundness amplitudes_m must be finite values >= 0 m, one per order "
+                                 f"({len(orders)}), or one such row per wheelset; got shape {amp.shape}")
+        object.__setattr__(self, "amplitudes_m", tuple(map(tuple, amp)) if amp.ndim == 2 else tuple(amp.tolist()))
+        if not (_finite(self.diameter_m) and self.diameter_m > 0):
+            raise ParameterError(f"wheel diameter_m={_show(self.diameter_m)} must be a finite diameter > 0 m")
+
+    def amplitudes_per_wheelset(self, n_wheelsets: int) -> np.ndarray:
+        """``A_k`` [m] as an array (n_wheelsets, n_orders)."""
+        amp = np.asarray(self.amplitudes_m, dtype=float)
+        if amp.ndim == 1:
+            return np.broadcast_to(amp, (n_wheelsets, amp.size))
+        if amp.shape[0] != n_wheelsets:
+            raise ParameterError(f"out-of-roundness amplitudes_m has {amp.shape[0]} rows but the train has "
+                                 f"{n_wheelsets} wheelsets; give one row per wheelset or a single row")
+        return amp
+
+    def check_grid(self, dx_m: float) -> None:
+        """Refuse orders whose wavelength ``pi*D/n`` [m] has fewer than 8 samples of the grid ``dx_m`` [m]."""
+        shortest = math.pi * self.diameter_m / max(self.orders)
+        if shortest < _MIN_SAMPLES_PER_WHEEL_WAVELENGTH * dx_m:
+            raise ParameterError(
+                f"out-of-roundness order {max(self.orders)} has the wavelength {shortest:.3g} m, under "
+                f"{_MIN_SAMPLES_PER_WHEEL_WAVELENGTH} samples of the irregularity grid dx_m={dx_m:g} m; "
+                f"set dx_m <= {shortest / _MIN_SAMPLES_PER_WHEEL_WAVELENGTH:.3g} m")
+
+
 @dataclass(frozen=True)
 class Irregularity:
     """Vertical track irregularity for a simulation.
@@ -54,6 +121,15 @@ class Irregularity:
     wheel_roughness : float
         Amplitude of an independent profile (same PSD) added under each wheel,
         relative to the shared one (0.1 → 1 % of its PSD); 0 for none.
+        :func:`sim.irregularity.band_rms_ratio` measures the level in a
+        wavelength band.
+    wheel_roughness_per_run : bool
+        False: each wheel's roughness is the same in every run of a sweep;
+        True: it is drawn anew for every run (seeded by ``seed`` and the run's
+        speed), so no two runs meet the same input under a wheel.
+    out_of_round : WheelOutOfRound or None
+        Periodic wheel out-of-roundness added under every wheelset, at an
+        angle drawn per run; None for round wheels.
     seed : int or None
         Seed of the profiles (the same track under every speed).
     dx_m : float
@@ -71,9 +147,17 @@ class Irregularity:
     seed: int | None = 0
     dx_m: float = 0.05
     fade_m: float = 20.0
+    wheel_roughness_per_run: bool = False
+    out_of_round: WheelOutOfRound | None = None
 
     def __post_init__(self):
         psd_function(self.psd)
+        if not isinstance(self.wheel_roughness_per_run, (bool, np.bool_)):
+            raise ParameterError(f"wheel_roughness_per_run={_show(self.wheel_roughness_per_run)} must be True or False")
+        if self.out_of_round is not None:
+            if not isinstance(self.out_of_round, WheelOutOfRound):
+                raise ParameterError("out_of_round must be a WheelOutOfRound or None")
+            self.out_of_round.check_grid(self.dx_m)
         object.__setattr__(self, "wavelength_band_m", tuple(float(x) for x in self.wavelength_band_m))
         if not (_finite(self.scale) and self.scale >= 0):
             raise ParameterError(f"irregularity scale={_show(self.scale)} must be a finite number >= 0")
@@ -88,8 +172,24 @@ class Irregularity:
             shown = ", ".join(f"{x:g}" for x in band)
             raise ParameterError(f"wavelength_band_m=({shown}) must be two finite wavelengths 0 < MIN < MAX in m")
 
-    def track_input(self, x_start_m: float, x_end_m: float, n_wheels: int) -> TrackInput:
-        """Profiles covering [x_start_m, x_end_m] (one per wheel if wheel_roughness)."""
+    @property
+    def varies_per_run(self) -> bool:
+        """True if the input under some wheel differs from run to run (per-run roughness or out-of-roundness)."""
+        return self.out_of_round is not None or bool(self.wheel_roughness_per_run and self.wheel_roughness)
+
+    def track_input(self, x_start_m: float, x_end_m: float, n_wheels: int, speeds_kmh=None) -> TrackInput:
+        """Profiles covering [x_start_m, x_end_m] (one per wheel if wheel_roughness).
+
+        With :attr:`varies_per_run`, ``speeds_kmh`` (the runs, in the order
+        the solver integrates them) is required and there is one profile per
+        run and wheel (:meth:`run_profiles`).
+        """
+        if self.varies_per_run:
+            if speeds_kmh is None:
+                raise ParameterError("this irregularity differs from run to run; give the runs' speeds_kmh")
+            x, rows = self.run_profiles(x_start_m, x_end_m, n_wheels, speeds_kmh)
+            runs = np.arange(rows.shape[0] * n_wheels).reshape(rows.shape[0], n_wheels)
+            return TrackInput.from_samples(x, rows.reshape(-1, x.size), runs, self.fade_m)
         length = x_end_m - x_start_m + 2 * self.dx_m
         seeds = np.random.SeedSequence(self.seed).spawn(1 + (n_wheels if self.wheel_roughness else 0))
         shared = generate_profile(self.psd, length, self.dx_m, self.wavelength_band_m,
@@ -106,9 +206,67 @@ class Irregularity:
             return TrackInput.from_samples(x, r[1:], np.arange(n_wheels), self.fade_m)
         return TrackInput.from_samples(x, r, np.zeros(n_wheels, dtype=int), self.fade_m)
 
+    def run_profiles(self, x_start_m: float, x_end_m: float, n_wheels: int, speeds_kmh) -> tuple:
+        """The rail input under every wheel in every run, before the fade-in.
+
+        Returns ``(x_m, r_m)``: the grid [m] and ``r_m`` [m] of shape
+        (n_runs, n_wheels, n_grid), the shared profile plus each wheel's
+        roughness (the same in every run unless ``wheel_roughness_per_run``)
+        plus its out-of-roundness at the run's angle.  A run's draws depend
+        only on ``seed`` and its speed (to 0.001 km/h), not on the other runs.
+        """
+        length = x_end_m - x_start_m + 2 * self.dx_m
+        speeds = np.atleast_1d(np.asarray(speeds_kmh, dtype=float))
+        seeds = np.random.SeedSequence(self.seed).spawn(1 + n_wheels)
+
+        def draw(seq, scale):
+            return generate_profile(self.psd, length, self.dx_m, self.wavelength_band_m,
+                                    np.random.default_rng(seq), scale=scale, x_start_m=x_start_m)
+
+        shared = draw(seeds[0], self.scale)
+        x = shared.x_m
+        rows = np.broadcast_to(shared.r_m, (speeds.size, n_wheels, x.size)).copy()
+        runs = [self._run_seed(s).spawn(2) for s in speeds]
+        if self.wheel_roughness:
+            rough = self.scale * self.wheel_roughness
+            for i in range(speeds.size):
+                wheel_seeds = runs[i][0].spawn(n_wheels) if self.wheel_roughness_per_run else seeds[1:]
+                rows[i] += np.array([draw(s, rough).r_m for s in wheel_seeds])
+        if self.out_of_round is not None:
+            rows += self._out_of_round_rows(x, n_wheels, [r[1] for r in runs])
+        return x, rows
+
+    def _run_seed(self, speed_kmh: float) -> np.random.SeedSequence:
+        """The seed of one run's draws: the irregularity's seed and the speed in m km/h."""
+        if self.seed is None:
+            return np.random.SeedSequence()
+        return np.random.SeedSequence([int(self.seed), 0x5EED, int(round(float(speed_kmh) * 1000))])
+
+    def _out_of_round_rows(self, x: np.ndarray, n_wheels: int, run_seeds) -> np.ndarray:
+        """Out-of-roundness (n_runs, n_wheels, n_grid) [m]: fixed wheel shapes, an angle per run and wheelset."""
+        oor = self.out_of_round
+        amp = oor.amplitudes_per_wheelset(n_wheels)
+        orders = np.asarray(oor.orders, dtype=float)
+        shape_seed = None if self.seed is None else [int(self.seed), 0x0D0C]
+        psi = np.random.default_rng(shape_seed).uniform(0.0, 2 * math.pi, size=(n_wheels, orders.size))
+        out = np.empty((len(run_seeds), n_wheels, x.size))
+        for i, seq in enumerate(run_seeds):
+            theta = np.random.default_rng(seq).uniform(0.0, 2 * math.pi, size=n_wheels)
+            for j in range(n_wheels):
+                out[i, j] = out_of_round_profile(x, amp[j], orders, oor.diameter_m, psi[j] + orders * theta[j])
+        return out
+
     def to_dict(self) -> dict:
         d = asdict(self)
         d["wavelength_band_m"] = list(self.wavelength_band_m)
+        # the run-to-run options appear only when used, so a record of today's settings is unchanged
+        if not self.wheel_roughness_per_run:
+            del d["wheel_roughness_per_run"]
+        if self.out_of_round is None:
+            del d["out_of_round"]
+        else:
+            d["out_of_round"]["amplitudes_m"] = np.asarray(self.out_of_round.amplitudes_m).tolist()
+            d["out_of_round"]["orders"] = list(self.out_of_round.orders)
         return d
 
 

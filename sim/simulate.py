@@ -34,12 +34,13 @@ from sim.bridge import Bridge
 from sim.estimate import estimate_sweep
 from sim.execute import execute, stop_requested, worker_count
 from sim.outputs import OutputMap, simulated_crossing
-from sim.planning import SweepJob, batch_count, plan_sweep, speed_batches
-from sim.settings import CHANNEL_GROUPS, Irregularity, SimulationSettings, check_output_options, check_speeds
+from sim.planning import SweepJob, batch_count, batch_tracks, plan_sweep, speed_batches
+from sim.settings import (CHANNEL_GROUPS, Irregularity, SimulationSettings, WheelOutOfRound, check_output_options,
+                          check_speeds)
 from sim.solver import CoupledModel, integrate_batch
 from sim.train import Train
 
-__all__ = ["Irregularity", "SimulationSettings", "OutputMap", "simulate", "simulate_to_folder",
+__all__ = ["Irregularity", "WheelOutOfRound", "SimulationSettings", "OutputMap", "simulate", "simulate_to_folder",
            "parse_speeds", "check_speeds", "check_output_options", "crossing_filename", "CHANNEL_GROUPS"]
 
 log = logging.getLogger(__name__)
@@ -184,7 +185,8 @@ def simulate(bridge: Bridge, train: Train, speeds_kmh, settings: SimulationSetti
     worker_count(workers)
     running, lead_in, track, duration = plan_sweep(bridge, train, settings, speeds)
     groups = speed_batches(speeds, batch_count(n_batches, workers, scheduler), duration)
-    jobs = [SweepJob(bridge, running, settings, b, track, lead_in) for b in groups]
+    tracks = batch_tracks(bridge, train, settings, speeds, groups, track)
+    jobs = [SweepJob(bridge, running, settings, b, t, lead_in) for b, t in zip(groups, tracks)]
     batches = execute(_run_job, jobs, workers=workers, scheduler=scheduler, progress=progress,
                       weights=[g.size for g in groups])
     results = [c for batch in batches for c in batch]
@@ -252,7 +254,9 @@ def simulate_to_folder(bridge: Bridge, train: Train, speeds_kmh, folder, setting
     names = [crossing_filename(float(v), file_format) for v in speeds]
     remove_temporaries(folder, names + [manifest.name])     # left by a run that was killed outright
     groups = speed_batches(speeds, batch_count(n_batches, workers, scheduler), duration)
-    jobs = [SweepJob(bridge, running, settings, b, track, lead_in, str(folder), precision, file_format) for b in groups]
+    tracks = batch_tracks(bridge, train, settings, speeds, groups, track)
+    jobs = [SweepJob(bridge, running, settings, b, t, lead_in, str(folder), precision, file_format)
+            for b, t in zip(groups, tracks)]
     started_s = time.time()
     try:
         batches = execute(_run_job, jobs, workers=workers, scheduler=scheduler, progress=progress,

@@ -66,7 +66,10 @@ class TrackInput:
     """Irregularity under every wheel as piecewise cubics on a uniform grid.
 
     ``coef[p, k]`` holds the cubic (c0 t³ + c1 t² + c2 t + c3, t = x − x_k) of
-    profile p on interval k; wheel j uses profile ``wheel_profile[j]``.
+    profile p on interval k; wheel j uses profile ``wheel_profile[j]``, or,
+    when the input differs from run to run, run b's wheel j uses
+    ``wheel_profile[b, j]`` (runs in the order of the batch's speeds; a batch
+    whose last runs have finished evaluates its first ones only).
     """
 
     x0_m: float
@@ -129,7 +132,10 @@ class TrackInput:
         s = (x - self.x0_m) / self.dx_m
         k = np.clip(s.astype(np.intp), 0, n_int - 1)
         t = x - (self.x0_m + k * self.dx_m)
-        flat = k + self.wheel_profile * n_int if self.coef.shape[0] > 1 else k
+        wheel_profile = self.wheel_profile
+        if wheel_profile.ndim == 2:                  # (runs, wheels): the runs still being integrated
+            wheel_profile = wheel_profile[: x.shape[-2]]
+        flat = k + wheel_profile * n_int if self.coef.shape[0] > 1 else k
         c0, c1, c2, c3 = (np.take(self._planes[i], flat) for i in range(4))
         r = ((c0 * t + c1) * t + c2) * t + c3
         r1 = (3 * c0 * t + 2 * c1) * t + c2

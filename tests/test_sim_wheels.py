@@ -1,0 +1,139 @@
+"""Wheel inputs that real trains have: out-of-roundness, per-run roughness, band-limited levels."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import sim
+from ishm.errors import ParameterError
+from sim.irregularity import band_rms, band_rms_ratio, generate_profile
+from sim.settings import WheelOutOfRound
+from sim.simulate import Irregularity, SimulationSettings, simulate
+
+STEEL = sim.bridge_preset("steel-33")
+D_M = 0.92
+
+
+def _steady_amplitude(y, t, omega):
+    """Least-squares amplitude of y at angular frequency omega, and the rms of what the sinusoid leaves."""
+    basis = np.column_stack([np.cos(omega * t), np.sin(omega * t), np.ones_like(t)])
+    coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
+    residual = y - basis @ coef
+    return float(np.hypot(coef[0], coef[1])), float(np.std(residual))
+
+
+@pytest.mark.parametrize("order", [1, 2, 3])
+def test_quarter_car_on_out_of_round_wheel_follows_base_transmissibility(order):
+    # A sprung mass on a massless wheelset, on rigid approach track with no
+    # track irregularity, rolled at 10 m/s over a pure out-of-roundness of
+    # order n: the base input is A cos(n·2π x/(πD) + φ), frequency
+    # f = n·v/(πD), and in steady state the mass's acceleration has the
+    # amplitude ω²·A·T(ω), T = sqrt((k² + (cω)²)/((k − mω²)² + (cω)²)).
+    # ζ = 0.3 so the transient (τ = 0.26 s) is gone 3 s after the 10 m
+    # fade-in; the window ends 0.5 s before the bridge.  Tolerance 1e-3 on the
+    # amplitude (Newmark period error at dt = 1 ms and the spline of the
+    # profile, ≥ 19 samples per wavelength; measured ≤ 1.1e-5), and the
+    # sinusoid at f must explain the response to 1e-3 of its amplitude
+    # (measured ≤ 8e-5), so the response is at f and nowhere else.
+    m, k = 10000.0, 1.6e6
+    c = 2 * 0.3 * math.sqrt(k * m)
+    a_m = 1.0e-4
+    v = 10.0
+    lead_in = 150.0
+    oor = WheelOutOfRound(amplitudes_m=(a_m,), orders=(order,), diameter_m=D_M)
+    irr = Irregularity(scale=0.0, fade_m=10.0, seed=4, out_of_round=oor)
+    st = SimulationSettings(fs_hz=500.0, channels=("masses",), irregularity=irr, lead_in_m=lead_in, lead_out_s=0.0)
+    cr = simulate(STEEL, sim.quarter_car(m, k, c, 0.0), [v * 3.6], st)[0]
+    t = cr.times_s
+    sel = (t > 4.0) & (t < lead_in / v - 0.5)
+    omega = 2 * math.pi * order * v / (math.pi * D_M)
+    amp, resid = _steady_amplitude(cr.samples("m1_centre")[sel], t[sel], omega)
+    transmissibility = math.sqrt((k**2 + (c * omega) ** 2) / ((k - m * omega**2) ** 2 + (c * omega) ** 2))
+    expected = omega**2 * a_m * transmissibility
+    assert amp == pytest.approx(expected, rel=1e-3)
+    assert resid < 1e-3 * amp
+
+
+def test_band_rms_ratio_of_a_scaled_profile_is_the_scale():
+    p = generate_profile("german-low", 800.0, 0.05, (1.0, 80.0), seed=2)
+    for a in (0.05, 0.4, 3.0):
+        assert band_rms_ratio(a * p.r_m, p.r_m, 0.05, (1.0, 10.0)) == pytest.approx(a, rel=1e-12)
+
+
+def test_band_rms_of_sinusoids_keeps_the_band_only():
+    # 200 m at 0.05 m: wavelengths 4 m and 50 m fall on FFT bins; only the 4 m
+    # one is in the 1-10 m band; its rms is A/√2 (Parseval, to rounding).
+    x = np.arange(4000) * 0.05
+    r = 2e-3 * np.cos(2 * np.pi * x / 4.0 + 0.3) + 5e-3 * np.cos(2 * np.pi * x / 50.0) + 1e-3
+    assert band_rms(r, 0.05, (1.0, 10.0)) == pytest.approx(2e-3 / math.sqrt(2), rel=1e-10)
+
+
+def _wheel_parts(irr, speeds, n_wheels=4):
+    """Each run's and wheel's input less the shared track, and the shared track (m), over 400 m."""
+    _, rows = irr.run_profiles(-100.0, 300.0, n_wheels, speeds)
+    _, shared = Irregularity(seed=irr.seed).run_profiles(-100.0, 300.0, 1, speeds[:1])
+    return None, rows - shared[0, 0], shared[0, 0]
+
+
+def test_wheel_roughness_is_the_same_in_every_run_unless_asked_per_run():
+    speeds = np.array([100.0, 140.0, 180.0])
+    fixed = Irregularity(seed=5, wheel_roughness=0.2)
+    _, parts, shared = _wheel_parts(fixed, speeds)
+    assert np.array_equal(parts[0], parts[1]) and np.array_equal(parts[0], parts[2])
+    assert np.std(parts[0, 0]) > 0 and not np.array_equal(parts[0, 0], parts[0, 1])
+    per_run = Irregularity(seed=5, wheel_roughness=0.2, wheel_roughness_per_run=True)
+    _, parts_run, shared_run = _wheel_parts(per_run, speeds)
+    assert np.array_equal(shared, shared_run)              # the track is the same either way
+    for i in range(3):
+        for j in range(i + 1, 3):
+            # independent draws: their correlation is near 0 (|ρ| < 0.3 over 400 m of 1-80 m content)
+            assert abs(np.corrcoef(parts_run[i, 0], parts_run[j, 0])[0, 1]) < 0.3
+    # a run's draw depends on its speed only, not on the other runs
+    _, alone, _ = _wheel_parts(per_run, speeds[1:2])
+    assert np.array_equal(alone[0], parts_run[1])
+    # the level in the 1-10 m band is about wheel_roughness (same PSD), within 25 % over 400 m
+    ratios = [band_rms_ratio(parts_run[i, j], shared, 0.05) for i in range(3) for j in range(4)]
+    assert np.mean(ratios) == pytest.approx(0.2, rel=0.25)
+
+
+def test_out_of_round_wheel_keeps_its_shape_and_turns_per_run():
+    # the same wheel in every run: each order's amplitude is the same, its phase differs
+    amp = (6e-5, 3e-5, 1e-5)
+    oor = WheelOutOfRound(amplitudes_m=amp, orders=(1, 2, 3), diameter_m=D_M)
+    irr = Irregularity(scale=0.0, seed=8, out_of_round=oor)
+    x, rows = irr.run_profiles(0.0, 100 * math.pi * D_M, 2, [90.0, 130.0])
+    x = x - x[0]
+    for order, a in zip((1, 2, 3), amp):
+        basis = np.exp(-1j * order * 2 * x / D_M)
+        coef = 2 * (rows @ basis) / x.size          # (runs, wheels) complex amplitude of this order
+        # the grid holds 100 periods and a fraction: leakage from the other orders is
+        # ~ 6e-5 / (2π·100) ≈ 1e-7 m, 1 % of the smallest amplitude (measured ≤ 0.4 %)
+        assert np.allclose(np.abs(coef), a, rtol=1e-2)
+        assert not np.allclose(coef[0], coef[1], rtol=1e-2)
+
+
+def test_per_run_input_does_not_depend_on_batching():
+    irr = Irregularity(seed=3, wheel_roughness=0.3, wheel_roughness_per_run=True,
+                       out_of_round=WheelOutOfRound())
+    st = SimulationSettings(fs_hz=200.0, channels=("masses",), irregularity=irr, lead_in_m=30.0, lead_out_s=0.0)
+    train = sim.quarter_car(10000.0, 1.6e6, 6.3e3, 1500.0)
+    one = simulate(STEEL, train, [80.0, 120.0], st, n_batches=1)
+    two = simulate(STEEL, train, [80.0, 120.0], st, n_batches=2)
+    # the same inputs: the crossings agree to rounding (batched products round differently, ~1e-14)
+    for a, b in zip(one, two):
+        assert np.abs(a.data - b.data).max() <= 1e-10 * np.abs(a.data).max()
+    assert np.std(one[0].data) > 0
+
+
+def test_out_of_round_options_are_checked():
+    with pytest.raises(ParameterError, match="orders"):
+        WheelOutOfRound(orders=(0,), amplitudes_m=(1e-5,))
+    with pytest.raises(ParameterError, match="one per order"):
+        WheelOutOfRound(orders=(1, 2), amplitudes_m=(1e-5,))
+    with pytest.raises(ParameterError, match="dx_m"):
+        Irregularity(out_of_round=WheelOutOfRound(orders=(20,), amplitudes_m=(1e-5,)))
+    with pytest.raises(ParameterError, match="rows"):
+        WheelOutOfRound(amplitudes_m=[[1e-5], [2e-5]], orders=(1,)).amplitudes_per_wheelset(3)
