@@ -89,6 +89,9 @@ def sweep_geometry(bridge: Bridge, train: Train, settings: SimulationSettings) -
         axle has left the bridge, plus ``settings.lead_out_s``.
     """
     running = train.reverse() if settings.direction == "reverse" else train
+    if settings.payload_kg is not None and not any(b.kind == "carbody" for b in running.bodies):
+        raise ParameterError(f"payload_kg is set but train {running.name} has no car body to carry it; "
+                             "leave payload_kg None")
     outputs = OutputMap(bridge, running, settings)     # unknown channels fail here, before any work
     lead_in = bridge.span_m + 60.0 if settings.lead_in_m is None else settings.lead_in_m
     ax = running.axle_x_m

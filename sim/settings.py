@@ -306,7 +306,13 @@ class SimulationSettings:
     direction : str
         ``forward`` (the train's first end leads) or ``reverse``.
     seed : int
-        Seed of the sensor noise (each speed draws its own stream from it).
+        Seed of the sensor noise and of the payload (each speed draws its own
+        stream from it).
+    payload_kg : (float, float) or None
+        ``(min, max)`` mass added to each car body, kg, drawn uniformly and
+        anew for every run and car body (:meth:`run_payload_kg`; equal bounds
+        for a fixed payload); None for none.  Each run with a payload is
+        integrated on its own, with its own loaded train.
     """
 
     fs_hz: float = 1000.0
@@ -321,8 +327,14 @@ class SimulationSettings:
     lead_out_s: float = 2.0
     direction: str = "forward"
     seed: int = 0
+    payload_kg: tuple | None = None
 
     def __post_init__(self):
+        if self.payload_kg is not None:
+            load = tuple(self.payload_kg)
+            if not (len(load) == 2 and all(_finite(x) for x in load) and 0 <= load[0] <= load[1]):
+                raise ParameterError(f"payload_kg={_show(load)} must be (MIN, MAX) with 0 <= MIN <= MAX kg, or None")
+            object.__setattr__(self, "payload_kg", tuple(float(x) for x in load))
         if not (_finite(self.fs_hz) and self.fs_hz > 0):
             raise ParameterError(f"fs_hz={_show(self.fs_hz)} must be a finite sampling rate > 0 Hz")
         if not (_finite(self.max_step_s) and self.max_step_s > 0):
@@ -350,8 +362,19 @@ class SimulationSettings:
         limit = min(self.max_step_s, stable_step(bridge, train))
         return max(1, math.ceil((1.0 / self.fs_hz) / limit - 1e-9))
 
+    def run_payload_kg(self, train: Train, speed_kmh: float) -> np.ndarray:
+        """The payload of each car body in the run at ``speed_kmh``, kg (seeded by :attr:`seed` and the speed)."""
+        n_cars = sum(b.kind == "carbody" for b in train.bodies)
+        low, high = self.payload_kg
+        rng = np.random.default_rng([int(self.seed), 0xA10AD, int(round(float(speed_kmh) * 1000))])
+        return rng.uniform(low, high, size=n_cars)
+
     def to_dict(self) -> dict:
         d = asdict(self)
+        if self.payload_kg is None:      # appears only when used, so a record of today's settings is unchanged
+            del d["payload_kg"]
+        else:
+            d["payload_kg"] = list(self.payload_kg)
         d["irregularity"] = None if self.irregularity is None else self.irregularity.to_dict()
         d["channels"] = list(self.channels)
         d["bridge_points"] = list(self.bridge_points)

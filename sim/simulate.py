@@ -79,12 +79,32 @@ def _run_job(job: SweepJob, stop_event: str | None = None):
     """Simulate one batch of speeds; return crossings, or write them and return summaries.
 
     ``stop_event`` names the Dask event of the run (:func:`sim.execute.stop_requested`):
-    once it is set, no further file is written.
+    once it is set, no further file is written.  With a payload, each run is
+    integrated on its own with its own loaded train.
     """
     st = job.settings
     speeds = np.sort(job.speeds_kmh)
+    if st.payload_kg is None:
+        runs = [(job.train, speeds, job.track)]
+    else:
+        runs = [(job.train.with_payload(st.run_payload_kg(job.train, s)), speeds[i:i + 1], job.track.run(i))
+                for i, s in enumerate(speeds)]
+    results = []
+    for train, run_speeds, track in runs:
+        for crossing in _integrate(job, train, run_speeds, track):
+            if job.folder is None:
+                results.append(crossing)
+            elif stop_requested(stop_event):
+                return results
+            else:
+                results.append(_summary(crossing, _write(crossing, job).name))
+    return results
+
+
+def _integrate(job: SweepJob, train: Train, speeds: np.ndarray, track):
+    """The crossings of ``train`` at the sorted ``speeds`` (km/h) over ``track``, integrated in lock-step."""
+    st = job.settings
     v = speeds / 3.6
-    train = job.train
     ax = train.axle_x_m
     lead = job.lead_in_m + (ax - ax[0])
     k = st.oversampling(job.bridge, train)
@@ -99,23 +119,15 @@ def _run_job(job: SweepJob, stop_event: str | None = None):
     # threads, which cost 2-4x in synchronisation (and oversubscribe the cores
     # when several workers run)
     with threadpool_limits(limits=1, user_api="blas"):
-        records = integrate_batch(model, v, lead, n_steps, job.track, outputs, store_every=store)
-    results = []
+        records = integrate_batch(model, v, lead, n_steps, track, outputs, store_every=store)
     for i, (s_kmh, rec) in enumerate(zip(speeds, records)):
         data = rec
         if store == 1 and k > 1:
             sos = signal.butter(8, 0.4 * st.fs_hz, fs=st.fs_hz * k, output="sos")
             data = signal.sosfiltfilt(sos, rec, axis=0)[::k]
         data = _add_sensor_effects(data, outputs.channels, st, s_kmh)
-        crossing = simulated_crossing(job.bridge, train, st, outputs.channels, dt, job.lead_in_m, float(s_kmh),
-                                      data[: n_out[i]])
-        if job.folder is None:
-            results.append(crossing)
-        elif stop_requested(stop_event):
-            break
-        else:
-            results.append(_summary(crossing, _write(crossing, job).name))
-    return results
+        yield simulated_crossing(job.bridge, train, st, outputs.channels, dt, job.lead_in_m, float(s_kmh),
+                                 data[: n_out[i]])
 
 
 def _write(crossing: Crossing, job: SweepJob) -> Path:

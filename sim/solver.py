@@ -45,6 +45,7 @@ free vibration is recorded.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -109,6 +110,12 @@ class TrackInput:
             g2 = 60 * u * (1 - u) * (1 - 2 * u) / self.fade_m**2
             return g * r, v * (g * r1 + g1 * r), v * v * (g * r2 + 2 * g1 * r1 + g2 * r)
         return r, v * r1, v * v * r2
+
+    def run(self, index: int) -> "TrackInput":
+        """The input of the batch's run ``index`` alone (itself if the input is the same in every run)."""
+        if self.wheel_profile.ndim == 1:
+            return self
+        return dataclasses.replace(self, wheel_profile=self.wheel_profile[index:index + 1])
 
     def __post_init__(self):
         object.__setattr__(self, "_flat", not np.any(self.coef))

@@ -3,7 +3,7 @@
 :class:`Train` is :class:`ishm.vehicle.TrainModel` (bodies, wheelsets, suspensions, their
 matrices; positions in m behind the train's front end, displacements positive downwards) with
 the simulator's own parts: copies whose bodies scatter about the nominal design
-(:meth:`Train.with_scatter`) and the rigid-track body frequencies that bound the solver's time
+(:meth:`Train.with_scatter`), copies carrying a payload (:meth:`Train.with_payload`) and the rigid-track body frequencies that bound the solver's time
 step (:meth:`Train.rigid_track_frequencies_hz`).  Trains come from TOML files (format in the
 README and in ``ishm/data/trains/*.toml``, read by :mod:`ishm.trains`) or from the builders
 :func:`moving_forces` and :func:`quarter_car`.
@@ -56,6 +56,28 @@ class Train(TrainModel):
                                             damping_ns_m=s.damping_ns_m * f()) for s in self.springs)
         return dataclasses.replace(self, bodies=bodies, springs=springs,
                                    name=self.name, _cache={})
+
+    def with_payload(self, payload_kg) -> "Train":
+        """Copy with a mass added to each car body, kg.
+
+        ``payload_kg`` holds one mass >= 0 kg per car body (kind ``"carbody"``),
+        in the order of :attr:`bodies`.  The payload is spread like the body's
+        own mass, so its pitch inertia grows in the same proportion,
+        I·(m + Δm)/m.  The copy keeps :attr:`spec`, the nominal design.
+        """
+        cars = [i for i, b in enumerate(self.bodies) if b.kind == "carbody"]
+        load = np.atleast_1d(np.asarray(payload_kg, dtype=float))
+        if load.ndim != 1 or load.size != len(cars) or not np.all(np.isfinite(load) & (load >= 0)):
+            raise ParameterError(f"payload_kg must be {len(cars)} finite masses >= 0 kg, one per car body of "
+                                 f"{self.name}; got {load.size}")
+        bodies = list(self.bodies)
+        for i, extra in zip(cars, load):
+            b = bodies[i]
+            grow = (b.mass_kg + extra) / b.mass_kg
+            bodies[i] = dataclasses.replace(b, mass_kg=b.mass_kg + float(extra),
+                                            pitch_inertia_kg_m2=None if b.pitch_inertia_kg_m2 is None
+                                            else b.pitch_inertia_kg_m2 * grow)
+        return dataclasses.replace(self, bodies=tuple(bodies), name=self.name, _cache={})
 
     def rigid_track_frequencies_hz(self) -> np.ndarray:
         """Undamped natural frequencies of the bodies with all wheelsets held fixed, Hz."""

@@ -11,6 +11,7 @@ import sim
 from ishm.errors import ParameterError
 from sim.irregularity import band_rms, band_rms_ratio, generate_profile
 from sim.settings import WheelOutOfRound
+from sim.train import GRAVITY_M_S2
 from sim.simulate import Irregularity, SimulationSettings, simulate
 
 STEEL = sim.bridge_preset("steel-33")
@@ -137,3 +138,81 @@ def test_out_of_round_options_are_checked():
         Irregularity(out_of_round=WheelOutOfRound(orders=(20,), amplitudes_m=(1e-5,)))
     with pytest.raises(ParameterError, match="rows"):
         WheelOutOfRound(amplitudes_m=[[1e-5], [2e-5]], orders=(1,)).amplitudes_per_wheelset(3)
+
+
+def _sprung_car_body(mass_kg, stiffness_n_m, damping_ns_m):
+    """One car body (bounce only) on a massless wheelset: a quarter car whose body can carry a payload."""
+    from sim.train import Body, Spring, Train, Wheelset
+
+    body = Body("c1", "carbody", 1, 0.0, mass_kg, None, (("centre", 0.0),))
+    ws = Wheelset("w1", 1, 0.0, 0.0, None, 0.0)
+    spring = Spring("c1", 0.0, "w1", 0.0, stiffness_n_m, damping_ns_m, "secondary")
+    return Train("sprung-car-body", (body,), (ws,), (spring,), length_m=0.0, description="one car body")
+
+
+def _zero_crossing_frequency(y, fs_hz):
+    """Mean frequency from upward zero crossings (linear interpolation), Hz."""
+    s = np.flatnonzero((y[:-1] < 0) & (y[1:] >= 0))
+    tz = (s + y[s] / (y[s] - y[s + 1])) / fs_hz
+    return (tz.size - 1) / (tz[-1] - tz[0])
+
+
+def test_payload_loads_the_car_body_and_lowers_its_frequency():
+    # A fixed payload Δm (equal bounds) on a sprung car body: on the approach the
+    # contact force is (m + Δm)·g to rounding (1e-9), and after the bridge the
+    # body rings at the loaded damped frequency sqrt(k/(m+Δm))·sqrt(1-ζ²)/2π
+    # (tolerance 1e-4 as for the unloaded quarter car: Newmark period error
+    # < 2e-5 at ω·dt = 0.011).
+    m, k, c, dm = 10000.0, 1.6e6, 6.3e3, 2500.0
+    train = _sprung_car_body(m, k, c)
+    assert train.with_payload([dm]).rigid_track_frequencies_hz()[0] == pytest.approx(
+        math.sqrt(k / (m + dm)) / (2 * math.pi), rel=1e-12)
+    st = SimulationSettings(fs_hz=1000.0, channels=("carbodies", "forces"), lead_in_m=10.0, lead_out_s=6.0,
+                            payload_kg=(dm, dm))
+    cr = simulate(STEEL, train, [200.0], st)[0]
+    pre = np.flatnonzero(cr.times_s < cr.entry_time_s)[1:]
+    np.testing.assert_allclose(cr.samples("w1_force")[pre], (m + dm) * GRAVITY_M_S2, rtol=1e-9)
+    body = [n for n in cr.channel_names if n.startswith("c1")][0]
+    y = cr.samples(body)[cr.times_s > cr.axle_exit_times_s()[-1] + 0.02]
+    zeta = c / (2 * math.sqrt(k * (m + dm)))
+    fd = math.sqrt(k / (m + dm)) * math.sqrt(1 - zeta**2) / (2 * math.pi)
+    assert _zero_crossing_frequency(y, cr.fs_hz) == pytest.approx(fd, rel=1e-4)
+
+
+def test_payload_is_drawn_per_run_within_its_bounds():
+    train = sim.train_preset("articulated-004")
+    st = SimulationSettings(payload_kg=(0.0, 8000.0), seed=2)
+    n_cars = sum(b.kind == "carbody" for b in train.bodies)
+    loads = [st.run_payload_kg(train, s) for s in (100.0, 140.0, 100.0)]
+    assert all(x.size == n_cars and np.all((x >= 0) & (x <= 8000.0)) for x in loads)
+    assert np.array_equal(loads[0], loads[2]) and not np.allclose(loads[0], loads[1])
+    loaded = train.with_payload(loads[1])
+    assert loaded.mass_kg == pytest.approx(train.mass_kg + loads[1].sum(), rel=1e-12)
+
+
+def test_payload_options_are_checked():
+    with pytest.raises(ParameterError, match="MIN <= MAX"):
+        SimulationSettings(payload_kg=(5000.0, 1000.0))
+    with pytest.raises(ParameterError, match="no car body"):
+        simulate(STEEL, sim.quarter_car(1e4, 1.6e6), [100.0], SimulationSettings(payload_kg=(0.0, 1.0)))
+    with pytest.raises(ParameterError, match="one per car body"):
+        _sprung_car_body(1e4, 1.6e6, 0.0).with_payload([1.0, 2.0])
+
+
+def test_each_run_carries_its_own_payload_whatever_the_batching():
+    # a real train with a payload per run and car body: on the approach the
+    # contact forces carry (train + that run's payload)·g to rounding (1e-9), up
+    # to 0.5 s before entry (the zero-phase anti-alias filter spreads the
+    # entry's jolt backwards by a few samples)
+    train = sim.train_preset("articulated-004")
+    st = SimulationSettings(fs_hz=200.0, channels=("forces",), lead_in_m=60.0, lead_out_s=0.0,
+                            payload_kg=(0.0, 8000.0), seed=1)
+    speeds = [150.0, 250.0]
+    one = simulate(STEEL, train, speeds, st, n_batches=1)
+    two = simulate(STEEL, train, speeds, st, n_batches=2)
+    for s_kmh, a, b in zip(speeds, one, two):
+        assert np.array_equal(a.data, b.data)
+        pre = np.flatnonzero(a.times_s < a.entry_time_s - 0.5)[1:]
+        force = sum(a.samples(n)[pre] for n in a.channel_names if a.channel(n).quantity == "force")
+        weight = (train.mass_kg + st.run_payload_kg(train, s_kmh).sum()) * GRAVITY_M_S2
+        np.testing.assert_allclose(force, weight, rtol=1e-9)
