@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
 import os
 import sys
 import time
@@ -133,6 +134,13 @@ def _add_simulation_options(p: argparse.ArgumentParser):
                    help="irregularity wavelength band, m, as MIN,MAX (default 1,80)")
     g.add_argument("--wheel-roughness", type=float, default=0.0,
                    help="independent roughness per wheel, relative to the shared profile (e.g. 0.1)")
+    g.add_argument("--wheel-roughness-per-run", action="store_true",
+                   help="draw each wheel's roughness anew for every run (default: the same in every run)")
+    g.add_argument("--wheel-out-of-round", default=None, metavar="MM",
+                   help="wheel out-of-roundness of orders 1-3, mm: one amplitude for all three or A1,A2,A3 "
+                        "(e.g. 0.05), at an angle drawn per run; default: round wheels")
+    g.add_argument("--payload", type=_float_pair, default=None, metavar="MIN,MAX",
+                   help="mass added to each car body, kg, drawn per run in [MIN, MAX] (default: none)")
     g.add_argument("--noise", type=float, default=0.0049,
                    help="sensor noise, m/s² rms (default 0.0049 = 0.0005 g); 0 for none")
     g.add_argument("--quantisation", type=float, default=None,
@@ -151,6 +159,22 @@ def _fractions(text: str) -> tuple:
         return tuple(float(x) for x in text.split(",") if x.strip())
     except ValueError:
         raise IshmError(f"--bridge-points {text!r} must be fractions of the span like 0.25,0.5") from None
+
+
+def _out_of_round(text: str | None):
+    """The --wheel-out-of-round amplitudes (mm) as a WheelOutOfRound of orders 1-3, or None."""
+    if text is None:
+        return None
+    from sim.settings import WheelOutOfRound
+
+    try:
+        mm = [float(x) for x in text.split(",")]
+    except ValueError:
+        mm = []
+    if len(mm) not in (1, 3) or not all(math.isfinite(a) and a >= 0 for a in mm):
+        raise IshmError(f"--wheel-out-of-round {text!r} must be one amplitude >= 0 mm or three as A1,A2,A3 "
+                        "(orders 1-3), e.g. 0.05")
+    return WheelOutOfRound(amplitudes_m=tuple(a * 1e-3 for a in mm * (3 // len(mm))), orders=(1, 2, 3))
 
 
 def _build(args):
@@ -181,10 +205,15 @@ def _build(args):
     if args.scatter:
         train = train.with_scatter(args.scatter, seed=args.seed)
     irregularity = None
+    out_of_round = _out_of_round(args.wheel_out_of_round)
     if args.irregularity.lower() != "none":
         irregularity = Irregularity(psd=args.irregularity, wavelength_band_m=args.band,
-                                    wheel_roughness=args.wheel_roughness, seed=args.seed)
+                                    wheel_roughness=args.wheel_roughness, seed=args.seed,
+                                    wheel_roughness_per_run=args.wheel_roughness_per_run, out_of_round=out_of_round)
+    elif out_of_round is not None:      # smooth rails, out-of-round wheels
+        irregularity = Irregularity(scale=0.0, seed=args.seed, out_of_round=out_of_round)
     settings = SimulationSettings(
+        payload_kg=args.payload,
         fs_hz=args.fs, irregularity=irregularity,
         channels=tuple(c.strip() for c in args.channels.split(",") if c.strip()),
         noise_rms_m_s2=args.noise, direction=args.direction, seed=args.seed,

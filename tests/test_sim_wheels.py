@@ -216,3 +216,33 @@ def test_each_run_carries_its_own_payload_whatever_the_batching():
         force = sum(a.samples(n)[pre] for n in a.channel_names if a.channel(n).quantity == "force")
         weight = (train.mass_kg + st.run_payload_kg(train, s_kmh).sum()) * GRAVITY_M_S2
         np.testing.assert_allclose(force, weight, rtol=1e-9)
+
+
+def _cli(capsys, *argv):
+    from ishm.cli import main
+
+    code = main(list(argv))
+    captured = capsys.readouterr()
+    return code, captured.err
+
+
+def test_simulate_command_passes_wheel_options_to_the_record(capsys, tmp_path):
+    from ishm.io import read_any
+
+    code, err = _cli(capsys, "simulate", "--train", "quarter-car", "--speeds", "120", "--fs", "200",
+                     "--channels", "masses", "--format", "npz", "--workers", "1", "--out", str(tmp_path),
+                     "--wheel-out-of-round", "0.05", "--wheel-roughness", "0.1", "--wheel-roughness-per-run", "-q")
+    assert code == 0, err
+    c = read_any(next(tmp_path.glob("*.npz")))
+    irr = c.extra["settings"]["irregularity"]
+    assert irr["wheel_roughness_per_run"] is True
+    assert np.allclose(irr["out_of_round"]["amplitudes_m"], [5e-5, 5e-5, 5e-5], rtol=1e-12)
+
+
+@pytest.mark.parametrize("argv", [["--wheel-out-of-round", "0.05,-1"], ["--wheel-out-of-round", "a"],
+                                  ["--payload", "5,1"]])
+def test_simulate_command_refuses_bad_wheel_options(capsys, tmp_path, argv):
+    out = tmp_path / "out"
+    code, err = _cli(capsys, "simulate", "--speeds", "120", "--fs", "200", "--out", str(out), *argv)
+    assert code == 2 and err.count("\n") == 1 and "must be" in err
+    assert not out.exists()
