@@ -15,7 +15,7 @@ import numpy as np
 
 from ishm.errors import ParameterError
 from sim.bridge import Bridge
-from sim.irregularity import generate_profile, out_of_round_profile, psd_function
+from sim.irregularity import band_rms, band_rms_ratio, generate_profile, out_of_round_profile, psd_function
 from sim.solver import TrackInput, stable_step
 from sim.train import Train
 
@@ -123,6 +123,15 @@ class Irregularity:
         relative to the shared one (0.1 → 1 % of its PSD); 0 for none.
         :func:`sim.irregularity.band_rms_ratio` measures the level in a
         wavelength band.
+    wheel_roughness_psd : str or None
+        PSD of the wheels' roughness (names as ``psd``, drawn in
+        ``wavelength_band_m``); None for the track's own ``psd``.
+    wheel_roughness_level_band_m : (float, float) or None
+        If given, each wheel's roughness is scaled so that its rms in this
+        wavelength band [m] over the shared profile's rms in the same band
+        (:func:`sim.irregularity.band_rms_ratio`, over the whole generated
+        profile) is exactly ``wheel_roughness``; None: ``wheel_roughness`` is
+        the amplitude factor on the PSD.
     wheel_roughness_per_run : bool
         False: each wheel's roughness is the same in every run of a sweep;
         True: it is drawn anew for every run (seeded by ``seed`` and the run's
@@ -149,9 +158,21 @@ class Irregularity:
     fade_m: float = 20.0
     wheel_roughness_per_run: bool = False
     out_of_round: WheelOutOfRound | None = None
+    wheel_roughness_psd: str | None = None
+    wheel_roughness_level_band_m: tuple | None = None
 
     def __post_init__(self):
         psd_function(self.psd)
+        if self.wheel_roughness_psd is not None:
+            psd_function(self.wheel_roughness_psd)
+        level_band = self.wheel_roughness_level_band_m
+        if level_band is not None:
+            level_band = tuple(level_band)
+            if not (len(level_band) == 2 and all(_finite(x) for x in level_band)
+                    and 2 * self.dx_m <= level_band[0] < level_band[1]):
+                raise ParameterError(f"wheel_roughness_level_band_m={_show(level_band)} must be two wavelengths "
+                                     f"2*dx_m <= MIN < MAX in m, or None")
+            object.__setattr__(self, "wheel_roughness_level_band_m", tuple(float(x) for x in level_band))
         if not isinstance(self.wheel_roughness_per_run, (bool, np.bool_)):
             raise ParameterError(f"wheel_roughness_per_run={_show(self.wheel_roughness_per_run)} must be True or False")
         if self.out_of_round is not None:
@@ -197,10 +218,7 @@ class Irregularity:
         x = shared.x_m
         rows = [shared.r_m]
         for s in seeds[1:]:
-            extra = generate_profile(self.psd, length, self.dx_m, self.wavelength_band_m,
-                                     np.random.default_rng(s), scale=self.scale * self.wheel_roughness,
-                                     x_start_m=x_start_m)
-            rows.append(shared.r_m + extra.r_m)
+            rows.append(shared.r_m + self._wheel_roughness(s, shared.r_m, length, x_start_m))
         r = np.array(rows)
         if self.wheel_roughness:
             return TrackInput.from_samples(x, r[1:], np.arange(n_wheels), self.fade_m)
@@ -218,23 +236,36 @@ class Irregularity:
         length = x_end_m - x_start_m + 2 * self.dx_m
         speeds = np.atleast_1d(np.asarray(speeds_kmh, dtype=float))
         seeds = np.random.SeedSequence(self.seed).spawn(1 + n_wheels)
-
-        def draw(seq, scale):
-            return generate_profile(self.psd, length, self.dx_m, self.wavelength_band_m,
-                                    np.random.default_rng(seq), scale=scale, x_start_m=x_start_m)
-
-        shared = draw(seeds[0], self.scale)
+        shared = generate_profile(self.psd, length, self.dx_m, self.wavelength_band_m,
+                                  np.random.default_rng(seeds[0]), scale=self.scale, x_start_m=x_start_m)
         x = shared.x_m
         rows = np.broadcast_to(shared.r_m, (speeds.size, n_wheels, x.size)).copy()
         runs = [self._run_seed(s).spawn(2) for s in speeds]
         if self.wheel_roughness:
-            rough = self.scale * self.wheel_roughness
+            fixed = None if self.wheel_roughness_per_run else [self._wheel_roughness(s, shared.r_m, length, x_start_m)
+                                                               for s in seeds[1:]]
             for i in range(speeds.size):
-                wheel_seeds = runs[i][0].spawn(n_wheels) if self.wheel_roughness_per_run else seeds[1:]
-                rows[i] += np.array([draw(s, rough).r_m for s in wheel_seeds])
+                rows[i] += fixed if fixed is not None else [self._wheel_roughness(s, shared.r_m, length, x_start_m)
+                                                            for s in runs[i][0].spawn(n_wheels)]
         if self.out_of_round is not None:
             rows += self._out_of_round_rows(x, n_wheels, [r[1] for r in runs])
         return x, rows
+
+    def _wheel_roughness(self, seq, shared_m: np.ndarray, length_m: float, x_start_m: float) -> np.ndarray:
+        """One wheel's roughness [m] on the shared profile's grid, at the level asked for."""
+        psd = self.psd if self.wheel_roughness_psd is None else self.wheel_roughness_psd
+        band = self.wheel_roughness_level_band_m
+        scale = self.scale * self.wheel_roughness if band is None else 1.0
+        r = generate_profile(psd, length_m, self.dx_m, self.wavelength_band_m, np.random.default_rng(seq),
+                             scale=scale, x_start_m=x_start_m).r_m
+        if band is None:
+            return r
+        if band_rms(shared_m, self.dx_m, band) == 0 or band_rms(r, self.dx_m, band) == 0:
+            raise ParameterError(f"wheel_roughness_level_band_m={_show(band)}: the shared profile or the wheel "
+                                 f"roughness has no content in that band (wavelength_band_m="
+                                 f"{_show(self.wavelength_band_m)}, scale={_show(self.scale)}); choose a band "
+                                 "inside wavelength_band_m and a scale > 0")
+        return r * (self.wheel_roughness / band_rms_ratio(r, shared_m, self.dx_m, band))
 
     def _run_seed(self, speed_kmh: float) -> np.random.SeedSequence:
         """The seed of one run's draws: the irregularity's seed and the speed in m km/h."""
@@ -260,8 +291,11 @@ class Irregularity:
         d = asdict(self)
         d["wavelength_band_m"] = list(self.wavelength_band_m)
         # the run-to-run options appear only when used, so a record of today's settings is unchanged
-        if not self.wheel_roughness_per_run:
-            del d["wheel_roughness_per_run"]
+        for key in ("wheel_roughness_per_run", "wheel_roughness_psd", "wheel_roughness_level_band_m"):
+            if not d[key]:
+                del d[key]
+        if self.wheel_roughness_level_band_m is not None:
+            d["wheel_roughness_level_band_m"] = list(self.wheel_roughness_level_band_m)
         if self.out_of_round is None:
             del d["out_of_round"]
         else:

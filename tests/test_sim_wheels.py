@@ -246,3 +246,18 @@ def test_simulate_command_refuses_bad_wheel_options(capsys, tmp_path, argv):
     code, err = _cli(capsys, "simulate", "--speeds", "120", "--fs", "200", "--out", str(out), *argv)
     assert code == 2 and err.count("\n") == 1 and "must be" in err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("per_run", [False, True])
+def test_wheel_roughness_level_can_be_set_as_a_band_rms_ratio(per_run):
+    # with a level band, each wheel's roughness is scaled so that its 1-10 m
+    # rms over the shared profile's is exactly wheel_roughness (to rounding),
+    # here with a spectrum of its own
+    irr = Irregularity(seed=6, wheel_roughness=0.07, wheel_roughness_per_run=per_run, wheel_roughness_psd="fra-6",
+                       wheel_roughness_level_band_m=(1.0, 10.0))
+    _, parts, shared = _wheel_parts(irr, np.array([100.0, 150.0]), n_wheels=3)
+    for row in parts.reshape(-1, shared.size):
+        assert band_rms_ratio(row, shared, 0.05, (1.0, 10.0)) == pytest.approx(0.07, rel=1e-9)
+    with pytest.raises(ParameterError, match="no content"):
+        Irregularity(scale=0.0, wheel_roughness=0.1, wheel_roughness_level_band_m=(1.0, 10.0),
+                     out_of_round=WheelOutOfRound()).run_profiles(0.0, 50.0, 1, [100.0])
