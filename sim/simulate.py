@@ -34,12 +34,13 @@ from sim.bridge import Bridge
 from sim.estimate import estimate_sweep
 from sim.execute import execute, stop_requested, worker_count
 from sim.outputs import OutputMap, simulated_crossing
-from sim.planning import SweepJob, batch_count, plan_sweep, speed_batches
-from sim.settings import CHANNEL_GROUPS, Irregularity, SimulationSettings, check_output_options, check_speeds
+from sim.planning import SweepJob, batch_count, batch_tracks, plan_sweep, speed_batches
+from sim.settings import (CHANNEL_GROUPS, Irregularity, SimulationSettings, WheelOutOfRound, check_output_options,
+                          check_speeds)
 from sim.solver import CoupledModel, integrate_batch
 from sim.train import Train
 
-__all__ = ["Irregularity", "SimulationSettings", "OutputMap", "simulate", "simulate_to_folder",
+__all__ = ["Irregularity", "WheelOutOfRound", "SimulationSettings", "OutputMap", "simulate", "simulate_to_folder",
            "parse_speeds", "check_speeds", "check_output_options", "crossing_filename", "CHANNEL_GROUPS"]
 
 log = logging.getLogger(__name__)
@@ -78,12 +79,32 @@ def _run_job(job: SweepJob, stop_event: str | None = None):
     """Simulate one batch of speeds; return crossings, or write them and return summaries.
 
     ``stop_event`` names the Dask event of the run (:func:`sim.execute.stop_requested`):
-    once it is set, no further file is written.
+    once it is set, no further file is written.  With a payload, each run is
+    integrated on its own with its own loaded train.
     """
     st = job.settings
     speeds = np.sort(job.speeds_kmh)
+    if st.payload_kg is None:
+        runs = [(job.train, speeds, job.track)]
+    else:
+        runs = [(job.train.with_payload(st.run_payload_kg(job.train, s)), speeds[i:i + 1], job.track.run(i))
+                for i, s in enumerate(speeds)]
+    results = []
+    for train, run_speeds, track in runs:
+        for crossing in _integrate(job, train, run_speeds, track):
+            if job.folder is None:
+                results.append(crossing)
+            elif stop_requested(stop_event):
+                return results
+            else:
+                results.append(_summary(crossing, _write(crossing, job).name))
+    return results
+
+
+def _integrate(job: SweepJob, train: Train, speeds: np.ndarray, track):
+    """The crossings of ``train`` at the sorted ``speeds`` (km/h) over ``track``, integrated in lock-step."""
+    st = job.settings
     v = speeds / 3.6
-    train = job.train
     ax = train.axle_x_m
     lead = job.lead_in_m + (ax - ax[0])
     k = st.oversampling(job.bridge, train)
@@ -98,23 +119,15 @@ def _run_job(job: SweepJob, stop_event: str | None = None):
     # threads, which cost 2-4x in synchronisation (and oversubscribe the cores
     # when several workers run)
     with threadpool_limits(limits=1, user_api="blas"):
-        records = integrate_batch(model, v, lead, n_steps, job.track, outputs, store_every=store)
-    results = []
+        records = integrate_batch(model, v, lead, n_steps, track, outputs, store_every=store)
     for i, (s_kmh, rec) in enumerate(zip(speeds, records)):
         data = rec
         if store == 1 and k > 1:
             sos = signal.butter(8, 0.4 * st.fs_hz, fs=st.fs_hz * k, output="sos")
             data = signal.sosfiltfilt(sos, rec, axis=0)[::k]
         data = _add_sensor_effects(data, outputs.channels, st, s_kmh)
-        crossing = simulated_crossing(job.bridge, train, st, outputs.channels, dt, job.lead_in_m, float(s_kmh),
-                                      data[: n_out[i]])
-        if job.folder is None:
-            results.append(crossing)
-        elif stop_requested(stop_event):
-            break
-        else:
-            results.append(_summary(crossing, _write(crossing, job).name))
-    return results
+        yield simulated_crossing(job.bridge, train, st, outputs.channels, dt, job.lead_in_m, float(s_kmh),
+                                 data[: n_out[i]])
 
 
 def _write(crossing: Crossing, job: SweepJob) -> Path:
@@ -184,7 +197,8 @@ def simulate(bridge: Bridge, train: Train, speeds_kmh, settings: SimulationSetti
     worker_count(workers)
     running, lead_in, track, duration = plan_sweep(bridge, train, settings, speeds)
     groups = speed_batches(speeds, batch_count(n_batches, workers, scheduler), duration)
-    jobs = [SweepJob(bridge, running, settings, b, track, lead_in) for b in groups]
+    tracks = batch_tracks(bridge, train, settings, speeds, groups, track)
+    jobs = [SweepJob(bridge, running, settings, b, t, lead_in) for b, t in zip(groups, tracks)]
     batches = execute(_run_job, jobs, workers=workers, scheduler=scheduler, progress=progress,
                       weights=[g.size for g in groups])
     results = [c for batch in batches for c in batch]
@@ -252,7 +266,9 @@ def simulate_to_folder(bridge: Bridge, train: Train, speeds_kmh, folder, setting
     names = [crossing_filename(float(v), file_format) for v in speeds]
     remove_temporaries(folder, names + [manifest.name])     # left by a run that was killed outright
     groups = speed_batches(speeds, batch_count(n_batches, workers, scheduler), duration)
-    jobs = [SweepJob(bridge, running, settings, b, track, lead_in, str(folder), precision, file_format) for b in groups]
+    tracks = batch_tracks(bridge, train, settings, speeds, groups, track)
+    jobs = [SweepJob(bridge, running, settings, b, t, lead_in, str(folder), precision, file_format)
+            for b, t in zip(groups, tracks)]
     started_s = time.time()
     try:
         batches = execute(_run_job, jobs, workers=workers, scheduler=scheduler, progress=progress,
