@@ -15,7 +15,8 @@ import numpy as np
 
 from ishm.errors import ParameterError
 from sim.bridge import Bridge
-from sim.irregularity import band_rms, band_rms_ratio, generate_profile, out_of_round_profile, psd_function
+from sim.irregularity import generate_profile, psd_function
+from sim.wheels import band_rms, band_rms_ratio, out_of_round_profile
 from sim.solver import TrackInput, stable_step
 from sim.train import Train
 
@@ -48,7 +49,7 @@ class WheelOutOfRound:
 
     Each wheelset's radial deviation along its rolled distance is
     ``r(x) = sum_k A_k cos(n_k * 2*pi * x / (pi*D) + psi_k + n_k * theta)``
-    (:func:`sim.irregularity.out_of_round_profile`): the wheel's shape
+    (:func:`sim.wheels.out_of_round_profile`): the wheel's shape
     (amplitudes ``A_k`` and phases ``psi_k``) is the same in every run, the
     angle ``theta`` at which it reaches the bridge is drawn anew for every run
     (seeded by the irregularity's seed and the run's speed).  The deviation
@@ -121,7 +122,7 @@ class Irregularity:
     wheel_roughness : float
         Amplitude of an independent profile (same PSD) added under each wheel,
         relative to the shared one (0.1 → 1 % of its PSD); 0 for none.
-        :func:`sim.irregularity.band_rms_ratio` measures the level in a
+        :func:`sim.wheels.band_rms_ratio` measures the level in a
         wavelength band.
     wheel_roughness_psd : str or None
         PSD of the wheels' roughness (names as ``psd``, drawn in
@@ -129,7 +130,7 @@ class Irregularity:
     wheel_roughness_level_band_m : (float, float) or None
         If given, each wheel's roughness is scaled so that its rms in this
         wavelength band [m] over the shared profile's rms in the same band
-        (:func:`sim.irregularity.band_rms_ratio`, over the whole generated
+        (:func:`sim.wheels.band_rms_ratio`, over the whole generated
         profile) is exactly ``wheel_roughness``; None: ``wheel_roughness`` is
         the amplitude factor on the PSD.
     wheel_roughness_per_run : bool

@@ -9,7 +9,8 @@ import pytest
 
 import sim
 from ishm.errors import ParameterError
-from sim.irregularity import band_rms, band_rms_ratio, generate_profile
+from sim.irregularity import generate_profile
+from sim.wheels import band_rms, band_rms_ratio
 from sim.settings import WheelOutOfRound
 from sim.train import GRAVITY_M_S2
 from sim.simulate import Irregularity, SimulationSettings, simulate
