@@ -334,6 +334,14 @@ def _band(wavelength_band_m: Any) -> tuple[float, float]:
     return lo, hi
 
 
+def profile_samples(r_m: Any) -> np.ndarray:
+    """``r_m`` as a float array of profile samples [m], checked: finite, 1-D, at least 8 samples."""
+    r = np.asarray(r_m, dtype=float)
+    if r.ndim != 1 or r.size < 8 or not np.all(np.isfinite(r)):
+        raise ParameterError(f"r_m must be a finite 1-D array of at least 8 samples; got shape {r.shape}")
+    return r
+
+
 def _rng(seed: Any) -> tuple[np.random.Generator, int | None]:
     if seed is None:
         return np.random.default_rng(), None
@@ -753,11 +761,7 @@ def profile_psd(
     psd_m2_per_rad_per_m : numpy.ndarray
         One-sided PSD estimate [m²/(rad/m)].
     """
-    r = np.asarray(r_m, dtype=float)
-    if r.ndim != 1 or r.size < 8 or not np.all(np.isfinite(r)):
-        raise ParameterError(
-            f"r_m must be a finite 1-D array of at least 8 samples; got shape {r.shape}"
-        )
+    r = profile_samples(r_m)
     dx = _positive_float("dx_m", dx_m)
     n = r.size
     if nperseg is None:

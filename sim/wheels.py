@@ -15,7 +15,7 @@ import scipy.fft as sp_fft
 
 from ishm.errors import ParameterError
 from ishm.messages import plain
-from sim.irregularity import _band, _positive_float
+from sim.irregularity import _band, _positive_float, profile_samples
 
 __all__ = ["out_of_round_profile", "band_rms", "band_rms_ratio"]
 
@@ -79,9 +79,7 @@ def band_rms(r_m: Any, dx_m: float, wavelength_band_m: tuple[float, float] = (1.
     float
         Band-limited rms [m].
     """
-    r = np.asarray(r_m, dtype=float)
-    if r.ndim != 1 or r.size < 8 or not np.all(np.isfinite(r)):
-        raise ParameterError(f"r_m must be a finite 1-D array of at least 8 samples; got shape {r.shape}")
+    r = profile_samples(r_m)
     dx = _positive_float("dx_m", dx_m)
     lam_min, lam_max = _band(wavelength_band_m)
     if lam_min < 2 * dx:
