@@ -689,3 +689,46 @@ def test_numpy_values_read_in_messages_as_the_numbers_they_hold():
         en1991_frequency_band(np.float64(-3.0))
     with pytest.raises(ParameterError, match=r"^mass_uncertainty=1.5 must be a fraction in \[0, 1\)"):
         identify([], mass_uncertainty=np.float64(1.5))
+
+
+# ---------------------------------------------------------------- the campaign's combined evidence test
+def test_combined_evidence_is_fishers_method():
+    """Fisher's statistic −2·Σ ln p is χ² with 2n degrees of freedom under the null: n runs each at
+    p = e^-1 give 2n, the χ² mean, so the campaign shows nothing; n runs at p = 1e-3 reach it."""
+    from ishm.identification import refusals
+
+    assert refusals.campaign_shows_no_bridge([np.exp(-1.0)] * 6, 6, "") is not None
+    assert refusals.campaign_shows_no_bridge([1e-3] * 6, 6, "") is None
+
+
+def test_combined_evidence_adds_up_runs_below_their_own_floor():
+    """Six runs none significant alone (p = 0.02 each, > 1e-3) are significant together: −2·Σ ln p = 46.9
+    against χ²(12), p ≈ 5e-6."""
+    from scipy.stats import chi2
+
+    from ishm.identification import refusals
+
+    p = [0.02] * 6
+    assert all(x > refusals.CROSS_RUN_LEVEL for x in p)
+    assert chi2.sf(-2 * np.sum(np.log(p)), 12) < refusals.CROSS_RUN_LEVEL
+    assert refusals.campaign_shows_no_bridge(p, 6, "") is None
+
+
+def test_combined_evidence_says_how_many_runs_would_decide():
+    """Four runs at p = 0.1 each: −2·Σ ln p = 18.4 against χ²(8), p = 0.018 — an excess, too weak; runs of
+    the same strength reach 1e-3 at the first n with χ²_sf(2n, 4.605·n) <= 1e-3 (computed here)."""
+    from scipy.stats import chi2
+
+    from ishm.identification import refusals
+
+    reason = refusals.campaign_shows_no_bridge([0.1] * 4, 4, "")
+    n = next(n for n in range(4, 1000) if chi2.sf(-2 * n * np.log(0.1), 2 * n) <= refusals.CROSS_RUN_LEVEL)
+    assert f"about {n} runs of the same strength would decide ({n - 4} more)" in reason
+    no_sign = refusals.campaign_shows_no_bridge([0.5] * 4, 4, "")
+    assert "no sign of a bridge response" in no_sign
+
+
+def test_combined_evidence_needs_three_runs_with_a_floor():
+    from ishm.identification import refusals
+
+    assert "only 2 of 5 runs have a control window" in refusals.campaign_shows_no_bridge([1e-9, 1e-9], 5, "")

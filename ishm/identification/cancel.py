@@ -20,11 +20,16 @@ from scipy.special import fdtrc          # F distribution's survival function (s
 
 from ishm.errors import ParameterError
 from ishm.identification import refusals
+from ishm.identification.validate import DEFAULT_METHOD
 from ishm.identification.result import BogieEvidence, LoadedEvidence, RunEvidence, loaded_estimate
 from ishm.identification.spectra import bogie_channels, interior_peak, summed_power
 from ishm.windows import bogie_window
 
 __all__ = ["Cancellation", "cancel"]
+
+#: The method whose bridge fit takes every run that shares the track (its evidence test is the runs'
+#: combined one); the spectrum-based comparison methods need runs that are evidence on their own.
+POOLED_EVIDENCE_METHOD = DEFAULT_METHOD
 
 logger = logging.getLogger(__name__)
 
@@ -96,8 +101,12 @@ def _cancel(setup) -> Cancellation:
         if spectrum is not None:
             spectra.append(spectrum)
     notes = "; ".join(cc.notes)
-    return Cancellation(cc, tuple(runs), spectra, f_grid,
-                        refusals.too_few_evidence_runs(len(spectra), len(crossings), notes))
+    if setup.method == POOLED_EVIDENCE_METHOD:
+        p_values = [r.details["p_value"] for r in runs if "p_value" in r.details]
+        refusal = refusals.campaign_shows_no_bridge(p_values, len(crossings), notes)
+    else:
+        refusal = refusals.too_few_evidence_runs(len(spectra), len(crossings), notes)
+    return Cancellation(cc, tuple(runs), spectra, f_grid, refusal)
 
 
 def _unused_runs(crossings, files) -> tuple:

@@ -103,7 +103,7 @@ def fit_verdict(bf, band, max_rel_uncertainty) -> Verdict:
               or refusals.band_too_narrow(1.0 - bf.second_unexplained, band)
               or refusals.too_little_track(bf.dof, p)
               or refusals.not_distinct(bf, p)
-              or refusals.fit_too_uncertain(bf, u, max_rel_uncertainty))
+              or refusals.fit_too_uncertain(bf, u, max_rel_uncertainty, n_runs))
     return Verdict(unc, reason)
 
 

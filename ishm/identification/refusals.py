@@ -21,6 +21,9 @@ CROSS_RUN_LEVEL = 1e-3
 #: Level of the test that the best bridge model explains the residuals better than any other >10 % away
 #: (and of the tests of the power-weighted fit and of the masses, which use the same F statistic).
 DISTINCT_LEVEL = 0.05
+#: Below this combined p-value (but above :data:`CROSS_RUN_LEVEL`) the runs show an excess over the track
+#: floor too weak to answer: the refusal then says how many runs of the same strength would decide.
+HINT_LEVEL = 0.05
 #: Crossings the cross-run methods need at all: each run's track is predicted from the others'.
 MIN_CROSS_RUN_RUNS = 3
 #: Runs an estimate's jackknife must have for the estimate to be answered: with 3 the jackknife's
@@ -85,8 +88,43 @@ def run_shows_no_bridge(ratio: float, p_value: float) -> str | None:
             f"control window, p = {p_value:.2g})")
 
 
+def campaign_shows_no_bridge(p_values, n_crossings: int, notes: str) -> str | None:
+    """The used runs' evidence tests combined (Fisher's method: −2·Σ ln p is χ² with 2·n degrees of
+    freedom where no run has a bridge) do not reach :data:`CROSS_RUN_LEVEL`: the campaign as a whole
+    shows nothing above the floor.  Protects against fitting a bridge to the floor; unlike a count of
+    runs significant on their own, it lets a response below one run's floor add up over the runs.
+    The reason says how many runs of the same strength would decide, where more would."""
+    from scipy.special import chdtrc          # χ² survival function (scipy.stats is slow to import)
+
+    p = np.clip(np.asarray(p_values, dtype=float), 1e-300, 1.0)
+    if p.size < MIN_CROSS_RUN_RUNS:
+        return (f"only {p.size} of {n_crossings} runs have a control window to measure the track floor "
+                f"(at least {MIN_CROSS_RUN_RUNS} needed, {MIN_JACKKNIFE_RUNS} to answer)"
+                + (f"; {notes}" if notes else ""))
+    statistic = float(-2.0 * np.log(p).sum())
+    combined = float(chdtrc(2 * p.size, statistic))
+    if combined <= CROSS_RUN_LEVEL:
+        return None
+    per_run = statistic / p.size
+    if combined <= HINT_LEVEL:                # an excess over the floor, too weak yet: more runs would decide
+        needed = p.size
+        while needed < 10_000 and chdtrc(2 * needed, per_run * needed) > CROSS_RUN_LEVEL:
+            needed += 1
+        more = (f"if that excess is the bridge's, about {needed} runs of the same strength would decide "
+                f"({needed - p.size} more)" if needed < 10_000 else
+                "far more runs than a campaign holds would be needed")
+    else:
+        more = (f"no more than the floor's own scatter (p > {HINT_LEVEL:g}): no sign of a bridge response, "
+                "more runs would decide only one below this floor")
+    n_sig = int(np.count_nonzero(p <= CROSS_RUN_LEVEL))
+    return (f"the runs show no bridge-induced response above the track floor: combined over {p.size} runs "
+            f"(of {n_crossings}; {n_sig} significant on its own) p = {combined:.2g}, more than "
+            f"{CROSS_RUN_LEVEL:g}; {more}" + (f"; {notes}" if notes else ""))
+
+
 def too_few_evidence_runs(n_evidence: int, n_crossings: int, notes: str) -> str | None:
-    """Fewer than :data:`MIN_CROSS_RUN_RUNS` runs with bridge evidence: too little to go on."""
+    """cross-run-spectrum: fewer than :data:`MIN_CROSS_RUN_RUNS` runs with bridge evidence of their own
+    (its estimate sums the evidence runs' spectra): too little to go on."""
     if n_evidence >= MIN_CROSS_RUN_RUNS:
         return None
     return (f"only {n_evidence} of {n_crossings} runs show bridge-induced response above the "
@@ -166,10 +204,11 @@ def not_distinct(bf, n_parameters: int) -> str | None:
             f"({where}p = {p_value:.2f})")
 
 
-def fit_too_uncertain(bf, u, max_rel_uncertainty: float) -> str | None:
+def fit_too_uncertain(bf, u, max_rel_uncertainty: float, n_runs: int = 0) -> str | None:
     """The fit's uncertainty ``u.uncertainty_hz`` (:class:`ishm.identification.judge.FitUncertainty`)
     exceeds ``max_rel_uncertainty`` of the estimate: the reason names the bridge's place where its doubt
-    is the larger part (more than 1/√2 of the total), else the runs' disagreement."""
+    is the larger part (more than 1/√2 of the total), else the runs' disagreement and how many runs
+    (``n_runs`` in the estimate) would bring it within the limit."""
     f_hat, unc, unc_place = bf.frequency_hz, u.uncertainty_hz, u.place_hz
     if not unc > max_rel_uncertainty * f_hat:
         return None
@@ -188,7 +227,19 @@ def fit_too_uncertain(bf, u, max_rel_uncertainty: float) -> str | None:
     if unc_place > 0.0:
         how += " and the bridge's place"
     return (f"the runs disagree: the estimate {f_hat:.2f} Hz ({how}) has an uncertainty of {unc:.2f} Hz "
-            f"({100 * unc / f_hat:.1f} %, more than {100 * max_rel_uncertainty:g} %)")
+            f"({100 * unc / f_hat:.1f} %, more than {100 * max_rel_uncertainty:g} %)"
+            + _runs_that_would_decide(u, n_runs, max_rel_uncertainty * f_hat))
+
+
+def _runs_that_would_decide(u, n_runs: int, limit_hz: float) -> str:
+    """How many runs would bring the parts of ``u`` that fall with more runs (the jackknife and the
+    curvature's noise, as 1/√runs) within ``limit_hz``, beside the bridge place's part, which does not."""
+    falling = float(np.sqrt(max(u.uncertainty_hz ** 2 - u.place_hz ** 2, 0.0)))
+    room = limit_hz ** 2 - u.place_hz ** 2
+    if n_runs < 1 or falling <= 0.0 or room <= 0.0:
+        return ""
+    needed = int(np.ceil(n_runs * falling ** 2 / room))
+    return f"; about {needed} runs like these would bring it within the limit ({needed - n_runs} more)"
 
 
 def depends_on_load_model(f_hat: float, unc: float, unc_0: float, own: bool, source, bf_w, unc_w: float,
@@ -408,12 +459,12 @@ def no_aligned_excess(p_value: float) -> str | None:
 #: The rules by stage, in the order the stages apply them.
 RULES = {
     "cancellation": (too_few_crossings, no_cancellation, too_few_share_the_track, run_shows_no_bridge,
-                     too_few_evidence_runs),
+                     campaign_shows_no_bridge),
     "verdict": (no_bridge_fit, too_few_jackknife_runs, at_band_edge, misfit_not_convex, band_too_narrow,
                 too_little_track, not_distinct, fit_too_uncertain, depends_on_load_model),
     "unloaded": (moving_mass_too_few_runs, weighing_does_not_settle, weighing_swing_too_uncertain,
                  masses_do_not_decide, moving_mass_too_uncertain),
-    "baselines": (spectrum_without_peak, jackknife_without_peak, too_few_jackknife_runs, spectrum_runs_disagree,
+    "baselines": (too_few_evidence_runs, spectrum_without_peak, jackknife_without_peak, too_few_jackknife_runs, spectrum_runs_disagree,
                   too_few_pieces, too_few_agree, agreement_by_chance, line_moves_with_speed, agreeing_scatter,
                   present_off_bridge, no_aligned_excess),
 }
