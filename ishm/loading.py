@@ -255,37 +255,38 @@ def modal_mass_from_response(transmissibility, crossings, train, f_hz: float, lo
     M = P·|T_train|/|T_fitted|.
 
     ``crossings`` (the runs fitted) supply the train's geometry, its instrumented bogies and the
-    span; the levels' entries after the first are the leave-one-out fits, however many.  Returns
-    the modal mass (kg) and the jackknife standard error of its logarithm over the runs left out
-    (the spread of independent evidence; the model's own error, which every run shares, is not
-    in it: see :data:`WEIGHING_MODEL_STD`).
+    span; the levels' entries after the first are the leave-one-out fits, however many.  ``train``
+    is the train's model, or for a campaign of several trains a sequence of models, one per
+    crossing: the fit's one T is then of every run's train, and P·|T_train| and m_a are the means
+    over the runs of each run's own.  Returns the modal mass (kg) and the jackknife standard error
+    of its logarithm over the runs left out (the spread of independent evidence; the model's own
+    error, which every run shares, is not in it: see :data:`WEIGHING_MODEL_STD`).
     """
     t = np.abs(np.asarray(transmissibility))
-    model = vehicle_model(train)
-    m = model.matrices()
-    load_n = float(m.load_n.sum()) / m.n_wheelsets
+    models = _per_crossing_models(train, crossings)
     own, added = [], []
-    seen = {}                     # crossings of one layout, sensors and span give the same two numbers
-    for c in crossings:
+    seen = {}                     # crossings of one model, layout, sensors and span give the same two numbers
+    for c, model in zip(crossings, models):
         chans = [ch for ch in c.find_channels(body="bogie", quantity="acceleration") if ch.index is not None]
         if not chans:
             continue
-        key = (c.train.axle_distances_m.tobytes(), c.train.axle_bogies, c.span_m,
+        key = (id(model), c.train.axle_distances_m.tobytes(), c.train.axle_bogies, c.span_m,
                tuple(sorted((ch.index, ch.offset_m or 0.0) for ch in chans)))
         if key not in seen:
+            m = model.matrices()
             running = running_model(model, c.train)
             firsts = [float(c.train.axle_distances_m[c.train.axles_of_bogie(b)[0]])
                       for b in {ch.index for ch in chans}]
-            # with a unit mass per length over 2/L the ratio is the added modal mass itself, kg (none to
-            # take off a moving-mass fit's level)
-            seen[key] = (abs(bogie_transmissibility(running, chans, f_hz)),
+            # the mean static axle load times the frames' transmissibility; with a unit mass per length over
+            # 2/L the ratio is the added modal mass itself, kg (none to take off a moving-mass fit's level)
+            seen[key] = (float(m.load_n.sum()) / m.n_wheelsets * abs(bogie_transmissibility(running, chans, f_hz)),
                          added_mass_ratio(c.train.axle_distances_m, firsts, c.span_m,
                                           np.real(apparent_mass(running, f_hz)), 2.0 / c.span_m) if loaded else 0.0)
         own.append(seen[key][0])
         added.append(seen[key][1])
     if not own:
         raise ParameterError("no crossing has a bogie acceleration channel: the bridge cannot be weighed")
-    masses = load_n * float(np.mean(own)) / np.where(t > 0, t, np.nan) - float(np.mean(added))
+    masses = float(np.mean(own)) / np.where(t > 0, t, np.nan) - float(np.mean(added))
     if not np.all(np.isfinite(masses) & (masses > 0)):
         raise ParameterError("the fitted response's level gives no positive modal mass (with every run or with one "
                              "left out): the bridge cannot be weighed")
@@ -293,3 +294,18 @@ def modal_mass_from_response(transmissibility, crossings, train, f_hz: float, lo
     n = logs.size
     jack = float(np.sqrt((n - 1) / n * np.sum((logs - logs.mean()) ** 2))) if n > 1 else float("inf")
     return float(masses[0]), jack
+
+
+def _per_crossing_models(train, crossings) -> list:
+    """The train's model (:func:`vehicle_model`) for each of ``crossings``: ``train`` for every one, or
+    ``train`` itself where it is a sequence of models, one per crossing."""
+    if not isinstance(train, (list, tuple)):
+        return [vehicle_model(train)] * len(crossings)
+    if len(train) != len(crossings):
+        raise ParameterError(f"{len(train)} train models for {len(crossings)} crossings: give one model, or one "
+                             "per crossing")
+    built = {}
+    for t in train:
+        if id(t) not in built:
+            built[id(t)] = vehicle_model(t)
+    return [built[id(t)] for t in train]

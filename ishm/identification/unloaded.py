@@ -10,6 +10,10 @@ With cross-run-model the bridge model is fitted again with the axles as moving m
 (:func:`moving_mass`); the other methods, and a weighed bridge whose loaded frequency stays put
 over the passage (below :data:`~ishm.identification.refusals.CORRECTION_SPREAD`), correct the loaded
 answer by the train's mean added mass (:func:`added_mass_estimate`).
+
+A campaign of several trains carries each run's own: the moving-mass fit's a(t) of each run is that
+run's train's, the added-mass ratio the mean over runs of each run's own, and the bridge is weighed
+with each run's train (:func:`ishm.loading.modal_mass_from_response`).
 """
 
 from __future__ import annotations
@@ -28,10 +32,16 @@ from ishm.identification.refusals import CORRECTION_SPREAD, SELF_WEIGHING_FITS, 
 from ishm.identification.result import (MASS_CORRECTION, MOVING_MASS, NO_LOADED, NO_MASSES, WEIGHED,
                                         WEIGHED_BY_FIT, Candidate, Estimate, UnloadedEvidence)
 
-__all__ = ["MovingMassFit", "estimate_unloaded", "moving_mass", "weighed_moving_mass", "self_weighed_moving_mass",
+__all__ = ["MovingMassFit", "estimate_unloaded", "moving_mass", "weigh_each_train", "weighed_moving_mass",
+           "self_weighed_moving_mass",
            "masses_decide", "added_mass_estimate"]
 
 logger = logging.getLogger(__name__)
+
+#: A campaign of several trains: how far (relative) each train's own loaded frequency may lie from the fit of
+#: all runs (beyond three of its standard errors) for that fit to weigh the bridge and carry its moving masses:
+#: the trains' added masses move their loaded frequencies apart by about this much.
+FLEET_AGREEMENT = 0.02
 
 
 @dataclass(frozen=True)
@@ -89,7 +99,19 @@ def moving_mass(setup, loaded: Estimate, bf, cancelled) -> MovingMassFit:
     reason = loaded.reason
     response = bf.bridge_response_m_s2 if reason is None else None
     if masses.kind == WEIGH:
-        return weighed_moving_mass(bf, response, cancelled, setup.crossings, span, band, max_rel, masses)
+        used = [c for c, u in zip(setup.crossings, cancelled.used) if u]
+        trains = masses.train_of_runs(cancelled.used)
+        if isinstance(trains, list) and len({t.name for t in trains}) > 1:
+            weighed = weigh_each_train(used, trains, span, band)
+            if isinstance(weighed, str):
+                return MovingMassFit(reason=weighed)
+            disagree = _trains_disagree(bf.frequency_hz, weighed[2])
+            if disagree:
+                return MovingMassFit(reason=disagree)
+            weighed = weighed[:2]
+        else:
+            weighed = None
+        return weighed_moving_mass(bf, response, cancelled, setup.crossings, span, band, max_rel, masses, weighed)
     # the axles as moving masses too: the unloaded frequency from the fit itself
     ratio = masses.axle_mass_ratio(span)
     mass = {"axle_mass_matrices": ratio} if isinstance(ratio, list) else {"axle_mass_ratio": ratio}
@@ -120,7 +142,73 @@ def masses_decide(bf_u, cancelled, crossings, span, band):
     return refusals.masses_do_not_decide(bf_u, bf_0)
 
 
-def weighed_moving_mass(bf, response, cancelled, crossings, span, band, max_rel_uncertainty, weigh) -> MovingMassFit:
+def weigh_each_train(crossings, trains, span, band):
+    """The bridge weighed from the runs of each train fitted alone, for a campaign of several trains.
+
+    One fitted transmissibility T cannot be of several trains' bogies (their levels and phases
+    differ), so the fit of all runs weighs no bridge.  Each train's runs (by name, ``trains`` the
+    model of each of ``crossings``) are cancelled across and fitted on their own
+    (:func:`ishm.crossrun.cancel_track`, :func:`ishm.identification.fit.fit_loaded`) and weighed with
+    their own models (:func:`ishm.loading.modal_mass_from_response`).  The modal mass is the
+    geometric mean over the trains weighed; the relative standard error of its log combines their
+    jackknifes and the standard error of their mean.  ``span`` in m, ``band`` (Hz) the search band.
+    Returns ``(modal mass kg, relative standard error, fits)`` with ``fits`` each train's own fit (name,
+    loaded frequency Hz, its jackknife standard error Hz), or why the bridge was not weighed (a str).
+    """
+    from ishm.crossrun import cancel_track
+    from ishm.loading import modal_mass_from_response
+
+    names = [t.name for t in trains]
+    logs, jacks, why, fits = [], [], [], []
+    for name in dict.fromkeys(names):
+        runs = [c for c, n in zip(crossings, names) if n == name]
+        own = [t for t, n in zip(trains, names) if n == name]
+        too_few = refusals.too_few_crossings(len(runs))
+        if too_few:
+            why.append(f"{name}: {too_few}")
+            continue
+        try:
+            cc = cancel_track(runs, max_frequency_hz=3.0 * band[1])
+            bf = fit.fit_loaded(cc, runs, span, band)
+            modal, jack = modal_mass_from_response(bf.transmissibility, [c for c, u in zip(runs, cc.used) if u],
+                                                   [t for t, u in zip(own, cc.used) if u], bf.frequency_hz)
+        except ParameterError as exc:
+            why.append(f"{name}: {exc}")
+            continue
+        logger.info("the bridge weighed from the %d runs of %s alone: %.0f kg/m ± %.0f %% (jackknife)",
+                    len(runs), name, 2.0 * modal / span, 100 * jack)
+        logs.append(np.log(modal))
+        jacks.append(jack)
+        n_jack = np.size(bf.jackknife_hz)
+        fits.append((name, bf.frequency_hz, float(np.sqrt((n_jack - 1) / n_jack * np.sum(
+            (bf.jackknife_hz - np.mean(bf.jackknife_hz)) ** 2)))))
+    if not logs:
+        return ("the bridge was not weighed: the crossings are of several trains, whose bogies one fitted "
+                "transmissibility cannot describe, and no train's runs weighed it alone (" + "; ".join(why)
+                + "): give the bridge's mass per length")
+    if why:
+        logger.info("the bridge not weighed by the runs of %s", "; ".join(why))
+    n = len(logs)
+    spread = float(np.std(logs, ddof=1) / np.sqrt(n)) if n > 1 else 0.0
+    return float(np.exp(np.mean(logs))), float(np.hypot(np.sqrt(np.sum(np.square(jacks))) / n, spread)), fits
+
+
+def _trains_disagree(f_hz: float, fits) -> str | None:
+    """Why the fit of all runs at ``f_hz`` (Hz) is no bridge of the trains' own fits ``fits`` ((name,
+    frequency Hz, jackknife standard error Hz) per train), or None: each train's own loaded
+    frequency must lie within :data:`FLEET_AGREEMENT` (their added masses differ) or three of
+    its standard errors of it."""
+    far = [f"{name} {f:.2f} Hz" for name, f, se in fits
+           if abs(f - f_hz) > max(FLEET_AGREEMENT * f_hz, 3.0 * se)]
+    if not far:
+        return None
+    return (f"the runs of each train fitted alone put the bridge elsewhere ({', '.join(far)}) than all runs together "
+            f"({f_hz:.2f} Hz): one fitted transmissibility does not describe the trains' bogies here, so neither "
+            "the bridge's weight nor its moving masses can be told")
+
+
+def weighed_moving_mass(bf, response, cancelled, crossings, span, band, max_rel_uncertainty, weigh,
+                        weighed=None) -> MovingMassFit:
     """The moving-mass fit with the bridge weighed from its own response (its mass per length not given).
 
     The fitted level of the bridge's response to the train's weight, against the level the train's
@@ -131,17 +219,25 @@ def weighed_moving_mass(bf, response, cancelled, crossings, span, band, max_rel_
     moving-mass fit weighs the bridge itself (:func:`self_weighed_moving_mass`).  The moving-force
     fit's level is that of the loaded mode, P/(M + m_a), and the weighing takes the train's added
     modal mass m_a off.  The mass's uncertainty is the jackknife over runs combined with the
-    weighing's model uncertainty (:data:`ishm.loading.WEIGHING_MODEL_STD`).
+    weighing's model uncertainty (:data:`ishm.loading.WEIGHING_MODEL_STD`).  ``weighed``, the modal
+    mass (kg) and its relative standard error, is a weighing made already (a campaign of several
+    trains, :func:`weigh_each_train`); the moving-mass fit then uses it whether or not the loaded fit
+    answered (without its response, it makes its own weight-only fit and must show that the masses
+    decide, :func:`masses_decide`).
     """
     from ishm.loading import WEIGHING_MODEL_STD, modal_mass_from_response
 
-    if response is None:
+    if weighed is None and response is None:
         return self_weighed_moving_mass(bf, cancelled, crossings, span, band, max_rel_uncertainty, weigh)
-    used = [c for c, u in zip(crossings, cancelled.used) if u]
-    try:
-        modal, jack = modal_mass_from_response(bf.transmissibility, used, weigh.train, bf.frequency_hz)
-    except ParameterError as exc:
-        return MovingMassFit(reason=f"the bridge was not weighed: {exc}")
+    if weighed is None:
+        used = [c for c, u in zip(crossings, cancelled.used) if u]
+        try:
+            modal, jack = modal_mass_from_response(bf.transmissibility, used, weigh.train_of_runs(cancelled.used),
+                                                   bf.frequency_hz)
+        except ParameterError as exc:
+            return MovingMassFit(reason=f"the bridge was not weighed: {exc}")
+    else:
+        modal, jack = weighed
     bridge = {"bridge_mass_kg_m": 2.0 * modal / span, "bridge_mass_from": WEIGHED,
               "bridge_mass_rel_uncertainty": float(np.hypot(jack, WEIGHING_MODEL_STD))}
     # where the loaded frequency stays put over the passage, the loaded answer corrected by the train's
@@ -155,7 +251,9 @@ def weighed_moving_mass(bf, response, cancelled, crossings, span, band, max_rel_
         bf_u = fit.fit_moving_mass(cancelled, crossings, span, band, response=response, axle_mass_matrices=ratio)
     except ParameterError as exc:
         return MovingMassFit(MOVING_MASS, reason=str(exc), **bridge)
-    unc_u, reason_u = judge.judge_fit(bf_u, band, max_rel_uncertainty, loaded=bf)
+    unc_u, reason_u = judge.judge_fit(bf_u, band, max_rel_uncertainty, loaded=bf if response is not None else None)
+    if response is None and reason_u is None:
+        reason_u = masses_decide(bf_u, cancelled, crossings, span, band)
     return MovingMassFit(MOVING_MASS, bf_u.frequency_hz, unc_u, reason_u, **bridge)
 
 
@@ -177,8 +275,9 @@ def self_weighed_moving_mass(bf, cancelled, crossings, span, band, max_rel_uncer
     from ishm.loading import WEIGHING_MODEL_STD, modal_mass_from_response
 
     used = [c for c, u in zip(crossings, cancelled.used) if u]
+    trains = weigh.train_of_runs(cancelled.used)    # each run's own train's model
     try:
-        modal, _ = modal_mass_from_response(bf.transmissibility, used, weigh.train, bf.frequency_hz)
+        modal, _ = modal_mass_from_response(bf.transmissibility, used, trains, bf.frequency_hz)
     except ParameterError as exc:
         return MovingMassFit(reason=f"the bridge was not weighed: the loaded fit refused, and its candidate's level "
                                     f"gives no mass to start from: {exc}")
@@ -193,7 +292,7 @@ def self_weighed_moving_mass(bf, cancelled, crossings, span, band, max_rel_uncer
         ratio = over_modal_mass(weigh.axle_mass, modal)
         try:
             bf_u = fit.fit_moving_mass(cancelled, crossings, span, band, axle_mass_matrices=ratio)
-            weighed, jack = modal_mass_from_response(bf_u.transmissibility, used, weigh.train, bf_u.frequency_hz,
+            weighed, jack = modal_mass_from_response(bf_u.transmissibility, used, trains, bf_u.frequency_hz,
                                                      loaded=False)
         except ParameterError as exc:
             before = f"{listed()}, " if tried else ""
