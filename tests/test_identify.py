@@ -624,7 +624,7 @@ def test_the_default_answers_the_unloaded_n1_with_the_train_the_crossings_descri
     # train with it, weighs the bridge from its response, and answers the unloaded n1 (smooth rails,
     # fictitious-11, 6 runs: measured +0.28 % of n1 ± 1.3 %, the loaded answer -1.0 %, the deck weighed
     # at 7152 kg/m against 7253).  Without a description, or
-    # with two trains described, the answer is the loaded frequency and the reason says why not more
+    # with a geometry-only description, the answer is the loaded frequency and the reason says why not more
     import dataclasses
 
     from ishm.identification import LOADED, UNLOADED
@@ -653,8 +653,10 @@ def test_the_default_answers_the_unloaded_n1_with_the_train_the_crossings_descri
     assert r.unloaded_reason.startswith("the crossings do not describe their train"), r.unloaded_reason
     other = sim.train_preset("articulated-004").spec | {"name": "another"}
     mixed = runs[:3] + [c.replace(train=dataclasses.replace(c.train, model=other)) for c in runs[3:]]
-    r = identify(mixed)
-    assert r.refers_to == LOADED and "describe different trains (another, articulated-004)" in r.unloaded_reason
+    r = identify(mixed)                     # two trains: each run's own model carries its masses
+    assert r.unloaded_mass_model == "train models articulated-004 (3 runs), another (3 runs) from the crossings"
+    with pytest.raises(ParameterError, match="describe different trains"):
+        identify(mixed, train_model="articulated-004")
     with pytest.raises(ParameterError, match="do not describe their train"):
         identify(bare, bridge_mass_kg_m=9000.0)
     # a description that gives the geometry alone (a column map's train file without masses): no model
