@@ -16,8 +16,14 @@ Conventions
 * ``entry_time_s`` is the time, on the crossing's own clock, at which the
   *leading axle* reaches x = 0.
 * Train geometry lists each axle's distance behind the leading axle, in the
-  order the axles reach the bridge, so that axle j reaches x = 0 at
-  ``entry_time_s + axle_distances_m[j] / speed_m_s``.
+  order the axles reach the bridge, so that axle j reaches x = 0 when the
+  leading axle is at x = ``axle_distances_m[j]``: at
+  ``entry_time_s + axle_distances_m[j] / speed_m_s`` at constant speed.
+* A crossing whose speed changes carries a :class:`SpeedProfile` (the
+  leading axle's position over time); every position and axle time then
+  follows from it (:meth:`Crossing.positions_m`,
+  :meth:`Crossing.time_at_position_s`) instead of ``entry + distance/speed``.
+  A constant speed stays the simple case: no profile, ``speed_kmh`` alone.
 """
 
 from __future__ import annotations
@@ -32,7 +38,7 @@ import numpy as np
 from ishm.errors import CrossingFormatError, ParameterError
 from ishm.messages import plain
 
-__all__ = ["Channel", "TrainGeometry", "Crossing", "BODIES", "QUANTITY_UNITS"]
+__all__ = ["Channel", "TrainGeometry", "SpeedProfile", "Crossing", "BODIES", "QUANTITY_UNITS"]
 
 #: Bodies a channel may sit on.
 BODIES = ("bogie", "carbody", "wheelset", "bridge", "other")
@@ -237,6 +243,133 @@ class TrainGeometry:
 
 
 @dataclass(frozen=True, eq=False)
+class SpeedProfile:
+    """The leading axle's position over time, for a crossing whose speed changes.
+
+    Parameters
+    ----------
+    times_s : sequence of float, s
+        Knot times on the crossing's own clock, strictly increasing (at least 2).
+    position_m : sequence of float, m
+        Position of the leading axle at each knot, measured from the bridge's
+        first support in the direction of travel; non-decreasing.
+    speed_m_s : sequence of float, m/s
+        Speed at each knot, >= 0.
+    position_sigma_m : sequence of float or None, m
+        Stated 1-sigma uncertainty of each knot's position (e.g. from GPS),
+        or ``None`` when not known.
+
+    Between knots the position is the cubic Hermite interpolant of the knots'
+    positions and speeds (position and speed continuous); outside the knots
+    it is not defined (no extrapolation).
+
+    Examples
+    --------
+    Braking from 30 m/s at 1 m/s² for 4 s, the bridge reached at t = 2 s:
+
+    >>> import numpy as np
+    >>> from ishm.crossing import SpeedProfile
+    >>> t = np.linspace(0.0, 4.0, 9)
+    >>> p = SpeedProfile(t, 30 * (t - 2) - 0.5 * (t**2 - 4), 30 - t)
+    >>> float(p.time_at_position_s(0.0)), round(float(p.speed_at_m_s(3.0)), 9)
+    (2.0, 27.0)
+    """
+
+    times_s: np.ndarray
+    position_m: np.ndarray
+    speed_m_s: np.ndarray
+    position_sigma_m: np.ndarray | None = None
+
+    def __post_init__(self):
+        t, x, v = (np.asarray(a, dtype=float) for a in (self.times_s, self.position_m, self.speed_m_s))
+        if t.ndim != 1 or t.size < 2 or x.shape != t.shape or v.shape != t.shape:
+            raise ParameterError("speed profile: times_s, position_m and speed_m_s must be 1-D lists of the same "
+                                 f"length >= 2 (got {t.size}, {x.size}, {v.size})")
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(x)) and np.all(np.isfinite(v))):
+            raise ParameterError("speed profile: times_s, position_m and speed_m_s must be finite")
+        if np.any(np.diff(t) <= 0):
+            raise ParameterError("speed profile: times_s must strictly increase")
+        if np.any(v < 0) or np.any(np.diff(x) < 0):
+            raise ParameterError("speed profile: the train must not run backwards (speed_m_s >= 0, position_m "
+                                 "non-decreasing)")
+        for name, a in (("times_s", t), ("position_m", x), ("speed_m_s", v)):
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+        if self.position_sigma_m is not None:
+            s = np.asarray(self.position_sigma_m, dtype=float)
+            if s.shape != t.shape or not np.all(np.isfinite(s) & (s >= 0)):
+                raise ParameterError("speed profile: position_sigma_m must be one finite value >= 0 m per knot, "
+                                     "or None")
+            s.setflags(write=False)
+            object.__setattr__(self, "position_sigma_m", s)
+        fine = self.position_at_m(np.linspace(t[0], t[-1], 8 * t.size))
+        if np.any(np.diff(fine) < -1e-9 * max(1.0, float(np.max(np.abs(x))))):
+            raise ParameterError("speed profile: the knots' positions and speeds are inconsistent (the interpolated "
+                                 "position goes backwards between knots); give denser knots")
+
+    def _interval(self, t: np.ndarray) -> tuple:
+        t0, t1 = self.times_s[0], self.times_s[-1]
+        tol = 1e-9 * max(1.0, abs(t0), abs(t1))
+        if np.any((t < t0 - tol) | (t > t1 + tol)):
+            raise ParameterError(f"speed profile: a time outside the profile's {t0:.6g}-{t1:.6g} s was asked for")
+        k = np.clip(np.searchsorted(self.times_s, t, side="right") - 1, 0, self.times_s.size - 2)
+        h = self.times_s[k + 1] - self.times_s[k]
+        return k, h, (t - self.times_s[k]) / h
+
+    def position_at_m(self, times_s) -> np.ndarray:
+        """Leading-axle position at ``times_s`` (crossing clock, s), m."""
+        t = np.asarray(times_s, dtype=float)
+        k, h, u = self._interval(t)
+        x0, x1, v0, v1 = self.position_m[k], self.position_m[k + 1], self.speed_m_s[k], self.speed_m_s[k + 1]
+        h00, h10, h01, h11 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u, -2 * u**3 + 3 * u**2, u**3 - u**2
+        return h00 * x0 + h10 * h * v0 + h01 * x1 + h11 * h * v1
+
+    def speed_at_m_s(self, times_s) -> np.ndarray:
+        """Speed at ``times_s`` (crossing clock, s), m/s."""
+        t = np.asarray(times_s, dtype=float)
+        k, h, u = self._interval(t)
+        x0, x1, v0, v1 = self.position_m[k], self.position_m[k + 1], self.speed_m_s[k], self.speed_m_s[k + 1]
+        d00, d10, d01, d11 = 6 * u**2 - 6 * u, 3 * u**2 - 4 * u + 1, -6 * u**2 + 6 * u, 3 * u**2 - 2 * u
+        return (d00 * x0 + d01 * x1) / h + d10 * v0 + d11 * v1
+
+    def time_at_position_s(self, position_m) -> np.ndarray:
+        """Time (crossing clock, s) at which the leading axle reaches ``position_m`` (m); the first such time.
+
+        Raises ParameterError for a position the profile does not reach.
+        """
+        x = np.asarray(position_m, dtype=float)
+        lo_x, hi_x = self.position_m[0], self.position_m[-1]
+        tol = 1e-9 * max(1.0, abs(lo_x), abs(hi_x))
+        if np.any((x < lo_x - tol) | (x > hi_x + tol)):
+            raise ParameterError(f"speed profile: position outside the profile's {lo_x:.6g}-{hi_x:.6g} m was asked "
+                                 "for (the record does not reach it)")
+        k = np.clip(np.searchsorted(self.position_m, x, side="left") - 1, 0, self.times_s.size - 2)
+        lo, hi = self.times_s[k].astype(float), self.times_s[k + 1].astype(float)
+        for _ in range(60):                     # bisection: the position is non-decreasing in each interval
+            mid = 0.5 * (lo + hi)
+            below = self.position_at_m(mid) < x
+            lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
+        return 0.5 * (lo + hi)
+
+    def to_dict(self) -> dict:
+        d = {"times_s": self.times_s.tolist(), "position_m": self.position_m.tolist(),
+             "speed_m_s": self.speed_m_s.tolist()}
+        if self.position_sigma_m is not None:
+            d["position_sigma_m"] = self.position_sigma_m.tolist()
+        return d
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> "SpeedProfile":
+        if not isinstance(d, Mapping):
+            raise ParameterError("speed profile must be a table with times_s, position_m and speed_m_s")
+        unknown = set(d) - {"times_s", "position_m", "speed_m_s", "position_sigma_m"}
+        missing = {"times_s", "position_m", "speed_m_s"} - set(d)
+        if unknown or missing:
+            raise ParameterError(f"speed profile: unknown keys {sorted(unknown)}, missing keys {sorted(missing)}")
+        return cls(d["times_s"], d["position_m"], d["speed_m_s"], d.get("position_sigma_m"))
+
+
+@dataclass(frozen=True, eq=False)
 class Crossing:
     """One train crossing: uniformly sampled channels plus run metadata.
 
@@ -251,7 +384,9 @@ class Crossing:
     t0_s : float
         Time of the first sample, s.
     speed_kmh : float or None
-        Train speed, km/h (constant over the crossing).
+        Train speed, km/h: the constant speed, or, with a ``speed_profile``,
+        the representative speed (the cutter gives the mean while the train
+        is on the bridge).
     entry_time_s : float or None
         Time at which the leading axle reaches the bridge's first support, s.
     span_m : float or None
@@ -265,7 +400,14 @@ class Crossing:
         Processing history, oldest first.
     extra : dict
         Any further metadata (bridge preset, seed, source file, …); must be
-        JSON-serialisable to be written to a crossing CSV.
+        JSON-serialisable to be written to a crossing CSV.  Crossings cut from
+        a journey (:mod:`ishm.journey`) carry ``bridge_id``, ``start_time``
+        (ISO 8601, UTC, of t = 0 of the crossing's clock),
+        ``entry_time_uncertainty_s`` and ``position_uncertainty_m`` (1 sigma).
+    speed_profile : SpeedProfile or None
+        The leading axle's position over time when the speed changes; it must
+        cover the whole record, and ``entry_time_s`` is the time at which it
+        reaches 0 (derived from it when not given).  ``None``: constant speed.
 
     Examples
     --------
@@ -288,6 +430,7 @@ class Crossing:
     train: TrainGeometry | None = None
     history: tuple = ()
     extra: dict = field(default_factory=dict)
+    speed_profile: SpeedProfile | None = None
 
     def __post_init__(self):
         data = np.asarray(self.data, dtype=float)
@@ -336,6 +479,24 @@ class Crossing:
             value = getattr(self, name)
             if value is not None:
                 object.__setattr__(self, name, float(value))
+        if self.speed_profile is not None:
+            self._check_profile()
+
+    def _check_profile(self):
+        """The profile covers the record and agrees with ``entry_time_s`` (derived from it when None)."""
+        p = self.speed_profile
+        if not isinstance(p, SpeedProfile):
+            raise ParameterError("speed_profile must be a SpeedProfile or None")
+        t = self.times_s
+        if p.times_s[0] > t[0] + 1e-6 / self.fs_hz or p.times_s[-1] < t[-1] - 1e-6 / self.fs_hz:
+            raise ParameterError(f"the speed profile covers {p.times_s[0]:.6g}-{p.times_s[-1]:.6g} s but the record "
+                                 f"{t[0]:.6g}-{t[-1]:.6g} s: it must cover the whole record")
+        entry = float(p.time_at_position_s(0.0))
+        if self.entry_time_s is None:
+            object.__setattr__(self, "entry_time_s", entry)
+        elif abs(float(p.position_at_m(self.entry_time_s))) > 1e-3:
+            raise ParameterError(f"entry_time_s={self.entry_time_s:.6g} s disagrees with the speed profile, which "
+                                 f"reaches the bridge at {entry:.6g} s; leave entry_time_s out to derive it")
 
     # ---------------------------------------------------------------- derived
     @property
@@ -365,17 +526,61 @@ class Crossing:
     def channel_names(self) -> tuple:
         return tuple(c.name for c in self.channels)
 
+    def positions_m(self, times_s=None) -> np.ndarray:
+        """Leading-axle position at ``times_s`` (default: every sample's time), m from the first support.
+
+        From the speed profile when there is one, else ``(t - entry_time_s)·speed_m_s``.
+        """
+        t = self.times_s if times_s is None else np.asarray(times_s, dtype=float)
+        if self.speed_profile is not None:
+            return self.speed_profile.position_at_m(t)
+        self._require_speed_and_entry("positions")
+        return (t - self.entry_time_s) * self.speed_m_s
+
+    def time_at_position_s(self, position_m) -> np.ndarray:
+        """Time (s, crossing clock) at which the leading axle is at ``position_m`` (m from the first support)."""
+        x = np.asarray(position_m, dtype=float)
+        if self.speed_profile is not None:
+            return self.speed_profile.time_at_position_s(x)
+        self._require_speed_and_entry("times at positions")
+        return self.entry_time_s + x / self.speed_m_s
+
+    def speeds_m_s(self, times_s=None) -> np.ndarray:
+        """Train speed at ``times_s`` (default: every sample's time), m/s."""
+        t = self.times_s if times_s is None else np.asarray(times_s, dtype=float)
+        if self.speed_profile is not None:
+            return self.speed_profile.speed_at_m_s(t)
+        if self.speed_kmh is None:
+            raise ParameterError("speeds need speed_kmh or a speed profile: give them in the crossing metadata")
+        return np.full(np.shape(t), self.speed_m_s)
+
+    def speed_variation(self, start_s: float | None = None, end_s: float | None = None) -> float:
+        """Relative speed range (max - min) / mean over [start_s, end_s] (default: the record); 0 at constant speed."""
+        if self.speed_profile is None:
+            return 0.0
+        t = self.times_s
+        lo = t[0] if start_s is None else max(float(start_s), t[0])
+        hi = t[-1] if end_s is None else min(float(end_s), t[-1])
+        v = self.speeds_m_s(np.linspace(lo, hi, 201))
+        return float((v.max() - v.min()) / max(v.mean(), 1e-12))
+
     def axle_entry_times_s(self) -> np.ndarray:
         """Time at which each axle reaches the bridge's first support, s."""
         self._require_run_geometry("axle entry times")
-        return self.entry_time_s + self.train.axle_distances_m / self.speed_m_s
+        return self.time_at_position_s(self.train.axle_distances_m)
 
     def axle_exit_times_s(self) -> np.ndarray:
         """Time at which each axle leaves the bridge over its second support, s."""
         self._require_run_geometry("axle exit times")
         if self.span_m is None:
             raise ParameterError("axle exit times need the span: set span_m (m) for this crossing")
-        return self.axle_entry_times_s() + self.span_m / self.speed_m_s
+        return self.time_at_position_s(self.train.axle_distances_m + self.span_m)
+
+    def _require_speed_and_entry(self, what: str):
+        missing = [n for n in ("speed_kmh", "entry_time_s") if getattr(self, n) is None]
+        if missing:
+            raise ParameterError(f"{what} need {', '.join(missing)} (or a speed profile): give them in the crossing "
+                                 "metadata")
 
     def _require_run_geometry(self, what: str):
         missing = [n for n in ("speed_kmh", "entry_time_s", "train") if getattr(self, n) is None]
@@ -436,6 +641,7 @@ class Crossing:
             "train": None if self.train is None else self.train.to_dict(),
             "history": list(self.history),
             "extra": dict(self.extra),
+            **({} if self.speed_profile is None else {"speed_profile": self.speed_profile.to_dict()}),
         }
 
     def equals(self, other: "Crossing", *, rtol: float = 0.0, atol: float = 0.0) -> bool:
@@ -456,7 +662,7 @@ class Crossing:
     def __repr__(self) -> str:
         parts = [f"{self.n_samples} samples at {self.fs_hz:g} Hz", f"{len(self.channels)} channels"]
         if self.speed_kmh is not None:
-            parts.append(f"{self.speed_kmh:g} km/h")
+            parts.append(f"{self.speed_kmh:g} km/h" + (" (varying)" if self.speed_profile is not None else ""))
         if self.span_m is not None:
             parts.append(f"span {self.span_m:g} m")
         return f"Crossing({', '.join(parts)})"

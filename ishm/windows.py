@@ -4,8 +4,11 @@ Reference: Reiterer et al. (2023) §3.1 — a bogie's window spans the time in
 which both of its wheelsets *and the first wheelset of the following bogie*
 enter and leave the bridge: from the bogie's first axle reaching the first
 support to the next bogie's first axle passing the second support.  All
-windows follow from the train's axle geometry, the speed and the entry time of
-the leading axle (:class:`ishm.Crossing`).
+windows follow from the train's axle geometry and the leading axle's position
+over time (:meth:`ishm.Crossing.time_at_position_s`): ``entry + distance /
+speed`` at constant speed, the crossing's speed profile when its speed changes.
+The approach and exit windows cover the same length of track as the on-bridge
+window, so at a changing speed they differ from it in duration.
 """
 
 from __future__ import annotations
@@ -66,26 +69,47 @@ def bogie_window(crossing: Crossing, bogie: int, *, include_next_axle: bool = Tr
     t_out = crossing.axle_exit_times_s()
     last = axles[-1]
     if include_next_axle:
-        later = [j for j in range(last + 1, geo.n_axles) if geo.axle_bogies[j] not in (None, bogie)]
-        if later:
-            last = later[0]
+        last = _next_bogie_axle(geo, bogie, last)
     return Window("on-bridge", float(t_in[axles[0]]), float(t_out[last]), bogie)
 
 
-def approach_window(crossing: Crossing, bogie: int, **kwargs) -> Window:
-    """The same bogie on the approach track: the on-bridge window's length, ending when it reaches the bridge."""
-    w = bogie_window(crossing, bogie, **kwargs)
-    return Window("approach", w.start_s - w.duration_s, w.start_s, bogie)
+def _next_bogie_axle(geo, bogie: int, last: int) -> int:
+    """The first axle of the bogie after ``bogie`` in arrival order, or ``last`` when there is none."""
+    later = [j for j in range(last + 1, geo.n_axles) if geo.axle_bogies[j] not in (None, bogie)]
+    return later[0] if later else last
 
 
-def exit_window(crossing: Crossing, bogie: int, **kwargs) -> Window:
-    """The same bogie just after its on-bridge window, of equal length, back on plain track.
+def _window_track_m(crossing: Crossing, bogie: int, include_next_axle: bool) -> tuple:
+    """Leading-axle positions (m) at the start and end of ``bogie``'s on-bridge window."""
+    geo = crossing.train
+    if geo is None:
+        raise ParameterError("bogie windows need the train's axle geometry (a train preset or train file)")
+    if crossing.span_m is None:
+        raise ParameterError("bogie windows need the span: set span_m (m) for this crossing")
+    axles = geo.axles_of_bogie(bogie)
+    last = _next_bogie_axle(geo, bogie, axles[-1]) if include_next_axle else axles[-1]
+    return float(geo.axle_distances_m[axles[0]]), float(geo.axle_distances_m[last]) + crossing.span_m
+
+
+def approach_window(crossing: Crossing, bogie: int, *, include_next_axle: bool = True) -> Window:
+    """The same bogie on the approach track: the on-bridge window's length of track, ending when it reaches the bridge.
+
+    At constant speed it is as long in time as the on-bridge window.
+    """
+    x0, x1 = _window_track_m(crossing, bogie, include_next_axle)
+    start, end = (float(t) for t in crossing.time_at_position_s([x0 - (x1 - x0), x0]))
+    return Window("approach", start, end, bogie)
+
+
+def exit_window(crossing: Crossing, bogie: int, *, include_next_axle: bool = True) -> Window:
+    """The same bogie just after its on-bridge window, over the same length of track, back on plain track.
 
     Whatever the bogie does there — ringing at its own frequencies after the
     bridge, its response to the track — is not the bridge.
     """
-    w = bogie_window(crossing, bogie, **kwargs)
-    return Window("exit", w.end_s, w.end_s + w.duration_s, bogie)
+    x0, x1 = _window_track_m(crossing, bogie, include_next_axle)
+    start, end = (float(t) for t in crossing.time_at_position_s([x1, x1 + (x1 - x0)]))
+    return Window("exit", start, end, bogie)
 
 
 def free_decay_window(crossing: Crossing, duration_s: float | None = None) -> Window:

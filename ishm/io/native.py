@@ -22,6 +22,15 @@ Every metadata value is JSON.  ``channel`` lines appear once per data column,
 in column order.  The first column is the time in s; samples are uniform at
 ``fs_hz`` and the reader checks the time column against it.  Samples are in
 the SI units given per channel.
+
+A crossing whose speed changes has one more line, after ``extra``::
+
+    # speed_profile: {"times_s": [...], "position_m": [...], "speed_m_s": [...], "position_sigma_m": [...]}
+
+(the leading axle's position over time, :class:`ishm.crossing.SpeedProfile`).
+It is optional: files without it — every file written before it existed —
+read as constant-speed crossings, and a constant-speed crossing is written
+without it, byte for byte as before.
 """
 
 from __future__ import annotations
@@ -32,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ishm.crossing import Channel, Crossing, TrainGeometry
+from ishm.crossing import Channel, Crossing, SpeedProfile, TrainGeometry
 from ishm.errors import CrossingFormatError, IshmError
 from ishm.io.atomic import atomic_write
 
@@ -41,6 +50,14 @@ __all__ = ["read_crossing", "write_crossing", "write_crossing_npz", "MAGIC", "FO
 MAGIC = "ishm-crossing"
 FORMAT_VERSION = 1
 _RUN_KEYS = ("fs_hz", "t0_s", "speed_kmh", "entry_time_s", "span_m", "direction", "train", "history", "extra")
+#: Run keys written only when the crossing has them.
+_OPTIONAL_KEYS = ("speed_profile",)
+
+
+def _profile(meta: dict):
+    """The speed profile of the metadata ``meta``, or None (files without one: constant speed)."""
+    d = meta.get("speed_profile")
+    return None if d is None else SpeedProfile.from_dict(d)
 
 
 def _format_number(precision: int | None) -> str:
@@ -99,8 +116,9 @@ def csv_header(crossing: Crossing) -> str:
     """The ``#`` metadata lines and the column header of ``crossing``'s crossing CSV (ends in a newline)."""
     meta = crossing.metadata()
     lines = [f"# {MAGIC} {FORMAT_VERSION}"]
-    for key in _RUN_KEYS:
-        lines.append(f"# {key}: {json.dumps(meta[key], allow_nan=False)}")
+    for key in _RUN_KEYS + _OPTIONAL_KEYS:
+        if key in meta:
+            lines.append(f"# {key}: {json.dumps(meta[key], allow_nan=False)}")
     for ch in crossing.channels:
         lines.append("# channel: " + json.dumps({"name": ch.name, **ch.to_dict()}, allow_nan=False))
     for ch in crossing.channels:
@@ -149,6 +167,7 @@ def _read_npz(path: Path) -> Crossing:
             speed_kmh=meta.get("speed_kmh"), entry_time_s=meta.get("entry_time_s"), span_m=meta.get("span_m"),
             direction=meta.get("direction"), train=None if train is None else TrainGeometry.from_dict(train),
             history=tuple(meta.get("history") or ()), extra=dict(meta.get("extra") or {}),
+            speed_profile=_profile(meta),
         )
     except (KeyError, TypeError) as exc:
         raise CrossingFormatError(f"{path}: incomplete metadata ({exc})") from None
@@ -262,7 +281,7 @@ def parse_native(text: str, *, source: str = "<text>") -> Crossing:
                 raise CrossingFormatError(f"{source}, line {lineno}: bad channel description ({exc})") from None
             except IshmError as exc:
                 raise CrossingFormatError(f"{source}, line {lineno}: {exc}") from None
-        elif key in _RUN_KEYS:
+        elif key in _RUN_KEYS + _OPTIONAL_KEYS:
             meta[key] = parsed
         else:
             raise CrossingFormatError(f"{source}, line {lineno}: unknown metadata key {key!r}")
@@ -306,6 +325,7 @@ def parse_native(text: str, *, source: str = "<text>") -> Crossing:
             train=None if train is None else TrainGeometry.from_dict(train),
             history=tuple(meta.get("history") or ()),
             extra=dict(meta.get("extra") or {}),
+            speed_profile=_profile(meta),
         )
     except IshmError as exc:
         raise CrossingFormatError(f"{source}: {exc}") from None
