@@ -1,0 +1,1 @@
+"""Journeys: continuous recordings along a line, their position streams, a bridge register, and the cut into crossings."""
