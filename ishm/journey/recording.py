@@ -153,7 +153,7 @@ def described_channel(name: str, values, unit: str, *, fs_hz=None, t0_s=0.0, tim
     elif quantity in ("latitude", "longitude"):
         if str(unit).strip().lower() not in _DEGREE_UNITS:
             raise CrossingFormatError(f"{where} ({quantity}) has unit {unit!r}; give it in degrees (deg, WGS84)")
-        values, meta = values.astype(float), {}
+        values, meta = values.astype(float), {k: described[k] for k in ("sigma_m",) if k in described}
     elif quantity == "chainage":
         factor = _LENGTH_UNITS.get(str(unit).strip().lower())
         if factor is None:

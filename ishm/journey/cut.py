@@ -1,0 +1,389 @@
+"""Cut a journey recording into crossings: one per bridge passage, with the speed profile from the position stream.
+
+:func:`cut_journey` finds every passage of every bridge of the register in
+the train's path (:mod:`ishm.journey.track`), fits the leading axle's motion
+through it, and cuts the accelerometer channels from the leading axle
+``approach_m`` before the bridge to the last axle ``exit_m`` after it.  A
+passage becomes a :class:`ishm.Crossing` — constant speed when the fixes show
+no change of speed, else with its :class:`ishm.crossing.SpeedProfile` — or is
+listed with the reason it was not cut: too slow, too fast, the train stops on
+the bridge, a dropout of the position stream over it, or no record of it.
+:func:`write_cut` writes the crossings (one folder per bridge, each with a
+``manifest.json`` that ``ishm identify FOLDER`` reads) and ``cut.json``,
+the listing of every passage, last.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import logging
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ishm.crossing import Crossing, SpeedProfile, TrainGeometry
+from ishm.errors import ParameterError
+from ishm.io.atomic import atomic_write
+from ishm.journey.gps import Fixes, fixes_from_recording
+from ishm.journey.recording import Recording
+from ishm.journey.register import BridgeRegister, RegisteredBridge
+from ishm.journey.track import LinePath, fit_motion, line_path, support_passes
+
+__all__ = ["CutOptions", "Passage", "CutResult", "cut_journey", "write_cut", "cancellation_track_m", "CUT_FORMAT"]
+
+logger = logging.getLogger(__name__)
+
+#: The ``format`` of ``cut.json``.
+CUT_FORMAT = "ishm-cut"
+
+
+@dataclass(frozen=True)
+class CutOptions:
+    """How passages are cut and judged (lengths in m, speeds in km/h, times in s).
+
+    approach_m, exit_m
+        Track recorded before the leading axle reaches the bridge and after
+        the last axle leaves it.
+    min_speed_kmh, max_speed_kmh
+        Passages whose mean speed on the bridge is outside are listed, not cut.
+    stop_speed_kmh
+        A speed under this while any axle is on the bridge is a stop.
+    max_gap_s
+        A gap between fixes longer than this is a dropout; a passage with one
+        is listed, not cut.
+    max_jump_speed_kmh
+        Fixes reached faster than this are jumps (:func:`ishm.journey.track.line_path`).
+    max_lateral_m
+        The path must come this close to a support for the train to pass it.
+    antenna_offset_m
+        Distance of the GPS antenna (or odometer reference) behind the leading axle.
+    knot_step_s
+        Spacing of a speed profile's knots.
+    """
+
+    approach_m: float = 120.0
+    exit_m: float = 60.0
+    min_speed_kmh: float = 20.0
+    max_speed_kmh: float = 360.0
+    stop_speed_kmh: float = 2.0
+    max_gap_s: float = 3.0
+    max_jump_speed_kmh: float = 400.0
+    max_lateral_m: float = 30.0
+    antenna_offset_m: float = 0.0
+    knot_step_s: float = 0.5
+
+    def __post_init__(self):
+        for name in ("approach_m", "exit_m", "min_speed_kmh", "max_speed_kmh", "stop_speed_kmh", "max_gap_s",
+                     "max_jump_speed_kmh", "max_lateral_m", "knot_step_s"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ParameterError(f"{name}={float(v):g} must be > 0")
+        if self.min_speed_kmh >= self.max_speed_kmh:
+            raise ParameterError(f"min_speed_kmh={self.min_speed_kmh:g} must be below max_speed_kmh="
+                                 f"{self.max_speed_kmh:g}")
+
+
+@dataclass
+class Passage:
+    """One passage of a bridge: cut into ``crossing``, or not, with ``reason``."""
+
+    bridge_id: str
+    number: int
+    entry_time: str | None
+    speed_kmh: float | None
+    crossing: Crossing | None = None
+    reason: str | None = None
+    notes: list = field(default_factory=list)
+    file: str | None = None
+
+    def to_dict(self) -> dict:
+        return {"bridge_id": self.bridge_id, "passage": self.number, "status": "cut" if self.reason is None
+                else "skipped", "entry_time": self.entry_time, "speed_kmh": self.speed_kmh, "reason": self.reason,
+                "notes": list(self.notes), "file": self.file,
+                **({} if self.crossing is None else {
+                    "entry_time_uncertainty_s": self.crossing.extra.get("entry_time_uncertainty_s"),
+                    "position_uncertainty_m": self.crossing.extra.get("position_uncertainty_m"),
+                    "speed_varies": self.crossing.speed_profile is not None})}
+
+
+@dataclass
+class CutResult:
+    """Every passage found, in time order, and what was noted about the position stream."""
+
+    passages: list
+    dropouts: list
+    notes: list
+    source: str
+
+    @property
+    def crossings(self) -> list:
+        return [p.crossing for p in self.passages if p.crossing is not None]
+
+    @property
+    def skipped(self) -> list:
+        return [p for p in self.passages if p.reason is not None]
+
+
+def cancellation_track_m(span_m: float, train: TrainGeometry) -> tuple:
+    """Track (m) the cross-run cancellation needs before the bridge and after it, for its default settings.
+
+    Before: the leading axle ``span + wheelbase + 30`` m ahead of the bridge
+    (a held-out control window as long as the bridge window, the filter's
+    reach and the 12 m search for each run's position); after: every bogie's
+    first axle ``wheelbase + 20`` m past the bridge's far support.
+    """
+    wheelbase = max((float(np.ptp(train.axle_distances_m[train.axles_of_bogie(b)])) for b in train.bogies),
+                    default=0.0)
+    return span_m + wheelbase + 30.0, wheelbase + 20.0
+
+
+def cut_journey(recording: Recording, register: BridgeRegister, *, fixes: Fixes | None = None,
+                train: TrainGeometry | None = None, channels=None, options: CutOptions | None = None) -> CutResult:
+    """Every passage of every bridge of ``register`` in ``recording``, cut or listed with its reason.
+
+    Parameters
+    ----------
+    recording : Recording
+    register : BridgeRegister
+    fixes : Fixes or None
+        The position stream; ``None`` takes the recording's own (latitude and
+        longitude, or chainage channels).
+    train : TrainGeometry or None
+        The train as it runs; ``None`` takes the recording's.
+    channels : sequence of str or None
+        Acceleration channels to cut (default: all); they must share one
+        sampling rate.
+    options : CutOptions
+
+    Raises
+    ------
+    ParameterError
+        No position stream, no train, channels at different rates, a
+        register whose positions are not of the stream's kind, a lasting jump
+        of the position stream.
+    """
+    opts = options or CutOptions()
+    fixes = fixes if fixes is not None else fixes_from_recording(recording)
+    train = train or _recording_train(recording)
+    chans = _cut_channels(recording, channels)
+    if fixes.is_gps == register.by_chainage:
+        raise ParameterError(f"{register.source} gives the supports by {'chainage' if register.by_chainage else 'coordinates'} "
+                             f"but the position stream of {fixes.source} is {'GPS' if fixes.is_gps else 'chainage'}; "
+                             "give a register of the stream's kind")
+    path = line_path(fixes, max_gap_s=opts.max_gap_s, max_speed_kmh=opts.max_jump_speed_kmh)
+    passages = []
+    for bridge in register.bridges:
+        for number, (t_pass, s_first, sign) in enumerate(_bridge_passes(path, bridge, opts), start=1):
+            passages.append(_passage(recording, chans, train, bridge, number, path, t_pass, s_first, sign, opts))
+    passages.sort(key=lambda p: p.entry_time or "")
+    for p in passages:
+        if p.reason is not None:
+            logger.warning("%s passage %d (%s): not cut: %s", p.bridge_id, p.number, p.entry_time, p.reason)
+    return CutResult(passages, path.dropouts, path.notes, recording.source)
+
+
+def _recording_train(recording: Recording) -> TrainGeometry:
+    d = recording.train
+    if isinstance(d, dict) and "axle_distances_m" in d:
+        return TrainGeometry.from_dict(d)
+    raise ParameterError(f"{recording.source} does not describe its train's axles; give the train with --train "
+                         "PRESET|FILE.toml")
+
+
+def _cut_channels(recording: Recording, names) -> list:
+    chans = list(recording.acceleration_channels()) if names is None else [recording.channel(n) for n in names]
+    if not chans:
+        raise ParameterError(f"{recording.source} has no acceleration channel to cut")
+    bad = [c.name for c in chans if c.quantity != "acceleration" or c.fs_hz is None]
+    if bad:
+        raise ParameterError(f"{recording.source}: channel(s) {bad} are not uniformly sampled accelerations")
+    rates = {(c.fs_hz, c.t0_s, c.n_samples) for c in chans}
+    if len(rates) > 1:
+        raise ParameterError(f"{recording.source}: the channels to cut have different sampling rates or time bases "
+                             f"({', '.join(sorted({f'{c.fs_hz:g} Hz' for c in chans}))}); choose channels of one "
+                             "rate with --channels")
+    return chans
+
+
+def _bridge_passes(path: LinePath, bridge: RegisteredBridge, opts: CutOptions) -> list:
+    """(time, position of the first support along the line, sign) of each passage of ``bridge``."""
+    if bridge.by_chainage:
+        p1, p2 = bridge.support1_km * 1000.0, bridge.support2_km * 1000.0
+    else:
+        p1, p2 = bridge.support1_latlon, bridge.support2_latlon
+    first = support_passes(path, p1, max_lateral_m=opts.max_lateral_m)
+    second = support_passes(path, p2, max_lateral_m=opts.max_lateral_m)
+    out = []
+    for t1, s1, sign1 in first:
+        near = [(abs(t2 - t1), t2, s2, sign2) for t2, s2, sign2 in second if abs(t2 - t1) < 600.0]
+        if not near:
+            continue
+        _, t2, s2, sign2 = min(near)
+        out.append((t1, s1, sign1) if t1 <= t2 else (t2, s2, sign2))
+    return out
+
+
+def _passage(recording, chans, train, bridge, number, path, t_pass, s_first, sign, opts) -> Passage:
+    """One passage: its motion fitted, judged, and cut (or its reason)."""
+    span = bridge.span_m
+    x_fix = sign * (path.s_m - s_first) + opts.antenna_offset_m
+    x_smooth = np.maximum.accumulate(sign * (path.s_smooth_m - s_first) + opts.antenna_offset_m)
+    local = np.abs(path.times_s - t_pass) < 600.0
+    t_loc, x_loc = path.times_s[local], x_smooth[local]
+    x_end = span + train.length_m + opts.exit_m
+    t_lo = float(np.interp(-opts.approach_m, x_loc, t_loc))
+    t_hi = float(np.interp(x_end, x_loc, t_loc))
+    entry_text = recording.absolute_time(t_pass).isoformat().replace("+00:00", "Z")
+    skipped = Passage(bridge.id, number, entry_text, None)
+    gap = [g for g in path.dropouts if g[1] > t_lo - 1.0 and g[0] < t_hi + 1.0]
+    if gap:
+        a, b = gap[0]
+        skipped.reason = f"GPS dropout of {b - a:.1f} s ({a:.1f}-{b:.1f} s after the start) over the passage"
+        return skipped
+    use = (path.times_s >= t_lo - 3.0) & (path.times_s <= t_hi + 3.0)
+    if use.sum() < 4:
+        skipped.reason = f"only {int(use.sum())} position fix(es) over the passage; at least 4 are needed"
+        return skipped
+    motion = fit_motion(path.times_s[use], x_fix[use], path.sigma_m[use])
+    t_on = float(np.interp(0.0, x_loc, t_loc))
+    t_off = float(np.interp(span + train.length_m, x_loc, t_loc))
+    v_on = motion.speed_m_s(np.linspace(t_on, t_off, 50)) * 3.6
+    skipped.speed_kmh = round(float(np.mean(v_on)), 3)
+    reason = _speed_reason(v_on, opts)
+    if reason is not None:
+        skipped.reason = reason
+        return skipped
+    return _cut(recording, chans, train, bridge, number, motion, t_lo, t_hi, opts, entry_text, skipped.speed_kmh)
+
+
+def _speed_reason(v_on_kmh: np.ndarray, opts: CutOptions) -> str | None:
+    if np.min(v_on_kmh) < opts.stop_speed_kmh:
+        return f"the train stops on the bridge (speed down to {max(float(np.min(v_on_kmh)), 0.0):.1f} km/h)"
+    mean = float(np.mean(v_on_kmh))
+    if mean < opts.min_speed_kmh:
+        return f"too slow: {mean:.1f} km/h on the bridge, under --min-speed {opts.min_speed_kmh:g} km/h"
+    if mean > opts.max_speed_kmh:
+        return f"too fast: {mean:.1f} km/h on the bridge, over --max-speed {opts.max_speed_kmh:g} km/h"
+    return None
+
+
+def _cut(recording, chans, train, bridge, number, motion, t_lo, t_hi, opts, entry_text, speed_kmh) -> Passage:
+    """The crossing of one judged passage, with what is short of the cancellation's needs noted."""
+    ch0 = chans[0]
+    i0 = max(0, int(np.ceil((t_lo - ch0.t0_s) * ch0.fs_hz)))
+    i1 = min(ch0.n_samples - 1, int(np.floor((t_hi - ch0.t0_s) * ch0.fs_hz)))
+    passage = Passage(bridge.id, number, entry_text, speed_kmh)
+    if i1 - i0 < 2:
+        passage.reason = "the accelerometer channels do not record this passage"
+        return passage
+    t_first = ch0.t0_s + i0 / ch0.fs_hz
+    t_last = ch0.t0_s + i1 / ch0.fs_hz
+    t_entry = _entry_time(motion, t_lo, t_hi)
+    v_entry = float(motion.speed_m_s(t_entry))
+    sigma_x = float(motion.position_sigma_m(t_entry)[0])
+    notes = _track_notes(motion, train, bridge.span_m, t_first, t_last)
+    fit = {"degree": motion.degree, "n_fixes": motion.n_fixes, "residual_rms_m": round(motion.residual_rms_m, 3),
+           "stated_sigma_scaled_by": round(motion.scaled_by, 3)}
+    if motion.scaled_by > 1.5:
+        notes.append(f"the fixes scatter {motion.scaled_by:.1f}x more than their stated error: the position "
+                     "uncertainty is scaled up to match")
+    profile = None
+    if motion.degree > 1:
+        knots = np.unique(np.concatenate([np.arange(t_first, t_last, opts.knot_step_s), [t_last]]))
+        profile = SpeedProfile(knots - t_first, motion.position_m(knots), motion.speed_m_s(knots),
+                               motion.position_sigma_m(knots))
+    extra = {"source": recording.source, "bridge_id": bridge.id, "bridge": bridge.to_dict(),
+             "start_time": recording.absolute_time(t_first).isoformat().replace("+00:00", "Z"),
+             "entry_time_uncertainty_s": round(sigma_x / v_entry, 6), "position_uncertainty_m": round(sigma_x, 4),
+             "position_fit": fit, "cut_notes": notes}
+    crossing = Crossing(
+        data=np.column_stack([c.values[i0:i1 + 1] for c in chans]), fs_hz=ch0.fs_hz,
+        channels=[c.crossing_channel() for c in chans], t0_s=0.0, speed_kmh=speed_kmh if profile is not None
+        else round(3.6 * v_entry, 9), entry_time_s=None if profile is not None else t_entry - t_first,
+        span_m=bridge.span_m, train=train, extra=extra, speed_profile=profile,
+        history=(f"cut from {recording.source} at {entry_text} (passage {number} of {bridge.id})",))
+    passage.crossing, passage.notes = crossing, notes
+    for note in notes:
+        logger.warning("%s passage %d: %s", bridge.id, number, note)
+    return passage
+
+
+def _entry_time(motion, t_lo: float, t_hi: float) -> float:
+    """When the fitted leading-axle position is 0 (bisection; the motion is forward over the passage)."""
+    lo, hi = t_lo, t_hi
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if motion.position_m(mid) < 0 else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def _track_notes(motion, train: TrainGeometry, span_m: float, t_first: float, t_last: float) -> list:
+    need_before, need_after = cancellation_track_m(span_m, train)
+    have_before = -float(motion.position_m(t_first))
+    last_bogie = max(float(train.axle_distances_m[train.axles_of_bogie(b)[0]]) for b in train.bogies) \
+        if train.bogies else train.length_m
+    have_after = float(motion.position_m(t_last)) - last_bogie - span_m
+    notes = []
+    if have_before < need_before:
+        notes.append(f"approach track {have_before:.0f} m, under the {need_before:.0f} m the cross-run cancellation "
+                     "needs: the record starts too late")
+    if have_after < need_after:
+        notes.append(f"exit track {have_after:.0f} m, under the {need_after:.0f} m the cross-run cancellation needs: "
+                     "the record ends too early")
+    return notes
+
+
+# ------------------------------------------------------------------ writing
+def _safe(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("._") or "bridge"
+
+
+def write_cut(result: CutResult, folder, *, file_format: str = "npz") -> Path:
+    """Write the crossings (``FOLDER/<bridge id>/``, each folder with its ``manifest.json``) and ``cut.json`` last.
+
+    ``cut.json`` lists every passage (cut or skipped, with the reason) and
+    the position stream's dropouts and rejected fixes; ``passages.csv`` the
+    same passages as a table.  Every file is written to a temporary name and
+    renamed, and ``cut.json`` comes last: a folder without it is unfinished.
+    """
+    from ishm.io import write_crossing, write_crossing_npz
+    from ishm.io.inputs import MANIFEST_FORMAT, MANIFEST_NAME
+
+    if file_format not in ("csv", "npz"):
+        raise ParameterError(f"file_format={file_format!r} must be 'csv' or 'npz'")
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "cut.json").unlink(missing_ok=True)
+    by_bridge: dict = {}
+    for p in result.passages:
+        if p.crossing is None:
+            continue
+        sub = folder / _safe(p.bridge_id)
+        sub.mkdir(exist_ok=True)
+        stamp = p.crossing.extra["start_time"].replace(":", "").replace("-", "")
+        name = f"crossing_{stamp}_{p.number:03d}.{file_format}"
+        (write_crossing_npz if file_format == "npz" else write_crossing)(p.crossing, sub / name)
+        p.file = f"{sub.name}/{name}"
+        by_bridge.setdefault(sub, []).append({"file": name, "passage": p.number, "speed_kmh": p.speed_kmh,
+                                              "entry_time": p.entry_time})
+    for sub, entries in by_bridge.items():
+        doc = {"format": MANIFEST_FORMAT, "version": 1, "source": "ishm cut", "crossings": entries}
+        with atomic_write(sub / MANIFEST_NAME, "w", encoding="utf-8") as fh:
+            fh.write(json.dumps(doc, indent=1))
+    rows = [p.to_dict() for p in result.passages]
+    table = io.StringIO()
+    w = csv.DictWriter(table, ["bridge_id", "passage", "status", "entry_time", "speed_kmh", "reason", "file"],
+                       extrasaction="ignore")
+    w.writeheader()
+    w.writerows(rows)
+    with atomic_write(folder / "passages.csv", "w", encoding="utf-8", newline="") as fh:
+        fh.write(table.getvalue())
+    doc = {"format": CUT_FORMAT, "version": 1, "recording": result.source, "passages": rows,
+           "dropouts_s": [list(d) for d in result.dropouts], "position_notes": list(result.notes)}
+    with atomic_write(folder / "cut.json", "w", encoding="utf-8") as fh:
+        fh.write(json.dumps(doc, indent=1, allow_nan=False))
+    return folder / "cut.json"
