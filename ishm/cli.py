@@ -40,7 +40,7 @@ EXIT_STATUSES = """exit status:
 
 
 #: The subcommands, as a bare ``ishm`` lists them.
-COMMANDS = ("simulate", "identify", "map", "speeds", "coherence", "demo")
+COMMANDS = ("simulate", "identify", "map", "speeds", "coherence", "demo", "cut")
 
 
 class _UsageError(Exception):
@@ -518,6 +518,7 @@ def _parser() -> argparse.ArgumentParser:
     _add_coherence_parser(sub)
     _add_speeds_parser(sub)
     _add_demo_parser(sub)
+    _add_cut_parser(sub)
     return p
 
 
@@ -651,6 +652,74 @@ def _add_demo_parser(sub) -> None:
     s.add_argument("--workers", type=_workers, default=None, help="processes, >= 1 (default: all cores)")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=_cmd_demo)
+
+
+# ----------------------------------------------------------------------- cut (journeys)
+def _cmd_cut(args) -> int:
+    from ishm.journey.cut import CutOptions, cut_journey, write_cut
+    from ishm.journey.formats import read_recording
+    from ishm.journey.gps import read_position_log
+    from ishm.journey.register import read_register
+
+    check_output(args.out, FOLDER, option="--out")
+    options = CutOptions(approach_m=args.approach, exit_m=args.exit, min_speed_kmh=args.min_speed,
+                         max_speed_kmh=args.max_speed, max_gap_s=args.max_gap, antenna_offset_m=args.antenna_offset)
+    register = read_register(args.register)
+    recording = read_recording(args.recording)
+    fixes = None if args.gps is None else read_position_log(args.gps, recording.start_time, sigma_m=args.gps_sigma)
+    if fixes is None and args.gps_sigma is not None:
+        from ishm.journey.gps import fixes_from_recording
+
+        fixes = fixes_from_recording(recording, sigma_m=args.gps_sigma)
+    train = None
+    if args.train is not None:
+        from ishm.trains import train_geometry
+
+        train = train_geometry(args.train, direction=args.direction)
+    channels = None if args.channels is None else [c.strip() for c in args.channels.split(",") if c.strip()]
+    result = cut_journey(recording, register, fixes=fixes, train=train, channels=channels, options=options)
+    make_output(args.out, FOLDER, option="--out")
+    listing = write_cut(result, args.out, file_format=args.file_format)
+    for p in result.skipped:
+        print(f"ishm: {p.bridge_id} passage {p.number} at {p.entry_time}: not cut: {p.reason}", file=sys.stderr)
+    for p in result.passages:
+        for note in p.notes:
+            print(f"ishm: {p.bridge_id} passage {p.number}: {note}", file=sys.stderr)
+    print(f"cut {len(result.crossings)} crossing(s) of {len(result.passages)} passage(s) into {Path(args.out)} "
+          f"({len(result.skipped)} not cut, listed in {listing.name})")
+    return 0
+
+
+def _add_cut_parser(sub) -> None:
+    """The ``ishm cut`` subcommand and its options."""
+    s = sub.add_parser("cut", help="cut a journey recording into one crossing per bridge passage",
+                       description="Find every passage of the register's bridges in a journey recording (MDF4, "
+                                   "TDMS, HDF5 or CSV) from its position stream (or a GPS log beside it), and write "
+                                   "one crossing per passage (a folder per bridge, each with manifest.json for "
+                                   "ishm identify) plus cut.json and passages.csv listing every passage, cut or not, "
+                                   "with the reason.")
+    s.add_argument("recording", metavar="RECORDING", help="the journey recording (.mf4, .tdms, .h5, .csv)")
+    s.add_argument("--register", required=True, metavar="REG", help="the bridge register (.csv or .toml)")
+    s.add_argument("--gps", default=None, metavar="GPS_LOG",
+                   help="NMEA (.nmea/.txt/.log) or GPX (.gpx) log beside the recording (default: its own channels)")
+    s.add_argument("--gps-sigma", type=float, default=None, metavar="M",
+                   help="1-sigma error of each fix, m (default: HDOP x 3 m where the log gives HDOP, else 5 m)")
+    s.add_argument("--train", default=None, help="train preset or TOML file (default: the recording's own)")
+    s.add_argument("--direction", choices=("forward", "reverse"), default="forward",
+                   help="with --train: which end of the train leads")
+    s.add_argument("--channels", default=None, help="comma-separated acceleration channels (default: all)")
+    s.add_argument("--approach", type=float, default=120.0, help="track before the bridge, m (default 120)")
+    s.add_argument("--exit", type=float, default=60.0, help="track after the last axle leaves, m (default 60)")
+    s.add_argument("--min-speed", type=float, default=20.0, help="slowest passage cut, km/h (default 20)")
+    s.add_argument("--max-speed", type=float, default=360.0, help="fastest passage cut, km/h (default 360)")
+    s.add_argument("--max-gap", type=float, default=3.0, help="longest gap between fixes, s (default 3)")
+    s.add_argument("--antenna-offset", type=float, default=0.0,
+                   help="GPS antenna's distance behind the leading axle, m (default 0)")
+    s.add_argument("--format", dest="file_format", choices=("npz", "csv"), default="npz",
+                   help="crossing files: npz (default) or csv")
+    s.add_argument("--out", required=True, metavar="FOLDER", help="output folder (created if missing)")
+    s.set_defaults(func=_cmd_cut)
+
 
 def main(argv=None) -> int:
     """Run the command line; returns the exit status (see ``EXIT_STATUSES``)."""

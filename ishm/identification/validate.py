@@ -17,6 +17,10 @@ __all__ = ["Setup", "validate", "en1991_frequency_band", "METHODS", "DEFAULT_MET
 
 logger = logging.getLogger(__name__)
 
+#: Largest relative speed range (max - min) / mean over a crossing's record that identify accepts: the
+#: cancellation and the bridge fit take each run's speed as constant.
+MAX_SPEED_VARIATION = 0.01
+
 METHODS = ("cross-run-model", "cross-run-spectrum", "aligned-residual", "spectral-consensus")
 DEFAULT_METHOD = "cross-run-model"
 
@@ -86,6 +90,10 @@ def validate(crossings, *, band_hz, resolution_hz, method, files, max_chance, ma
             raise ParameterError(f"{name}: missing {', '.join(missing)}; the bogie windows need them")
         if not bogie_channels(c):
             raise ParameterError(f"{name}: no bogie acceleration channel (a channel with body 'bogie' and an index)")
+        if c.speed_variation() > MAX_SPEED_VARIATION:
+            raise ParameterError(f"{name}: the speed varies by {100 * c.speed_variation():.1f} % across the record "
+                                 f"(identify takes each run's speed as constant, within {100 * MAX_SPEED_VARIATION:g} %); "
+                                 "leave this crossing out, or cut a passage at a steadier speed")
     band = _search_band(span, band_hz)
     fs_min = min({c.fs_hz for c in crossings})
     if band[1] >= 0.5 * fs_min:

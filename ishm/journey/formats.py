@@ -98,7 +98,7 @@ def read_recording(path) -> Recording:
         return reader(path)
     except IshmError:
         raise
-    except (OSError, ValueError, KeyError, TypeError) as exc:
+    except Exception as exc:          # the format libraries raise their own types for a damaged file
         raise CrossingFormatError(f"{path}: cannot read it as {fmt.upper()} ({type(exc).__name__}: "
                                   f"{str(exc).splitlines()[0] if str(exc) else 'no detail'})") from None
 
@@ -147,6 +147,8 @@ def _channel_meta(ch: RecordedChannel) -> str:
     if ch.fs_hz is not None:
         d["fs_hz"] = ch.fs_hz
         d["t0_s"] = ch.t0_s
+    else:
+        d["timestamped"] = True
     return json.dumps(d, allow_nan=False)
 
 
@@ -163,6 +165,8 @@ def _time_base(times: np.ndarray, described: dict) -> dict:
     """``fs_hz``/``t0_s`` of a uniform time base (the rate ishm wrote, else derived), or its ``times_s``."""
     if "fs_hz" in described:
         return {"fs_hz": float(described.pop("fs_hz")), "t0_s": float(described.pop("t0_s", times[0]))}
+    if described.pop("timestamped", False):
+        return {"times_s": np.asarray(times, dtype=float)}
     if times.size >= 2:
         fs = (times.size - 1) / (times[-1] - times[0])
         grid = times[0] + np.arange(times.size) / fs
@@ -278,6 +282,8 @@ def _read_tdms(path: Path) -> Recording:
             described = _json_dict(c.properties.get("ishm_channel"))
             unit = str(c.properties.get("unit_string", ""))
             if "wf_increment" in c.properties:
+                described.pop("timestamped", None)
+            if "wf_increment" in c.properties:
                 begin = _from_datetime64(c.properties.get("wf_start_time", _datetime64(start)))
                 t0 = (begin - start).total_seconds() + float(c.properties.get("wf_start_offset", 0.0))
                 fs = float(described.pop("fs_hz", 1.0 / float(c.properties["wf_increment"])))
@@ -331,6 +337,7 @@ def _read_hdf5(path: Path) -> Recording:
             if name in time_paths or "unit" not in ds.attrs:
                 continue
             described = _json_dict(_text(ds.attrs.get("ishm_channel")))
+            described.pop("timestamped", None)
             if "sampling_rate_hz" in ds.attrs:
                 described.pop("fs_hz", None)
                 described.pop("t0_s", None)
