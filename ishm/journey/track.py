@@ -181,7 +181,8 @@ def support_passes(path: LinePath, point, *, max_lateral_m: float = 30.0) -> lis
         k = int(run[np.argmin(d[run])])
         tangent = _tangents(path.path_en)[k]
         along = float(np.dot(q - path.path_en[k], tangent))
-        lateral = abs(float(np.cross(tangent, q - path.path_en[k])))
+        r = q - path.path_en[k]
+        lateral = abs(float(tangent[0] * r[1] - tangent[1] * r[0]))
         if lateral > max_lateral_m:
             continue
         s_path = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path.path_en, axis=0).T))])
