@@ -136,6 +136,9 @@ def _add_simulation_options(p: argparse.ArgumentParser):
                    help="independent roughness per wheel, relative to the shared profile (e.g. 0.1)")
     g.add_argument("--wheel-roughness-per-run", action="store_true",
                    help="draw each wheel's roughness anew for every run (default: the same in every run)")
+    g.add_argument("--trainset-scatter-per-run", type=float, default=0.0, metavar="REL",
+                   help="a trainset of its own in every run: masses and suspension scattered by REL (relative "
+                        "std, 0.03 = 3 %%) and its own wheel out-of-roundness shapes (default 0: the same train)")
     g.add_argument("--wheel-out-of-round", default=None, metavar="MM",
                    help="wheel out-of-roundness of orders 1-3, mm: one amplitude for all three or A1,A2,A3 "
                         "(e.g. 0.05), at an angle drawn per run; default: round wheels")
@@ -237,7 +240,7 @@ def _build(args):
     elif out_of_round is not None:      # smooth rails, out-of-round wheels
         irregularity = Irregularity(scale=0.0, seed=args.seed, out_of_round=out_of_round)
     settings = SimulationSettings(
-        payload_kg=args.payload,
+        payload_kg=args.payload, trainset_scatter_per_run=args.trainset_scatter_per_run,
         fs_hz=args.fs, irregularity=irregularity,
         channels=tuple(c.strip() for c in args.channels.split(",") if c.strip()),
         noise_rms_m_s2=args.noise, direction=args.direction, seed=args.seed,

@@ -120,7 +120,15 @@ def simulated_crossing(bridge: Bridge, train: Train, settings: SimulationSetting
     Returns
     -------
     Crossing
+        Its ``train`` geometry carries the nominal design (``train.spec``);
+        ``extra["train"]`` describes ``train`` as it ran, and with a trainset
+        per run (``settings.trainset_scatter_per_run``) the history says so.
     """
+    history = (f"simulated by sim (ishm {_version()}): Newmark beta=1/12 (Fox-Goodwin), dt = {dt_s:.6g} s",)
+    if settings.trainset_scatter_per_run > 0:
+        history += (f"this run's own trainset: body masses, inertias and suspension of {train.name} scattered "
+                    f"about the nominal design (relative std {settings.trainset_scatter_per_run:g}); "
+                    f"its mass as it ran {train.mass_kg:.0f} kg",)
     return Crossing(
         data=data,
         fs_hz=settings.fs_hz,
@@ -131,7 +139,7 @@ def simulated_crossing(bridge: Bridge, train: Train, settings: SimulationSetting
         span_m=bridge.span_m,
         direction=settings.direction,
         train=train.geometry(),
-        history=(f"simulated by sim (ishm {_version()}): Newmark beta=1/12 (Fox-Goodwin), dt = {dt_s:.6g} s",),
+        history=history,
         extra={
             "source": "sim",
             "bridge": bridge.to_dict(),

@@ -173,7 +173,8 @@ def batch_tracks(bridge: Bridge, train: Train, settings: SimulationSettings, spe
         One per batch; when the irregularity varies per run
         (:attr:`sim.settings.Irregularity.varies_per_run`), one profile per run
         of the batch and wheel, its runs in ascending speed, as the solver
-        integrates them.
+        integrates them (with ``settings.trainset_scatter_per_run``, each
+        run's wheels those of its own trainset).
     """
     irregularity = settings.irregularity
     if irregularity is None or not irregularity.varies_per_run:
@@ -185,7 +186,8 @@ def batch_tracks(bridge: Bridge, train: Train, settings: SimulationSettings, spe
     running, lead_in, _, duration = sweep_geometry(bridge, train, settings)
     x_start, x_end = _track_extent(running, lead_in, duration, speeds_kmh)
     n_wheels = len(running.axle_x_m)
-    return [irregularity.track_input(x_start, x_end, n_wheels, np.sort(g)) for g in groups]
+    return [irregularity.track_input(x_start, x_end, n_wheels, np.sort(g),
+                                     trainset_scatter=settings.trainset_scatter_per_run) for g in groups]
 
 
 def speed_batches(speeds_kmh: np.ndarray, n_groups: int, duration_s: Callable) -> list:

@@ -39,6 +39,9 @@ def _finite(value) -> bool:
 CHANNEL_GROUPS = ("bogies", "carbodies", "masses", "wheelsets", "bridge", "forces", "default", "all")
 
 
+#: Largest relative std of a per-run trainset's scatter (as :meth:`sim.train.Train.with_scatter` accepts).
+MAX_TRAINSET_SCATTER = 0.2
+
 #: Fewest grid samples per out-of-roundness wavelength (the cubic spline's curvature is then a few % off).
 _MIN_SAMPLES_PER_WHEEL_WAVELENGTH = 8
 
@@ -199,17 +202,19 @@ class Irregularity:
         """True if the input under some wheel differs from run to run (per-run roughness or out-of-roundness)."""
         return self.out_of_round is not None or bool(self.wheel_roughness_per_run and self.wheel_roughness)
 
-    def track_input(self, x_start_m: float, x_end_m: float, n_wheels: int, speeds_kmh=None) -> TrackInput:
+    def track_input(self, x_start_m: float, x_end_m: float, n_wheels: int, speeds_kmh=None, *,
+                    trainset_scatter: float = 0.0) -> TrackInput:
         """Profiles covering [x_start_m, x_end_m] (one per wheel if wheel_roughness).
 
         With :attr:`varies_per_run`, ``speeds_kmh`` (the runs, in the order
         the solver integrates them) is required and there is one profile per
-        run and wheel (:meth:`run_profiles`).
+        run and wheel (:meth:`run_profiles`, which ``trainset_scatter`` is
+        passed to).
         """
         if self.varies_per_run:
             if speeds_kmh is None:
                 raise ParameterError("this irregularity differs from run to run; give the runs' speeds_kmh")
-            x, rows = self.run_profiles(x_start_m, x_end_m, n_wheels, speeds_kmh)
+            x, rows = self.run_profiles(x_start_m, x_end_m, n_wheels, speeds_kmh, trainset_scatter=trainset_scatter)
             runs = np.arange(rows.shape[0] * n_wheels).reshape(rows.shape[0], n_wheels)
             return TrackInput.from_samples(x, rows.reshape(-1, x.size), runs, self.fade_m)
         length = x_end_m - x_start_m + 2 * self.dx_m
@@ -225,7 +230,8 @@ class Irregularity:
             return TrackInput.from_samples(x, r[1:], np.arange(n_wheels), self.fade_m)
         return TrackInput.from_samples(x, r, np.zeros(n_wheels, dtype=int), self.fade_m)
 
-    def run_profiles(self, x_start_m: float, x_end_m: float, n_wheels: int, speeds_kmh) -> tuple:
+    def run_profiles(self, x_start_m: float, x_end_m: float, n_wheels: int, speeds_kmh, *,
+                     trainset_scatter: float = 0.0) -> tuple:
         """The rail input under every wheel in every run, before the fade-in.
 
         Returns ``(x_m, r_m)``: the grid [m] and ``r_m`` [m] of shape
@@ -233,6 +239,13 @@ class Irregularity:
         roughness (the same in every run unless ``wheel_roughness_per_run``)
         plus its out-of-roundness at the run's angle.  A run's draws depend
         only on ``seed`` and its speed (to 0.001 km/h), not on the other runs.
+
+        ``trainset_scatter`` > 0 (a relative std) makes every run's wheels
+        those of a trainset of its own: each wheelset's out-of-roundness
+        phases ``psi_k`` are drawn for the run, and its amplitudes multiplied
+        by factors 1 + ``trainset_scatter``·N(0, 1) (one per wheelset and
+        order; a factor below 0 is the same shape turned by half a period of
+        that order).  0: the same wheels in every run.
         """
         length = x_end_m - x_start_m + 2 * self.dx_m
         speeds = np.atleast_1d(np.asarray(speeds_kmh, dtype=float))
@@ -241,7 +254,7 @@ class Irregularity:
                                   np.random.default_rng(seeds[0]), scale=self.scale, x_start_m=x_start_m)
         x = shared.x_m
         rows = np.broadcast_to(shared.r_m, (speeds.size, n_wheels, x.size)).copy()
-        runs = [self._run_seed(s).spawn(2) for s in speeds]
+        runs = [self._run_seed(s).spawn(3) for s in speeds]      # roughness, wheel angles, trainset's wheels
         if self.wheel_roughness:
             fixed = None if self.wheel_roughness_per_run else [self._wheel_roughness(s, shared.r_m, length, x_start_m)
                                                                for s in seeds[1:]]
@@ -249,7 +262,7 @@ class Irregularity:
                 rows[i] += fixed if fixed is not None else [self._wheel_roughness(s, shared.r_m, length, x_start_m)
                                                             for s in runs[i][0].spawn(n_wheels)]
         if self.out_of_round is not None:
-            rows += self._out_of_round_rows(x, n_wheels, [r[1] for r in runs])
+            rows += self._out_of_round_rows(x, n_wheels, [r[1] for r in runs], [r[2] for r in runs], trainset_scatter)
         return x, rows
 
     def _wheel_roughness(self, seq, shared_m: np.ndarray, length_m: float, x_start_m: float) -> np.ndarray:
@@ -274,18 +287,29 @@ class Irregularity:
             return np.random.SeedSequence()
         return np.random.SeedSequence([int(self.seed), 0x5EED, int(round(float(speed_kmh) * 1000))])
 
-    def _out_of_round_rows(self, x: np.ndarray, n_wheels: int, run_seeds) -> np.ndarray:
-        """Out-of-roundness (n_runs, n_wheels, n_grid) [m]: fixed wheel shapes, an angle per run and wheelset."""
+    def _out_of_round_rows(self, x: np.ndarray, n_wheels: int, angle_seeds, wheel_seeds,
+                           trainset_scatter: float) -> np.ndarray:
+        """Out-of-roundness (n_runs, n_wheels, n_grid) [m]: the wheels' shapes, an angle per run and wheelset.
+
+        The shapes are the same in every run, or with ``trainset_scatter`` > 0
+        those of each run's own trainset (drawn from ``wheel_seeds``).
+        """
         oor = self.out_of_round
         amp = oor.amplitudes_per_wheelset(n_wheels)
         orders = np.asarray(oor.orders, dtype=float)
         shape_seed = None if self.seed is None else [int(self.seed), 0x0D0C]
         psi = np.random.default_rng(shape_seed).uniform(0.0, 2 * math.pi, size=(n_wheels, orders.size))
-        out = np.empty((len(run_seeds), n_wheels, x.size))
-        for i, seq in enumerate(run_seeds):
+        out = np.empty((len(angle_seeds), n_wheels, x.size))
+        for i, (seq, wheels) in enumerate(zip(angle_seeds, wheel_seeds)):
             theta = np.random.default_rng(seq).uniform(0.0, 2 * math.pi, size=n_wheels)
+            run_amp, run_psi = amp, psi
+            if trainset_scatter > 0:
+                rng = np.random.default_rng(wheels)
+                run_psi = rng.uniform(0.0, 2 * math.pi, size=psi.shape)
+                run_amp = amp * (1.0 + trainset_scatter * rng.standard_normal(psi.shape))
             for j in range(n_wheels):
-                out[i, j] = out_of_round_profile(x, amp[j], orders, oor.diameter_m, psi[j] + orders * theta[j])
+                out[i, j] = out_of_round_profile(x, run_amp[j], orders, oor.diameter_m,
+                                                 run_psi[j] + orders * theta[j])
         return out
 
     def to_dict(self) -> dict:
@@ -348,6 +372,15 @@ class SimulationSettings:
         anew for every run and car body (:meth:`run_payload_kg`; equal bounds
         for a fixed payload); None for none.  Each run with a payload is
         integrated on its own, with its own loaded train.
+    trainset_scatter_per_run : float
+        Relative standard deviation (0.03 = 3 %, at most 0.2) of a trainset of
+        its own in every run: each run's train is the given one with its body
+        masses, inertias and suspension constants scattered
+        (:meth:`Train.with_scatter`, seeded by :attr:`seed` and the run's
+        speed; :meth:`run_train`), and, with out-of-roundness, its wheels'
+        shapes drawn for that trainset (:meth:`Irregularity.run_profiles`).
+        0 for the same train in every run.  Each run is then integrated on its
+        own, like a run with a payload.
     """
 
     fs_hz: float = 1000.0
@@ -363,8 +396,14 @@ class SimulationSettings:
     direction: str = "forward"
     seed: int = 0
     payload_kg: tuple | None = None
+    trainset_scatter_per_run: float = 0.0
 
     def __post_init__(self):
+        rel = self.trainset_scatter_per_run
+        if isinstance(rel, (bool, np.bool_)) or not (_finite(rel) and 0 <= rel <= MAX_TRAINSET_SCATTER):
+            raise ParameterError(f"trainset_scatter_per_run={_show(rel)} must be a relative std in "
+                                 f"[0, {MAX_TRAINSET_SCATTER:g}] (0.03 means 3 %; 0 for the same train in every run)")
+        object.__setattr__(self, "trainset_scatter_per_run", float(rel))
         if self.payload_kg is not None:
             load = tuple(self.payload_kg)
             if not (len(load) == 2 and all(_finite(x) for x in load) and 0 <= load[0] <= load[1]):
@@ -404,8 +443,32 @@ class SimulationSettings:
         rng = np.random.default_rng([int(self.seed), 0xA10AD, int(round(float(speed_kmh) * 1000))])
         return rng.uniform(low, high, size=n_cars)
 
+    @property
+    def runs_one_by_one(self) -> bool:
+        """True if every run has a train of its own (a payload or a trainset per run), so is integrated alone."""
+        return self.payload_kg is not None or self.trainset_scatter_per_run > 0
+
+    def run_train(self, train: Train, speed_kmh: float) -> Train:
+        """The train of the run at ``speed_kmh`` (km/h): ``train`` itself, or its trainset and payload for that run.
+
+        With :attr:`trainset_scatter_per_run`, ``train`` scattered by it
+        (:meth:`Train.with_scatter`, seeded by :attr:`seed` and the speed to
+        0.001 km/h); with :attr:`payload_kg`, that train carrying the run's
+        payload (:meth:`run_payload_kg`).  The copy keeps the nominal design
+        (:attr:`Train.spec`).
+        """
+        run = train
+        if self.trainset_scatter_per_run > 0:
+            seed = [int(self.seed), 0x7A15E7, int(round(float(speed_kmh) * 1000))]
+            run = run.with_scatter(self.trainset_scatter_per_run, seed=seed)
+        if self.payload_kg is not None:
+            run = run.with_payload(self.run_payload_kg(train, speed_kmh))
+        return run
+
     def to_dict(self) -> dict:
         d = asdict(self)
+        if not self.trainset_scatter_per_run:     # appears only when used, as payload_kg
+            del d["trainset_scatter_per_run"]
         if self.payload_kg is None:      # appears only when used, so a record of today's settings is unchanged
             del d["payload_kg"]
         else:

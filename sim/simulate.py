@@ -79,16 +79,17 @@ def _run_job(job: SweepJob, stop_event: str | None = None):
     """Simulate one batch of speeds; return crossings, or write them and return summaries.
 
     ``stop_event`` names the Dask event of the run (:func:`sim.execute.stop_requested`):
-    once it is set, no further file is written.  With a payload, each run is
-    integrated on its own with its own loaded train.
+    once it is set, no further file is written.  With a payload or a trainset
+    per run (:attr:`SimulationSettings.runs_one_by_one`), each run is
+    integrated on its own with its own train
+    (:meth:`SimulationSettings.run_train`).
     """
     st = job.settings
     speeds = np.sort(job.speeds_kmh)
-    if st.payload_kg is None:
+    if not st.runs_one_by_one:
         runs = [(job.train, speeds, job.track)]
     else:
-        runs = [(job.train.with_payload(st.run_payload_kg(job.train, s)), speeds[i:i + 1], job.track.run(i))
-                for i, s in enumerate(speeds)]
+        runs = [(st.run_train(job.train, s), speeds[i:i + 1], job.track.run(i)) for i, s in enumerate(speeds)]
     results = []
     for train, run_speeds, track in runs:
         for crossing in _integrate(job, train, run_speeds, track):
