@@ -1,6 +1,6 @@
 """Benchmark: blind identification on campaigns drawn off the accuracy benchmark's grid.
 
-    python benchmarks/identify_offgrid.py [--n 60] [--seed N] [--out results.json]
+    python benchmarks/identify_offgrid.py [--n 60] [--seed N] [--tier ideal|field|both] [--out results.json]
 
 Why
 ---
@@ -27,6 +27,25 @@ random, so no choice of the grid can flatter the method:
 * one campaign in twelve (on average) is plain track (a 20 m "bridge" at 20×
   the band's upper limit, μ = 1e6 kg/m, 1 mode): any number there is wrong.
 
+Tiers
+-----
+``--tier ideal`` (the default) is the campaign above: every run meets the same
+rails under the same wheels of the same train.  ``--tier field`` runs the same
+campaigns (same bridges, trains, speeds and seeds) with the realism of a line in
+service at its middle levels (:data:`FIELD`):
+
+* a trainset of its own in every run: masses and suspension ×(1 + 3 %·N(0, 1))
+  about the campaign's train, and its own wheel shapes;
+* wheel out-of-roundness of orders 1-3, amplitudes log-uniform in
+  0.01-0.1 mm per wheelset and order (:func:`out_of_round`);
+* payload uniform in 0-15 t per car body and run;
+* wheel roughness new in every run at 20 % of the shared profile's rms in the
+  1-10 m wavelength band (in place of the ideal tier's fixed wheel roughness);
+* the same GPS-level entry and speed errors.  The simulator has no speed
+  drift within a run, so the field tier has none.
+
+``--tier both`` runs each campaign in both tiers and prints a table per tier.
+
 What it prints
 --------------
 For the default with no masses (``train_model=None``: the loaded frequency; the crossings here
@@ -41,8 +60,9 @@ third row reports (the train's apparent mass and the true μ, where the loaded
 bridge vibrates: the model its correction uses, not a separate truth; as in
 ``identify_accuracy.py``), with the coverage of the default's stated
 uncertainty against it (the table leaves that column empty for the default).
-Then the refusals by reason, and every answer off by more than 2 %.  About
-7½ minutes on 2 cores for 60 campaigns (454 s with ``--seed 1``).
+Then the refusals by reason, and every answer off by more than 2 %; with
+``--tier both`` a last line gives the 2σ coverage per tier.  About 7½ minutes
+on 2 cores for 60 campaigns of the ideal tier (454 s with ``--seed 1``).
 """
 
 from __future__ import annotations
@@ -53,6 +73,7 @@ import sys
 import tempfile
 import time
 from collections import Counter
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -61,7 +82,7 @@ import sim
 from ishm.errors import ParameterError
 from ishm.identification import en1991_frequency_band, identify
 from sim.bridge import Bridge
-from sim.simulate import Irregularity, SimulationSettings, simulate
+from sim.simulate import Irregularity, SimulationSettings, WheelOutOfRound, simulate
 
 HERE = Path(__file__).resolve().parent
 #: presets by name; a train file of this folder by its stem (``train_source`` gives what to load)
@@ -85,6 +106,38 @@ NOISE_RMS_M_S2 = 0.0049
 ENTRY_POSITION_STD_M = 3.0
 SPEED_REL_STD = 0.005
 ROWS = ("no masses (loaded)", "train model alone (weighed)", "train model + bridge mass")
+OUT_OF_ROUND_ORDERS = (1, 2, 3)
+OUT_OF_ROUND_RANGE_M = (1.0e-5, 1.0e-4)     # hundredths of a mm to 0.1 mm, log-uniform per wheelset and order
+PAYLOAD_RANGE_KG = (0.0, 15000.0)           # per car body, uniform per run
+LEVEL_BAND_M = (1.0, 10.0)                  # where the level of the wheels' per-run roughness is measured
+TIERS = ("ideal", "field")
+
+
+@dataclass(frozen=True)
+class Realism:
+    """What a campaign's runs meet beyond the shared rails of the ideal tier.
+
+    Attributes
+    ----------
+    wheel_roughness_level : float
+        Each wheel's roughness, drawn anew in every run: its rms in
+        :data:`LEVEL_BAND_M` over the shared profile's (0.2 = 20 %); 0 for none.
+    out_of_round : bool
+        Out-of-round wheels (:func:`out_of_round`).
+    payload_kg : (float, float) or None
+        Payload per car body and run, kg, uniform in ``(min, max)``.
+    trainset_scatter : float
+        A trainset of its own in every run, scattered by this relative std; 0 for the same train.
+    """
+
+    wheel_roughness_level: float = 0.0
+    out_of_round: bool = False
+    payload_kg: tuple | None = None
+    trainset_scatter: float = 0.0
+
+
+#: The field tier: the realism of a line in service at its middle levels.
+FIELD = Realism(wheel_roughness_level=0.2, out_of_round=True, payload_kg=PAYLOAD_RANGE_KG, trainset_scatter=0.03)
 
 
 def train_source(name: str) -> str:
@@ -117,15 +170,40 @@ def draw(seed: int, k: int) -> dict:
     return spec
 
 
-def crossings_of(spec: dict) -> list:
-    """The campaign's simulated crossings, with the GPS-level errors in their metadata."""
+def out_of_round(spec: dict, n_wheelsets: int) -> WheelOutOfRound:
+    """The campaign's wheel out-of-roundness: orders 1-3, an amplitude per wheelset and order (seeded by its seeds)."""
+    rng = np.random.default_rng([*spec["seeds"], 0x0D0C])
+    amplitudes = np.exp(rng.uniform(*np.log(OUT_OF_ROUND_RANGE_M), size=(n_wheelsets, len(OUT_OF_ROUND_ORDERS))))
+    return WheelOutOfRound(amplitudes_m=amplitudes, orders=OUT_OF_ROUND_ORDERS)
+
+
+def campaign_settings(spec: dict, train: sim.Train, realism: Realism | None = None) -> SimulationSettings:
+    """The simulation settings of campaign ``spec``: the ideal tier's (``realism`` None) or with ``realism``."""
+    _, track_seed, noise_seed = spec["seeds"]
+    common = {"fs_hz": spec["fs_hz"], "channels": ("bogies",), "noise_rms_m_s2": NOISE_RMS_M_S2, "seed": noise_seed,
+              "direction": spec["direction"]}
+    if realism is None:
+        irregularity = Irregularity(spec["track"], (1.0, 80.0), wheel_roughness=spec["wheel_roughness"],
+                                    seed=track_seed)
+        return SimulationSettings(irregularity=irregularity, **common)
+    level = realism.wheel_roughness_level
+    irregularity = Irregularity(spec["track"], (1.0, 80.0), wheel_roughness=level, wheel_roughness_per_run=True,
+                                wheel_roughness_level_band_m=LEVEL_BAND_M if level else None, seed=track_seed,
+                                out_of_round=out_of_round(spec, len(train.wheelsets)) if realism.out_of_round else None)
+    return SimulationSettings(irregularity=irregularity, payload_kg=realism.payload_kg,
+                              trainset_scatter_per_run=realism.trainset_scatter, **common)
+
+
+def crossings_of(spec: dict, realism: Realism | None = None) -> list:
+    """The campaign's simulated crossings, with the GPS-level errors in their metadata.
+
+    ``realism`` None: the ideal tier (the same rails, wheels and train in every run); else the
+    campaign with that realism (:class:`Realism`, e.g. :data:`FIELD`).
+    """
     bridge = Bridge.from_frequency(spec["span_m"], spec["n1_hz"], spec["mu_kg_m"], spec["damping_ratio"],
                                    n_modes=1 if spec["plain"] else 5)
-    scatter_seed, track_seed, noise_seed = spec["seeds"]
-    train = sim.train_from(train_source(spec["train"])).with_scatter(spec["scatter"], seed=scatter_seed)
-    irregularity = Irregularity(spec["track"], (1.0, 80.0), wheel_roughness=spec["wheel_roughness"], seed=track_seed)
-    settings = SimulationSettings(fs_hz=spec["fs_hz"], irregularity=irregularity, channels=("bogies",),
-                                  noise_rms_m_s2=NOISE_RMS_M_S2, seed=noise_seed, direction=spec["direction"])
+    train = sim.train_from(train_source(spec["train"])).with_scatter(spec["scatter"], seed=spec["seeds"][0])
+    settings = campaign_settings(spec, train, realism)
     out = []
     for c, e, r in zip(simulate(bridge, train, spec["speeds_kmh"], settings), spec["entry_position_error_m"],
                        spec["speed_error_rel"]):
@@ -206,41 +284,76 @@ def summary_lines(campaigns: list) -> list:
     return lines
 
 
+def coverage_line(by_tier: dict) -> str:
+    """The 2σ coverage of the rows with an unloaded answer, per tier, as one line."""
+    parts = []
+    for tier, campaigns in by_tier.items():
+        covers = []
+        for row in ROWS[1:]:
+            answers = [(c["n1_hz"], c["rows"][row]) for c in campaigns if not c["plain"]]
+            hits = [abs(r["frequency_hz"] - n1) <= 2.0 * r["uncertainty_hz"] for n1, r in answers
+                    if r["frequency_hz"] is not None]
+            covers.append(f"{row.split(' (')[0]} " + (f"{100 * np.mean(hits):.0f} %" if hits else "—"))
+        parts.append(f"{tier}: " + ", ".join(covers))
+    return "2σ coverage against the unloaded n1 per tier: " + "; ".join(parts)
+
+
+def run_campaign(spec: dict, tier: str) -> dict:
+    """Simulate and identify campaign ``spec`` in ``tier`` (:data:`TIERS`); the record of its results."""
+    t0 = time.perf_counter()
+    crossings = crossings_of(spec, None if tier == "ideal" else FIELD)
+    t1 = time.perf_counter()
+    rows = identify_rows(crossings, spec)
+    return {**spec, "tier": tier, "rows": rows, "simulation_s": t1 - t0, "identification_s": time.perf_counter() - t1}
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--n", type=int, default=60, help="number of campaigns (default 60)")
     p.add_argument("--seed", type=int, default=1, help="seed of every random draw (default 1)")
+    p.add_argument("--tier", choices=(*TIERS, "both"), default="ideal",
+                   help="ideal (default): the same rails, wheels and train in every run; field: the realism of a "
+                        "line in service (see the module's docstring); both: each campaign in both")
     p.add_argument("--out", default=None, help="JSON of all per-campaign results (default: in a temporary folder)")
     p.add_argument("--no-docs", action="store_true", help="do not write this run into docs/benchmarks.md")
     args = p.parse_args(argv)
     if args.n < 1:
         p.error("--n must be at least 1")
+    tiers = TIERS if args.tier == "both" else (args.tier,)
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="ishm-identify-offgrid-")) / "results.json"
-    print(f"identify off-grid benchmark: {args.n} campaigns drawn at random, seed {args.seed}")
+    shown = "" if tiers == ("ideal",) else f", tier{'s' * (len(tiers) > 1)} {' and '.join(tiers)}"
+    print(f"identify off-grid benchmark: {args.n} campaigns drawn at random, seed {args.seed}{shown}")
     sys.stdout.flush()
-    campaigns, t_start = [], time.perf_counter()
+    by_tier, t_start = {tier: [] for tier in tiers}, time.perf_counter()
     for k in range(args.n):
         spec = draw(args.seed, k)
-        t0 = time.perf_counter()
-        crossings = crossings_of(spec)
-        t1 = time.perf_counter()
-        rows = identify_rows(crossings, spec)
-        campaigns.append({**spec, "rows": rows, "simulation_s": t1 - t0, "identification_s": time.perf_counter() - t1})
-        label = ("plain track" if spec["plain"] else
-                 f"L {spec['span_m']:.1f} m, n1 {spec['n1_hz']:.2f} Hz, μ {spec['mu_kg_m']:.0f} kg/m")
-        answers = ", ".join(f"{row.split(' (')[0]} "
-                            f"{'—' if r['frequency_hz'] is None else format(r['frequency_hz'], '.3f')}"
-                            for row, r in rows.items())
-        print(f"[{k + 1}/{args.n}] {label}, {spec['train']}, {spec['track']}, {len(spec['speeds_kmh'])} runs, "
-              f"{spec['fs_hz']:g} Hz: {answers}; {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
-    print()
-    for line in summary_lines(campaigns):
-        print(line)
+        for tier in tiers:
+            t0 = time.perf_counter()
+            record = run_campaign(spec, tier)
+            by_tier[tier].append(record)
+            label = ("plain track" if spec["plain"] else
+                     f"L {spec['span_m']:.1f} m, n1 {spec['n1_hz']:.2f} Hz, μ {spec['mu_kg_m']:.0f} kg/m")
+            answers = ", ".join(f"{row.split(' (')[0]} "
+                                f"{'—' if r['frequency_hz'] is None else format(r['frequency_hz'], '.3f')}"
+                                for row, r in record["rows"].items())
+            where = "" if len(tiers) == 1 else f" {tier}:"
+            print(f"[{k + 1}/{args.n}]{where} {label}, {spec['train']}, {spec['track']}, {len(spec['speeds_kmh'])} "
+                  f"runs, {spec['fs_hz']:g} Hz: {answers}; {time.perf_counter() - t0:.1f} s", file=sys.stderr,
+                  flush=True)
+    for tier, campaigns in by_tier.items():
+        print()
+        if len(tiers) > 1:
+            print(f"tier {tier}:")
+        for line in summary_lines(campaigns):
+            print(line)
+    if len(tiers) > 1:
+        print()
+        print(coverage_line(by_tier))
     total = time.perf_counter() - t_start
     print(f"time: {total:.0f} s")
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"format": "ishm-identify-offgrid", "version": 1, "seed": args.seed,
-                               "time_s": total, "campaigns": campaigns}, indent=1))
+    out.write_text(json.dumps({"format": "ishm-identify-offgrid", "version": 1, "seed": args.seed, "tiers": list(tiers),
+                               "time_s": total, "campaigns": [c for cs in by_tier.values() for c in cs]}, indent=1))
     print(f"per-campaign results: {out}", file=sys.stderr)
 
 
