@@ -190,14 +190,16 @@ def batch_tracks(bridge: Bridge, train: Train, settings: SimulationSettings, spe
                                      trainset_scatter=settings.trainset_scatter_per_run) for g in groups]
 
 
-def speed_batches(speeds_kmh: np.ndarray, n_groups: int, duration_s: Callable) -> list:
+def speed_batches(speeds_kmh: np.ndarray, n_groups: int, duration_s: Callable, lock_step: bool = True) -> list:
     """Split speeds into ``n_groups`` contiguous groups of about equal work.
 
     A batch costs about (steps of its slowest run) × c0 + (sum of its runs'
     steps) × c1: a fixed cost per lock-step and a cost per run and step,
     weighted c0 = 8, c1 = 1; a run's steps are taken in proportion to its
-    record length.  Each group ends at the first speed that takes its cost
-    past an equal share of what remains.
+    record length.  Runs integrated one by one (``lock_step`` False: each
+    with a train of its own) pay the fixed cost each, so a batch's cost is
+    its runs' steps alone.  Each group ends at the first speed that takes
+    its cost past an equal share of what remains.
 
     Parameters
     ----------
@@ -207,6 +209,8 @@ def speed_batches(speeds_kmh: np.ndarray, n_groups: int, duration_s: Callable) -
         Groups wanted (fewer if there are fewer speeds).
     duration_s : callable
         Record length, s, as a function of speeds in km/h.
+    lock_step : bool
+        True if a batch's runs are integrated together (one train for all).
 
     Returns
     -------
@@ -216,7 +220,7 @@ def speed_batches(speeds_kmh: np.ndarray, n_groups: int, duration_s: Callable) -
     s = np.sort(speeds_kmh)
     n_groups = max(1, min(int(n_groups), s.size))
     steps = duration_s(s)
-    c0, c1 = 8.0, 1.0
+    c0, c1 = (8.0, 1.0) if lock_step else (0.0, 1.0)
     cum = np.concatenate([[0.0], np.cumsum(steps)])        # cum[j] = steps[:j].sum()
     groups, start = [], 0
     for g in range(n_groups, 0, -1):

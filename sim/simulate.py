@@ -197,7 +197,8 @@ def simulate(bridge: Bridge, train: Train, speeds_kmh, settings: SimulationSetti
     speeds = check_speeds(speeds_kmh)
     worker_count(workers)
     running, lead_in, track, duration = plan_sweep(bridge, train, settings, speeds)
-    groups = speed_batches(speeds, batch_count(n_batches, workers, scheduler), duration)
+    groups = speed_batches(speeds, batch_count(n_batches, workers, scheduler), duration,
+                           lock_step=not settings.runs_one_by_one)
     tracks = batch_tracks(bridge, train, settings, speeds, groups, track)
     jobs = [SweepJob(bridge, running, settings, b, t, lead_in) for b, t in zip(groups, tracks)]
     batches = execute(_run_job, jobs, workers=workers, scheduler=scheduler, progress=progress,
@@ -266,7 +267,8 @@ def simulate_to_folder(bridge: Bridge, train: Train, speeds_kmh, folder, setting
         manifest.unlink()
     names = [crossing_filename(float(v), file_format) for v in speeds]
     remove_temporaries(folder, names + [manifest.name])     # left by a run that was killed outright
-    groups = speed_batches(speeds, batch_count(n_batches, workers, scheduler), duration)
+    groups = speed_batches(speeds, batch_count(n_batches, workers, scheduler), duration,
+                           lock_step=not settings.runs_one_by_one)
     tracks = batch_tracks(bridge, train, settings, speeds, groups, track)
     jobs = [SweepJob(bridge, running, settings, b, t, lead_in, str(folder), precision, file_format)
             for b, t in zip(groups, tracks)]

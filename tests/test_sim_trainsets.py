@@ -167,3 +167,17 @@ def test_simulate_command_refuses_a_bad_trainset_scatter(capsys, tmp_path):
                      "--trainset-scatter-per-run", "0.5")
     assert code == 2 and err.count("\n") == 1 and "must be" in err
     assert not out.exists()
+
+
+def test_runs_integrated_one_by_one_are_batched_by_their_steps_alone():
+    # four runs of equal length in two batches: integrated alone, each run pays
+    # the lock-step cost itself, so the batches split 2 + 2; in lock-step the
+    # first batch's fixed cost (8 per step against 1 per run and step) fills
+    # its share (6 of 12) with one run
+    from sim.planning import speed_batches
+
+    speeds = np.array([100.0, 120.0, 140.0, 160.0])
+    same_length = lambda s: np.ones_like(np.asarray(s, dtype=float))   # noqa: E731
+    alone = speed_batches(speeds, 2, same_length, lock_step=False)
+    together = speed_batches(speeds, 2, same_length)
+    assert [g.size for g in alone] == [2, 2] and [g.size for g in together] == [1, 3]
