@@ -44,7 +44,10 @@ service at its middle levels (:data:`FIELD`):
 * the same GPS-level entry and speed errors.  The simulator has no speed
   drift within a run, so the field tier has none.
 
-``--tier both`` runs each campaign in both tiers and prints a table per tier.
+``--tier both`` runs each campaign in both tiers and prints a table per tier.  A field campaign
+takes about as long as an ideal one: its simulation is 3-5 times longer (each run is integrated
+on its own, with its own train), but the identification takes most of the time (on the first two
+campaigns of ``--seed 1``: 72 s against 67 s).
 
 What it prints
 --------------
