@@ -37,7 +37,8 @@ def test_the_field_tier_sets_the_realism_it_states_and_the_ideal_tier_none():
     assert "out_of_round" not in ideal["irregularity"] and "wheel_roughness_per_run" not in ideal["irregularity"]
     field = offgrid.campaign_settings(spec, train, offgrid.FIELD)
     irr = field.irregularity
-    assert (irr.wheel_roughness, irr.wheel_roughness_per_run, irr.wheel_roughness_level_band_m) == (0.2, True, (1.0, 10.0))
+    assert (irr.wheel_roughness, irr.wheel_roughness_per_run) == (0.2, True)
+    assert irr.wheel_roughness_level_band_m == (1.0, 10.0)
     amp = np.asarray(irr.out_of_round.amplitudes_m)
     assert amp.shape == (len(train.wheelsets), 3) and np.all((amp >= 1e-5) & (amp <= 1e-4))
     assert field.payload_kg == (0.0, 15000.0) and field.trainset_scatter_per_run == 0.03
