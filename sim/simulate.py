@@ -79,16 +79,17 @@ def _run_job(job: SweepJob, stop_event: str | None = None):
     """Simulate one batch of speeds; return crossings, or write them and return summaries.
 
     ``stop_event`` names the Dask event of the run (:func:`sim.execute.stop_requested`):
-    once it is set, no further file is written.  With a payload, each run is
-    integrated on its own with its own loaded train.
+    once it is set, no further file is written.  With a payload or a trainset
+    per run (:attr:`SimulationSettings.runs_one_by_one`), each run is
+    integrated on its own with its own train
+    (:meth:`SimulationSettings.run_train`).
     """
     st = job.settings
     speeds = np.sort(job.speeds_kmh)
-    if st.payload_kg is None:
+    if not st.runs_one_by_one:
         runs = [(job.train, speeds, job.track)]
     else:
-        runs = [(job.train.with_payload(st.run_payload_kg(job.train, s)), speeds[i:i + 1], job.track.run(i))
-                for i, s in enumerate(speeds)]
+        runs = [(st.run_train(job.train, s), speeds[i:i + 1], job.track.run(i)) for i, s in enumerate(speeds)]
     results = []
     for train, run_speeds, track in runs:
         for crossing in _integrate(job, train, run_speeds, track):
@@ -196,7 +197,8 @@ def simulate(bridge: Bridge, train: Train, speeds_kmh, settings: SimulationSetti
     speeds = check_speeds(speeds_kmh)
     worker_count(workers)
     running, lead_in, track, duration = plan_sweep(bridge, train, settings, speeds)
-    groups = speed_batches(speeds, batch_count(n_batches, workers, scheduler), duration)
+    groups = speed_batches(speeds, batch_count(n_batches, workers, scheduler), duration,
+                           lock_step=not settings.runs_one_by_one)
     tracks = batch_tracks(bridge, train, settings, speeds, groups, track)
     jobs = [SweepJob(bridge, running, settings, b, t, lead_in) for b, t in zip(groups, tracks)]
     batches = execute(_run_job, jobs, workers=workers, scheduler=scheduler, progress=progress,
@@ -265,7 +267,8 @@ def simulate_to_folder(bridge: Bridge, train: Train, speeds_kmh, folder, setting
         manifest.unlink()
     names = [crossing_filename(float(v), file_format) for v in speeds]
     remove_temporaries(folder, names + [manifest.name])     # left by a run that was killed outright
-    groups = speed_batches(speeds, batch_count(n_batches, workers, scheduler), duration)
+    groups = speed_batches(speeds, batch_count(n_batches, workers, scheduler), duration,
+                           lock_step=not settings.runs_one_by_one)
     tracks = batch_tracks(bridge, train, settings, speeds, groups, track)
     jobs = [SweepJob(bridge, running, settings, b, t, lead_in, str(folder), precision, file_format)
             for b, t in zip(groups, tracks)]
