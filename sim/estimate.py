@@ -150,12 +150,16 @@ def estimate_sweep(bridge: Bridge, train: Train, speeds_kmh, settings: Simulatio
     if scheduler is None:
         matrices = running.matrices()
         run_step = RUN_STEP_COST_PER_DOF_S * (matrices.n_body_dofs + matrices.n_wheelsets)
-        groups = speed_batches(speeds, batch_count(n_batches, workers, scheduler), duration)
+        one_by_one = settings.runs_one_by_one
+        groups = speed_batches(speeds, batch_count(n_batches, workers, scheduler), duration,
+                               lock_step=not one_by_one)
         n_workers = min(n_workers, len(groups))          # as execute: one batch runs in this process
         costs = []
         for g in groups:
             steps = (np.floor(duration(g) * settings.fs_hz + 1e-9) + 1) * k
-            costs.append(STEP_COST_S * steps.max() + run_step * steps.sum() + write_cost * steps.sum() / k)
+            # a batch's lock-step costs its longest run; runs integrated one by one each pay their own
+            stepping = STEP_COST_S * (steps.sum() if one_by_one else steps.max())
+            costs.append(stepping + run_step * steps.sum() + write_cost * steps.sum() / k)
         seconds = _schedule(costs, n_workers)
     return SweepEstimate(int(speeds.size), n_total, n_ch, float(size), seconds, file_format,
                          n_workers if scheduler is None else 0)
