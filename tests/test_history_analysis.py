@@ -1,0 +1,128 @@
+"""Temperature compensation and change detection (ishm.history.compensate, ishm.history.detect).
+
+Synthetic histories with a known temperature law, scatter and step: the fit must recover the
+law within its stated uncertainty, and the CUSUM must keep its stated false-alarm rate and flag
+a step of known size.
+"""
+
+import datetime as dt
+
+import numpy as np
+import pytest
+
+from ishm.errors import ParameterError
+from ishm.history import (HistoryRecord, arl_markov, arl_siegmund, design_cusum, detect_change, fit_compensation)
+from ishm.history.detect import cusum
+from ishm.refers_to import UNLOADED
+
+T0 = dt.datetime(2024, 1, 1, 8, 0, tzinfo=dt.timezone.utc)
+F0, ALPHA, BETA, TAU = 5.0, -0.003, -0.02, 0.006      # Hz, 1/°C, 1/°C, Hz
+
+
+def law(t_c):
+    return F0 * (1 + ALPHA * (t_c - 10.0) + (BETA - ALPHA) * np.minimum(t_c, 0.0))
+
+
+def history(n, seed, *, step_at=None, step_rel=0.0, tau=TAU):
+    rng = np.random.default_rng(seed)
+    t = rng.uniform(-10.0, 25.0, n)
+    u = rng.uniform(0.005, 0.015, n)
+    f = law(t) + rng.normal(0.0, np.hypot(u, tau))
+    if step_at is not None:
+        f[step_at:] *= 1 + step_rel
+    return [HistoryRecord("B", T0 + dt.timedelta(days=i), T0 + dt.timedelta(days=i, hours=1), float(f[i]), float(u[i]),
+                          None, UNLOADED, "cross-run-model", "test", 5, 5, 5, temperature_c=float(t[i]),
+                          temperature_from="test") for i in range(n)]
+
+
+REFERENCE = (T0, T0 + dt.timedelta(days=399))
+
+
+def test_the_fit_recovers_alpha_beta_and_f0_within_their_stated_uncertainty():
+    comp = fit_compensation(history(400, 1), "B", REFERENCE)
+    co = comp.coefficients
+    for name, truth in (("f0_hz", F0), ("alpha_per_c", ALPHA), ("beta_per_c", BETA)):
+        value, u = co[name]
+        assert abs(value - truth) < 3 * u, (name, value, u, truth)
+    assert co["alpha_per_c"][1] < 0.1 * abs(ALPHA)           # and the uncertainty is informative
+    assert abs(comp.tau_hz - TAU) < 0.3 * TAU                  # the extra scatter is found
+
+
+def test_without_extra_scatter_tau_is_near_zero_and_residuals_are_standard_normal():
+    records = history(400, 2, tau=0.0)
+    comp = fit_compensation(records, "B", REFERENCE)
+    assert comp.tau_hz < 0.003
+    z = comp.residuals(records).z
+    assert abs(np.mean(z)) < 0.15 and abs(np.std(z) - 1.0) < 0.1
+
+
+def test_a_fitted_knee_is_found_near_zero():
+    comp = fit_compensation(history(600, 3), "B", (T0, T0 + dt.timedelta(days=599)), knee_c="fit")
+    assert abs(comp.knee_c) <= max(3 * comp.knee_uncertainty_c, 0.5)
+
+
+def test_no_reference_answers_below_the_knee_means_no_freezing_branch_and_says_so():
+    records = [r for r in history(200, 4) if r.temperature_c > 1.0]
+    comp = fit_compensation(records, "B", REFERENCE)
+    assert comp.coefficients["beta_per_c"] == (None, None)
+    assert any("no freezing branch" in n for n in comp.notes)
+
+
+def test_too_few_reference_answers_are_refused():
+    with pytest.raises(ParameterError, match="at least 6"):
+        fit_compensation(history(5, 5), "B", REFERENCE)
+
+
+@pytest.mark.parametrize("arl0, k", [(100.0, 0.5), (500.0, 0.5), (200.0, 0.25)])
+def test_siegmund_and_markov_chain_arls_agree(arl0, k):
+    d = design_cusum(arl0, shift_sigma=2 * k)
+    assert abs(arl_markov(d.h, d.k) / arl0 - 1.0) < 0.03
+    assert arl_siegmund(d.h, d.k) == pytest.approx(arl0, rel=1e-6)
+
+
+@pytest.mark.parametrize("side", ["down", "both"])
+def test_the_false_alarm_rate_on_in_control_residuals_matches_the_stated_arl(side):
+    design = design_cusum(100.0, side=side)
+    z = np.random.default_rng(11).standard_normal(200_000)
+    runs, start, s_lo, s_up = [], 0, 0.0, 0.0
+    for i, v in enumerate(z):                    # restarted after each alarm: run lengths
+        s_lo, s_up = max(0.0, s_lo - v - design.k), max(0.0, s_up + v - design.k)
+        if s_lo > design.h or (side == "both" and s_up > design.h):
+            runs.append(i - start + 1)
+            start, s_lo, s_up = i + 1, 0.0, 0.0
+    # about 2000 run lengths: the mean's standard error is about 2.2 %
+    assert abs(np.mean(runs) / 100.0 - 1.0) < 0.08, np.mean(runs)
+
+
+def test_a_step_of_known_size_is_detected_soon_with_its_size_within_tolerance():
+    step_at, step = 250, -0.02
+    records = history(400, 6, step_at=step_at, step_rel=step)
+    comp = fit_compensation(records, "B", (T0, T0 + dt.timedelta(days=120)))
+    res = comp.residuals(records)
+    design = design_cusum(3650.0)
+    det = detect_change(res, design, f0_hz=comp.coefficients["f0_hz"][0])
+    (alert,) = det.alerts
+    assert alert.direction == "drop"
+    assert 0 <= alert.alarm_index - step_at <= 5                # within five campaigns of the change
+    assert abs(alert.start_index - step_at) <= 3
+    assert abs(alert.size_rel - step) < max(3 * alert.size_rel_uncertainty, 0.002), alert.describe()
+    assert alert.n_after == 400 - alert.start_index
+
+
+def test_no_alert_on_an_unchanged_bridge():
+    records = history(400, 7)
+    comp = fit_compensation(records, "B", (T0, T0 + dt.timedelta(days=120)))
+    det = detect_change(comp.residuals(records), design_cusum(3650.0, side="both"), f0_hz=F0)
+    assert det.alerts == ()
+
+
+def test_cusum_follows_its_recursion():
+    lo, up = cusum([1.0, -2.0, -1.0, 3.0], 0.5)
+    assert list(lo) == [0.0, 1.5, 2.0, 0.0] and list(up) == [0.5, 0.0, 0.0, 2.5]
+
+
+def test_bad_designs_are_refused():
+    with pytest.raises(ParameterError, match="ARL0"):
+        design_cusum(2.0)
+    with pytest.raises(ParameterError, match="side"):
+        design_cusum(100.0, side="sideways")
