@@ -526,8 +526,11 @@ def _utc_pair(text: str) -> tuple:
 
     parts = text.split(",")
     if len(parts) != 2:
-        raise IshmError(f"--reference {text!r} must be START,END in ISO 8601 (e.g. 2024-01-01,2024-03-31)")
-    return tuple(parse_utc(p, what="--reference") for p in parts)
+        raise argparse.ArgumentTypeError(f"{text!r} must be START,END in ISO 8601 (e.g. 2024-01-01,2024-03-31)")
+    try:
+        return tuple(parse_utc(p, what="--reference") for p in parts)
+    except IshmError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _history_json_records(args) -> list:
