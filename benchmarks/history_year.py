@@ -1,6 +1,6 @@
 """Benchmark: a simulated year of three bridges, stored, compensated for temperature and watched for change.
 
-    python benchmarks/history_year.py [--days 365] [--every 2] [--workers 2] [--postgres URL] [--no-docs]
+    python benchmarks/history_year.py [--days 365] [--every 3] [--workers 2] [--postgres URL] [--no-docs]
 
 What it simulates
 -----------------
@@ -16,11 +16,13 @@ On the 20 m bridge a stiffness loss lowers n1 by 2 % from a known day (default d
 
 Run time
 --------
-One campaign takes about 4 s on one core (1.5 s to simulate 5 runs, 2.5 s to identify them; measured
-before writing this script, and printed again by each run).  3 × 365 daily campaigns would take about
-40 minutes on 2 cores, so by default a campaign is simulated every other day (``--every 2``:
-3 × 183 campaigns, about 20 minutes on 2 cores, plus the Dask throughput on ``--dask-campaigns``
-campaigns).  ``--every 1`` gives the full daily year.
+Measured before choosing the defaults: one 5-run campaign took 1.5 s to simulate and 2.5 s to
+identify on one idle core; on the shared 2-core machine under load a 4-run campaign took 4-5 s to
+simulate per worker and the identification ran at about 6 campaigns a minute on 2 processes.
+3 × 365 daily campaigns would take well over an hour, so by default a campaign is simulated every
+third day (``--every 3``: 3 × 122 campaigns, 4-8 runs each) — about 25 minutes on 2 idle cores,
+longer under load — plus the Dask throughput on ``--dask-campaigns`` campaigns.  ``--every 1``
+gives the full daily year; each run prints its own times.
 
 What it prints
 --------------
@@ -171,7 +173,7 @@ def results_of(db, args, series) -> tuple:
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--days", type=int, default=365)
-    p.add_argument("--every", type=int, default=2, help="a campaign every N days (default 2; see Run time)")
+    p.add_argument("--every", type=int, default=3, help="a campaign every N days (default 3; see Run time)")
     p.add_argument("--runs", type=lambda s: tuple(int(x) for x in s.split(",")), default=(4, 8), help="MIN,MAX runs")
     p.add_argument("--damage-day", type=int, default=240)
     p.add_argument("--reference-days", type=float, default=90.0)
