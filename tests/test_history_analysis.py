@@ -68,6 +68,12 @@ def test_no_reference_answers_below_the_knee_means_no_freezing_branch_and_says_s
     assert any("no freezing branch" in n for n in comp.notes)
 
 
+def test_a_reference_period_all_below_the_knee_is_refused():
+    records = [r for r in history(200, 8) if r.temperature_c < -0.5]
+    with pytest.raises(ParameterError, match="at or above the knee"):
+        fit_compensation(records, "B", REFERENCE)
+
+
 def test_too_few_reference_answers_are_refused():
     with pytest.raises(ParameterError, match="at least 6"):
         fit_compensation(history(5, 5), "B", REFERENCE)

@@ -264,6 +264,13 @@ def fit_compensation(records, bridge_id: str, reference, *, t0_c: float = DEFAUL
     if t0_c < knee_c:
         raise ParameterError(f"T0 {t0_c:g} °C must be at or above the knee {knee_c:g} °C")
     n_below = int(np.sum(t < knee_c))
+    if len(used) - n_below < MIN_BELOW_KNEE:
+        raise ParameterError(f"bridge {bridge_id}: {len(used) - n_below} reference answer(s) at or above the knee "
+                             f"{knee_c:g} °C (at least {MIN_BELOW_KNEE} are needed to fit alpha): widen the reference "
+                             "period into warmer weather")
+    if float(np.ptp(t)) < 1.0:
+        raise ParameterError(f"bridge {bridge_id}: the reference temperatures span {float(np.ptp(t)):.1f} °C; the "
+                             "slope needs a period over a wider range of temperatures")
     freezing = n_below >= MIN_BELOW_KNEE
     if not freezing:
         notes.append(f"only {n_below} reference answer(s) below the knee {knee_c:g} °C (fewer than {MIN_BELOW_KNEE}): "
