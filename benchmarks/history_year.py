@@ -106,7 +106,7 @@ def simulate_campaign(spec: dict, stop_event=None) -> float:
     folder.mkdir(parents=True, exist_ok=True)
     for i, c in enumerate(simulate(bridge, sim.train_from(spec["train"]), spec["speeds"], settings)):
         when = spec["start"] + dt.timedelta(minutes=20 * i)
-        c = c.replace(extra={**c.extra, "bridge_id": spec["bridge"], "start_utc": when.isoformat()})
+        c = c.replace(extra={**c.extra, "bridge_id": spec["bridge"], "start_time": when.isoformat()})
         write_crossing_npz(c, folder / f"run_{i}.npz")
     return time.perf_counter() - t0
 

@@ -26,7 +26,7 @@ __all__ = ["CampaignJob", "plan_campaigns", "identify_campaigns", "identify_job"
 log = logging.getLogger(__name__)
 
 BRIDGE_KEY = "bridge_id"
-TIME_KEY = "start_utc"
+TIME_KEY = "start_time"          # as `ishm cut` writes it
 TEMPERATURE_KEY = "temperature_c"
 DEFAULT_WINDOW_H = 24.0
 
