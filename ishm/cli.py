@@ -692,7 +692,7 @@ def _add_history_parser(sub) -> None:
     a.add_argument("files", nargs="*", metavar="JSON", help="an identification JSON (ishm identify --json)")
     a.add_argument("--identify", nargs="+", metavar="FOLDER", default=None,
                    help="crossing files or folders: grouped by bridge (metadata bridge_id) and campaign window "
-                        "(metadata start_utc), each campaign identified")
+                        "(metadata start_time, as ishm cut writes it), each campaign identified")
     a.add_argument("--bridge", default=None, help="bridge id of a JSON file, or of crossings that name none")
     a.add_argument("--start", default=None, help="a JSON file's first crossing, ISO 8601 UTC")
     a.add_argument("--end", default=None, help="its last crossing's end, ISO 8601 UTC (default: --start)")
