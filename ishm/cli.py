@@ -40,7 +40,7 @@ EXIT_STATUSES = """exit status:
 
 
 #: The subcommands, as a bare ``ishm`` lists them.
-COMMANDS = ("simulate", "identify", "map", "speeds", "coherence", "demo", "cut")
+COMMANDS = ("simulate", "identify", "map", "speeds", "coherence", "demo", "cut", "simulate-journey")
 
 
 class _UsageError(Exception):
@@ -519,6 +519,7 @@ def _parser() -> argparse.ArgumentParser:
     _add_speeds_parser(sub)
     _add_demo_parser(sub)
     _add_cut_parser(sub)
+    _add_simulate_journey_parser(sub)
     return p
 
 
@@ -655,29 +656,41 @@ def _add_demo_parser(sub) -> None:
 
 
 # ----------------------------------------------------------------------- cut (journeys)
-def _cmd_cut(args) -> int:
-    from ishm.journey.cut import CutOptions, cut_journey, write_cut
+def _cut_sources(args):
+    """(recording, fixes) of each RECORDING, read when the cut asks for it (one recording in memory at a time)."""
     from ishm.journey.formats import read_recording
-    from ishm.journey.gps import read_position_log
+    from ishm.journey.gps import fixes_from_recording, read_position_log
+
+    logs = args.gps or []
+    if logs and len(logs) != len(args.recordings):
+        raise IshmError(f"--gps is given {len(logs)} time(s) for {len(args.recordings)} recording(s); give one GPS log "
+                        "per recording, in the same order, or none (the recordings' own GPS channels)")
+    for k, path in enumerate(args.recordings):
+        recording = read_recording(path)
+        if logs:
+            fixes = read_position_log(logs[k], recording.start_time, sigma_m=args.gps_sigma)
+        elif args.gps_sigma is not None:
+            fixes = fixes_from_recording(recording, sigma_m=args.gps_sigma)
+        else:
+            fixes = None
+        yield recording, fixes
+
+
+def _cmd_cut(args) -> int:
+    from ishm.journey.cut import CutOptions, cut_recordings, write_cut
     from ishm.journey.register import read_register
 
     check_output(args.out, FOLDER, option="--out")
     options = CutOptions(approach_m=args.approach, exit_m=args.exit, min_speed_kmh=args.min_speed,
                          max_speed_kmh=args.max_speed, max_gap_s=args.max_gap, antenna_offset_m=args.antenna_offset)
     register = read_register(args.register)
-    recording = read_recording(args.recording)
-    fixes = None if args.gps is None else read_position_log(args.gps, recording.start_time, sigma_m=args.gps_sigma)
-    if fixes is None and args.gps_sigma is not None:
-        from ishm.journey.gps import fixes_from_recording
-
-        fixes = fixes_from_recording(recording, sigma_m=args.gps_sigma)
     train = None
     if args.train is not None:
         from ishm.trains import train_geometry
 
         train = train_geometry(args.train, direction=args.direction)
     channels = None if args.channels is None else [c.strip() for c in args.channels.split(",") if c.strip()]
-    result = cut_journey(recording, register, fixes=fixes, train=train, channels=channels, options=options)
+    result = cut_recordings(_cut_sources(args), register, train=train, channels=channels, options=options)
     make_output(args.out, FOLDER, option="--out")
     listing = write_cut(result, args.out, file_format=args.file_format)
     for p in result.skipped:
@@ -685,8 +698,13 @@ def _cmd_cut(args) -> int:
     for p in result.passages:
         for note in p.notes:
             print(f"ishm: {p.bridge_id} passage {p.number}: {note}", file=sys.stderr)
-    print(f"cut {len(result.crossings)} crossing(s) of {len(result.passages)} passage(s) into {Path(args.out)} "
-          f"({len(result.skipped)} not cut, listed in {listing.name})")
+    bridges = sorted({p.bridge_id for p in result.passages if p.crossing is not None})
+    print(f"cut {len(result.crossings)} crossing(s) of {len(result.passages)} passage(s) from "
+          f"{len(result.recordings)} recording(s) into {Path(args.out)} ({len(result.skipped)} not cut, listed in "
+          f"{listing.name})")
+    for b in bridges:
+        speeds = sorted(p.speed_kmh for p in result.passages if p.bridge_id == b and p.crossing is not None)
+        print(f"  {b}: {len(speeds)} crossing(s) at {', '.join(f'{v:.0f}' for v in speeds)} km/h")
     return 0
 
 
@@ -698,10 +716,13 @@ def _add_cut_parser(sub) -> None:
                                    "one crossing per passage (a folder per bridge, each with manifest.json for "
                                    "ishm identify) plus cut.json and passages.csv listing every passage, cut or not, "
                                    "with the reason.")
-    s.add_argument("recording", metavar="RECORDING", help="the journey recording (.mf4, .tdms, .h5, .csv)")
+    s.add_argument("recordings", nargs="+", metavar="RECORDING",
+                   help="journey recordings (.mf4, .tdms, .h5, .csv); the passages of all go into one folder, "
+                        "numbered per bridge")
     s.add_argument("--register", required=True, metavar="REG", help="the bridge register (.csv or .toml)")
-    s.add_argument("--gps", default=None, metavar="GPS_LOG",
-                   help="NMEA (.nmea/.txt/.log) or GPX (.gpx) log beside the recording (default: its own channels)")
+    s.add_argument("--gps", action="append", default=None, metavar="GPS_LOG",
+                   help="NMEA (.nmea/.txt/.log) or GPX (.gpx) log beside the recording, once per recording in the "
+                        "same order (default: the recordings' own GPS channels)")
     s.add_argument("--gps-sigma", type=float, default=None, metavar="M",
                    help="1-sigma error of each fix, m (default: HDOP x 3 m where the log gives HDOP, else 5 m)")
     s.add_argument("--train", default=None, help="train preset or TOML file (default: the recording's own)")
@@ -719,6 +740,103 @@ def _add_cut_parser(sub) -> None:
                    help="crossing files: npz (default) or csv")
     s.add_argument("--out", required=True, metavar="FOLDER", help="output folder (created if missing)")
     s.set_defaults(func=_cmd_cut)
+
+
+# ----------------------------------------------------------------------- simulate-journey
+def _dropout(text: str) -> tuple:
+    """``--dropout START:LENGTH``: a GPS dropout, s after the journey's start."""
+    try:
+        start, length = (float(x) for x in text.split(":"))
+    except ValueError:
+        start = length = float("nan")
+    if not (math.isfinite(start) and math.isfinite(length) and start >= 0 and length > 0):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a dropout START:LENGTH in s, like 40:6 (START >= 0, "
+                                         "LENGTH > 0)")
+    return start, length
+
+
+def _start_time(text: str):
+    """``--start``: an ISO 8601 date and time with its time zone (Z for UTC)."""
+    import datetime as dt
+
+    try:
+        t = dt.datetime.fromisoformat(text.replace("Z", "+00:00"))
+    except ValueError:
+        t = None
+    if t is None or t.tzinfo is None:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an ISO 8601 time with its time zone, like "
+                                         "2024-05-01T08:00:00Z")
+    return t
+
+
+def _cmd_simulate_journey(args) -> int:
+    import sim
+    from sim.journey import JourneySettings
+    from sim.journey_folder import simulate_journeys_to_folder
+    from sim.line import journey_speeds, line_preset, read_line
+    from sim.settings import Irregularity
+
+    check_output(args.out, FOLDER, option="--out")
+    line = line_preset(args.bridges) if not Path(args.bridges).suffix else read_line(args.bridges)
+    speeds = journey_speeds(line, args.speed, args.journeys)
+    train = sim.train_from(args.train)
+    if not (math.isfinite(args.noise) and args.noise >= 0):
+        raise IshmError(f"--noise {args.noise:g} must be a finite rms >= 0, m/s² (0 for none)")
+    irregularity = None if args.irregularity.lower() == "none" else Irregularity(psd=args.irregularity,
+                                                                                    seed=args.seed)
+    settings = JourneySettings(fs_hz=args.fs, channels=tuple(c.strip() for c in args.channels.split(",") if c.strip()),
+                               noise_rms_m_s2=args.noise, irregularity=irregularity, gps_rate_hz=args.gps_rate,
+                               gps_sigma_m=args.gps_sigma, gps_dropouts_s=tuple(args.dropout or ()),
+                               start_time=args.start, seed=args.seed)
+
+    def announce(estimate):
+        if not args.quiet:
+            print(f"ishm: simulating {estimate.describe()}", file=sys.stderr, flush=True)
+
+    simulate_journeys_to_folder(line, train, speeds, args.out, settings, file_format=args.file_format,
+                                gps_log=args.gps_log, scatter=args.scatter, before_start=announce,
+                                report=None if args.quiet else print)
+    return 0
+
+
+def _add_simulate_journey_parser(sub) -> None:
+    """The ``ishm simulate-journey`` subcommand and its options."""
+    s = sub.add_parser("simulate-journey", help="simulate journeys along a line past several bridges, as a logger "
+                                                "records them",
+                       description="Simulate one or more journeys of a train along a line with several bridges and "
+                                   "write what a train-borne logger and the infrastructure manager would give: each "
+                                   "journey's recording (MDF4, TDMS or HDF5) with its GPS stream (or an NMEA/GPX log "
+                                   "beside it), the bridge register (register.csv) and journeys.json (the truth), "
+                                   "last.  Journey k runs on day k; ishm cut turns the recordings into crossings.")
+    s.add_argument("--bridges", default="demo-line", metavar="PRESET|FILE",
+                   help="the line: the preset demo-line (3 bridges on 3 km, default) or a line description "
+                        "(.csv or .toml: id, chainage_m, span_m, frequency_hz, mass_kg_m, damping, speed_kmh, track)")
+    s.add_argument("--journeys", type=int, default=1, help="number of journeys, one a day (default 1)")
+    s.add_argument("--speed", default=None, metavar="KM/H",
+                   help="100 (every bridge), one per bridge (90,110,100), or a range 80:130: the journeys' speeds "
+                        "evenly spaced over it, each bridge passed once at each (default: the line's speed_kmh, "
+                        "else 80:130)")
+    s.add_argument("--train", default="articulated-004", help="train preset or train TOML file")
+    s.add_argument("--scatter", type=float, default=0.0,
+                   help="trainset scatter of masses and suspension per journey, relative std (default 0)")
+    s.add_argument("--fs", type=float, default=1000.0, help="accelerometer sampling rate, Hz (default 1000)")
+    s.add_argument("--channels", default="bogies", help="channel names or groups as for ishm simulate (default bogies)")
+    s.add_argument("--noise", type=float, default=0.0049, help="sensor noise, m/s² rms (default 0.0049)")
+    s.add_argument("--irregularity", default="german-low", help="track PSD of the line, or none (default german-low)")
+    s.add_argument("--gps-rate", type=float, default=2.0, help="GPS fixes per second, Hz (default 2)")
+    s.add_argument("--gps-sigma", type=float, default=3.0, help="GPS error, 1 sigma in east and north, m (default 3)")
+    s.add_argument("--dropout", type=_dropout, action="append", metavar="START:LENGTH",
+                   help="a GPS dropout, s after each journey's start (repeat for more)")
+    s.add_argument("--gps-log", choices=("nmea", "gpx"), default=None,
+                   help="write the GPS stream as a log beside each recording instead of into it")
+    s.add_argument("--start", type=_start_time, default=_start_time("2024-05-01T08:00:00Z"), metavar="ISO",
+                   help="journey 1's start time, ISO 8601 with time zone (default 2024-05-01T08:00:00Z)")
+    s.add_argument("--seed", type=int, default=0, help="seed of the irregularity, noise, GPS errors and scatter")
+    s.add_argument("--format", dest="file_format", choices=("mf4", "tdms", "h5"), default="mf4",
+                   help="recording format (default mf4)")
+    s.add_argument("--out", required=True, metavar="FOLDER", help="output folder (created if missing)")
+    s.add_argument("-q", "--quiet", action="store_true", help="no estimate or summary")
+    s.set_defaults(func=_cmd_simulate_journey)
 
 
 def main(argv=None) -> int:

@@ -47,7 +47,8 @@ from sim.settings import Irregularity, SimulationSettings
 from sim.solver import CoupledModel, TrackInput, integrate_batch
 from sim.train import Train
 
-__all__ = ["LineBridge", "JourneySettings", "Journey", "simulate_journey", "register_rows"]
+__all__ = ["LineBridge", "JourneySettings", "Journey", "JourneyPlan", "plan_journey", "simulate_journey",
+           "register_rows"]
 
 _PREROLL_M = 60.0          # run before a stretch starts: the fade-in of the rail and the start-up settle
 _CROSSFADE_M = 20.0        # half length of the cross-fade between neighbouring stretches
@@ -115,6 +116,50 @@ class Journey:
     entry_times_s: dict          # bridge id -> time the leading axle reaches its first support, s since start
     speeds_kmh: dict             # bridge id -> speed over it
     crossings: dict              # bridge id -> the stretch's constant-speed crossing (noise-free)
+
+
+@dataclass(frozen=True)
+class JourneyPlan:
+    """What :func:`simulate_journey` will make, known before it runs.
+
+    duration_s : the recording's length, s
+    n_samples : samples per acceleration channel
+    n_channels : acceleration channels
+    integration_steps : time steps of the coupled solver over all stretches
+    vehicle_dofs : the train's body degrees of freedom plus its wheelsets (the cost of a step)
+    """
+
+    duration_s: float
+    n_samples: int
+    n_channels: int
+    integration_steps: int
+    vehicle_dofs: int
+
+
+def plan_journey(bridges, train: Train, settings: JourneySettings | None = None) -> JourneyPlan:
+    """Check a journey and say how long its recording is and how much solving it takes (no simulation).
+
+    Raises
+    ------
+    ParameterError
+        Bridges too close for their stretches, a first bridge too near the
+        line's start (the same checks as :func:`simulate_journey`).
+    """
+    st = settings or JourneySettings()
+    bridges = tuple(sorted(bridges, key=lambda b: b.chainage_m))
+    stretches = _stretches(bridges, float(np.ptp(train.axle_x_m)), st)
+    line_end = st.line_end_m or stretches[-1][1] + 50.0
+    _, t_of_x = _motion(bridges, stretches, line_end)
+    n = int(math.floor(t_of_x(line_end - 1.0) * st.fs_hz))
+    sim_settings = SimulationSettings(fs_hz=st.fs_hz, channels=tuple(st.channels), noise_rms_m_s2=0.0,
+                                      irregularity=st.irregularity)
+    steps = 0
+    for lb, (s0, s1) in zip(bridges, stretches):
+        run_m = (s1 + _CROSSFADE_M + 10.0) - (s0 - _CROSSFADE_M - 10.0 - _PREROLL_M)
+        steps += int(run_m / (lb.speed_kmh / 3.6) * st.fs_hz) * sim_settings.oversampling(lb.bridge, train)
+    outputs = OutputMap(bridges[0].bridge, train, sim_settings)
+    matrices = train.matrices()
+    return JourneyPlan(n / st.fs_hz, n, outputs.n_channels, steps, matrices.n_body_dofs + matrices.n_wheelsets)
 
 
 def simulate_journey(bridges, train: Train, settings: JourneySettings | None = None) -> Journey:
@@ -289,14 +334,19 @@ def _recording(st: JourneySettings, train: Train, bridges, data, channels, x_of_
                      source="simulated journey")
 
 
-def register_rows(journey: Journey, settings: JourneySettings) -> list:
-    """The journey's bridge register as rows (dicts of the register's fields: coordinates and chainage)."""
+def register_rows(journey, settings: JourneySettings) -> list:
+    """The bridge register of a :class:`Journey` (or of a sequence of :class:`LineBridge`) as rows.
+
+    Each row is a dict of the register's fields: the supports' WGS84
+    coordinates (on the line of ``settings``), span, design frequency, mass
+    and track.
+    """
     rows = []
     b = math.radians(settings.bearing_deg)
-    for lb in journey.bridges:
+    for lb in (journey.bridges if isinstance(journey, Journey) else journey):
         pts = np.array([lb.chainage_m, lb.chainage_m + lb.bridge.span_m])
         lat, lon = from_local_m(pts * math.sin(b), pts * math.cos(b), settings.origin)
         rows.append({"id": lb.id, "support1_lat": float(lat[0]), "support1_lon": float(lon[0]),
                      "support2_lat": float(lat[1]), "support2_lon": float(lon[1]), "span_m": lb.bridge.span_m,
-                     "frequency_hz": float(lb.bridge.frequencies_hz[0]), "mass_kg_m": lb.bridge.mass_per_length_kg_m, "track": lb.track})
+                     "frequency_hz": round(float(lb.bridge.frequencies_hz[0]), 6), "mass_kg_m": lb.bridge.mass_per_length_kg_m, "track": lb.track})
     return rows

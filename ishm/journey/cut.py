@@ -33,7 +33,8 @@ from ishm.journey.recording import Recording
 from ishm.journey.register import BridgeRegister, RegisteredBridge
 from ishm.journey.track import LinePath, fit_motion, line_path, support_passes
 
-__all__ = ["CutOptions", "Passage", "CutResult", "cut_journey", "write_cut", "cancellation_track_m", "CUT_FORMAT"]
+__all__ = ["CutOptions", "Passage", "CutResult", "cut_journey", "cut_recordings", "write_cut", "cancellation_track_m",
+           "CUT_FORMAT"]
 
 logger = logging.getLogger(__name__)
 
@@ -99,11 +100,12 @@ class Passage:
     reason: str | None = None
     notes: list = field(default_factory=list)
     file: str | None = None
+    recording: str | None = None
 
     def to_dict(self) -> dict:
         return {"bridge_id": self.bridge_id, "passage": self.number, "status": "cut" if self.reason is None
                 else "skipped", "entry_time": self.entry_time, "speed_kmh": self.speed_kmh, "reason": self.reason,
-                "notes": list(self.notes), "file": self.file,
+                "notes": list(self.notes), "file": self.file, "recording": self.recording,
                 **({} if self.crossing is None else {
                     "entry_time_uncertainty_s": self.crossing.extra.get("entry_time_uncertainty_s"),
                     "position_uncertainty_m": self.crossing.extra.get("position_uncertainty_m"),
@@ -112,12 +114,18 @@ class Passage:
 
 @dataclass
 class CutResult:
-    """Every passage found, in time order, and what was noted about the position stream."""
+    """Every passage found, in time order, and what was noted about the position stream.
+
+    ``source`` names the recording; ``recordings`` lists every recording cut
+    (one, or several for :func:`cut_recordings`, whose dropouts and notes
+    then name the recording they belong to).
+    """
 
     passages: list
     dropouts: list
     notes: list
     source: str
+    recordings: tuple = ()
 
     @property
     def crossings(self) -> list:
@@ -142,7 +150,8 @@ def cancellation_track_m(span_m: float, train: TrainGeometry) -> tuple:
 
 
 def cut_journey(recording: Recording, register: BridgeRegister, *, fixes: Fixes | None = None,
-                train: TrainGeometry | None = None, channels=None, options: CutOptions | None = None) -> CutResult:
+                train: TrainGeometry | None = None, channels=None, options: CutOptions | None = None,
+                first_passage: dict | None = None) -> CutResult:
     """Every passage of every bridge of ``register`` in ``recording``, cut or listed with its reason.
 
     Parameters
@@ -158,6 +167,9 @@ def cut_journey(recording: Recording, register: BridgeRegister, *, fixes: Fixes 
         Acceleration channels to cut (default: all); they must share one
         sampling rate.
     options : CutOptions
+    first_passage : dict or None
+        Bridge id -> the number of its first passage here (default 1): for
+        passages numbered on across several recordings.
 
     Raises
     ------
@@ -176,14 +188,63 @@ def cut_journey(recording: Recording, register: BridgeRegister, *, fixes: Fixes 
                              "give a register of the stream's kind")
     path = line_path(fixes, max_gap_s=opts.max_gap_s, max_speed_kmh=opts.max_jump_speed_kmh)
     passages = []
+    first = first_passage or {}
     for bridge in register.bridges:
-        for number, (t_pass, s_first, sign) in enumerate(_bridge_passes(path, bridge, opts), start=1):
+        for number, (t_pass, s_first, sign) in enumerate(_bridge_passes(path, bridge, opts),
+                                                         start=int(first.get(bridge.id, 1))):
             passages.append(_passage(recording, chans, train, bridge, number, path, t_pass, s_first, sign, opts))
     passages.sort(key=lambda p: p.entry_time or "")
     for p in passages:
+        p.recording = recording.source
+    for p in passages:
         if p.reason is not None:
             logger.warning("%s passage %d (%s): not cut: %s", p.bridge_id, p.number, p.entry_time, p.reason)
-    return CutResult(passages, path.dropouts, path.notes, recording.source)
+    return CutResult(passages, path.dropouts, path.notes, recording.source, (recording.source,))
+
+
+def cut_recordings(sources, register: BridgeRegister, *, train: TrainGeometry | None = None, channels=None,
+                   options: CutOptions | None = None) -> CutResult:
+    """The passages of several recordings in one result, numbered per bridge in the order of the recordings.
+
+    Parameters
+    ----------
+    sources : iterable of (Recording, Fixes or None)
+        Each recording with its position stream (None: its own channels);
+        taken one at a time, so a generator that reads each file when asked
+        keeps one recording in memory.
+    register, train, channels, options
+        As for :func:`cut_journey`, for every recording.
+
+    Returns
+    -------
+    CutResult
+        Every passage of every recording in time order; the dropouts (s since
+        their recording's start) and the notes of the position streams, each
+        naming its recording when there are several.
+
+    Raises
+    ------
+    ParameterError
+        As :func:`cut_journey`, for the first recording that fails; nothing
+        is returned (and so nothing written) then.
+    """
+    counts: dict = {}
+    passages, results = [], []
+    for recording, fixes in sources:
+        result = cut_journey(recording, register, fixes=fixes, train=train, channels=channels, options=options,
+                             first_passage={b: n + 1 for b, n in counts.items()})
+        for p in result.passages:
+            counts[p.bridge_id] = max(counts.get(p.bridge_id, 0), p.number)
+        passages += result.passages
+        results.append(result)
+    if not results:
+        raise ParameterError("no recording to cut")
+    if len(results) == 1:
+        return results[0]
+    passages.sort(key=lambda p: p.entry_time or "")
+    dropouts = [(a, b, r.source) for r in results for a, b in r.dropouts]
+    notes = [f"{r.source}: {n}" for r in results for n in r.notes]
+    return CutResult(passages, dropouts, notes, f"{len(results)} recordings", tuple(r.source for r in results))
 
 
 def _recording_train(recording: Recording) -> TrainGeometry:
@@ -376,13 +437,15 @@ def write_cut(result: CutResult, folder, *, file_format: str = "npz") -> Path:
             fh.write(json.dumps(doc, indent=1))
     rows = [p.to_dict() for p in result.passages]
     table = io.StringIO()
-    w = csv.DictWriter(table, ["bridge_id", "passage", "status", "entry_time", "speed_kmh", "reason", "file"],
+    w = csv.DictWriter(table, ["bridge_id", "passage", "status", "entry_time", "speed_kmh", "reason", "file",
+                               "recording"],
                        extrasaction="ignore")
     w.writeheader()
     w.writerows(rows)
     with atomic_write(folder / "passages.csv", "w", encoding="utf-8", newline="") as fh:
         fh.write(table.getvalue())
-    doc = {"format": CUT_FORMAT, "version": 1, "recording": result.source, "passages": rows,
+    doc = {"format": CUT_FORMAT, "version": 1, "recording": result.source,
+           "recordings": list(result.recordings or (result.source,)), "passages": rows,
            "dropouts_s": [list(d) for d in result.dropouts], "position_notes": list(result.notes)}
     with atomic_write(folder / "cut.json", "w", encoding="utf-8") as fh:
         fh.write(json.dumps(doc, indent=1, allow_nan=False))

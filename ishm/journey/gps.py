@@ -25,7 +25,8 @@ import numpy as np
 
 from ishm.errors import CrossingFormatError, ParameterError
 
-__all__ = ["Fixes", "read_nmea", "read_gpx", "read_position_log", "fixes_from_recording", "to_local_m",
+__all__ = ["Fixes", "read_nmea", "read_gpx", "read_position_log", "fixes_from_recording", "write_nmea", "write_gpx",
+           "to_local_m",
            "from_local_m", "DEFAULT_SIGMA_M", "UERE_M"]
 
 logger = logging.getLogger(__name__)
@@ -267,6 +268,72 @@ def read_gpx(path, start_time: _dt.datetime, *, sigma_m: float | None = None) ->
     if not fixes:
         raise CrossingFormatError(f"{path}: no track point (trkpt) in it")
     return _fixes(fixes, sigma_m, str(path))
+
+
+# ------------------------------------------------------------------ writing logs
+def _nmea_sentence(body: str) -> str:
+    check = 0
+    for ch in body:
+        check ^= ord(ch)
+    return f"${body}*{check:02X}"
+
+
+def _nmea_coordinate(value: float, positive: str, negative: str, degree_digits: int) -> tuple:
+    """ddmm.mmmmmm (or dddmm.mmmmmm) and its hemisphere letter; minutes to 1e-6 (about 2 mm)."""
+    hemi = positive if value >= 0 else negative
+    v = abs(float(value))
+    deg = int(v)
+    minutes = round((v - deg) * 60.0, 6)
+    if minutes >= 60.0:
+        deg, minutes = deg + 1, 0.0
+    return f"{deg:0{degree_digits}d}{minutes:09.6f}", hemi
+
+
+def write_nmea(fixes: Fixes, start_time: _dt.datetime, path) -> Path:
+    """Write GPS ``fixes`` as an NMEA log: an ``$GPRMC`` (date) and a ``$GPGGA`` (HDOP) sentence per fix.
+
+    Times are ``start_time`` + the fix's ``times_s`` (UTC, to 1 ms); each
+    fix's HDOP is its ``sigma_m`` / :data:`UERE_M`, so that :func:`read_nmea`
+    gives the same errors back.  Written atomically.
+    """
+    from ishm.io.atomic import atomic_write
+
+    if not fixes.is_gps:
+        raise ParameterError(f"{fixes.source}: an NMEA log holds GPS fixes (latitude/longitude), not chainage")
+    start = start_time.astimezone(_dt.timezone.utc)
+    lines = []
+    for t, lat, lon, sigma in zip(fixes.times_s, fixes.lat_deg, fixes.lon_deg, fixes.sigma_m):
+        when = start + _dt.timedelta(seconds=round(float(t), 3))
+        hms = f"{when:%H%M%S}.{when.microsecond // 1000:03d}"
+        la, ns = _nmea_coordinate(lat, "N", "S", 2)
+        lo, ew = _nmea_coordinate(lon, "E", "W", 3)
+        lines.append(_nmea_sentence(f"GPRMC,{hms},A,{la},{ns},{lo},{ew},,,{when:%d%m%y},,"))
+        lines.append(_nmea_sentence(f"GPGGA,{hms},{la},{ns},{lo},{ew},1,08,{float(sigma) / UERE_M:.3f},0.0,M,,M,,"))
+    path = Path(path)
+    with atomic_write(path, "w", encoding="ascii", newline="\r\n") as fh:
+        fh.write("\n".join(lines) + "\n")
+    return path
+
+
+def write_gpx(fixes: Fixes, start_time: _dt.datetime, path) -> Path:
+    """Write GPS ``fixes`` as a GPX 1.1 track (times to 1 ms, HDOP = ``sigma_m`` / :data:`UERE_M`), atomically."""
+    from ishm.io.atomic import atomic_write
+
+    if not fixes.is_gps:
+        raise ParameterError(f"{fixes.source}: a GPX track holds GPS fixes (latitude/longitude), not chainage")
+    start = start_time.astimezone(_dt.timezone.utc)
+    points = []
+    for t, lat, lon, sigma in zip(fixes.times_s, fixes.lat_deg, fixes.lon_deg, fixes.sigma_m):
+        when = (start + _dt.timedelta(seconds=round(float(t), 3))).isoformat(timespec="milliseconds")
+        points.append(f'<trkpt lat="{float(lat):.9f}" lon="{float(lon):.9f}"><time>{when.replace("+00:00", "Z")}'
+                      f"</time><hdop>{float(sigma) / UERE_M:.3f}</hdop></trkpt>")
+    text = ('<?xml version="1.0" encoding="UTF-8"?>\n<gpx version="1.1" creator="ishm" '
+            'xmlns="http://www.topografix.com/GPX/1/1"><trk><trkseg>\n' + "\n".join(points)
+            + "\n</trkseg></trk></gpx>\n")
+    path = Path(path)
+    with atomic_write(path, "w", encoding="utf-8") as fh:
+        fh.write(text)
+    return path
 
 
 def fixes_from_recording(recording, *, sigma_m: float | None = None) -> Fixes:
