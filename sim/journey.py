@@ -104,7 +104,8 @@ class JourneySettings:
 
     def __post_init__(self):
         if not (self.gps_rate_hz > 0 and self.gps_sigma_m >= 0 and self.fs_hz > 0):
-            raise ParameterError("gps_rate_hz and fs_hz must be > 0 and gps_sigma_m >= 0")
+            raise ParameterError(f"gps_rate_hz={self.gps_rate_hz:g} and fs_hz={self.fs_hz:g} must be > 0 and "
+                                 f"gps_sigma_m={self.gps_sigma_m:g} >= 0")
 
 
 @dataclass(frozen=True, eq=False)
