@@ -710,10 +710,10 @@ def _cmd_cut(args) -> int:
 
 def _add_cut_parser(sub) -> None:
     """The ``ishm cut`` subcommand and its options."""
-    s = sub.add_parser("cut", help="cut a journey recording into one crossing per bridge passage",
-                       description="Find every passage of the register's bridges in a journey recording (MDF4, "
-                                   "TDMS, HDF5 or CSV) from its position stream (or a GPS log beside it), and write "
-                                   "one crossing per passage (a folder per bridge, each with manifest.json for "
+    s = sub.add_parser("cut", help="cut journey recordings into one crossing per bridge passage",
+                       description="Find every passage of the register's bridges in one or more journey recordings "
+                                   "(MDF4, TDMS, HDF5 or CSV) from their position streams (or GPS logs beside them), "
+                                   "and write one crossing per passage (a folder per bridge, each with manifest.json for "
                                    "ishm identify) plus cut.json and passages.csv listing every passage, cut or not, "
                                    "with the reason.")
     s.add_argument("recordings", nargs="+", metavar="RECORDING",

@@ -439,4 +439,4 @@ def test_a_bare_ishm_says_in_one_line_that_a_command_is_required(capsys):
     assert err == f"ishm: a command is required: {', '.join(COMMANDS)} (see 'ishm --help')\n"
     for command in COMMANDS:                          # every command listed is one, and none is missing
         assert run(capsys, command, "--help")[0] == 0
-    assert set(re.findall(r"^    (\w+) ", run(capsys, "--help")[1], re.M)) == set(COMMANDS)
+    assert set(re.findall(r"^    ([\w-]+)(?: |$)", run(capsys, "--help")[1], re.M)) == set(COMMANDS)
