@@ -10,7 +10,9 @@ listed with the reason it was not cut: too slow, too fast, the train stops on
 the bridge, a dropout of the position stream over it, or no record of it.
 :func:`write_cut` writes the crossings (one folder per bridge, each with a
 ``manifest.json`` that ``ishm identify FOLDER`` reads) and ``cut.json``,
-the listing of every passage, last.
+the listing of every passage, last.  :func:`cut_recordings` cuts several
+recordings (several days) into one result, the passages numbered per bridge,
+so that a bridge's folder holds a campaign.
 """
 
 from __future__ import annotations
