@@ -3,12 +3,23 @@
 For each of ``--journeys`` journeys (a day each, its own trainset scatter and speeds, the same line and
 its one irregularity profile) the script simulates the journey (:mod:`sim.journey`), writes it as MDF4
 and TDMS, cuts both with the register (:func:`ishm.journey.cut.cut_journey`) and checks that every
-passage is found with its entry time within the GPS error.  It then identifies each bridge from the cut
-crossings and from the same bridges' crossings simulated one by one (the journeys' constant-speed
-stretches, with the same sensor noise level), and prints both answers.  Last, it times cutting one hour
-of 8 channels at 1 kHz with a 1 Hz GPS stream past 20 bridges.
+passage is found with its entry time within the GPS error.  The speeds are those of
+``ishm simulate-journey --speed 80:140`` (:func:`sim.line.journey_speeds`): ``--journeys`` evenly spaced
+speeds from 80 to 140 km/h, journey k passing bridge i at the (k + i) mod n-th of them, so that each
+bridge is passed once at each speed (a campaign of distinct speeds) and the train brakes or accelerates
+between bridges.  It then identifies each bridge from the cut crossings (those cut from the MDF4 file)
+and from the same bridges' crossings simulated one by one (the journeys' constant-speed stretches, with
+the same sensor noise level), and prints both answers.  Last, it times reading and cutting one hour of
+8 channels at 1 kHz with a 1 Hz GPS stream past 20 bridges.
 
-    python benchmarks/journey_cut.py                      # the full demonstration (long; 20+ km, 6 bridges, 10 journeys)
+The default run is the issue's demonstration: 10 journeys of 21 km past 6 bridges, accelerometers on
+the bogies at 500 Hz; each bridge gets 10 passages at 80-140 km/h.  It takes about 10 minutes on a
+loaded 2-core machine (each journey about 18 s to simulate, write, read back and cut in both formats;
+the 12 identifications of 10 passages 4-8 minutes; the hour of throughput about 10 s), well under the
+20 minutes that would call for a smaller default.
+
+    python benchmarks/journey_cut.py                      # the full demonstration (20+ km, 6 bridges, 10 journeys)
+    python benchmarks/journey_cut.py --journeys 2 --no-docs                    # the full line, 2 journeys
     python benchmarks/journey_cut.py --journeys 2 --bridges 2 --length-km 1.5 --throughput-s 60 --no-docs
 """
 
@@ -52,10 +63,10 @@ def _journey(k: int, base_bridges, args):
 
     import sim
     from sim.journey import JourneySettings, simulate_journey
+    from sim.line import Line, journey_speeds
 
-    rng = np.random.default_rng([args.seed, k])
-    speeds = {b.id: float(rng.uniform(80.0, 140.0)) for b in base_bridges}
-    bridges = [dataclasses.replace(b, speed_kmh=speeds[b.id]) for b in base_bridges]
+    speeds = journey_speeds(Line(tuple(base_bridges)), "80:140", args.journeys)[k]
+    bridges = [dataclasses.replace(b, speed_kmh=v) for b, v in zip(base_bridges, speeds)]
     train = sim.train_from("articulated-004").with_scatter(0.02, seed=k)
     settings = JourneySettings(fs_hz=args.fs, gps_rate_hz=2.0, gps_sigma_m=3.0, seed=k,
                                start_time=dt.datetime(2024, 5, 1 + k, 8, 0, tzinfo=dt.timezone.utc),
@@ -151,6 +162,7 @@ def main(argv=None) -> None:
     from ishm.journey.register import read_register
     from sim.journey import register_rows
 
+    started = time.perf_counter()
     base = _bridges(args.bridges, args.length_km * 1000.0, args.seed)
     print(f"{args.journeys} journeys of {args.length_km:g} km past {len(base)} bridges, {args.fs:g} Hz, bogie channels")
     cut_by_bridge: dict = {b.id: [] for b in base}
@@ -172,16 +184,22 @@ def main(argv=None) -> None:
                 print(f"journey {k + 1} ({suffix}): simulated in {sim_s:.0f} s, cut in {wall:.2f} s; found "
                       f"{len(found)}/{len(base)}; entry errors " + ", ".join(f"{b} {errors[b]:+.1f} m" for b in found)
                       + (f"; not cut: {'; '.join(skipped)}" if skipped else ""))
-            for q in result.passages:
-                if q.crossing is not None:
-                    cut_by_bridge[q.bridge_id].append(q.crossing)
+                if suffix == "mf4":
+                    for q in result.passages:
+                        if q.crossing is not None:
+                            cut_by_bridge[q.bridge_id].append(q.crossing)
             for bid, c in journey.crossings.items():
                 single_by_bridge[bid].append(_noisy(c, 1000 + k, 0.0049))
     print(f"largest entry-time error: {worst:.1f} m (GPS error 3 m, 1 sigma per coordinate)")
+    t0 = time.perf_counter()
     for b in base:
-        print(f"{b.id} (span {b.bridge.span_m:g} m, n1 {b.bridge.frequencies_hz[0]:.2f} Hz): cut "
-              f"{_answer(cut_by_bridge[b.id])}; simulated one by one {_answer(single_by_bridge[b.id])}")
+        speeds = sorted(round(c.speed_kmh) for c in cut_by_bridge[b.id])
+        print(f"{b.id} (span {b.bridge.span_m:g} m, n1 {b.bridge.frequencies_hz[0]:.2f} Hz, {len(speeds)} passages at "
+              f"{', '.join(map(str, speeds))} km/h): cut {_answer(cut_by_bridge[b.id])}; simulated one by one "
+              f"{_answer(single_by_bridge[b.id])}")
+    print(f"identified {2 * len(base)} campaigns in {time.perf_counter() - t0:.0f} s")
     print(_throughput(args.throughput_s))
+    print(f"total {time.perf_counter() - started:.0f} s")
 
 
 if __name__ == "__main__":
