@@ -9,6 +9,7 @@ and refuses (None, with the reason) a time farther than ``max_gap_s`` from the n
 from __future__ import annotations
 
 import csv
+import datetime as _dt
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,10 +39,20 @@ class TemperatureSeries:
         if times.size == 0:
             return None, f"{self.source} has no temperatures for bridge {bridge_id}"
         gap = float(np.min(np.abs(times - t)))
-        if gap > max_gap_s or t < times[0] or t > times[-1]:
-            return None, (f"{self.source}: no temperature within {max_gap_s / 3600:g} h of "
-                          f"{format_utc(parse_utc(when))} (nearest {gap / 3600:.1f} h away)")
+        shown = format_utc(parse_utc(when))
+        if t < times[0] or t > times[-1]:
+            return None, (f"{self.source}: {shown} is outside the series ({format_utc(_utc(times[0]))} to "
+                          f"{format_utc(_utc(times[-1]))}; the nearest sample is {gap / 3600:.1f} h away): "
+                          "a temperature is interpolated, never extrapolated")
+        if gap > max_gap_s:
+            return None, (f"{self.source}: no temperature within {max_gap_s / 3600:g} h of {shown} "
+                          f"(nearest {gap / 3600:.1f} h away)")
         return float(np.interp(t, times, values)), None
+
+
+def _utc(seconds: float) -> _dt.datetime:
+    """A time in s since 1970-01-01 UTC as a datetime."""
+    return _dt.datetime.fromtimestamp(float(seconds), _dt.timezone.utc)
 
 
 def read_temperature_csv(path) -> TemperatureSeries:
