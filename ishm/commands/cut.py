@@ -1,0 +1,98 @@
+"""``ishm cut``: journey recordings cut into one crossing per bridge passage; its parser and the run."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ishm.errors import IshmError
+from ishm.outputs import FOLDER, check_output, make_output
+
+__all__ = ["add_parser"]
+
+
+def add_parser(sub) -> None:
+    """The ``ishm cut`` subcommand and its options."""
+    s = sub.add_parser("cut", help="cut journey recordings into one crossing per bridge passage",
+                       description="Find every passage of the register's bridges in one or more journey recordings "
+                                   "(MDF4, TDMS, HDF5 or CSV) from their position streams (or GPS logs beside them), "
+                                   "and write one crossing per passage (a folder per bridge, each with manifest.json for "
+                                   "ishm identify) plus cut.json and passages.csv listing every passage, cut or not, "
+                                   "with the reason.")
+    s.add_argument("recordings", nargs="+", metavar="RECORDING",
+                   help="journey recordings (.mf4, .tdms, .h5, .csv); the passages of all go into one folder, "
+                        "numbered per bridge")
+    s.add_argument("--register", required=True, metavar="REG", help="the bridge register (.csv or .toml)")
+    s.add_argument("--gps", action="append", default=None, metavar="GPS_LOG",
+                   help="NMEA (.nmea/.txt/.log) or GPX (.gpx) log beside the recording, once per recording in the "
+                        "same order (default: the recordings' own GPS channels)")
+    s.add_argument("--gps-sigma", type=float, default=None, metavar="M",
+                   help="1-sigma error of each fix, m (default: HDOP x 3 m where the log gives HDOP, else 5 m)")
+    s.add_argument("--train", default=None, help="train preset or TOML file (default: the recording's own)")
+    s.add_argument("--direction", choices=("forward", "reverse"), default="forward",
+                   help="with --train: which end of the train leads")
+    s.add_argument("--channels", default=None, help="comma-separated acceleration channels (default: all)")
+    s.add_argument("--approach", type=float, default=120.0, help="track before the bridge, m (default 120)")
+    s.add_argument("--exit", type=float, default=60.0, help="track after the last axle leaves, m (default 60)")
+    s.add_argument("--min-speed", type=float, default=20.0, help="slowest passage cut, km/h (default 20)")
+    s.add_argument("--max-speed", type=float, default=360.0, help="fastest passage cut, km/h (default 360)")
+    s.add_argument("--max-gap", type=float, default=3.0, help="longest gap between fixes, s (default 3)")
+    s.add_argument("--antenna-offset", type=float, default=0.0,
+                   help="GPS antenna's distance behind the leading axle, m (default 0)")
+    s.add_argument("--format", dest="file_format", choices=("npz", "csv"), default="npz",
+                   help="crossing files: npz (default) or csv")
+    s.add_argument("--out", required=True, metavar="FOLDER", help="output folder (created if missing)")
+    s.set_defaults(func=_cmd_cut)
+
+
+def _cut_sources(args):
+    """(recording, fixes) of each RECORDING, read when the cut asks for it (one recording in memory at a time)."""
+    from ishm.journey.formats import read_recording
+    from ishm.journey.gps import fixes_from_recording, read_position_log
+
+    logs = args.gps or []
+    if logs and len(logs) != len(args.recordings):
+        raise IshmError(f"--gps is given {len(logs)} time(s) for {len(args.recordings)} recording(s); give one GPS log "
+                        "per recording, in the same order, or none (the recordings' own GPS channels)")
+    for k, path in enumerate(args.recordings):
+        recording = read_recording(path)
+        if logs:
+            fixes = read_position_log(logs[k], recording.start_time, sigma_m=args.gps_sigma)
+        elif args.gps_sigma is not None:
+            fixes = fixes_from_recording(recording, sigma_m=args.gps_sigma)
+        else:
+            fixes = None
+        yield recording, fixes
+
+
+def _cmd_cut(args) -> int:
+    from ishm.journey.cut import CutOptions, cut_recordings, write_cut
+    from ishm.journey.register import read_register
+
+    check_output(args.out, FOLDER, option="--out")
+    options = CutOptions(approach_m=args.approach, exit_m=args.exit, min_speed_kmh=args.min_speed,
+                         max_speed_kmh=args.max_speed, max_gap_s=args.max_gap, antenna_offset_m=args.antenna_offset)
+    register = read_register(args.register)
+    train = None
+    if args.train is not None:
+        from ishm.trains import train_geometry
+
+        train = train_geometry(args.train, direction=args.direction)
+    channels = None if args.channels is None else [c.strip() for c in args.channels.split(",") if c.strip()]
+    result = cut_recordings(_cut_sources(args), register, train=train, channels=channels, options=options)
+    make_output(args.out, FOLDER, option="--out")
+    listing = write_cut(result, args.out, file_format=args.file_format)
+    for p in result.skipped:
+        print(f"ishm: {p.bridge_id} passage {p.number} at {p.entry_time}: not cut: {p.reason}", file=sys.stderr)
+    for p in result.passages:
+        for note in p.notes:
+            print(f"ishm: {p.bridge_id} passage {p.number}: {note}", file=sys.stderr)
+    bridges = sorted({p.bridge_id for p in result.passages if p.crossing is not None})
+    print(f"cut {len(result.crossings)} crossing(s) of {len(result.passages)} passage(s) from "
+          f"{len(result.recordings)} recording(s) into {Path(args.out)} ({len(result.skipped)} not cut, listed in "
+          f"{listing.name})")
+    for b in bridges:
+        speeds = sorted(p.speed_kmh for p in result.passages if p.bridge_id == b and p.crossing is not None)
+        print(f"  {b}: {len(speeds)} crossing(s) at {', '.join(f'{v:.0f}' for v in speeds)} km/h")
+    return 0
+
