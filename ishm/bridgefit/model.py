@@ -24,8 +24,8 @@ from ishm.numerics import fast_length, hat_functions
 
 __all__ = ["BridgeModel"]
 
-#: Placements kept (the search comes back to a place it left a few evaluations before).
-_PLACEMENTS_KEPT = 4
+#: Placements kept (the search comes back to a place it left a few evaluations, or a round, before).
+_PLACEMENTS_KEPT = 16
 
 
 def _stretch(cancelled, max_shift_m: float) -> tuple:
@@ -118,6 +118,7 @@ class BridgeModel:
         self._static = {}              # the weight's contact response by (place, damping, frequency)
         self._placements = OrderedDict()
         self._dynamic = {}             # the dynamic loads' modal loads by place and read-ahead
+        self._powers = {}              # the powers of the mode's poles by frequency (modal_response)
 
     def _transfer(self, cancelled, runs, band_hz, n_knots) -> np.ndarray:
         """The knots' columns through the cancellation (:attr:`G_t`); returns the cancellation's
@@ -316,7 +317,7 @@ class BridgeModel:
             added = np.tile(self._added_at(p, log_f - 0.5 * np.log1p(first)), (1, n_load, 1))
             q = moving_mass_response(flat, added, steps, freqs, zeta)
         elif p.added is None:
-            q = modal_response(flat, steps, freqs, zeta)                       # (f, load·run, t)
+            q = modal_response(flat, self.steps, freqs, zeta, self._powers)   # (f, load·run, t)
         else:
             q = moving_mass_response(flat, np.tile(p.added, (n_load, 1)), steps, freqs, zeta)
         out = (p.sampler @ q.reshape(freqs.size * n_load, -1).T).T.reshape(freqs.size, n_load, n_run, self.n_x)
@@ -448,6 +449,9 @@ class BridgeModel:
         reads the field k samples earlier.  The filtering is circular over nfft samples, so a
         shifted contact field gives exactly the circularly shifted output (the contact itself
         stays inside the modelled stretch xs)."""
+        start, stop = self.fit.start - int(k), self.fit.stop - int(k)
+        if 0 <= start and stop <= self.nfft:                 # no wrap-around: a view
+            return full[..., start:stop]
         return full[..., (np.arange(self.fit.start, self.fit.stop) - int(k)) % self.nfft]
 
     # -- what a fit says -------------------------------------------------------------------------

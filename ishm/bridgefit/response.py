@@ -11,12 +11,18 @@ import numpy as np
 
 __all__ = ["modal_response", "moving_mass_response"]
 
+#: The most memory, bytes, the powers of z kept for :func:`modal_response` take.
+_POWERS_BYTES = 64 * 2 ** 20
 
-def modal_response(loads: np.ndarray, steps_s: np.ndarray, freqs_hz: np.ndarray, zeta: float) -> np.ndarray:
+
+def modal_response(loads: np.ndarray, steps_s: np.ndarray, freqs_hz: np.ndarray, zeta: float,
+                   powers: dict | None = None) -> np.ndarray:
     """Response of q'' + 2ζωq' + ω²q = p(t) from rest, for every run and frequency.
 
     ``loads`` (run, t) is p sampled at each run's step ``steps_s`` (s); the
-    result is (frequency, run, t).  The impulse-invariant discretisation:
+    result is (frequency, run, t).  ``loads`` may also stack several loads of
+    the same runs, (load·run, t), the steps given once per run.  The
+    impulse-invariant discretisation:
     q[n] = Σ_{m<n} dt·h((n−m)·dt)·p[m] with h(t) = exp(−ζωt)·sin(ω_d t)/ω_d
     the exact impulse response (poles exp(s·dt), so the frequency and damping
     are exact; the bridge fit's grid gives at least nine steps per period at
@@ -25,30 +31,57 @@ def modal_response(loads: np.ndarray, steps_s: np.ndarray, freqs_hz: np.ndarray,
     first-order recursion s[n] = z·s[n−1] + p[n], z = exp((−ζω + iω_d)·dt),
     q = dt·Im(s)/ω_d, evaluated blockwise: a cumulative sum of p·z^(−i)
     within each block (short enough that |z|^(−i) stays below e²) and the
-    carries between blocks by the recursion itself.
+    carries between blocks by the recursion itself.  ``powers``, a dict the
+    caller keeps, holds each frequency's powers of z for the next call with
+    the same steps and damping (they do not depend on the loads).
     """
-    w = 2 * np.pi * np.asarray(freqs_hz, dtype=float)[:, None]
-    wd = w * np.sqrt(1.0 - zeta * zeta)
-    dt = np.asarray(steps_s, dtype=float)[None, :]
-    log_z = (-zeta * w + 1j * wd) * dt                                          # (f, run)
-    n_t = loads.shape[1]
+    freqs_hz = np.asarray(freqs_hz, dtype=float)
+    w = 2 * np.pi * freqs_hz[:, None]
+    steps_s = np.asarray(steps_s, dtype=float)
+    dt = steps_s[None, :]
+    n_f, n_run = w.shape[0], steps_s.size
+    n_load, n_t = loads.shape[0] // n_run, loads.shape[1]
     block = int(np.clip(2.0 / max(float(np.max(zeta * w * dt)), 1e-12), 1, 256))
     n_blocks = -(-n_t // block)
+    zi, zi_inv, zi1 = (z[:, None, :, None, :] for z in _powers(freqs_hz, steps_s, zeta, block, powers))
     p = np.zeros((loads.shape[0], n_blocks * block))
     p[:, :n_t] = loads
-    p = p.reshape(loads.shape[0], n_blocks, block)
-    i = np.arange(block)
-    zi = np.exp(log_z[..., None] * i)                                           # z^i, (f, run, i)
-    local = p[None] * (1.0 / zi)[:, :, None, :]
-    np.cumsum(local, axis=3, out=local)
-    local *= zi[:, :, None, :]                                                  # (f, run, block, i)
-    zi1 = zi * np.exp(log_z)[..., None]
-    carry = np.zeros(log_z.shape, dtype=complex)
+    p = p.reshape(n_load, n_run, n_blocks, block)
+    # p·z^(−i) (f, load, run, block, i): p is real, its products with z^(−i)'s real and imaginary parts
+    local = np.empty((n_f, n_load, n_run, n_blocks, block), dtype=complex)
+    np.multiply(p[None], zi_inv.real, out=local.real)
+    np.multiply(p[None], zi_inv.imag, out=local.imag)
+    np.cumsum(local, axis=4, out=local)
+    local *= zi
+    carry = np.zeros((n_f, n_load, n_run, 1), dtype=complex)
     for j in range(n_blocks):                   # s in block j = local + z^(i+1)·(s at the end of block j−1)
-        local[:, :, j] += zi1 * carry[..., None]
-        carry = local[:, :, j, -1]
-    s = local.reshape(log_z.shape + (n_blocks * block,))[..., :n_t]
-    return s.imag * (dt / wd)[..., None]
+        local[:, :, :, j] += zi1[:, :, :, 0] * carry
+        carry = local[:, :, :, j, -1:]
+    s = local.reshape(n_f, n_load, n_run, n_blocks * block)[..., :n_t]
+    wd = w * np.sqrt(1.0 - zeta * zeta)
+    return (s.imag * (dt / wd)[:, None, :, None]).reshape(n_f, n_load * n_run, n_t)
+
+
+def _powers(freqs_hz: np.ndarray, steps_s: np.ndarray, zeta: float, block: int, kept: dict | None) -> tuple:
+    """z^i, z^(−i) and z^(i+1) for i < ``block`` of each frequency (Hz) and step (s): shape
+    (frequency, step, i) each, z = exp((−ζω + iω_d)·dt); ``kept`` (or None) holds them by
+    frequency for the same steps, damping and block."""
+    if kept is None:
+        kept = {}
+    key = (steps_s.tobytes(), float(zeta), block)
+    missing = [f for f in freqs_hz.tolist() if (key, f) not in kept]
+    if missing:
+        if len(kept) + len(missing) > _POWERS_BYTES // (48 * steps_s.size * block):
+            kept.clear()                            # bounded: start afresh
+        w = 2 * np.pi * np.asarray(missing)[:, None]
+        wd = w * np.sqrt(1.0 - zeta * zeta)
+        log_z = (-zeta * w + 1j * wd) * steps_s[None, :]                               # (f, step)
+        zi = np.exp(log_z[..., None] * np.arange(block))                                # z^i, (f, step, i)
+        zi_inv, zi1 = 1.0 / zi, zi * np.exp(log_z)[..., None]
+        for j, f in enumerate(missing):
+            kept[(key, f)] = (zi[j], zi_inv[j], zi1[j])
+    rows = [kept[(key, f)] for f in freqs_hz.tolist()]
+    return tuple(np.array([r[m] for r in rows]) for m in range(3))
 
 
 def moving_mass_response(loads: np.ndarray, added: np.ndarray, steps_s: np.ndarray, freqs_hz: np.ndarray,
