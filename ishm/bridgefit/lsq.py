@@ -1,6 +1,6 @@
 """The linear least squares of the bridge fit: the vehicle's transmissibility for one candidate.
 
-For a candidate bridge the model's columns (frequency, column, run, sample) are each knot's share
+For a candidate bridge the model's columns (frequency, run, column, sample) are each knot's share
 of the predicted residual (:meth:`ishm.bridgefit.model.BridgeModel.misfits`); the transmissibility
 T and the dynamic loads' gain are the coefficients.  Every function here takes the runs' data
 (run, sample; the cross-run residual on the fitted stretch, m/s²) and their weights (weighting,
@@ -16,11 +16,11 @@ __all__ = ["normal_equations", "all_runs_fit", "leave_one_out_fits", "explain"]
 
 
 def normal_equations(cols: np.ndarray, data: np.ndarray) -> tuple:
-    """Each run's normal equations for the columns ``cols`` (frequency, column, run, sample): the
-    columns per run (f, run, col, sample), their Gram matrices (f, run, col, col) and right-hand
-    sides (f, run, col) against ``data`` (run, sample).  A weighted fit is the weighted sum of the
-    runs' shares."""
-    per_run = np.ascontiguousarray(cols.transpose(0, 2, 1, 3))
+    """Each run's normal equations for the columns ``cols`` (frequency, run, column, sample): the
+    columns per run (f, run, col, sample; contiguous), their Gram matrices (f, run, col, col) and
+    right-hand sides (f, run, col) against ``data`` (run, sample).  A weighted fit is the weighted
+    sum of the runs' shares."""
+    per_run = np.ascontiguousarray(cols)
     gram = np.matmul(per_run, per_run.transpose(0, 1, 3, 2))
     rhs = np.matmul(per_run, data[None, :, :, None])[..., 0]
     return per_run, gram, rhs
@@ -53,7 +53,7 @@ def leave_one_out_fits(weights: np.ndarray, gram: np.ndarray, rhs: np.ndarray) -
 
 def explain(cols: np.ndarray, data: np.ndarray, weights: np.ndarray, run_power: np.ndarray, residual: bool,
             leave_out: bool = True) -> np.ndarray:
-    """Misfits of the model columns ``cols`` (frequency, column, run, sample) on the fitted stretch.
+    """Misfits of the model columns ``cols`` (frequency, run, column, sample) on the fitted stretch.
 
     The share of the weighted data power (``run_power`` per run, weighted by ``weights``) that each
     fit leaves unexplained: shape (frequency, weighting, 1 + run) for the fit to all runs and with

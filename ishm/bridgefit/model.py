@@ -414,10 +414,12 @@ class BridgeModel:
 
     def _columns(self, state: ModelState, freqs: np.ndarray, zeta: float, loads: np.ndarray | None = None,
                  cancelled: bool = True) -> np.ndarray:
-        """The model's columns (frequency, column, run, nfft samples): each knot's share of the
-        bridge response seen through the vehicle and the cancellation, over the circular x grid;
-        with ``loads`` (the dynamic loads at several places, (place, run, t)), the two columns of
-        their complex gain instead, shape (frequency, place, column, run, nfft samples)."""
+        """The model's columns run by run (frequency, run, column, nfft samples): each knot's share
+        of the bridge response seen through the vehicle and the cancellation, over the circular x
+        grid; with ``loads`` (the dynamic loads at several places, (place, run, t)), the two columns
+        of their complex gain instead, shape (frequency, place, run, column, nfft samples).  Without
+        ``cancelled``, each run's own columns, uncancelled, column by column instead (frequency,
+        column, run, nfft samples; with ``loads`` (frequency, place, column, run, nfft samples))."""
         om = np.fft.rfft(self.contact(state, freqs, zeta, loads), self.nfft, axis=-1)  # (f[, place], run l, q)
         n_run = om.shape[-2]
         om = om.reshape(-1, n_run, om.shape[-1])
@@ -425,12 +427,14 @@ class BridgeModel:
         if cancelled:
             G, n_knots = (self.G_t, self.n_knots) if loads is None else (self.G_dyn, 1)
             E = np.matmul(G, om.transpose(2, 1, 0))                            # (q, k·j, f)
-            E = E.reshape(-1, n_run, n_knots, n_f).transpose(3, 2, 1, 0)       # (f, j, k, q)
-        elif loads is None:                                                    # each run's own, uncancelled
-            E = np.einsum("kjq,fkq->fjkq", self._basis, om)
+            E = E.reshape(-1, n_run, n_knots, n_f).transpose(3, 1, 2, 0)       # (f, k, j, q)
+            cols = np.fft.irfft(np.concatenate([E, 1j * E], axis=2), self.nfft, axis=3)
         else:
-            E = (self._bogie_gain[None] * om)[:, None]
-        cols = np.fft.irfft(np.concatenate([E, 1j * E], axis=1), self.nfft, axis=3)
+            if loads is None:                                                  # each run's own, uncancelled
+                E = np.einsum("kjq,fkq->fjkq", self._basis, om)
+            else:
+                E = (self._bogie_gain[None] * om)[:, None]
+            cols = np.fft.irfft(np.concatenate([E, 1j * E], axis=1), self.nfft, axis=3)
         return cols if loads is None else cols.reshape((freqs.size, -1) + cols.shape[1:])
 
     def _columns_at(self, state: ModelState, full: np.ndarray, freqs: np.ndarray, zeta: float, steps) -> list:
@@ -441,7 +445,7 @@ class BridgeModel:
         if not self.n_dynamic(state):
             return [self._shifted(full, k) for k in steps]
         dyn = self._columns(state, freqs, zeta, np.array([self.dynamic_loads(state, int(k)) for k in steps]))
-        return [np.concatenate([self._shifted(full, k), self._shifted(dyn[:, j], k)], axis=1)
+        return [np.concatenate([self._shifted(full, k), self._shifted(dyn[:, j], k)], axis=2)
                 for j, k in enumerate(steps)]
 
     def _shifted(self, full: np.ndarray, k: int) -> np.ndarray:
@@ -463,7 +467,7 @@ class BridgeModel:
         state has it)."""
         f = np.array([f_hz], dtype=float)
         full = self._columns(state, f, zeta)
-        cols = self._columns_at(state, full, f, zeta, (0,))[0][0]              # (column, run, sample)
+        cols = self._columns_at(state, full, f, zeta, (0,))[0][0]              # (run, column, sample)
         _, gram, rhs = lsq.normal_equations(cols[None], self.fitted_data)
         coef = lsq.all_runs_fit(self.weights, gram, rhs)[0][0, 0]             # every run counting equally
         parts = [self._columns(state, f, zeta, cancelled=False)[0]]
@@ -480,7 +484,7 @@ class BridgeModel:
         acceleration over −ω², times the axles' load over the modal mass (with moving forces at
         the loaded frequency, the loaded mode's: the bridge's and the train's added mass)."""
         f = np.array([f_hz], dtype=float)
-        cols = self._columns_at(state, self._columns(state, f, zeta), f, zeta, (0,))[0]   # (1, column, run, sample)
+        cols = self._columns_at(state, self._columns(state, f, zeta), f, zeta, (0,))[0]   # (1, run, column, sample)
         _, gram, rhs = lsq.normal_equations(cols, self.fitted_data)
         coef = lsq.leave_one_out_fits(self.weights, gram, rhs)[0][0, 0]              # equal weights: (1 + run, col)
         k = self.n_knots
