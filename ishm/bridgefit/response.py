@@ -43,7 +43,9 @@ def modal_response(loads: np.ndarray, steps_s: np.ndarray, freqs_hz: np.ndarray,
     n_load, n_t = loads.shape[0] // n_run, loads.shape[1]
     block = int(np.clip(2.0 / max(float(np.max(zeta * w * dt)), 1e-12), 1, 256))
     n_blocks = -(-n_t // block)
-    zi, zi_inv, zi1 = (z[:, None, :, None, :] for z in _powers(freqs_hz, steps_s, zeta, block, powers))
+    zi, zi_inv, z = _powers(freqs_hz, steps_s, zeta, block, powers)
+    zi1 = (zi * z[..., None])[:, None, :, None, :]                             # z^(i+1)
+    zi, zi_inv = zi[:, None, :, None, :], zi_inv[:, None, :, None, :]
     p = np.zeros((loads.shape[0], n_blocks * block))
     p[:, :n_t] = loads
     p = p.reshape(n_load, n_run, n_blocks, block)
@@ -63,23 +65,23 @@ def modal_response(loads: np.ndarray, steps_s: np.ndarray, freqs_hz: np.ndarray,
 
 
 def _powers(freqs_hz: np.ndarray, steps_s: np.ndarray, zeta: float, block: int, kept: dict | None) -> tuple:
-    """z^i, z^(−i) and z^(i+1) for i < ``block`` of each frequency (Hz) and step (s): shape
-    (frequency, step, i) each, z = exp((−ζω + iω_d)·dt); ``kept`` (or None) holds them by
+    """z^i and z^(−i) for i < ``block`` (shape (frequency, step, i) each) and z (frequency, step) of
+    each frequency (Hz) and step (s), z = exp((−ζω + iω_d)·dt); ``kept`` (or None) holds them by
     frequency for the same steps, damping and block."""
     if kept is None:
         kept = {}
     key = (steps_s.tobytes(), float(zeta), block)
     missing = [f for f in freqs_hz.tolist() if (key, f) not in kept]
     if missing:
-        if len(kept) + len(missing) > _POWERS_BYTES // (48 * steps_s.size * block):
+        if len(kept) + len(missing) > _POWERS_BYTES // (32 * steps_s.size * block):
             kept.clear()                            # bounded: start afresh
         w = 2 * np.pi * np.asarray(missing)[:, None]
         wd = w * np.sqrt(1.0 - zeta * zeta)
         log_z = (-zeta * w + 1j * wd) * steps_s[None, :]                               # (f, step)
         zi = np.exp(log_z[..., None] * np.arange(block))                                # z^i, (f, step, i)
-        zi_inv, zi1 = 1.0 / zi, zi * np.exp(log_z)[..., None]
+        zi_inv, z = 1.0 / zi, np.exp(log_z)
         for j, f in enumerate(missing):
-            kept[(key, f)] = (zi[j], zi_inv[j], zi1[j])
+            kept[(key, f)] = (zi[j], zi_inv[j], z[j])
     rows = [kept[(key, f)] for f in freqs_hz.tolist()]
     return tuple(np.array([r[m] for r in rows]) for m in range(3))
 
