@@ -47,6 +47,20 @@ def test_modal_recursion_matches_the_ode():
     assert np.max(np.abs(q - ref)) < 0.01 * np.max(np.abs(ref))
 
 
+def test_stacked_loads_and_kept_powers_give_the_same_response_to_the_last_bit():
+    # loads of several places stacked on the runs' steps, and the poles' powers kept between calls:
+    # the very numbers of one load at a time, computed afresh
+    rng = np.random.default_rng(5)
+    steps = np.array([2e-3, 5e-3, 1.1e-2])
+    loads = rng.standard_normal((2, 3, 700))
+    freqs = np.array([2.0, 4.5, 9.0])
+    kept = {}
+    stacked = modal_response(loads.reshape(6, 700), steps, freqs, 0.02, kept)
+    again = modal_response(loads.reshape(6, 700), steps, freqs[::-1], 0.02, kept)
+    one_by_one = np.concatenate([modal_response(loads[j], steps, freqs, 0.02) for j in range(2)], axis=1)
+    assert np.array_equal(stacked, one_by_one) and np.array_equal(again, stacked[::-1])
+
+
 @pytest.mark.parametrize("zeta", [0.005, 0.04])
 def test_recursion_equals_the_convolution_with_the_impulse_response(zeta):
     # the blockwise complex recursion against its definition, q[n] = Σ_{m<n} dt·h((n−m)·dt)·p[m] with

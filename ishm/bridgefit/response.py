@@ -71,18 +71,19 @@ def _powers(freqs_hz: np.ndarray, steps_s: np.ndarray, zeta: float, block: int, 
     if kept is None:
         kept = {}
     key = (steps_s.tobytes(), float(zeta), block)
-    missing = [f for f in freqs_hz.tolist() if (key, f) not in kept]
+    found = {f: kept.get((key, f)) for f in freqs_hz.tolist()}     # (threads may share ``kept``: read once)
+    missing = [f for f, powers in found.items() if powers is None]
     if missing:
-        if len(kept) + len(missing) > _POWERS_BYTES // (32 * steps_s.size * block):
-            kept.clear()                            # bounded: start afresh
         w = 2 * np.pi * np.asarray(missing)[:, None]
         wd = w * np.sqrt(1.0 - zeta * zeta)
         log_z = (-zeta * w + 1j * wd) * steps_s[None, :]                               # (f, step)
         zi = np.exp(log_z[..., None] * np.arange(block))                                # z^i, (f, step, i)
         zi_inv, z = 1.0 / zi, np.exp(log_z)
+        if len(kept) + len(missing) > _POWERS_BYTES // (32 * steps_s.size * block):
+            kept.clear()                            # bounded: start afresh
         for j, f in enumerate(missing):
-            kept[(key, f)] = (zi[j], zi_inv[j], z[j])
-    rows = [kept[(key, f)] for f in freqs_hz.tolist()]
+            found[f] = kept[(key, f)] = (zi[j], zi_inv[j], z[j])
+    rows = [found[f] for f in freqs_hz.tolist()]
     return tuple(np.array([r[m] for r in rows]) for m in range(3))
 
 
