@@ -24,8 +24,8 @@ from ishm.numerics import fast_length, hat_functions
 
 __all__ = ["BridgeModel"]
 
-#: Placements kept (the search comes back to a place it left a few evaluations before).
-_PLACEMENTS_KEPT = 4
+#: Placements kept (the search comes back to a place it left a few evaluations, or a round, before).
+_PLACEMENTS_KEPT = 16
 
 
 def _stretch(cancelled, max_shift_m: float) -> tuple:
@@ -118,6 +118,7 @@ class BridgeModel:
         self._static = {}              # the weight's contact response by (place, damping, frequency)
         self._placements = OrderedDict()
         self._dynamic = {}             # the dynamic loads' modal loads by place and read-ahead
+        self._powers = {}              # the powers of the mode's poles by frequency (modal_response)
 
     def _transfer(self, cancelled, runs, band_hz, n_knots) -> np.ndarray:
         """The knots' columns through the cancellation (:attr:`G_t`); returns the cancellation's
@@ -316,7 +317,7 @@ class BridgeModel:
             added = np.tile(self._added_at(p, log_f - 0.5 * np.log1p(first)), (1, n_load, 1))
             q = moving_mass_response(flat, added, steps, freqs, zeta)
         elif p.added is None:
-            q = modal_response(flat, steps, freqs, zeta)                       # (f, load·run, t)
+            q = modal_response(flat, self.steps, freqs, zeta, self._powers)   # (f, load·run, t)
         else:
             q = moving_mass_response(flat, np.tile(p.added, (n_load, 1)), steps, freqs, zeta)
         out = (p.sampler @ q.reshape(freqs.size * n_load, -1).T).T.reshape(freqs.size, n_load, n_run, self.n_x)
@@ -413,10 +414,12 @@ class BridgeModel:
 
     def _columns(self, state: ModelState, freqs: np.ndarray, zeta: float, loads: np.ndarray | None = None,
                  cancelled: bool = True) -> np.ndarray:
-        """The model's columns (frequency, column, run, nfft samples): each knot's share of the
-        bridge response seen through the vehicle and the cancellation, over the circular x grid;
-        with ``loads`` (the dynamic loads at several places, (place, run, t)), the two columns of
-        their complex gain instead, shape (frequency, place, column, run, nfft samples)."""
+        """The model's columns run by run (frequency, run, column, nfft samples): each knot's share
+        of the bridge response seen through the vehicle and the cancellation, over the circular x
+        grid; with ``loads`` (the dynamic loads at several places, (place, run, t)), the two columns
+        of their complex gain instead, shape (frequency, place, run, column, nfft samples).  Without
+        ``cancelled``, each run's own columns, uncancelled, column by column instead (frequency,
+        column, run, nfft samples; with ``loads`` (frequency, place, column, run, nfft samples))."""
         om = np.fft.rfft(self.contact(state, freqs, zeta, loads), self.nfft, axis=-1)  # (f[, place], run l, q)
         n_run = om.shape[-2]
         om = om.reshape(-1, n_run, om.shape[-1])
@@ -424,12 +427,14 @@ class BridgeModel:
         if cancelled:
             G, n_knots = (self.G_t, self.n_knots) if loads is None else (self.G_dyn, 1)
             E = np.matmul(G, om.transpose(2, 1, 0))                            # (q, k·j, f)
-            E = E.reshape(-1, n_run, n_knots, n_f).transpose(3, 2, 1, 0)       # (f, j, k, q)
-        elif loads is None:                                                    # each run's own, uncancelled
-            E = np.einsum("kjq,fkq->fjkq", self._basis, om)
+            E = E.reshape(-1, n_run, n_knots, n_f).transpose(3, 1, 2, 0)       # (f, k, j, q)
+            cols = np.fft.irfft(np.concatenate([E, 1j * E], axis=2), self.nfft, axis=3)
         else:
-            E = (self._bogie_gain[None] * om)[:, None]
-        cols = np.fft.irfft(np.concatenate([E, 1j * E], axis=1), self.nfft, axis=3)
+            if loads is None:                                                  # each run's own, uncancelled
+                E = np.einsum("kjq,fkq->fjkq", self._basis, om)
+            else:
+                E = (self._bogie_gain[None] * om)[:, None]
+            cols = np.fft.irfft(np.concatenate([E, 1j * E], axis=1), self.nfft, axis=3)
         return cols if loads is None else cols.reshape((freqs.size, -1) + cols.shape[1:])
 
     def _columns_at(self, state: ModelState, full: np.ndarray, freqs: np.ndarray, zeta: float, steps) -> list:
@@ -440,7 +445,7 @@ class BridgeModel:
         if not self.n_dynamic(state):
             return [self._shifted(full, k) for k in steps]
         dyn = self._columns(state, freqs, zeta, np.array([self.dynamic_loads(state, int(k)) for k in steps]))
-        return [np.concatenate([self._shifted(full, k), self._shifted(dyn[:, j], k)], axis=1)
+        return [np.concatenate([self._shifted(full, k), self._shifted(dyn[:, j], k)], axis=2)
                 for j, k in enumerate(steps)]
 
     def _shifted(self, full: np.ndarray, k: int) -> np.ndarray:
@@ -448,6 +453,9 @@ class BridgeModel:
         reads the field k samples earlier.  The filtering is circular over nfft samples, so a
         shifted contact field gives exactly the circularly shifted output (the contact itself
         stays inside the modelled stretch xs)."""
+        start, stop = self.fit.start - int(k), self.fit.stop - int(k)
+        if 0 <= start and stop <= self.nfft:                 # no wrap-around: a view
+            return full[..., start:stop]
         return full[..., (np.arange(self.fit.start, self.fit.stop) - int(k)) % self.nfft]
 
     # -- what a fit says -------------------------------------------------------------------------
@@ -459,7 +467,7 @@ class BridgeModel:
         state has it)."""
         f = np.array([f_hz], dtype=float)
         full = self._columns(state, f, zeta)
-        cols = self._columns_at(state, full, f, zeta, (0,))[0][0]              # (column, run, sample)
+        cols = self._columns_at(state, full, f, zeta, (0,))[0][0]              # (run, column, sample)
         _, gram, rhs = lsq.normal_equations(cols[None], self.fitted_data)
         coef = lsq.all_runs_fit(self.weights, gram, rhs)[0][0, 0]             # every run counting equally
         parts = [self._columns(state, f, zeta, cancelled=False)[0]]
@@ -476,7 +484,7 @@ class BridgeModel:
         acceleration over −ω², times the axles' load over the modal mass (with moving forces at
         the loaded frequency, the loaded mode's: the bridge's and the train's added mass)."""
         f = np.array([f_hz], dtype=float)
-        cols = self._columns_at(state, self._columns(state, f, zeta), f, zeta, (0,))[0]   # (1, column, run, sample)
+        cols = self._columns_at(state, self._columns(state, f, zeta), f, zeta, (0,))[0]   # (1, run, column, sample)
         _, gram, rhs = lsq.normal_equations(cols, self.fitted_data)
         coef = lsq.leave_one_out_fits(self.weights, gram, rhs)[0][0, 0]              # equal weights: (1 + run, col)
         k = self.n_knots
