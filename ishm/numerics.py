@@ -37,67 +37,17 @@ def golden_min(fun, a: float, b: float, tol: float) -> tuple:
     return (x1, f1) if f1 <= f2 else (x2, f2)
 
 
-def bounded_min(fun, a: float, b: float, tol: float, max_evaluations: int = 500) -> tuple:
+def bounded_min(fun, a: float, b: float, tol: float) -> tuple:
     """The least value of ``fun`` in its valley on [a, b], located to ``tol``: (x, fun(x)).
 
-    Brent's bounded method as Forsythe, Malcolm and Moler give it (their FMIN; the steps of
-    ``scipy.optimize.minimize_scalar(method="bounded")``, to the last bit): parabolic steps through
-    the three best points where the function is smooth, golden sections where not, never closer
-    than sqrt(eps)·|x| + tol/3 to a point already taken.  A local minimum: the callers bracket one
-    valley.  ``tol`` is in the unit of x (m for a place, Hz for a frequency); at most
-    ``max_evaluations`` evaluations of ``fun``.
+    Brent's bounded method (parabolic steps where the function is smooth, golden sections where
+    not; :func:`scipy.optimize.minimize_scalar`).  A local minimum: the callers bracket one valley.
+    ``tol`` is in the unit of x (m for a place, Hz for a frequency).
     """
-    root_eps = np.sqrt(2.2e-16)
-    golden = 0.5 * (3.0 - np.sqrt(5.0))
-    x = w = v = a + golden * (b - a)            # the best point, the second best, the third
-    fx = fv = fw = fun(x)
-    step = last_step = 0.0
-    evaluations = 1
-    mid = 0.5 * (a + b)
-    near = root_eps * np.abs(x) + tol / 3.0
-    while np.abs(x - mid) > 2.0 * near - 0.5 * (b - a):
-        parabolic = False
-        if np.abs(last_step) > near:            # try the parabola through x, v and w
-            r = (x - w) * (fx - fv)
-            q = (x - v) * (fx - fw)
-            p = (x - v) * q - (x - w) * r
-            q = 2.0 * (q - r)
-            if q > 0.0:
-                p = -p
-            q = np.abs(q)
-            older, last_step = last_step, step
-            if np.abs(p) < np.abs(0.5 * q * older) and q * (a - x) < p < q * (b - x):
-                parabolic = True
-                step = (p + 0.0) / q
-                u = x + step
-                if (u - a) < 2.0 * near or (b - u) < 2.0 * near:     # not that close to an end
-                    step = near * (np.sign(mid - x) + ((mid - x) == 0))
-        if not parabolic:                       # a golden section of the larger side
-            last_step = (a - x) if x >= mid else (b - x)
-            step = golden * last_step
-        u = x + (np.sign(step) + (step == 0)) * np.maximum(np.abs(step), near)
-        fu = fun(u)
-        evaluations += 1
-        if fu <= fx:
-            if u >= x:
-                a = x
-            else:
-                b = x
-            v, fv, w, fw, x, fx = w, fw, x, fx, u, fu
-        else:
-            if u < x:
-                a = u
-            else:
-                b = u
-            if fu <= fw or w == x:
-                v, fv, w, fw = w, fw, u, fu
-            elif fu <= fv or v == x or v == w:
-                v, fv = u, fu
-        mid = 0.5 * (a + b)
-        near = root_eps * np.abs(x) + tol / 3.0
-        if evaluations >= max_evaluations:
-            break
-    return float(x), float(fx)
+    from scipy.optimize import minimize_scalar
+
+    res = minimize_scalar(fun, bounds=(a, b), method="bounded", options={"xatol": tol})
+    return float(res.x), float(res.fun)
 
 
 def parabolic_min(grid: np.ndarray, y: np.ndarray, i: int | None = None) -> float:

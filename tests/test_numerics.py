@@ -27,22 +27,3 @@ def test_shifted_rows_and_powers_of_two():
     np.testing.assert_array_equal(shifted(x, 2, 0.0)[0], [2, 3, 4, 5, 0, 0])
     np.testing.assert_array_equal(shifted(x, -1, -1.0)[1], [-1, 0, 1, 2, 3, 4])
     assert [pow2_at_least(n) for n in (1, 2, 3, 1000, 1024, 1025)] == [1, 2, 4, 1024, 1024, 2048]
-
-
-@pytest.mark.parametrize("fun, a, b, tol", [
-    (lambda x: (x - 1.3) ** 2 + 0.2, 0.0, 4.0, 1e-6),                      # smooth: parabolic steps
-    (lambda x: abs(x - 0.7) ** 1.3, -1.0, 2.0, 1e-4),                      # a kink: golden sections too
-    (lambda x: np.cos(3.0 * x) + 0.1 * x, 0.0, 2.5, 1e-8),
-    (lambda x: float(np.floor(10.0 * (x - 0.4) ** 2)), -1.0, 1.5, 1e-3),   # plateaus: ties between points
-    (lambda x: (x - 2.0) ** 2, 0.0, 1.0, 1e-5),                            # the minimum at the bound
-])
-def test_bounded_min_takes_the_steps_of_scipys_bounded_method(fun, a, b, tol):
-    # the same points in the same order, so the same answer to the last bit
-    from scipy.optimize import minimize_scalar
-
-    seen = []
-    x, fx = bounded_min(lambda u: seen.append(u) or fun(u), a, b, tol)
-    theirs = []
-    res = minimize_scalar(lambda u: theirs.append(u) or fun(u), bounds=(a, b), method="bounded",
-                          options={"xatol": tol})
-    assert (x, fx) == (float(res.x), float(res.fun)) and seen == theirs
