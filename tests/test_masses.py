@@ -131,3 +131,28 @@ def test_a_mixed_campaign_answers_the_unloaded_n1(tmp_path):
     assert r.unloaded_estimate.uncertainty_hz < 0.025 * true_n1
     assert abs(r.unloaded_hz - true_n1) < 2 * r.unloaded_estimate.uncertainty_hz
     assert "articulated-004 (3 runs)" in r.unloaded_mass_model and "shinkansen-8 (3 runs)" in r.unloaded_mass_model
+
+
+@pytest.mark.slow
+def test_the_loaded_fit_gives_each_train_its_own_transmissibility():
+    # the same six runs as above: with one T for both trains the loaded fit answered 10.03 ± 0.08 Hz on
+    # another seed (each train alone near 11.3 Hz); with one T per train the loaded answer lies within
+    # twice its uncertainty plus the spread of the loaded frequency over the trains' added masses
+    # (3 % mass ratio: about 1.5 % below n1) of n1/sqrt(1 + r), and its fit counts both trains' parameters
+    import sim
+    from sim.simulate import Irregularity, SimulationSettings, simulate
+
+    from ishm.identification import identify
+
+    bridge = sim.bridge_preset("fictitious-11")
+    settings = SimulationSettings(fs_hz=500.0, channels=("bogies",), noise_rms_m_s2=0.0049, seed=11,
+                                  irregularity=Irregularity("german-low", (1.0, 80.0), wheel_roughness=0.1, seed=11))
+    runs = (simulate(bridge, sim.train_preset("articulated-004").with_scatter(0.03, seed=11), [110.0, 140.0, 170.0],
+                     settings)
+            + simulate(bridge, sim.train_preset("shinkansen-8").with_scatter(0.03, seed=11), [125.0, 155.0, 185.0],
+                       settings))
+    r = identify(runs)
+    loaded = r.loaded
+    assert loaded["frequency_hz"] is not None
+    reference = bridge.frequency_hz / np.sqrt(1.03)
+    assert abs(loaded["frequency_hz"] - reference) < 2 * loaded["uncertainty_hz"] + 0.015 * reference

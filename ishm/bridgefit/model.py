@@ -28,6 +28,14 @@ __all__ = ["BridgeModel"]
 _PLACEMENTS_KEPT = 16
 
 
+def _train_groups(crossings, runs) -> np.ndarray:
+    """Per used run, the index of its train (by the name its crossing gives; runs of no name are one
+    train): each train's bogies have a transmissibility of their own."""
+    names = [crossings[k].train.name for k in runs]
+    order = list(dict.fromkeys(names))
+    return np.array([order.index(n) for n in names], dtype=int)
+
+
 def _stretch(cancelled, max_shift_m: float) -> tuple:
     """The modelled stretch of the campaign grid: (lo, hi) of the slice modelled, and the fitted
     part (i0, i1, inclusive), reaching the filters' length, 2 m and ``max_shift_m`` beyond the
@@ -103,6 +111,8 @@ class BridgeModel:
         self.speeds = cancelled.speed_m_s[runs]
         self.campaign_x = cancelled.x_m
         self._lo = lo
+        self.run_groups = _train_groups(crossings, runs)
+        self.n_groups = int(self.run_groups.max()) + 1
         mix = self._transfer(cancelled, runs, band_hz, n_knots)
         self.dynamic_stand_in = stand_in(cancelled, crossings, runs, slice(lo, hi), with_dynamic_loads)
         self._dynamic_columns(mix)
@@ -423,19 +433,30 @@ class BridgeModel:
         om = np.fft.rfft(self.contact(state, freqs, zeta, loads), self.nfft, axis=-1)  # (f[, place], run l, q)
         n_run = om.shape[-2]
         om = om.reshape(-1, n_run, om.shape[-1])
-        n_f = om.shape[0]
+        if self.n_groups == 1:
+            cols = self._group_columns(om, loads is not None, cancelled)
+        else:                                    # each train's T (and gain) acts on its own runs' contact
+            cols = np.concatenate([self._group_columns(om * (self.run_groups == g)[None, :, None], loads is not None,
+                                                       cancelled) for g in range(self.n_groups)],
+                                  axis=2 if cancelled else 1)
+        return cols if loads is None else cols.reshape((freqs.size, -1) + cols.shape[1:])
+
+    def _group_columns(self, om: np.ndarray, loads: bool, cancelled: bool) -> np.ndarray:
+        """:meth:`_columns` of the contact spectra ``om`` (frequency·place, run, wavenumber) for one
+        transmissibility: cancelled (frequency·place, run, column, nfft) or not (…, column, run, nfft)."""
+        n_run, n_f = om.shape[1], om.shape[0]
         if cancelled:
-            G, n_knots = (self.G_t, self.n_knots) if loads is None else (self.G_dyn, 1)
+            G, n_knots = (self.G_t, self.n_knots) if not loads else (self.G_dyn, 1)
             E = np.matmul(G, om.transpose(2, 1, 0))                            # (q, k·j, f)
             E = E.reshape(-1, n_run, n_knots, n_f).transpose(3, 1, 2, 0)       # (f, k, j, q)
             cols = np.fft.irfft(np.concatenate([E, 1j * E], axis=2), self.nfft, axis=3)
         else:
-            if loads is None:                                                  # each run's own, uncancelled
+            if not loads:                                                      # each run's own, uncancelled
                 E = np.einsum("kjq,fkq->fjkq", self._basis, om)
             else:
                 E = (self._bogie_gain[None] * om)[:, None]
             cols = np.fft.irfft(np.concatenate([E, 1j * E], axis=1), self.nfft, axis=3)
-        return cols if loads is None else cols.reshape((freqs.size, -1) + cols.shape[1:])
+        return cols
 
     def _columns_at(self, state: ModelState, full: np.ndarray, freqs: np.ndarray, zeta: float, steps) -> list:
         """All columns on the fitted stretch with the bridge k grid steps further on, for each k of
@@ -484,6 +505,8 @@ class BridgeModel:
         acceleration over −ω², times the axles' load over the modal mass (with moving forces at
         the loaded frequency, the loaded mode's: the bridge's and the train's added mass)."""
         f = np.array([f_hz], dtype=float)
+        if self.n_groups > 1:              # one T per train: none that every run shares (weigh each train alone)
+            return np.full(1 + self.speeds.size, np.nan + 0j)
         cols = self._columns_at(state, self._columns(state, f, zeta), f, zeta, (0,))[0]   # (1, run, column, sample)
         _, gram, rhs = lsq.normal_equations(cols, self.fitted_data)
         coef = lsq.leave_one_out_fits(self.weights, gram, rhs)[0][0, 0]              # equal weights: (1 + run, col)

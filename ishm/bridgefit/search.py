@@ -264,7 +264,8 @@ def _round(space: _Space, start: RoundStart, state: ModelState) -> Round:
     h = float(np.log1p(options.step))
     around = model.misfits(state, f_hat * np.exp(np.array([-h, 0.0, h])), zeta, leave_out=False)
     curvature = (around[0, 0, 0] - 2.0 * best + around[2, 0, 0]) / h ** 2
-    n_parameters = 2 * (options.n_knots + model.n_dynamic(state))    # the complex knots of T and the dynamic gain
+    # the complex knots of T and the dynamic gain, one set per train
+    n_parameters = 2 * model.n_groups * (options.n_knots + model.n_dynamic(state))
     n_par = n_parameters + 2
     curvature_std = (float(np.sqrt(2.0 * best / (dof - n_par) / curvature)) if curvature > 0 and dof > n_par
                      else float("inf"))

@@ -203,8 +203,8 @@ def _trains_disagree(f_hz: float, fits) -> str | None:
     if not far:
         return None
     return (f"the runs of each train fitted alone put the bridge elsewhere ({', '.join(far)}) than all runs together "
-            f"({f_hz:.2f} Hz): one fitted transmissibility does not describe the trains' bogies here, so neither "
-            "the bridge's weight nor its moving masses can be told")
+            f"({f_hz:.2f} Hz): the trains do not tell one story, so neither the bridge's weight nor its moving "
+            "masses can be told")
 
 
 def weighed_moving_mass(bf, response, cancelled, crossings, span, band, max_rel_uncertainty, weigh,
