@@ -90,8 +90,8 @@ class SweepEstimate:
     def describe(self) -> str:
         """One line, e.g. ``361 crossings, about 2.1 GB of CSV, roughly 40 min on 2 workers``."""
         when = ("time not estimated on a Dask cluster" if self.seconds is None
-                else f"roughly {_duration(self.seconds)} on {self.workers} worker{'s' * (self.workers != 1)}")
-        return (f"{self.n_crossings} crossing{'s' * (self.n_crossings != 1)}, about {_size(self.bytes)} of "
+                else f"roughly {duration_text(self.seconds)} on {self.workers} worker{'s' * (self.workers != 1)}")
+        return (f"{self.n_crossings} crossing{'s' * (self.n_crossings != 1)}, about {size_text(self.bytes)} of "
                 f"{self.file_format.upper()}, {when}")
 
     def over_limits(self) -> list:
@@ -100,9 +100,9 @@ class SweepEstimate:
         if self.n_crossings > MAX_CROSSINGS:
             over.append(f"more than {MAX_CROSSINGS} crossings")
         if self.bytes > MAX_BYTES:
-            over.append(f"more than {_size(MAX_BYTES)}")
+            over.append(f"more than {size_text(MAX_BYTES)}")
         if self.seconds is not None and self.seconds > MAX_SECONDS:
-            over.append(f"longer than {_duration(MAX_SECONDS)}")
+            over.append(f"longer than {duration_text(MAX_SECONDS)}")
         return over
 
     def check_limits(self) -> None:
@@ -180,14 +180,16 @@ def _schedule(costs, n_workers: int) -> float:
     return max(free)
 
 
-def _size(n_bytes: float) -> str:
+def size_text(n_bytes: float) -> str:
+    """A size in bytes as a reader says it (kB, MB, GB, TB, 3 digits)."""
     for unit, scale in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
         if n_bytes >= scale:
             return f"{n_bytes / scale:.3g} {unit}"
     return f"{n_bytes:.0f} bytes"
 
 
-def _duration(seconds: float) -> str:
+def duration_text(seconds: float) -> str:
+    """A time in s as a reader says it (s, min or h)."""
     if seconds < 90:
         return f"{max(1, math.ceil(seconds))} s"
     if seconds < 5400:

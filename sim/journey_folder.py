@@ -34,7 +34,7 @@ from pathlib import Path
 from ishm.errors import ParameterError
 from ishm.interrupt import Interrupted, signal_of
 from ishm.io.atomic import atomic_write
-from sim.estimate import RUN_STEP_COST_PER_DOF_S, STEP_COST_S
+from sim.estimate import RUN_STEP_COST_PER_DOF_S, STEP_COST_S, duration_text, size_text
 from sim.journey import JourneySettings, plan_journey, register_rows, simulate_journey
 from sim.line import Line, with_speeds
 from sim.train import Train
@@ -79,8 +79,8 @@ class JourneysEstimate:
 
     def describe(self) -> str:
         return (f"{self.n_journeys} journey(s) past {self.n_bridges} bridge(s), {self.record_s / 60:.1f} min of "
-                f"records, {self.n_channels} channels at {self.fs_hz:g} Hz: about {_size(self.bytes)}, "
-                f"about {_duration(self.seconds)}")
+                f"records, {self.n_channels} channels at {self.fs_hz:g} Hz: about {size_text(self.bytes)}, "
+                f"about {duration_text(self.seconds)}")
 
 
 def journey_settings(line: Line, base: JourneySettings, k: int, start_time: _dt.datetime) -> JourneySettings:
@@ -205,7 +205,7 @@ def _one_journey(line, train, speeds_kmh, k, st, folder, file_format, gps_log, s
     n_acc = len(rec.acceleration_channels())
     speeds_text = ", ".join(f"{b.id} {b.speed_kmh:.0f}" for b in journey.bridges)
     say(f"wrote {path.name}: {_iso(rec.start_time)}, {rec.duration_s:.0f} s, {n_acc} channels at "
-        f"{st.fs_hz:g} Hz, {gps_where}; km/h {speeds_text} ({_size(path.stat().st_size)})")
+        f"{st.fs_hz:g} Hz, {gps_where}; km/h {speeds_text} ({size_text(path.stat().st_size)})")
     return entry
 
 
@@ -232,14 +232,3 @@ def _iso(t: _dt.datetime) -> str:
     return t.astimezone(_dt.timezone.utc).isoformat().replace("+00:00", "Z")
 
 
-def _size(n_bytes: float) -> str:
-    for unit, scale in (("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
-        if n_bytes >= scale:
-            return f"{n_bytes / scale:.3g} {unit}"
-    return f"{n_bytes:.0f} bytes"
-
-
-def _duration(seconds: float) -> str:
-    if seconds < 90:
-        return f"{max(1, round(seconds))} s"
-    return f"{seconds / 60:.0f} min" if seconds < 5400 else f"{seconds / 3600:.3g} h"

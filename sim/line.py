@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from ishm.errors import ParameterError
+from ishm.journey.register import row_number
 from sim.bridge import Bridge
 from sim.journey import LineBridge
 
@@ -159,26 +160,12 @@ def _toml_rows(path: Path) -> tuple:
     return rows, line
 
 
-def _number(row: dict, key: str, where: str, *, required: bool = False) -> float | None:
-    if key not in row:
-        if required:
-            raise ParameterError(f"{where}: {key} is missing")
-        return None
-    try:
-        v = float(row[key])
-    except (TypeError, ValueError):
-        raise ParameterError(f"{where}: {key}={row[key]!r} is not a number") from None
-    if not math.isfinite(v):
-        raise ParameterError(f"{where}: {key} must be finite")
-    return v
-
-
 def _bridge(row: dict, where: str) -> LineBridge:
     bid = str(row.get("id", "")).strip()
     if not bid:
         raise ParameterError(f"{where}: the bridge has no id")
     where = f"{where} (bridge {bid})" if bid not in where else where
-    n = {k: _number(row, k, where, required=k in ("chainage_m", "span_m", "frequency_hz"))
+    n = {k: row_number(row, k, where, required=k in ("chainage_m", "span_m", "frequency_hz"))
          for k in ("chainage_m", "span_m", "frequency_hz", "mass_kg_m", "damping", "modes", "speed_kmh")}
     n = {k: (_DEFAULTS[k] if v is None and k in _DEFAULTS else v) for k, v in n.items()}
     if not (0 <= n["damping"] < 1):
@@ -209,7 +196,7 @@ def _checked(bridges: tuple, source: str, line: dict) -> Line:
     kw = {}
     for key in _LINE_KEYS:
         if key in line:
-            kw[key] = _number(line, key, f"{source}, [line]")
+            kw[key] = row_number(line, key, f"{source}, [line]")
     out = Line(bridges, origin=(kw.get("origin_lat", 47.0), kw.get("origin_lon", 8.0)),
                bearing_deg=kw.get("bearing_deg", 60.0), end_m=kw.get("end_m"), source=source)
     if not (-90 <= out.origin[0] <= 90 and -180 <= out.origin[1] <= 180):

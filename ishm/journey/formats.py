@@ -132,7 +132,8 @@ def _recording_meta(recording: Recording) -> str:
     return json.dumps({"train": recording.train, "extra": recording.extra}, allow_nan=False)
 
 
-def _parse_recording_meta(text) -> dict:
+def _json_dict(text) -> dict:
+    """The JSON object ishm wrote into a file's comment or attribute; {} for none (a foreign file)."""
     if not text:
         return {}
     try:
@@ -175,16 +176,6 @@ def _time_base(times: np.ndarray, described: dict) -> dict:
     return {"times_s": np.asarray(times, dtype=float)}
 
 
-def _json_dict(text) -> dict:
-    if not text:
-        return {}
-    try:
-        d = json.loads(text)
-    except (TypeError, ValueError):
-        return {}
-    return d if isinstance(d, dict) else {}
-
-
 def _time_groups(recording: Recording) -> list:
     """Channels grouped by time base: [(times_s, [channels])], each group one MDF channel group or TDMS group."""
     groups: list = []
@@ -208,7 +199,7 @@ def _read_mdf(path: Path) -> Recording:
         start = mdf.header.start_time
         if start.tzinfo is None:
             start = start.replace(tzinfo=_dt.timezone.utc)
-        meta = _parse_recording_meta(_mdf_comment_text(mdf.header.comment))
+        meta = _json_dict(_mdf_comment_text(mdf.header.comment))
         channels = []
         for gi, group in enumerate(mdf.groups):
             for ci, ch in enumerate(group.channels):
@@ -262,7 +253,7 @@ def _read_tdms(path: Path) -> Recording:
     nptdms = require("nptdms")
     f = nptdms.TdmsFile.read(str(path))
     props = f.properties
-    meta = _parse_recording_meta(props.get("ishm_recording"))
+    meta = _json_dict(props.get("ishm_recording"))
     starts = [c.properties["wf_start_time"] for g in f.groups() for c in g.channels()
               if "wf_start_time" in c.properties]
     if "start_time" in props:
@@ -327,7 +318,7 @@ def _read_hdf5(path: Path) -> Recording:
         if text is None:
             raise CrossingFormatError(f"{path}: no 'start_time' attribute (ISO 8601 with time zone) on the file")
         start = _iso_time(text.decode() if isinstance(text, bytes) else str(text), str(path))
-        meta = _parse_recording_meta(_text(f.attrs.get("ishm_recording")))
+        meta = _json_dict(_text(f.attrs.get("ishm_recording")))
         datasets = []
         f.visititems(lambda name, obj: datasets.append(name) if isinstance(obj, h5py.Dataset) else None)
         time_paths = {_text(f[n].attrs["time"]).lstrip("/") for n in datasets if "time" in f[n].attrs}

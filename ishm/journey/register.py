@@ -28,7 +28,7 @@ from pathlib import Path
 
 from ishm.errors import ParameterError
 
-__all__ = ["RegisteredBridge", "BridgeRegister", "read_register", "SPAN_TOLERANCE_M", "SPAN_TOLERANCE"]
+__all__ = ["RegisteredBridge", "BridgeRegister", "read_register", "row_number", "SPAN_TOLERANCE_M", "SPAN_TOLERANCE"]
 
 #: The supports' distance may differ from the span by this much (m) plus :data:`SPAN_TOLERANCE` of it.
 SPAN_TOLERANCE_M = 2.0
@@ -141,8 +141,12 @@ def _toml_rows(path: Path) -> list:
     return rows
 
 
-def _number(row: dict, key: str, where: str) -> float | None:
+def row_number(row: dict, key: str, where: str, *, required: bool = False) -> float | None:
+    """The finite number ``row[key]`` of a register or line file row (``where`` names the row for a
+    message); None where the key is absent and not ``required``.  Raises ParameterError otherwise."""
     if key not in row:
+        if required:
+            raise ParameterError(f"{where}: {key} is missing")
         return None
     try:
         v = float(row[key])
@@ -158,7 +162,7 @@ def _bridge(row: dict, where: str) -> RegisteredBridge:
     if not bid:
         raise ParameterError(f"{where}: the bridge has no id")
     where = f"{where} (bridge {bid})"
-    n = {k: _number(row, k, where) for k in _NUMBERS}
+    n = {k: row_number(row, k, where) for k in _NUMBERS}
     if n["span_m"] is None:
         raise ParameterError(f"{where}: span_m (m) is missing")
     if not n["span_m"] > 0:
