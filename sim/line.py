@@ -26,7 +26,6 @@ speed over each bridge.
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -34,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from ishm.errors import ParameterError
-from ishm.journey.register import row_number
+from ishm.journey.register import csv_rows, row_number, toml_document
 from sim.bridge import Bridge
 from sim.journey import LineBridge
 
@@ -116,33 +115,15 @@ def read_line(path) -> Line:
     if path.suffix.lower() == ".toml":
         rows, line = _toml_rows(path)
     else:
-        rows, line = _csv_rows(path), {}
+        rows, line = csv_rows(path, _FIELDS, "a line's"), {}
     if not rows:
         raise ParameterError(f"{path}: the line lists no bridge")
     bridges = tuple(_bridge(row, f"{path}, {where}") for where, row in rows)
     return _checked(bridges, str(path), line)
 
 
-def _csv_rows(path: Path) -> list:
-    with open(path, newline="", encoding="utf-8-sig") as fh:
-        lines = [ln for ln in fh if ln.strip() and not ln.lstrip().startswith("#")]
-    reader = csv.DictReader(lines)
-    unknown = [f for f in (reader.fieldnames or []) if f.strip() not in _FIELDS]
-    if unknown:
-        raise ParameterError(f"{path}: unknown column(s) {unknown}; a line's columns are {', '.join(_FIELDS)}")
-    return [(f"row {k}", {key.strip(): v.strip() for key, v in row.items() if key is not None and v not in (None, "")})
-            for k, row in enumerate(reader, start=2)]
-
-
 def _toml_rows(path: Path) -> tuple:
-    try:
-        import tomllib
-    except ImportError:                        # Python < 3.11
-        import tomli as tomllib
-    try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ParameterError(f"{path}: not valid TOML ({exc})") from None
+    doc = toml_document(path)
     extra = sorted(set(doc) - {"bridge", "line"})
     if extra or not isinstance(doc.get("bridge"), list):
         raise ParameterError(f"{path}: a line description holds [[bridge]] tables and an optional [line] table"

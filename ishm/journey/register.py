@@ -28,7 +28,7 @@ from pathlib import Path
 
 from ishm.errors import ParameterError
 
-__all__ = ["RegisteredBridge", "BridgeRegister", "read_register", "row_number", "SPAN_TOLERANCE_M", "SPAN_TOLERANCE"]
+__all__ = ["RegisteredBridge", "BridgeRegister", "read_register", "row_number", "csv_rows", "toml_document", "SPAN_TOLERANCE_M", "SPAN_TOLERANCE"]
 
 #: The supports' distance may differ from the span by this much (m) plus :data:`SPAN_TOLERANCE` of it.
 SPAN_TOLERANCE_M = 2.0
@@ -100,7 +100,7 @@ def read_register(path) -> BridgeRegister:
     path = Path(path)
     if not path.is_file():
         raise ParameterError(f"{path}: no such bridge register")
-    rows = _toml_rows(path) if path.suffix.lower() == ".toml" else _csv_rows(path)
+    rows = _toml_rows(path) if path.suffix.lower() == ".toml" else csv_rows(path, _FIELDS)
     if not rows:
         raise ParameterError(f"{path}: the register lists no bridge")
     bridges = tuple(_bridge(row, f"{path}, {where}") for where, row in rows)
@@ -108,27 +108,34 @@ def read_register(path) -> BridgeRegister:
     return BridgeRegister(bridges, str(path))
 
 
-def _csv_rows(path: Path) -> list:
+def csv_rows(path: Path, fields, whose: str = "the register's") -> list:
+    """The rows of a CSV table with a header of ``fields`` (comment lines ``#`` and blank lines skipped):
+    ``[(where, {column: text})]``, empty cells left out.  Raises ParameterError for an unknown column."""
     with open(path, newline="", encoding="utf-8-sig") as fh:
         lines = [ln for ln in fh if ln.strip() and not ln.lstrip().startswith("#")]
     reader = csv.DictReader(lines)
-    unknown = [f for f in (reader.fieldnames or []) if f.strip() not in _FIELDS]
+    unknown = [f for f in (reader.fieldnames or []) if f.strip() not in fields]
     if unknown:
-        raise ParameterError(f"{path}: unknown column(s) {unknown}; the register's columns are {', '.join(_FIELDS)}")
+        raise ParameterError(f"{path}: unknown column(s) {unknown}; {whose} columns are {', '.join(fields)}")
     return [(f"row {k}", {key.strip(): (v.strip() if isinstance(v, str) else v) for key, v in row.items()
                           if key is not None and v not in (None, "")})
             for k, row in enumerate(reader, start=2)]
 
 
-def _toml_rows(path: Path) -> list:
+def toml_document(path: Path) -> dict:
+    """A TOML file as a dict.  Raises ParameterError where it is not valid TOML."""
     try:
         import tomllib
     except ImportError:                        # Python < 3.11
         import tomli as tomllib
     try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+        return tomllib.loads(path.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ParameterError(f"{path}: not valid TOML ({exc})") from None
+
+
+def _toml_rows(path: Path) -> list:
+    doc = toml_document(path)
     tables = doc.get("bridge")
     if set(doc) - {"bridge"} or not isinstance(tables, list):
         raise ParameterError(f"{path}: a TOML register holds [[bridge]] tables only")
