@@ -77,6 +77,18 @@ def test_export_csv_round_trips_the_frequencies(capsys, tmp_path, store):
         assert [float(r["frequency_hz"]) for r in rows] == [r.frequency_hz for r in s.records()]
 
 
+def test_export_parquet_round_trips_the_frequencies(capsys, tmp_path, store):
+    pq = pytest.importorskip("pyarrow.parquet")
+    out = tmp_path / "h.parquet"
+    code, _, err = run(capsys, "history", "export", "--out", str(out), "--db", str(store))
+    assert code == 0, err
+    table = pq.read_table(out).to_pylist()
+    with open_store(store) as s:
+        records = s.records()
+        assert [r["frequency_hz"] for r in table] == [r.frequency_hz for r in records]
+        assert [r["bridge_id"] for r in table] == [r.bridge_id for r in records]
+
+
 def test_detect_flags_the_drop_and_exits_1(capsys, store):
     code, out, err = run(capsys, "history", "detect", "--db", str(store), "--reference", "2024-01-01,2024-04-30")
     assert code == 1, err
