@@ -36,7 +36,7 @@ def check_export_path(path) -> str:
         try:
             import pyarrow  # noqa: F401
         except ImportError:
-            raise IshmError(f"--out {path}: Parquet needs pyarrow (pip install pyarrow), or write a .csv") from None
+            raise IshmError(f"--out {path}: Parquet needs pyarrow (pip install 'ishm[parquet]'), or write a .csv") from None
         return "parquet"
     raise IshmError(f"--out {path} must end in .csv or .parquet")
 
