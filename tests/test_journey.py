@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as dt
 import json
 import math
@@ -245,7 +246,12 @@ def test_cut_finds_every_passage_of_a_small_journey(tmp_path, capsys):
         w = csv.DictWriter(fh, list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-    write_recording(journey.recording, tmp_path / "journey.mf4")
+    # an air temperature channel at 1 Hz in K, falling 0.01 K a second: each crossing carries its mean in °C
+    t_temp = np.arange(0.0, journey.recording.duration_s, 1.0)
+    kelvin = 283.15 - 0.01 * t_temp
+    recording = dataclasses.replace(journey.recording, channels=journey.recording.channels + (
+        described_channel("air_temperature", kelvin, "K", fs_hz=1.0),))
+    write_recording(recording, tmp_path / "journey.mf4")
     out = tmp_path / "cut"
     assert main(["cut", str(tmp_path / "journey.mf4"), "--register", str(tmp_path / "register.csv"),
                  "--gps-sigma", "3", "--out", str(out)]) == 0
@@ -258,6 +264,9 @@ def test_cut_finds_every_passage_of_a_small_journey(tmp_path, capsys):
         entry = (start - settings.start_time).total_seconds() + c.entry_time_s
         error_m = (entry - journey.entry_times_s[p["bridge_id"]]) * journey.speeds_kmh[p["bridge_id"]] / 3.6
         assert abs(error_m) < settings.gps_sigma_m              # within the GPS error
+        seconds = (start - settings.start_time).total_seconds() + np.arange(c.n_samples) / c.fs_hz
+        inside = (t_temp >= seconds[0]) & (t_temp <= seconds[-1])
+        assert abs(c.extra["temperature_c"] - np.mean(kelvin[inside] - 273.15)) < 1e-3
         assert abs(c.speed_kmh - journey.speeds_kmh[p["bridge_id"]]) < 2.0
         assert c.extra["bridge_id"] == p["bridge_id"] and c.speed_profile is None
     assert listing["dropouts_s"]                                # the dropout is reported

@@ -363,6 +363,9 @@ def _cut(recording, chans, train, bridge, number, motion, t_lo, t_hi, opts, entr
              "start_time": recording.absolute_time(t_first).isoformat().replace("+00:00", "Z"),
              "entry_time_uncertainty_s": round(sigma_x / v_entry, 6), "position_uncertainty_m": round(sigma_x, 4),
              "position_fit": fit, "cut_notes": notes}
+    temperature = _passage_temperature(recording, t_first, t_last)
+    if temperature is not None:
+        extra["temperature_c"] = temperature
     crossing = Crossing(
         data=np.column_stack([c.values[i0:i1 + 1] for c in chans]), fs_hz=ch0.fs_hz,
         channels=[c.crossing_channel() for c in chans], t0_s=0.0, speed_kmh=speed_kmh if profile is not None
@@ -452,3 +455,20 @@ def write_cut(result: CutResult, folder, *, file_format: str = "npz") -> Path:
     with atomic_write(folder / "cut.json", "w", encoding="utf-8") as fh:
         fh.write(json.dumps(doc, indent=1, allow_nan=False))
     return folder / "cut.json"
+
+
+def _passage_temperature(recording: Recording, t_first_s: float, t_last_s: float) -> float | None:
+    """The recording's temperature (°C) over a passage [t_first_s, t_last_s] (s): the mean of its samples
+    there, or, with none inside, the value interpolated at the middle; None without a temperature channel
+    or outside its samples."""
+    ch = recording.temperature_channel()
+    if ch is None:
+        return None
+    t = ch.times()
+    inside = (t >= t_first_s) & (t <= t_last_s)
+    if inside.any():
+        return round(float(np.mean(ch.values[inside])), 3)
+    middle = 0.5 * (t_first_s + t_last_s)
+    if t.size == 0 or middle < t[0] or middle > t[-1]:
+        return None
+    return round(float(np.interp(middle, t, ch.values)), 3)

@@ -159,7 +159,8 @@ def _file_values(ch: RecordedChannel) -> np.ndarray:
 
 
 def _file_unit(ch: RecordedChannel) -> str:
-    return {"acceleration": "m/s^2", "latitude": "deg", "longitude": "deg", "chainage": "m"}.get(ch.quantity, ch.unit)
+    return {"acceleration": "m/s^2", "latitude": "deg", "longitude": "deg", "chainage": "m",
+            "temperature": "degC"}.get(ch.quantity, ch.unit)
 
 
 def _time_base(times: np.ndarray, described: dict) -> dict:

@@ -38,6 +38,11 @@ _NAME_QUANTITY = {"lat": "latitude", "latitude": "latitude", "gps_lat": "latitud
                   "lon": "longitude", "long": "longitude", "longitude": "longitude", "gps_lon": "longitude",
                   "chainage": "chainage", "chainage_km": "chainage", "chainage_m": "chainage",
                   "odometer": "chainage", "odometer_m": "chainage", "odometer_km": "chainage"}
+_NAME_QUANTITY.update({k: "temperature" for k in ("temperature", "temperature_c", "temp", "air_temperature",
+                                                   "ambient_temperature", "rail_temperature")})
+#: Temperature units and their conversion to °C: (factor, offset), °C = value·factor + offset.
+_TEMPERATURE_UNITS = {"degc": (1.0, 0.0), "°c": (1.0, 0.0), "c": (1.0, 0.0), "celsius": (1.0, 0.0),
+                      "k": (1.0, -273.15), "kelvin": (1.0, -273.15)}
 _BODY_NAME = re.compile(r"^([bcw])(\d+)(?:_(\w+))?$")
 _BODY_OF = {"b": "bogie", "c": "carbody", "w": "wheelset"}
 
@@ -154,6 +159,11 @@ def described_channel(name: str, values, unit: str, *, fs_hz=None, t0_s=0.0, tim
         if str(unit).strip().lower() not in _DEGREE_UNITS:
             raise CrossingFormatError(f"{where} ({quantity}) has unit {unit!r}; give it in degrees (deg, WGS84)")
         values, meta = values.astype(float), {k: described[k] for k in ("sigma_m",) if k in described}
+    elif quantity == "temperature":
+        conversion = _TEMPERATURE_UNITS.get(str(unit).strip().lower().replace(" ", ""))
+        if conversion is None:
+            raise CrossingFormatError(f"{where} (temperature) has unit {unit!r}; give it in °C (degC) or K")
+        values, meta = values.astype(float) * conversion[0] + conversion[1], {}
     elif quantity == "chainage":
         factor = _LENGTH_UNITS.get(str(unit).strip().lower())
         if factor is None:
@@ -232,6 +242,14 @@ class Recording:
 
     def acceleration_channels(self) -> tuple:
         return tuple(c for c in self.channels if c.quantity == "acceleration")
+
+    def temperature_channel(self):
+        """The temperature channel (°C), or None; ParameterError if there are several."""
+        found = [c for c in self.channels if c.quantity == "temperature"]
+        if len(found) > 1:
+            raise ParameterError(f"{self.source}: several temperature channels ({', '.join(c.name for c in found)}); "
+                                 "keep one")
+        return found[0] if found else None
 
     def position_channels(self) -> dict:
         """The position streams by quantity (``latitude``, ``longitude``, ``chainage``)."""
