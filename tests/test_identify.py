@@ -734,3 +734,24 @@ def test_combined_evidence_needs_three_runs_with_a_floor():
     from ishm.identification import refusals
 
     assert "only 2 of 5 runs have a control window" in refusals.campaign_shows_no_bridge([1e-9, 1e-9], 5, "")
+
+
+def test_not_distinct_says_how_many_runs_would_tell_the_two_apart():
+    """With the misfits fixed, more runs grow the fitted track's degrees of freedom in proportion: the
+    first run count whose F test ((m2 − m1)/p) / (m1/(dof·n/6 − p)) with p and dof·n/6 − p degrees of
+    freedom reaches 5 % (scipy.stats.f) is the one named."""
+    from types import SimpleNamespace
+
+    from scipy.stats import f as f_dist
+
+    from ishm.identification import refusals
+
+    p, dof = 20, 400.0
+    bf = SimpleNamespace(frequency_hz=8.42, unexplained=0.59, second_unexplained=0.63, second_frequency_hz=7.57,
+                         second_shift_m=2.0, shift_m=0.0, dof=dof, jackknife_hz=np.full(6, 8.42))
+    reason = refusals.not_distinct(bf, p)
+    n = next(n for n in range(7, 201) if f_dist.sf(((0.63 - 0.59) / p) / (0.59 / (dof * n / 6 - p)), p,
+                                                    dof * n / 6 - p) <= refusals.DISTINCT_LEVEL)
+    assert f"about {n} runs like these would tell the two apart ({n - 6} more)" in reason
+    rival_better = SimpleNamespace(**{**vars(bf), "second_unexplained": 0.55})
+    assert "runs like these" not in refusals.not_distinct(rival_better, p)

@@ -201,7 +201,23 @@ def not_distinct(bf, n_parameters: int) -> str | None:
              f"{bf.second_frequency_hz:.2f} Hz; " if np.isfinite(bf.second_frequency_hz) else "")
     return (f"no distinct bridge frequency: a bridge at {f_hat:.2f} Hz explains {100 * explained:.0f} % of "
             f"the residual on the bridge, the best one more than 10 % away {100 * other:.0f} % "
-            f"({where}p = {p_value:.2f})")
+            f"({where}p = {p_value:.2f})" + _runs_that_would_distinguish(bf, p))
+
+
+def _runs_that_would_distinguish(bf, n_parameters: int) -> str:
+    """How many runs like the campaign's (the fitted track's degrees of freedom growing with them) would
+    make the distinctness test of :func:`not_distinct` pass, if the estimate's edge over the rival is
+    real; empty where the rival fits as well or better, or more than 200 runs would be needed."""
+    from ishm.bridgefit import better_fit_p_value
+
+    n_runs = int(np.size(bf.jackknife_hz))
+    if n_runs < 1 or not bf.second_unexplained > bf.unexplained:
+        return ""
+    for n in range(n_runs + 1, 201):
+        if better_fit_p_value(bf.second_unexplained, bf.unexplained, n_parameters, n_parameters,
+                              bf.dof * n / n_runs) <= DISTINCT_LEVEL:
+            return f"; if its edge is real, about {n} runs like these would tell the two apart ({n - n_runs} more)"
+    return ""
 
 
 def fit_too_uncertain(bf, u, max_rel_uncertainty: float, n_runs: int = 0) -> str | None:
