@@ -17,7 +17,7 @@ __all__ = ["add_parser"]
 
 def add_parser(sub) -> None:
     """The ``ishm identify`` subcommand and its options."""
-    from ishm.identification import DEFAULT_METHOD, METHODS
+    from ishm.methods import DEFAULT_METHOD, METHODS
 
     s = sub.add_parser("identify", help="identify the bridge frequency from crossing files",
                        description="Identify the bridge's first bending frequency from the bogie channels of "

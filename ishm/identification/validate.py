@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ishm.errors import ParameterError
+from ishm.methods import DEFAULT_METHOD, METHODS
 from ishm.identification.masses import Masses, resolve_masses
 from ishm.identification.spectra import bogie_channels
 from ishm.messages import plain
@@ -21,8 +22,6 @@ logger = logging.getLogger(__name__)
 #: cancellation and the bridge fit take each run's speed as constant.
 MAX_SPEED_VARIATION = 0.01
 
-METHODS = ("cross-run-model", "cross-run-spectrum", "aligned-residual", "spectral-consensus")
-DEFAULT_METHOD = "cross-run-model"
 
 
 @dataclass(frozen=True)
