@@ -83,7 +83,8 @@ def section_key(script: str, argv: list) -> str:
             continue
         if arg.startswith("--out="):
             continue
-        kept.append(arg)
+        # a database URL names this machine's server (host, port, user): the section keeps its scheme only
+        kept.append(re.sub(r"^(postgres(?:ql)?://).*$", r"\1URL", arg))
     return " ".join([script, *kept])
 
 
