@@ -270,3 +270,38 @@ def test_cut_finds_every_passage_of_a_small_journey(tmp_path, capsys):
         assert abs(c.speed_kmh - journey.speeds_kmh[p["bridge_id"]]) < 2.0
         assert c.extra["bridge_id"] == p["bridge_id"] and c.speed_profile is None
     assert listing["dropouts_s"]                                # the dropout is reported
+
+
+SHUTTLE_REGISTER = "id,support1_km,support2_km,span_m\nA,1.000,1.020,20.0\n"
+TRAIN_4 = {"name": "t", "axle_distances_m": [0.0, 2.5, 17.5, 20.0], "axle_bogies": [1, 1, 2, 2]}
+
+
+def _chainage_recording(chainage_of, duration_s, *, train=TRAIN_4, fs_hz=50.0, gps_hz=2.0):
+    """A recording with one bogie channel (noise) and the chainage stream ``chainage_of(t)`` (m) at ``gps_hz``."""
+    rng = np.random.default_rng(7)
+    n = int(duration_s * fs_hz) + 1
+    t_fix = np.arange(0.0, duration_s + 1e-9, 1.0 / gps_hz)
+    chans = [RecordedChannel("b1_front", rng.standard_normal(n), fs_hz=fs_hz,
+                             meta={"body": "bogie", "index": 1, "position": "front"}),
+             RecordedChannel("km", chainage_of(t_fix), "chainage", "m", times_s=t_fix)]
+    return Recording(START, chans, train=train, source="shuttle")
+
+
+def test_cut_finds_both_passages_of_a_shuttle_run(tmp_path):
+    """Out at 20 m/s to chainage 2000 m and back: entry at the first support (1000 m) at 50 s going out,
+    at the second (1020 m) at 100 + 980 / 20 = 149 s coming back."""
+    from ishm.journey.cut import cut_journey
+
+    (tmp_path / "r.csv").write_text(SHUTTLE_REGISTER)
+    rec = _chainage_recording(lambda t: np.where(t <= 100.0, 20.0 * t, 2000.0 - 20.0 * (t - 100.0)), 200.0)
+    result = cut_journey(rec, read_register(tmp_path / "r.csv"))
+    assert [p.reason for p in result.passages] == [None, None]
+    for p, truth_s in zip(result.passages, (50.0, 149.0)):
+        entry = dt.datetime.fromisoformat(p.entry_time.replace("Z", "+00:00"))
+        assert abs((entry - START).total_seconds() - truth_s) < 1e-6          # when the stream passes the support
+        c = p.crossing
+        start = dt.datetime.fromisoformat(c.extra["start_time"].replace("Z", "+00:00"))
+        assert abs((start - START).total_seconds() + c.entry_time_s - truth_s) < 0.01   # noise-free fixes
+        assert abs(c.speed_kmh - 72.0) < 0.01
+        x_first = -float(c.speed_kmh / 3.6 * c.entry_time_s)                # the record starts 120 m before
+        assert abs(x_first + 120.0) < 0.5

@@ -282,7 +282,7 @@ def _bridge_passes(path: LinePath, bridge: RegisteredBridge, opts: CutOptions) -
     second = support_passes(path, p2, max_lateral_m=opts.max_lateral_m)
     out = []
     for t1, s1, sign1 in first:
-        near = [(abs(t2 - t1), t2, s2, sign2) for t2, s2, sign2 in second if abs(t2 - t1) < 600.0]
+        near = [(abs(t2 - t1), t2, s2, sign2) for t2, s2, sign2 in second if abs(t2 - t1) < 600.0 and sign2 == sign1]
         if not near:
             continue
         _, t2, s2, sign2 = min(near)
@@ -294,9 +294,9 @@ def _passage(recording, chans, train, bridge, number, path, t_pass, s_first, sig
     """One passage: its motion fitted, judged, and cut (or its reason)."""
     span = bridge.span_m
     x_fix = sign * (path.s_m - s_first) + opts.antenna_offset_m
-    x_smooth = np.maximum.accumulate(sign * (path.s_smooth_m - s_first) + opts.antenna_offset_m)
-    local = np.abs(path.times_s - t_pass) < 600.0
-    t_loc, x_loc = path.times_s[local], x_smooth[local]
+    local = _forward_run(path, sign * (path.s_smooth_m - s_first), t_pass)
+    t_loc = path.times_s[local]
+    x_loc = np.maximum.accumulate(sign * (path.s_smooth_m[local] - s_first) + opts.antenna_offset_m)
     x_end = span + train.length_m + opts.exit_m
     t_lo = float(np.interp(-opts.approach_m, x_loc, t_loc))
     t_hi = float(np.interp(x_end, x_loc, t_loc))
@@ -307,7 +307,7 @@ def _passage(recording, chans, train, bridge, number, path, t_pass, s_first, sig
         a, b = gap[0]
         skipped.reason = f"GPS dropout of {b - a:.1f} s ({a:.1f}-{b:.1f} s after the start) over the passage"
         return skipped
-    use = (path.times_s >= t_lo - 3.0) & (path.times_s <= t_hi + 3.0)
+    use = local & (path.times_s >= t_lo - 3.0) & (path.times_s <= t_hi + 3.0)
     if use.sum() < 4:
         skipped.reason = f"only {int(use.sum())} position fix(es) over the passage; at least 4 are needed"
         return skipped
@@ -321,6 +321,34 @@ def _passage(recording, chans, train, bridge, number, path, t_pass, s_first, sig
         skipped.reason = reason
         return skipped
     return _cut(recording, chans, train, bridge, number, motion, t_lo, t_hi, opts, entry_text, skipped.speed_kmh)
+
+
+def _forward_run(path: LinePath, x_m: np.ndarray, t_pass: float, *, window_s: float = 600.0) -> np.ndarray:
+    """Mask of the fixes of the run through a passage: within ``window_s`` of ``t_pass`` (s), from the turn
+    before it to the turn after it, so that a train running back along the line (a shuttle) is not mixed in.
+
+    ``x_m`` are the smoothed positions (m) counted in the passage's direction of travel; a turn is where
+    they fall back by more than ``max(10 m, 4 sigma)`` from their extreme.
+    """
+    t = path.times_s
+    near = np.flatnonzero(np.abs(t - t_pass) < window_s)
+    tol = max(10.0, 4.0 * float(np.max(path.sigma_m[near])))
+    k = int(near[np.argmin(np.abs(t[near] - t_pass))])
+    low = k
+    for i in range(k - 1, int(near[0]) - 1, -1):                # back in time: the positions fall to the turn
+        if x_m[i] > x_m[low] + tol:
+            break
+        if x_m[i] <= x_m[low]:
+            low = i
+    high = k
+    for i in range(k + 1, int(near[-1]) + 1):                    # on in time: they rise to the next turn
+        if x_m[i] < x_m[high] - tol:
+            break
+        if x_m[i] >= x_m[high]:
+            high = i
+    mask = np.zeros(t.size, bool)
+    mask[low:high + 1] = True
+    return mask
 
 
 def _speed_reason(v_on_kmh: np.ndarray, opts: CutOptions) -> str | None:
