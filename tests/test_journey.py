@@ -305,3 +305,24 @@ def test_cut_finds_both_passages_of_a_shuttle_run(tmp_path):
         assert abs(c.speed_kmh - 72.0) < 0.01
         x_first = -float(c.speed_kmh / 3.6 * c.entry_time_s)                # the record starts 120 m before
         assert abs(x_first + 120.0) < 0.5
+
+
+def _nmea(body):
+    c = 0
+    for ch in body:
+        c ^= ord(ch)
+    return f"${body}*{c:02X}"
+
+
+def test_nmea_fix_just_after_midnight_before_the_next_rmc_is_on_the_new_day(tmp_path):
+    lines = [_nmea("GPRMC,235959.50,A,4700.000,N,00800.000,E,50.0,60.0,310524,,"),
+             _nmea("GPGGA,235959.50,4700.000,N,00800.000,E,1,08,1.0,400.0,M,,M,,"),
+             _nmea("GPGGA,000000.00,4700.001,N,00800.000,E,1,08,1.0,400.0,M,,M,,"),     # no RMC of 1 June yet
+             _nmea("GPGGA,000000.25,4700.002,N,00800.000,E,1,08,1.0,400.0,M,,M,,"),
+             _nmea("GPRMC,000000.50,A,4700.003,N,00800.000,E,50.0,60.0,010624,,"),
+             _nmea("GPGGA,000000.50,4700.003,N,00800.000,E,1,08,1.0,400.0,M,,M,,")]
+    (tmp_path / "log.nmea").write_text("\n".join(lines) + "\n")
+    start = dt.datetime(2024, 5, 31, 23, 59, 0, tzinfo=dt.timezone.utc)
+    fixes = read_nmea(tmp_path / "log.nmea", start)
+    assert np.allclose(fixes.times_s, [59.5, 60.0, 60.25, 60.5], rtol=0, atol=1e-9)
+    assert np.allclose(fixes.lat_deg, 47 + np.array([0.0, 0.001, 0.002, 0.003]) / 60, rtol=0, atol=1e-12)

@@ -181,14 +181,16 @@ def read_nmea(path, start_time: _dt.datetime, *, sigma_m: float | None = None) -
     A sentence with a wrong checksum, an RMC with status V or a GGA with fix
     quality 0 is no fix; how many there were is logged.  A fix's error is
     ``sigma_m`` if given, else HDOP x :data:`UERE_M` (GGA), else
-    :data:`DEFAULT_SIGMA_M`.  GGA sentences carry no date: it comes from an
-    RMC sentence, or from ``start_time`` (the day of the recording).
+    :data:`DEFAULT_SIGMA_M`.  GGA sentences carry no date: it comes from the
+    last RMC sentence, or from ``start_time`` (the day of the recording); a
+    fix more than 12 h before the previous one (or, for the first, before
+    ``start_time``) is past midnight and taken on the next day.
     """
     path = Path(path)
     start = start_time.astimezone(_dt.timezone.utc)
     fixes: dict = {}
     bad = no_fix = 0
-    date = None
+    date = previous = None
     for lineno, raw in enumerate(path.read_text(encoding="ascii", errors="replace").splitlines(), start=1):
         line = raw.strip()
         if not line.startswith("$") or line[3:6] not in ("RMC", "GGA"):
@@ -216,8 +218,9 @@ def read_nmea(path, start_time: _dt.datetime, *, sigma_m: float | None = None) -
             raise CrossingFormatError(f"{path}, line {lineno}: cannot read the NMEA sentence {line[:40]!r}") from None
         day = date or start.date()
         t = _dt.datetime(day.year, day.month, day.day, hh, mm, tzinfo=_dt.timezone.utc) + _dt.timedelta(seconds=ss)
-        if date is None and t < start - _dt.timedelta(hours=12):
-            t += _dt.timedelta(days=1)                  # past midnight, without a date of its own
+        if t < (previous or start) - _dt.timedelta(hours=12):
+            t += _dt.timedelta(days=1)                  # past midnight, before a sentence with the new date
+        previous = t
         key = round((t - start).total_seconds(), 6)
         prev = fixes.get(key)
         if prev is None or (prev[2] is None and hdop is not None):
