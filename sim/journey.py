@@ -103,9 +103,12 @@ class JourneySettings:
     seed: int = 0
 
     def __post_init__(self):
-        if not (self.gps_rate_hz > 0 and self.gps_sigma_m >= 0 and self.fs_hz > 0):
-            raise ParameterError(f"gps_rate_hz={self.gps_rate_hz:g} and fs_hz={self.fs_hz:g} must be > 0 and "
-                                 f"gps_sigma_m={self.gps_sigma_m:g} >= 0")
+        for name, unit in (("fs_hz", "Hz"), ("gps_rate_hz", "Hz")):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
+                raise ParameterError(f"{name}={float(getattr(self, name)):g} must be a finite number > 0 {unit}")
+        if not (math.isfinite(self.gps_sigma_m) and self.gps_sigma_m >= 0):
+            raise ParameterError(f"gps_sigma_m={float(self.gps_sigma_m):g} must be a finite number >= 0 m "
+                                 "(0 for exact fixes)")
 
 
 @dataclass(frozen=True, eq=False)

@@ -178,7 +178,9 @@ def simulate_journeys_to_folder(line: Line, train: Train, speeds, folder, settin
 def _one_journey(line, train, speeds_kmh, k, st, folder, file_format, gps_log, scatter, say) -> dict:
     """Simulate journey ``k`` and write its recording (and GPS log); its entry of journeys.json."""
     from ishm.journey.formats import write_recording
-    from ishm.journey.gps import fixes_from_recording, write_gpx, write_nmea
+    import numpy as np
+
+    from ishm.journey.gps import Fixes, write_gpx, write_nmea
     from ishm.journey.recording import Recording
 
     settings = journey_settings(line, st, k, st.start_time)
@@ -192,7 +194,9 @@ def _one_journey(line, train, speeds_kmh, k, st, folder, file_format, gps_log, s
                          for b in journey.bridges]}
     gps_where = "GPS channels lat/lon in the file"
     if gps_log is not None:
-        fixes = fixes_from_recording(rec, sigma_m=st.gps_sigma_m)
+        lat, lon = rec.position_channels()["latitude"], rec.position_channels()["longitude"]
+        fixes = Fixes(lat.times(), lat.values, lon.values, None, np.full(lat.n_samples, float(st.gps_sigma_m)),
+                      rec.source)                 # the simulation's own error, 0 for exact fixes
         log_name = stem + GPS_LOGS[gps_log]
         (write_nmea if gps_log == "nmea" else write_gpx)(fixes, rec.start_time, folder / log_name)
         say(f"wrote {log_name}: {fixes.times_s.size} GPS fixes at {st.gps_rate_hz:g} Hz, sigma "

@@ -15,7 +15,7 @@ from ishm.crossing import Channel, Crossing, SpeedProfile, TrainGeometry
 from ishm.errors import CrossingFormatError, IshmError, ParameterError
 from ishm.io import read_crossing, write_crossing, write_crossing_npz
 from ishm.journey.formats import read_recording, write_recording
-from ishm.journey.gps import Fixes, from_local_m, read_gpx, read_nmea, to_local_m
+from ishm.journey.gps import Fixes, fixes_from_recording, from_local_m, read_gpx, read_nmea, to_local_m
 from ishm.journey.recording import Recording, RecordedChannel, described_channel
 from ishm.journey.register import read_register
 from ishm.journey.track import fit_motion, line_path
@@ -326,3 +326,31 @@ def test_nmea_fix_just_after_midnight_before_the_next_rmc_is_on_the_new_day(tmp_
     fixes = read_nmea(tmp_path / "log.nmea", start)
     assert np.allclose(fixes.times_s, [59.5, 60.0, 60.25, 60.5], rtol=0, atol=1e-9)
     assert np.allclose(fixes.lat_deg, 47 + np.array([0.0, 0.001, 0.002, 0.003]) / 60, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("option, value, message", [
+    ("--gps-sigma", "-3", "argument --gps-sigma: -3 must be a finite number > 0 m"),
+    ("--gps-sigma", "0", "argument --gps-sigma: 0 must be a finite number > 0 m"),
+    ("--min-speed", "-5", "argument --min-speed: -5 must be a finite number > 0 km/h"),
+    ("--max-speed", "inf", "argument --max-speed: inf must be a finite number > 0 km/h"),
+    ("--max-gap", "0", "argument --max-gap: 0 must be a finite number > 0 s"),
+    ("--approach", "-1", "argument --approach: -1 must be a finite number > 0 m"),
+    ("--exit", "x", "argument --exit: x must be a finite number > 0 m"),
+    ("--antenna-offset", "nan", "argument --antenna-offset: nan must be a finite number (m)"),
+    ("--min-speed", "400", "--min-speed 400 km/h must be below --max-speed 360 km/h"),
+])
+def test_cut_numeric_options_are_checked_and_named(tmp_path, capsys, option, value, message):
+    (tmp_path / "r.csv").write_text(REGISTER)
+    out = tmp_path / "out"
+    status = main(["cut", "journey.mf4", "--register", str(tmp_path / "r.csv"), option, value, "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 2 and len(err) == 1 and message in err[0] and not out.exists(), err
+
+
+def test_a_stated_gps_error_must_be_positive(tmp_path):
+    (tmp_path / "log.nmea").write_text(_nmea("GPGGA,081500.00,4700.000,N,00800.000,E,1,08,1.5,400.0,M,,M,,") + "\n"
+                                       + _nmea("GPGGA,081501.00,4700.010,N,00800.010,E,1,08,1.5,400.0,M,,M,,") + "\n")
+    with pytest.raises(ParameterError, match=r"^sigma_m=0 must be a finite number > 0 m"):
+        read_nmea(tmp_path / "log.nmea", START, sigma_m=0.0)
+    with pytest.raises(ParameterError, match=r"^sigma_m=-3 must be a finite number > 0 m"):
+        fixes_from_recording(_recording(), sigma_m=-3.0)

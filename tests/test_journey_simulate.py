@@ -109,7 +109,10 @@ def _run(argv, capsys):
     (["--speed", "130:80"], "0 < START < STOP"),
     (["--dropout", "40"], "is not a dropout START:LENGTH"),
     (["--bridges", "nowhere.csv"], "no such line description"),
-    (["--gps-rate", "0"], "gps_rate_hz=0 and fs_hz=1000 must be > 0"),
+    (["--gps-rate", "0"], "argument --gps-rate: 0 must be a finite number > 0 Hz"),
+    (["--fs", "-1"], "argument --fs: -1 must be a finite number > 0 Hz"),
+    (["--gps-sigma", "-3"], "argument --gps-sigma: -3 must be a finite number >= 0 m"),
+    (["--fs", "nan"], "argument --fs: nan must be a finite number > 0 Hz"),
     (["--start", "2024-05-01T08:00"], "with its time zone"),
 ])
 def test_simulate_journey_bad_input_exit_2_nothing_written(tmp_path, capsys, extra, message):
@@ -216,3 +219,15 @@ def test_simulated_journeys_round_trip_and_cut_finds_every_bridge(tmp_path, caps
         assert abs(error_m) < 3.0                                    # within the GPS error (3 m, 1 sigma)
         assert c.speed_kmh == pytest.approx(b["speed_kmh"], abs=2.0)
     assert json.loads((cut / "B1" / "manifest.json").read_text())["crossings"][1]["passage"] == 2
+
+
+@pytest.mark.parametrize("field, value, message", [
+    ("fs_hz", -1.0, "fs_hz=-1 must be a finite number > 0 Hz"),
+    ("gps_rate_hz", 0.0, "gps_rate_hz=0 must be a finite number > 0 Hz"),
+    ("gps_sigma_m", -3.0, "gps_sigma_m=-3 must be a finite number >= 0 m"),
+])
+def test_journey_settings_check_each_value_on_its_own(field, value, message):
+    from sim.journey import JourneySettings
+
+    with pytest.raises(ParameterError, match=f"^{message}"):
+        JourneySettings(**{field: value})

@@ -2,13 +2,37 @@
 
 from __future__ import annotations
 
+import argparse
+import math
 import sys
 from pathlib import Path
 
 from ishm.errors import IshmError
 from ishm.outputs import FOLDER, check_output, make_output
 
-__all__ = ["add_parser"]
+__all__ = ["add_parser", "number_type"]
+
+
+def number_type(unit: str, *, minimum: float | None = 0.0, inclusive: bool = False):
+    """An argparse ``type``: a finite float above ``minimum`` (at or above it with ``inclusive``; any with None).
+
+    Its error names the value and the bound, in ``unit``; argparse adds the
+    option (``argument --min-speed: -5 must be > 0 km/h``).
+    """
+    bound = "" if minimum is None else f" {'>=' if inclusive else '>'} {minimum:g} {unit}"
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        ok = math.isfinite(value) and (minimum is None or value > minimum or (inclusive and value == minimum))
+        if not ok:
+            raise argparse.ArgumentTypeError(f"{text} must be a finite number{bound or f' ({unit})'}")
+        return value
+
+    parse.__name__ = f"number ({unit})"
+    return parse
 
 
 def add_parser(sub) -> None:
@@ -26,18 +50,18 @@ def add_parser(sub) -> None:
     s.add_argument("--gps", action="append", default=None, metavar="GPS_LOG",
                    help="NMEA (.nmea/.txt/.log) or GPX (.gpx) log beside the recording, once per recording in the "
                         "same order (default: the recordings' own GPS channels)")
-    s.add_argument("--gps-sigma", type=float, default=None, metavar="M",
+    s.add_argument("--gps-sigma", type=number_type("m"), default=None, metavar="M",
                    help="1-sigma error of each fix, m (default: HDOP x 3 m where the log gives HDOP, else 5 m)")
     s.add_argument("--train", default=None, help="train preset or TOML file (default: the recording's own)")
     s.add_argument("--direction", choices=("forward", "reverse"), default="forward",
                    help="with --train: which end of the train leads")
     s.add_argument("--channels", default=None, help="comma-separated acceleration channels (default: all)")
-    s.add_argument("--approach", type=float, default=120.0, help="track before the bridge, m (default 120)")
-    s.add_argument("--exit", type=float, default=60.0, help="track after the last axle leaves, m (default 60)")
-    s.add_argument("--min-speed", type=float, default=20.0, help="slowest passage cut, km/h (default 20)")
-    s.add_argument("--max-speed", type=float, default=360.0, help="fastest passage cut, km/h (default 360)")
-    s.add_argument("--max-gap", type=float, default=3.0, help="longest gap between fixes, s (default 3)")
-    s.add_argument("--antenna-offset", type=float, default=0.0,
+    s.add_argument("--approach", type=number_type("m"), default=120.0, help="track before the bridge, m (default 120)")
+    s.add_argument("--exit", type=number_type("m"), default=60.0, help="track after the last axle leaves, m (default 60)")
+    s.add_argument("--min-speed", type=number_type("km/h"), default=20.0, help="slowest passage cut, km/h (default 20)")
+    s.add_argument("--max-speed", type=number_type("km/h"), default=360.0, help="fastest passage cut, km/h (default 360)")
+    s.add_argument("--max-gap", type=number_type("s"), default=3.0, help="longest gap between fixes, s (default 3)")
+    s.add_argument("--antenna-offset", type=number_type("m", minimum=None), default=0.0,
                    help="GPS antenna's distance behind the leading axle, m (default 0)")
     s.add_argument("--format", dest="file_format", choices=("npz", "csv"), default="npz",
                    help="crossing files: npz (default) or csv")
@@ -70,6 +94,8 @@ def _cmd_cut(args) -> int:
     from ishm.journey.register import read_register
 
     check_output(args.out, FOLDER, option="--out")
+    if args.min_speed >= args.max_speed:
+        raise IshmError(f"--min-speed {args.min_speed:g} km/h must be below --max-speed {args.max_speed:g} km/h")
     options = CutOptions(approach_m=args.approach, exit_m=args.exit, min_speed_kmh=args.min_speed,
                          max_speed_kmh=args.max_speed, max_gap_s=args.max_gap, antenna_offset_m=args.antenna_offset)
     register = read_register(args.register)

@@ -7,6 +7,7 @@ import math
 import sys
 from pathlib import Path
 
+from ishm.commands.cut import number_type
 from ishm.errors import IshmError
 from ishm.outputs import FOLDER, check_output
 
@@ -33,12 +34,12 @@ def add_parser(sub) -> None:
     s.add_argument("--train", default="articulated-004", help="train preset or train TOML file")
     s.add_argument("--scatter", type=float, default=0.0,
                    help="trainset scatter of masses and suspension per journey, relative std (default 0)")
-    s.add_argument("--fs", type=float, default=1000.0, help="accelerometer sampling rate, Hz (default 1000)")
+    s.add_argument("--fs", type=number_type("Hz"), default=1000.0, help="accelerometer sampling rate, Hz (default 1000)")
     s.add_argument("--channels", default="bogies", help="channel names or groups as for ishm simulate (default bogies)")
     s.add_argument("--noise", type=float, default=0.0049, help="sensor noise, m/s² rms (default 0.0049)")
     s.add_argument("--irregularity", default="german-low", help="track PSD of the line, or none (default german-low)")
-    s.add_argument("--gps-rate", type=float, default=2.0, help="GPS fixes per second, Hz (default 2)")
-    s.add_argument("--gps-sigma", type=float, default=3.0, help="GPS error, 1 sigma in east and north, m (default 3)")
+    s.add_argument("--gps-rate", type=number_type("Hz"), default=2.0, help="GPS fixes per second, Hz (default 2)")
+    s.add_argument("--gps-sigma", type=number_type("m", inclusive=True), default=3.0, help="GPS error, 1 sigma in east and north, m (default 3)")
     s.add_argument("--dropout", type=_dropout, action="append", metavar="START:LENGTH",
                    help="a GPS dropout, s after each journey's start (repeat for more)")
     s.add_argument("--gps-log", choices=("nmea", "gpx"), default=None,

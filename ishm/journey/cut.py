@@ -84,7 +84,9 @@ class CutOptions:
                      "max_jump_speed_kmh", "max_lateral_m", "knot_step_s"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
-                raise ParameterError(f"{name}={float(v):g} must be > 0")
+                raise ParameterError(f"{name}={float(v):g} must be a finite number > 0")
+        if not np.isfinite(self.antenna_offset_m):
+            raise ParameterError(f"antenna_offset_m={float(self.antenna_offset_m):g} must be finite")
         if self.min_speed_kmh >= self.max_speed_kmh:
             raise ParameterError(f"min_speed_kmh={self.min_speed_kmh:g} must be below max_speed_kmh="
                                  f"{self.max_speed_kmh:g}")

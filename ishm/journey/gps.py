@@ -232,12 +232,22 @@ def read_nmea(path, start_time: _dt.datetime, *, sigma_m: float | None = None) -
     return _fixes(fixes, sigma_m, str(path))
 
 
+def _stated_sigma_m(sigma_m) -> float | None:
+    """``sigma_m`` (m) as a float, checked finite and > 0; None stays None."""
+    if sigma_m is None:
+        return None
+    v = float(sigma_m)
+    if not (math.isfinite(v) and v > 0):
+        raise ParameterError(f"sigma_m={v:g} must be a finite number > 0 m (the 1-sigma error of each fix)")
+    return v
+
+
 def _fixes(by_time: dict, sigma_m, source: str) -> Fixes:
     t = np.array(sorted(by_time))
     lat = np.array([by_time[k][0] for k in t])
     lon = np.array([by_time[k][1] for k in t])
     hdop = [by_time[k][2] for k in t]
-    if sigma_m is not None:
+    if _stated_sigma_m(sigma_m) is not None:
         sigma = np.full(t.size, float(sigma_m))
     else:
         sigma = np.array([DEFAULT_SIGMA_M if h is None else h * UERE_M for h in hdop])
@@ -345,7 +355,7 @@ def fixes_from_recording(recording, *, sigma_m: float | None = None) -> Fixes:
     Raises ParameterError when it has none (give a GPS log with ``--gps``).
     """
     pos = recording.position_channels()
-    sigma = DEFAULT_SIGMA_M if sigma_m is None else float(sigma_m)
+    sigma = DEFAULT_SIGMA_M if sigma_m is None else _stated_sigma_m(sigma_m)
     if "latitude" in pos and "longitude" in pos:
         lat, lon = pos["latitude"], pos["longitude"]
         if lat.n_samples != lon.n_samples or not np.array_equal(lat.times(), lon.times()):
