@@ -354,3 +354,18 @@ def test_a_stated_gps_error_must_be_positive(tmp_path):
         read_nmea(tmp_path / "log.nmea", START, sigma_m=0.0)
     with pytest.raises(ParameterError, match=r"^sigma_m=-3 must be a finite number > 0 m"):
         fixes_from_recording(_recording(), sigma_m=-3.0)
+
+
+def test_register_not_utf8_or_with_extra_cells_is_refused(tmp_path, capsys):
+    (tmp_path / "latin1.csv").write_bytes("id,support1_km,support2_km,span_m,type\nA,1.0,1.02,20,Brücke\n"
+                                          .encode("latin-1"))
+    with pytest.raises(ParameterError, match=r"latin1.csv: not UTF-8 text \(a byte 0xfc .*save it as UTF-8"):
+        read_register(tmp_path / "latin1.csv")
+    (tmp_path / "extra.csv").write_text("id,support1_km,support2_km,span_m\nA,1.0,1.02,20\nB,2.0,2.02,20,steel\n")
+    with pytest.raises(ParameterError, match=r"extra.csv, row 3: 5 cells but the header has 4 columns"):
+        read_register(tmp_path / "extra.csv")
+    for name in ("latin1.csv", "extra.csv"):
+        out = tmp_path / "out"
+        assert main(["cut", "journey.mf4", "--register", str(tmp_path / name), "--out", str(out)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and name in err[0] and "Traceback" not in err[0] and not out.exists()

@@ -110,16 +110,27 @@ def read_register(path) -> BridgeRegister:
 
 def csv_rows(path: Path, fields, whose: str = "the register's") -> list:
     """The rows of a CSV table with a header of ``fields`` (comment lines ``#`` and blank lines skipped):
-    ``[(where, {column: text})]``, empty cells left out.  Raises ParameterError for an unknown column."""
-    with open(path, newline="", encoding="utf-8-sig") as fh:
-        lines = [ln for ln in fh if ln.strip() and not ln.lstrip().startswith("#")]
+    ``[(where, {column: text})]``, empty cells left out.  Raises ParameterError for a file that is not
+    UTF-8 text, an unknown column, or a row with more cells than the header has columns."""
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as fh:
+            lines = [ln for ln in fh if ln.strip() and not ln.lstrip().startswith("#")]
+    except UnicodeDecodeError as exc:
+        raise ParameterError(f"{path}: not UTF-8 text (a byte 0x{exc.object[exc.start]:02x} where UTF-8 allows "
+                             "none); save it as UTF-8") from None
     reader = csv.DictReader(lines)
     unknown = [f for f in (reader.fieldnames or []) if f.strip() not in fields]
     if unknown:
         raise ParameterError(f"{path}: unknown column(s) {unknown}; {whose} columns are {', '.join(fields)}")
-    return [(f"row {k}", {key.strip(): (v.strip() if isinstance(v, str) else v) for key, v in row.items()
-                          if key is not None and v not in (None, "")})
-            for k, row in enumerate(reader, start=2)]
+    rows = []
+    for k, row in enumerate(reader, start=2):
+        if row.get(None):
+            raise ParameterError(f"{path}, row {k}: {len(reader.fieldnames) + len(row[None])} cells but the header "
+                                 f"has {len(reader.fieldnames)} columns; remove the extra cells or add their "
+                                 "column to the header")
+        rows.append((f"row {k}", {key.strip(): (v.strip() if isinstance(v, str) else v) for key, v in row.items()
+                                  if v not in (None, "")}))
+    return rows
 
 
 def toml_document(path: Path) -> dict:
