@@ -369,3 +369,37 @@ def test_register_not_utf8_or_with_extra_cells_is_refused(tmp_path, capsys):
         assert main(["cut", "journey.mf4", "--register", str(tmp_path / name), "--out", str(out)]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and name in err[0] and "Traceback" not in err[0] and not out.exists()
+
+
+def _shuttle_files(tmp_path, register=SHUTTLE_REGISTER):
+    (tmp_path / "r.csv").write_text(register)
+    rec = _chainage_recording(lambda t: np.where(t <= 100.0, 20.0 * t, 2000.0 - 20.0 * (t - 100.0)), 200.0)
+    return write_recording(rec, tmp_path / "shuttle.h5"), tmp_path / "r.csv"
+
+
+def test_cut_refuses_bridge_ids_sharing_a_folder(tmp_path, capsys):
+    from ishm.journey.cut import cut_journey, write_cut
+
+    register = SHUTTLE_REGISTER.replace("A,", "A/1,") + "A_1,1.500,1.520,20.0\n"
+    recording, reg = _shuttle_files(tmp_path, register)
+    result = cut_journey(read_recording(recording), read_register(reg))
+    message = "bridge ids 'A/1' and 'A_1' would share the folder 'A_1' of the cut"
+    with pytest.raises(ParameterError, match=message):
+        write_cut(result, tmp_path / "lib")
+    assert not (tmp_path / "lib").exists()
+    out = tmp_path / "out"
+    assert main(["cut", str(recording), "--register", str(reg), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0] and not out.exists()
+
+
+def test_cut_refuses_a_folder_that_holds_a_cut(tmp_path, capsys):
+    recording, reg = _shuttle_files(tmp_path)
+    out = tmp_path / "out"
+    assert main(["cut", str(recording), "--register", str(reg), "--out", str(out)]) == 0
+    before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    capsys.readouterr()
+    assert main(["cut", str(recording), "--register", str(reg), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"ishm: error: --out {out} already holds a cut; choose a new folder"]
+    assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before          # nothing touched

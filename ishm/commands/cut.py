@@ -90,15 +90,17 @@ def _cut_sources(args):
 
 
 def _cmd_cut(args) -> int:
-    from ishm.journey.cut import CutOptions, cut_recordings, write_cut
+    from ishm.journey.cut import CutOptions, check_cut_folder, cut_folder_names, cut_recordings, write_cut
     from ishm.journey.register import read_register
 
     check_output(args.out, FOLDER, option="--out")
+    check_cut_folder(args.out, named=f"--out {args.out}")
     if args.min_speed >= args.max_speed:
         raise IshmError(f"--min-speed {args.min_speed:g} km/h must be below --max-speed {args.max_speed:g} km/h")
     options = CutOptions(approach_m=args.approach, exit_m=args.exit, min_speed_kmh=args.min_speed,
                          max_speed_kmh=args.max_speed, max_gap_s=args.max_gap, antenna_offset_m=args.antenna_offset)
     register = read_register(args.register)
+    cut_folder_names(b.id for b in register.bridges)
     train = None
     if args.train is not None:
         from ishm.trains import train_geometry

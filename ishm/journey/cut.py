@@ -36,7 +36,7 @@ from ishm.journey.register import BridgeRegister, RegisteredBridge
 from ishm.journey.track import LinePath, fit_motion, line_path, support_passes
 
 __all__ = ["CutOptions", "Passage", "CutResult", "cut_journey", "cut_recordings", "write_cut", "cancellation_track_m",
-           "CUT_FORMAT"]
+           "cut_folder_names", "check_cut_folder", "CUT_FORMAT"]
 
 logger = logging.getLogger(__name__)
 
@@ -438,6 +438,36 @@ def _safe(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("._") or "bridge"
 
 
+def cut_folder_names(bridge_ids) -> dict:
+    """Bridge id -> the name of its folder in a cut (characters other than letters, digits, ``.``, ``_``, ``-``
+    become ``_``).
+
+    Raises
+    ------
+    ParameterError
+        Where two ids would share a folder (compared regardless of case, as
+        on case-insensitive file systems), naming both.
+    """
+    names, seen = {}, {}
+    for bid in dict.fromkeys(bridge_ids):
+        name = _safe(bid)
+        other = seen.setdefault(name.casefold(), bid)
+        if other != bid:
+            raise ParameterError(f"bridge ids {other!r} and {bid!r} would share the folder {name!r} of the cut; "
+                                 "rename one in the register so that they differ in letters, digits, '.', '_' or '-'")
+        names[bid] = name
+    return names
+
+
+def check_cut_folder(folder, *, named: str | None = None) -> None:
+    """Refuse a folder that holds a cut already (its ``cut.json``): a new cut there would leave the crossings
+    of bridges it does not cut beside the new ones.  ``named`` is how the message names the folder
+    (default: its path)."""
+    folder = Path(folder)
+    if (folder / "cut.json").exists():
+        raise ParameterError(f"{named or folder} already holds a cut; choose a new folder")
+
+
 def write_cut(result: CutResult, folder, *, file_format: str = "npz") -> Path:
     """Write the crossings (``FOLDER/<bridge id>/``, each folder with its ``manifest.json``) and ``cut.json`` last.
 
@@ -445,6 +475,13 @@ def write_cut(result: CutResult, folder, *, file_format: str = "npz") -> Path:
     the position stream's dropouts and rejected fixes; ``passages.csv`` the
     same passages as a table.  Every file is written to a temporary name and
     renamed, and ``cut.json`` comes last: a folder without it is unfinished.
+
+    Raises
+    ------
+    ParameterError
+        Before anything is written: ``folder`` holds a cut already
+        (:func:`check_cut_folder`), or two bridge ids would share a folder
+        (:func:`cut_folder_names`).
     """
     from ishm.io import write_crossing, write_crossing_npz
     from ishm.io.inputs import MANIFEST_FORMAT, MANIFEST_NAME
@@ -452,13 +489,14 @@ def write_cut(result: CutResult, folder, *, file_format: str = "npz") -> Path:
     if file_format not in ("csv", "npz"):
         raise ParameterError(f"file_format={file_format!r} must be 'csv' or 'npz'")
     folder = Path(folder)
+    check_cut_folder(folder)
+    folder_of = cut_folder_names(p.bridge_id for p in result.passages)
     folder.mkdir(parents=True, exist_ok=True)
-    (folder / "cut.json").unlink(missing_ok=True)
     by_bridge: dict = {}
     for p in result.passages:
         if p.crossing is None:
             continue
-        sub = folder / _safe(p.bridge_id)
+        sub = folder / folder_of[p.bridge_id]
         sub.mkdir(exist_ok=True)
         stamp = p.crossing.extra["start_time"].replace(":", "").replace("-", "")
         name = f"crossing_{stamp}_{p.number:03d}.{file_format}"
