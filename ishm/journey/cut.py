@@ -7,7 +7,9 @@ through it, and cuts the accelerometer channels from the leading axle
 passage becomes a :class:`ishm.Crossing` — constant speed when the fixes show
 no change of speed, else with its :class:`ishm.crossing.SpeedProfile` — or is
 listed with the reason it was not cut: too slow, too fast, the train stops on
-the bridge, a dropout of the position stream over it, or no record of it.
+the bridge, its speed varies by more than ``ishm identify`` takes
+(:data:`ishm.identification.validate.MAX_SPEED_VARIATION` over the record),
+a dropout of the position stream over it, or no record of it.
 :func:`write_cut` writes the crossings (one folder per bridge, each with a
 ``manifest.json`` that ``ishm identify FOLDER`` reads) and ``cut.json``,
 the listing of every passage, last.  :func:`cut_recordings` cuts several
@@ -29,6 +31,7 @@ import numpy as np
 
 from ishm.crossing import Crossing, SpeedProfile, TrainGeometry
 from ishm.errors import ParameterError
+from ishm.identification.validate import MAX_SPEED_VARIATION
 from ishm.io.atomic import atomic_write
 from ishm.journey.gps import Fixes, fixes_from_recording
 from ishm.journey.recording import Recording
@@ -402,6 +405,11 @@ def _cut(recording, chans, train, bridge, number, motion, t_lo, t_hi, opts, entr
         else round(3.6 * v_entry, 9), entry_time_s=None if profile is not None else t_entry - t_first,
         span_m=bridge.span_m, train=train, extra=extra, speed_profile=profile,
         history=(f"cut from {recording.source} at {entry_text} (passage {number} of {bridge.id})",))
+    variation = crossing.speed_variation()
+    if variation > MAX_SPEED_VARIATION:
+        passage.reason = (f"speed varies by {100 * variation:.1f} % over the passage: ishm identify refuses "
+                          f"crossings above {100 * MAX_SPEED_VARIATION:g} %")
+        return passage
     passage.crossing, passage.notes = crossing, notes
     for note in notes:
         logger.warning("%s passage %d: %s", bridge.id, number, note)
