@@ -276,12 +276,13 @@ SHUTTLE_REGISTER = "id,support1_km,support2_km,span_m\nA,1.000,1.020,20.0\n"
 TRAIN_4 = {"name": "t", "axle_distances_m": [0.0, 2.5, 17.5, 20.0], "axle_bogies": [1, 1, 2, 2]}
 
 
-def _chainage_recording(chainage_of, duration_s, *, train=TRAIN_4, fs_hz=50.0, gps_hz=2.0):
-    """A recording with one bogie channel (noise) and the chainage stream ``chainage_of(t)`` (m) at ``gps_hz``."""
+def _chainage_recording(chainage_of, duration_s, *, train=TRAIN_4, fs_hz=50.0, gps_hz=2.0, acc_from_s=0.0):
+    """A recording with one bogie channel (noise, from ``acc_from_s`` on) and the chainage stream
+    ``chainage_of(t)`` (m) at ``gps_hz``."""
     rng = np.random.default_rng(7)
-    n = int(duration_s * fs_hz) + 1
+    n = int((duration_s - acc_from_s) * fs_hz) + 1
     t_fix = np.arange(0.0, duration_s + 1e-9, 1.0 / gps_hz)
-    chans = [RecordedChannel("b1_front", rng.standard_normal(n), fs_hz=fs_hz,
+    chans = [RecordedChannel("b1_front", rng.standard_normal(n), fs_hz=fs_hz, t0_s=acc_from_s,
                              meta={"body": "bogie", "index": 1, "position": "front"}),
              RecordedChannel("km", chainage_of(t_fix), "chainage", "m", times_s=t_fix)]
     return Recording(START, chans, train=train, source="shuttle")
@@ -424,3 +425,20 @@ def test_cut_lists_a_passage_whose_speed_varies_more_than_identify_takes(tmp_pat
     write_cut(result, tmp_path / "out")
     (entry,) = json.loads((tmp_path / "out" / "cut.json").read_text())["passages"]
     assert entry["status"] == "skipped" and entry["reason"] == p.reason and not (tmp_path / "out" / "A").exists()
+
+
+def test_cut_reports_each_skip_and_note_once_and_lists_notes_in_cut_json(tmp_path, capsys):
+    """At 20 m/s from chainage 0, the accelerometers from 48.5 s: bridge B (at 400 m, passed at 20 s) is not
+    recorded; bridge A (at 1000 m, 50 s) gets 30 m of approach, under the 20 + 2.5 + 30 m the cancellation needs."""
+    (tmp_path / "r.csv").write_text(SHUTTLE_REGISTER + "B,0.400,0.420,20.0\n")
+    rec = _chainage_recording(lambda t: 20.0 * t, 100.0, acc_from_s=48.5)
+    path = write_recording(rec, tmp_path / "late.h5")
+    out = tmp_path / "out"
+    assert main(["cut", str(path), "--register", str(tmp_path / "r.csv"), "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    note = "approach track 30 m, under the 52 m the cross-run cancellation needs: the record starts too late"
+    assert err.count(note) == 1 and err.count("the accelerometer channels do not record this passage") == 1
+    assert len(err.strip().splitlines()) == 2
+    by_id = {p["bridge_id"]: p for p in json.loads((out / "cut.json").read_text())["passages"]}
+    assert by_id["A"]["status"] == "cut" and by_id["A"]["notes"] == [note]
+    assert by_id["B"]["status"] == "skipped" and by_id["B"]["notes"] == []

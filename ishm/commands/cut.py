@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 from pathlib import Path
 
 from ishm.errors import IshmError
@@ -109,12 +108,7 @@ def _cmd_cut(args) -> int:
     channels = None if args.channels is None else [c.strip() for c in args.channels.split(",") if c.strip()]
     result = cut_recordings(_cut_sources(args), register, train=train, channels=channels, options=options)
     make_output(args.out, FOLDER, option="--out")
-    listing = write_cut(result, args.out, file_format=args.file_format)
-    for p in result.skipped:
-        print(f"ishm: {p.bridge_id} passage {p.number} at {p.entry_time}: not cut: {p.reason}", file=sys.stderr)
-    for p in result.passages:
-        for note in p.notes:
-            print(f"ishm: {p.bridge_id} passage {p.number}: {note}", file=sys.stderr)
+    listing = write_cut(result, args.out, file_format=args.file_format)   # the cut logged each skip and note
     bridges = sorted({p.bridge_id for p in result.passages if p.crossing is not None})
     print(f"cut {len(result.crossings)} crossing(s) of {len(result.passages)} passage(s) from "
           f"{len(result.recordings)} recording(s) into {Path(args.out)} ({len(result.skipped)} not cut, listed in "
