@@ -15,7 +15,7 @@ from ishm.crossing import Channel, Crossing, SpeedProfile, TrainGeometry
 from ishm.errors import CrossingFormatError, IshmError, ParameterError
 from ishm.io import read_crossing, write_crossing, write_crossing_npz
 from ishm.journey.formats import read_recording, write_recording
-from ishm.journey.gps import Fixes, from_local_m, read_gpx, read_nmea, to_local_m
+from ishm.journey.gps import Fixes, fixes_from_recording, from_local_m, read_gpx, read_nmea, to_local_m
 from ishm.journey.recording import Recording, RecordedChannel, described_channel
 from ishm.journey.register import read_register
 from ishm.journey.track import fit_motion, line_path
@@ -270,3 +270,175 @@ def test_cut_finds_every_passage_of_a_small_journey(tmp_path, capsys):
         assert abs(c.speed_kmh - journey.speeds_kmh[p["bridge_id"]]) < 2.0
         assert c.extra["bridge_id"] == p["bridge_id"] and c.speed_profile is None
     assert listing["dropouts_s"]                                # the dropout is reported
+
+
+SHUTTLE_REGISTER = "id,support1_km,support2_km,span_m\nA,1.000,1.020,20.0\n"
+TRAIN_4 = {"name": "t", "axle_distances_m": [0.0, 2.5, 17.5, 20.0], "axle_bogies": [1, 1, 2, 2]}
+
+
+def _chainage_recording(chainage_of, duration_s, *, train=TRAIN_4, fs_hz=50.0, gps_hz=2.0, acc_from_s=0.0):
+    """A recording with one bogie channel (noise, from ``acc_from_s`` on) and the chainage stream
+    ``chainage_of(t)`` (m) at ``gps_hz``."""
+    rng = np.random.default_rng(7)
+    n = int((duration_s - acc_from_s) * fs_hz) + 1
+    t_fix = np.arange(0.0, duration_s + 1e-9, 1.0 / gps_hz)
+    chans = [RecordedChannel("b1_front", rng.standard_normal(n), fs_hz=fs_hz, t0_s=acc_from_s,
+                             meta={"body": "bogie", "index": 1, "position": "front"}),
+             RecordedChannel("km", chainage_of(t_fix), "chainage", "m", times_s=t_fix)]
+    return Recording(START, chans, train=train, source="shuttle")
+
+
+def test_cut_finds_both_passages_of_a_shuttle_run(tmp_path):
+    """Out at 20 m/s to chainage 2000 m and back: entry at the first support (1000 m) at 50 s going out,
+    at the second (1020 m) at 100 + 980 / 20 = 149 s coming back."""
+    from ishm.journey.cut import cut_journey
+
+    (tmp_path / "r.csv").write_text(SHUTTLE_REGISTER)
+    rec = _chainage_recording(lambda t: np.where(t <= 100.0, 20.0 * t, 2000.0 - 20.0 * (t - 100.0)), 200.0)
+    result = cut_journey(rec, read_register(tmp_path / "r.csv"))
+    assert [p.reason for p in result.passages] == [None, None]
+    for p, truth_s in zip(result.passages, (50.0, 149.0)):
+        entry = dt.datetime.fromisoformat(p.entry_time.replace("Z", "+00:00"))
+        assert abs((entry - START).total_seconds() - truth_s) < 1e-6          # when the stream passes the support
+        c = p.crossing
+        start = dt.datetime.fromisoformat(c.extra["start_time"].replace("Z", "+00:00"))
+        assert abs((start - START).total_seconds() + c.entry_time_s - truth_s) < 0.01   # noise-free fixes
+        assert abs(c.speed_kmh - 72.0) < 0.01
+        x_first = -float(c.speed_kmh / 3.6 * c.entry_time_s)                # the record starts 120 m before
+        assert abs(x_first + 120.0) < 0.5
+
+
+def _nmea(body):
+    c = 0
+    for ch in body:
+        c ^= ord(ch)
+    return f"${body}*{c:02X}"
+
+
+def test_nmea_fix_just_after_midnight_before_the_next_rmc_is_on_the_new_day(tmp_path):
+    lines = [_nmea("GPRMC,235959.50,A,4700.000,N,00800.000,E,50.0,60.0,310524,,"),
+             _nmea("GPGGA,235959.50,4700.000,N,00800.000,E,1,08,1.0,400.0,M,,M,,"),
+             _nmea("GPGGA,000000.00,4700.001,N,00800.000,E,1,08,1.0,400.0,M,,M,,"),     # no RMC of 1 June yet
+             _nmea("GPGGA,000000.25,4700.002,N,00800.000,E,1,08,1.0,400.0,M,,M,,"),
+             _nmea("GPRMC,000000.50,A,4700.003,N,00800.000,E,50.0,60.0,010624,,"),
+             _nmea("GPGGA,000000.50,4700.003,N,00800.000,E,1,08,1.0,400.0,M,,M,,")]
+    (tmp_path / "log.nmea").write_text("\n".join(lines) + "\n")
+    start = dt.datetime(2024, 5, 31, 23, 59, 0, tzinfo=dt.timezone.utc)
+    fixes = read_nmea(tmp_path / "log.nmea", start)
+    assert np.allclose(fixes.times_s, [59.5, 60.0, 60.25, 60.5], rtol=0, atol=1e-9)
+    assert np.allclose(fixes.lat_deg, 47 + np.array([0.0, 0.001, 0.002, 0.003]) / 60, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("option, value, message", [
+    ("--gps-sigma", "-3", "argument --gps-sigma: -3 must be a finite number > 0 m"),
+    ("--gps-sigma", "0", "argument --gps-sigma: 0 must be a finite number > 0 m"),
+    ("--min-speed", "-5", "argument --min-speed: -5 must be a finite number > 0 km/h"),
+    ("--max-speed", "inf", "argument --max-speed: inf must be a finite number > 0 km/h"),
+    ("--max-gap", "0", "argument --max-gap: 0 must be a finite number > 0 s"),
+    ("--approach", "-1", "argument --approach: -1 must be a finite number > 0 m"),
+    ("--exit", "x", "argument --exit: x must be a finite number > 0 m"),
+    ("--antenna-offset", "nan", "argument --antenna-offset: nan must be a finite number (m)"),
+    ("--min-speed", "400", "--min-speed 400 km/h must be below --max-speed 360 km/h"),
+])
+def test_cut_numeric_options_are_checked_and_named(tmp_path, capsys, option, value, message):
+    (tmp_path / "r.csv").write_text(REGISTER)
+    out = tmp_path / "out"
+    status = main(["cut", "journey.mf4", "--register", str(tmp_path / "r.csv"), option, value, "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 2 and len(err) == 1 and message in err[0] and not out.exists(), err
+
+
+def test_a_stated_gps_error_must_be_positive(tmp_path):
+    (tmp_path / "log.nmea").write_text(_nmea("GPGGA,081500.00,4700.000,N,00800.000,E,1,08,1.5,400.0,M,,M,,") + "\n"
+                                       + _nmea("GPGGA,081501.00,4700.010,N,00800.010,E,1,08,1.5,400.0,M,,M,,") + "\n")
+    with pytest.raises(ParameterError, match=r"^sigma_m=0 must be a finite number > 0 m"):
+        read_nmea(tmp_path / "log.nmea", START, sigma_m=0.0)
+    with pytest.raises(ParameterError, match=r"^sigma_m=-3 must be a finite number > 0 m"):
+        fixes_from_recording(_recording(), sigma_m=-3.0)
+
+
+def test_register_not_utf8_or_with_extra_cells_is_refused(tmp_path, capsys):
+    (tmp_path / "latin1.csv").write_bytes("id,support1_km,support2_km,span_m,type\nA,1.0,1.02,20,Brücke\n"
+                                          .encode("latin-1"))
+    with pytest.raises(ParameterError, match=r"latin1.csv: not UTF-8 text \(a byte 0xfc .*save it as UTF-8"):
+        read_register(tmp_path / "latin1.csv")
+    (tmp_path / "extra.csv").write_text("id,support1_km,support2_km,span_m\nA,1.0,1.02,20\nB,2.0,2.02,20,steel\n")
+    with pytest.raises(ParameterError, match=r"extra.csv, row 3: 5 cells but the header has 4 columns"):
+        read_register(tmp_path / "extra.csv")
+    for name in ("latin1.csv", "extra.csv"):
+        out = tmp_path / "out"
+        assert main(["cut", "journey.mf4", "--register", str(tmp_path / name), "--out", str(out)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and name in err[0] and "Traceback" not in err[0] and not out.exists()
+
+
+def _shuttle_files(tmp_path, register=SHUTTLE_REGISTER):
+    (tmp_path / "r.csv").write_text(register)
+    rec = _chainage_recording(lambda t: np.where(t <= 100.0, 20.0 * t, 2000.0 - 20.0 * (t - 100.0)), 200.0)
+    return write_recording(rec, tmp_path / "shuttle.h5"), tmp_path / "r.csv"
+
+
+def test_cut_refuses_bridge_ids_sharing_a_folder(tmp_path, capsys):
+    from ishm.journey.cut import cut_journey, write_cut
+
+    register = SHUTTLE_REGISTER.replace("A,", "A/1,") + "A_1,1.500,1.520,20.0\n"
+    recording, reg = _shuttle_files(tmp_path, register)
+    result = cut_journey(read_recording(recording), read_register(reg))
+    message = "bridge ids 'A/1' and 'A_1' would share the folder 'A_1' of the cut"
+    with pytest.raises(ParameterError, match=message):
+        write_cut(result, tmp_path / "lib")
+    assert not (tmp_path / "lib").exists()
+    out = tmp_path / "out"
+    assert main(["cut", str(recording), "--register", str(reg), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0] and not out.exists()
+
+
+def test_cut_refuses_a_folder_that_holds_a_cut(tmp_path, capsys):
+    recording, reg = _shuttle_files(tmp_path)
+    out = tmp_path / "out"
+    assert main(["cut", str(recording), "--register", str(reg), "--out", str(out)]) == 0
+    before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    capsys.readouterr()
+    assert main(["cut", str(recording), "--register", str(reg), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"ishm: error: --out {out} already holds a cut; choose a new folder"]
+    assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before          # nothing touched
+
+
+def test_cut_lists_a_passage_whose_speed_varies_more_than_identify_takes(tmp_path):
+    """Braking at 0.2 m/s² from 30 m/s at chainage 0: the record runs from 120 m before the bridge
+    (880 m) to the last axle 60 m past it (1100 m), where v = sqrt(900 - 0.4 x)."""
+    from ishm.identification.validate import MAX_SPEED_VARIATION
+    from ishm.journey.cut import cut_journey, write_cut
+
+    (tmp_path / "r.csv").write_text(SHUTTLE_REGISTER)
+    rec = _chainage_recording(lambda t: 30.0 * t - 0.1 * t**2, 100.0)
+    result = cut_journey(rec, read_register(tmp_path / "r.csv"), fixes=fixes_from_recording(rec, sigma_m=0.5))
+    (p,) = result.passages
+    v_in, v_out = math.sqrt(900 - 0.4 * 880), math.sqrt(900 - 0.4 * 1100)
+    truth = 100 * (v_in - v_out) / (0.5 * (v_in + v_out))          # v is linear in t: its time mean is the midpoint
+    assert truth > 100 * MAX_SPEED_VARIATION and p.crossing is None
+    shown = float(p.reason.split("speed varies by ")[1].split(" %")[0])
+    assert abs(shown - truth) < 0.2                                  # the record's ends to a sample or two
+    assert p.reason.endswith("over the passage: ishm identify refuses crossings above 1 %")
+    write_cut(result, tmp_path / "out")
+    (entry,) = json.loads((tmp_path / "out" / "cut.json").read_text())["passages"]
+    assert entry["status"] == "skipped" and entry["reason"] == p.reason and not (tmp_path / "out" / "A").exists()
+
+
+def test_cut_reports_each_skip_and_note_once_and_lists_notes_in_cut_json(tmp_path, capsys):
+    """At 20 m/s from chainage 0, the accelerometers from 48.5 s: bridge B (at 400 m, passed at 20 s) is not
+    recorded; bridge A (at 1000 m, 50 s) gets 30 m of approach, under the 20 + 2.5 + 30 m the cancellation needs."""
+    (tmp_path / "r.csv").write_text(SHUTTLE_REGISTER + "B,0.400,0.420,20.0\n")
+    rec = _chainage_recording(lambda t: 20.0 * t, 100.0, acc_from_s=48.5)
+    path = write_recording(rec, tmp_path / "late.h5")
+    out = tmp_path / "out"
+    assert main(["cut", str(path), "--register", str(tmp_path / "r.csv"), "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    note = "approach track 30 m, under the 52 m the cross-run cancellation needs: the record starts too late"
+    assert err.count(note) == 1 and err.count("the accelerometer channels do not record this passage") == 1
+    assert len(err.strip().splitlines()) == 2
+    by_id = {p["bridge_id"]: p for p in json.loads((out / "cut.json").read_text())["passages"]}
+    assert by_id["A"]["status"] == "cut" and by_id["A"]["notes"] == [note]
+    assert by_id["B"]["status"] == "skipped" and by_id["B"]["notes"] == []

@@ -2,13 +2,36 @@
 
 from __future__ import annotations
 
-import sys
+import argparse
+import math
 from pathlib import Path
 
 from ishm.errors import IshmError
 from ishm.outputs import FOLDER, check_output, make_output
 
-__all__ = ["add_parser"]
+__all__ = ["add_parser", "number_type"]
+
+
+def number_type(unit: str, *, minimum: float | None = 0.0, inclusive: bool = False):
+    """An argparse ``type``: a finite float above ``minimum`` (at or above it with ``inclusive``; any with None).
+
+    Its error names the value and the bound, in ``unit``; argparse adds the
+    option (``argument --min-speed: -5 must be > 0 km/h``).
+    """
+    bound = "" if minimum is None else f" {'>=' if inclusive else '>'} {minimum:g} {unit}"
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        ok = math.isfinite(value) and (minimum is None or value > minimum or (inclusive and value == minimum))
+        if not ok:
+            raise argparse.ArgumentTypeError(f"{text} must be a finite number{bound or f' ({unit})'}")
+        return value
+
+    parse.__name__ = f"number ({unit})"
+    return parse
 
 
 def add_parser(sub) -> None:
@@ -26,18 +49,18 @@ def add_parser(sub) -> None:
     s.add_argument("--gps", action="append", default=None, metavar="GPS_LOG",
                    help="NMEA (.nmea/.txt/.log) or GPX (.gpx) log beside the recording, once per recording in the "
                         "same order (default: the recordings' own GPS channels)")
-    s.add_argument("--gps-sigma", type=float, default=None, metavar="M",
+    s.add_argument("--gps-sigma", type=number_type("m"), default=None, metavar="M",
                    help="1-sigma error of each fix, m (default: HDOP x 3 m where the log gives HDOP, else 5 m)")
     s.add_argument("--train", default=None, help="train preset or TOML file (default: the recording's own)")
     s.add_argument("--direction", choices=("forward", "reverse"), default="forward",
                    help="with --train: which end of the train leads")
     s.add_argument("--channels", default=None, help="comma-separated acceleration channels (default: all)")
-    s.add_argument("--approach", type=float, default=120.0, help="track before the bridge, m (default 120)")
-    s.add_argument("--exit", type=float, default=60.0, help="track after the last axle leaves, m (default 60)")
-    s.add_argument("--min-speed", type=float, default=20.0, help="slowest passage cut, km/h (default 20)")
-    s.add_argument("--max-speed", type=float, default=360.0, help="fastest passage cut, km/h (default 360)")
-    s.add_argument("--max-gap", type=float, default=3.0, help="longest gap between fixes, s (default 3)")
-    s.add_argument("--antenna-offset", type=float, default=0.0,
+    s.add_argument("--approach", type=number_type("m"), default=120.0, help="track before the bridge, m (default 120)")
+    s.add_argument("--exit", type=number_type("m"), default=60.0, help="track after the last axle leaves, m (default 60)")
+    s.add_argument("--min-speed", type=number_type("km/h"), default=20.0, help="slowest passage cut, km/h (default 20)")
+    s.add_argument("--max-speed", type=number_type("km/h"), default=360.0, help="fastest passage cut, km/h (default 360)")
+    s.add_argument("--max-gap", type=number_type("s"), default=3.0, help="longest gap between fixes, s (default 3)")
+    s.add_argument("--antenna-offset", type=number_type("m", minimum=None), default=0.0,
                    help="GPS antenna's distance behind the leading axle, m (default 0)")
     s.add_argument("--format", dest="file_format", choices=("npz", "csv"), default="npz",
                    help="crossing files: npz (default) or csv")
@@ -66,13 +89,17 @@ def _cut_sources(args):
 
 
 def _cmd_cut(args) -> int:
-    from ishm.journey.cut import CutOptions, cut_recordings, write_cut
+    from ishm.journey.cut import CutOptions, check_cut_folder, cut_folder_names, cut_recordings, write_cut
     from ishm.journey.register import read_register
 
     check_output(args.out, FOLDER, option="--out")
+    check_cut_folder(args.out, named=f"--out {args.out}")
+    if args.min_speed >= args.max_speed:
+        raise IshmError(f"--min-speed {args.min_speed:g} km/h must be below --max-speed {args.max_speed:g} km/h")
     options = CutOptions(approach_m=args.approach, exit_m=args.exit, min_speed_kmh=args.min_speed,
                          max_speed_kmh=args.max_speed, max_gap_s=args.max_gap, antenna_offset_m=args.antenna_offset)
     register = read_register(args.register)
+    cut_folder_names(b.id for b in register.bridges)
     train = None
     if args.train is not None:
         from ishm.trains import train_geometry
@@ -81,12 +108,7 @@ def _cmd_cut(args) -> int:
     channels = None if args.channels is None else [c.strip() for c in args.channels.split(",") if c.strip()]
     result = cut_recordings(_cut_sources(args), register, train=train, channels=channels, options=options)
     make_output(args.out, FOLDER, option="--out")
-    listing = write_cut(result, args.out, file_format=args.file_format)
-    for p in result.skipped:
-        print(f"ishm: {p.bridge_id} passage {p.number} at {p.entry_time}: not cut: {p.reason}", file=sys.stderr)
-    for p in result.passages:
-        for note in p.notes:
-            print(f"ishm: {p.bridge_id} passage {p.number}: {note}", file=sys.stderr)
+    listing = write_cut(result, args.out, file_format=args.file_format)   # the cut logged each skip and note
     bridges = sorted({p.bridge_id for p in result.passages if p.crossing is not None})
     print(f"cut {len(result.crossings)} crossing(s) of {len(result.passages)} passage(s) from "
           f"{len(result.recordings)} recording(s) into {Path(args.out)} ({len(result.skipped)} not cut, listed in "

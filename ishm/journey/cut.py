@@ -7,7 +7,9 @@ through it, and cuts the accelerometer channels from the leading axle
 passage becomes a :class:`ishm.Crossing` — constant speed when the fixes show
 no change of speed, else with its :class:`ishm.crossing.SpeedProfile` — or is
 listed with the reason it was not cut: too slow, too fast, the train stops on
-the bridge, a dropout of the position stream over it, or no record of it.
+the bridge, its speed varies by more than ``ishm identify`` takes
+(:data:`ishm.identification.validate.MAX_SPEED_VARIATION` over the record),
+a dropout of the position stream over it, or no record of it.
 :func:`write_cut` writes the crossings (one folder per bridge, each with a
 ``manifest.json`` that ``ishm identify FOLDER`` reads) and ``cut.json``,
 the listing of every passage, last.  :func:`cut_recordings` cuts several
@@ -29,6 +31,7 @@ import numpy as np
 
 from ishm.crossing import Crossing, SpeedProfile, TrainGeometry
 from ishm.errors import ParameterError
+from ishm.identification.validate import MAX_SPEED_VARIATION
 from ishm.io.atomic import atomic_write
 from ishm.journey.gps import Fixes, fixes_from_recording
 from ishm.journey.recording import Recording
@@ -36,7 +39,7 @@ from ishm.journey.register import BridgeRegister, RegisteredBridge
 from ishm.journey.track import LinePath, fit_motion, line_path, support_passes
 
 __all__ = ["CutOptions", "Passage", "CutResult", "cut_journey", "cut_recordings", "write_cut", "cancellation_track_m",
-           "CUT_FORMAT"]
+           "cut_folder_names", "check_cut_folder", "CUT_FORMAT"]
 
 logger = logging.getLogger(__name__)
 
@@ -84,7 +87,9 @@ class CutOptions:
                      "max_jump_speed_kmh", "max_lateral_m", "knot_step_s"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
-                raise ParameterError(f"{name}={float(v):g} must be > 0")
+                raise ParameterError(f"{name}={float(v):g} must be a finite number > 0")
+        if not np.isfinite(self.antenna_offset_m):
+            raise ParameterError(f"antenna_offset_m={float(self.antenna_offset_m):g} must be finite")
         if self.min_speed_kmh >= self.max_speed_kmh:
             raise ParameterError(f"min_speed_kmh={self.min_speed_kmh:g} must be below max_speed_kmh="
                                  f"{self.max_speed_kmh:g}")
@@ -282,7 +287,7 @@ def _bridge_passes(path: LinePath, bridge: RegisteredBridge, opts: CutOptions) -
     second = support_passes(path, p2, max_lateral_m=opts.max_lateral_m)
     out = []
     for t1, s1, sign1 in first:
-        near = [(abs(t2 - t1), t2, s2, sign2) for t2, s2, sign2 in second if abs(t2 - t1) < 600.0]
+        near = [(abs(t2 - t1), t2, s2, sign2) for t2, s2, sign2 in second if abs(t2 - t1) < 600.0 and sign2 == sign1]
         if not near:
             continue
         _, t2, s2, sign2 = min(near)
@@ -294,9 +299,9 @@ def _passage(recording, chans, train, bridge, number, path, t_pass, s_first, sig
     """One passage: its motion fitted, judged, and cut (or its reason)."""
     span = bridge.span_m
     x_fix = sign * (path.s_m - s_first) + opts.antenna_offset_m
-    x_smooth = np.maximum.accumulate(sign * (path.s_smooth_m - s_first) + opts.antenna_offset_m)
-    local = np.abs(path.times_s - t_pass) < 600.0
-    t_loc, x_loc = path.times_s[local], x_smooth[local]
+    local = _forward_run(path, sign * (path.s_smooth_m - s_first), t_pass)
+    t_loc = path.times_s[local]
+    x_loc = np.maximum.accumulate(sign * (path.s_smooth_m[local] - s_first) + opts.antenna_offset_m)
     x_end = span + train.length_m + opts.exit_m
     t_lo = float(np.interp(-opts.approach_m, x_loc, t_loc))
     t_hi = float(np.interp(x_end, x_loc, t_loc))
@@ -307,7 +312,7 @@ def _passage(recording, chans, train, bridge, number, path, t_pass, s_first, sig
         a, b = gap[0]
         skipped.reason = f"GPS dropout of {b - a:.1f} s ({a:.1f}-{b:.1f} s after the start) over the passage"
         return skipped
-    use = (path.times_s >= t_lo - 3.0) & (path.times_s <= t_hi + 3.0)
+    use = local & (path.times_s >= t_lo - 3.0) & (path.times_s <= t_hi + 3.0)
     if use.sum() < 4:
         skipped.reason = f"only {int(use.sum())} position fix(es) over the passage; at least 4 are needed"
         return skipped
@@ -321,6 +326,34 @@ def _passage(recording, chans, train, bridge, number, path, t_pass, s_first, sig
         skipped.reason = reason
         return skipped
     return _cut(recording, chans, train, bridge, number, motion, t_lo, t_hi, opts, entry_text, skipped.speed_kmh)
+
+
+def _forward_run(path: LinePath, x_m: np.ndarray, t_pass: float, *, window_s: float = 600.0) -> np.ndarray:
+    """Mask of the fixes of the run through a passage: within ``window_s`` of ``t_pass`` (s), from the turn
+    before it to the turn after it, so that a train running back along the line (a shuttle) is not mixed in.
+
+    ``x_m`` are the smoothed positions (m) counted in the passage's direction of travel; a turn is where
+    they fall back by more than ``max(10 m, 4 sigma)`` from their extreme.
+    """
+    t = path.times_s
+    near = np.flatnonzero(np.abs(t - t_pass) < window_s)
+    tol = max(10.0, 4.0 * float(np.max(path.sigma_m[near])))
+    k = int(near[np.argmin(np.abs(t[near] - t_pass))])
+    low = k
+    for i in range(k - 1, int(near[0]) - 1, -1):                # back in time: the positions fall to the turn
+        if x_m[i] > x_m[low] + tol:
+            break
+        if x_m[i] <= x_m[low]:
+            low = i
+    high = k
+    for i in range(k + 1, int(near[-1]) + 1):                    # on in time: they rise to the next turn
+        if x_m[i] < x_m[high] - tol:
+            break
+        if x_m[i] >= x_m[high]:
+            high = i
+    mask = np.zeros(t.size, bool)
+    mask[low:high + 1] = True
+    return mask
 
 
 def _speed_reason(v_on_kmh: np.ndarray, opts: CutOptions) -> str | None:
@@ -372,6 +405,11 @@ def _cut(recording, chans, train, bridge, number, motion, t_lo, t_hi, opts, entr
         else round(3.6 * v_entry, 9), entry_time_s=None if profile is not None else t_entry - t_first,
         span_m=bridge.span_m, train=train, extra=extra, speed_profile=profile,
         history=(f"cut from {recording.source} at {entry_text} (passage {number} of {bridge.id})",))
+    variation = crossing.speed_variation()
+    if variation > MAX_SPEED_VARIATION:
+        passage.reason = (f"speed varies by {100 * variation:.1f} % over the passage: ishm identify refuses "
+                          f"crossings above {100 * MAX_SPEED_VARIATION:g} %")
+        return passage
     passage.crossing, passage.notes = crossing, notes
     for note in notes:
         logger.warning("%s passage %d: %s", bridge.id, number, note)
@@ -408,6 +446,36 @@ def _safe(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("._") or "bridge"
 
 
+def cut_folder_names(bridge_ids) -> dict:
+    """Bridge id -> the name of its folder in a cut (characters other than letters, digits, ``.``, ``_``, ``-``
+    become ``_``).
+
+    Raises
+    ------
+    ParameterError
+        Where two ids would share a folder (compared regardless of case, as
+        on case-insensitive file systems), naming both.
+    """
+    names, seen = {}, {}
+    for bid in dict.fromkeys(bridge_ids):
+        name = _safe(bid)
+        other = seen.setdefault(name.casefold(), bid)
+        if other != bid:
+            raise ParameterError(f"bridge ids {other!r} and {bid!r} would share the folder {name!r} of the cut; "
+                                 "rename one in the register so that they differ in letters, digits, '.', '_' or '-'")
+        names[bid] = name
+    return names
+
+
+def check_cut_folder(folder, *, named: str | None = None) -> None:
+    """Refuse a folder that holds a cut already (its ``cut.json``): a new cut there would leave the crossings
+    of bridges it does not cut beside the new ones.  ``named`` is how the message names the folder
+    (default: its path)."""
+    folder = Path(folder)
+    if (folder / "cut.json").exists():
+        raise ParameterError(f"{named or folder} already holds a cut; choose a new folder")
+
+
 def write_cut(result: CutResult, folder, *, file_format: str = "npz") -> Path:
     """Write the crossings (``FOLDER/<bridge id>/``, each folder with its ``manifest.json``) and ``cut.json`` last.
 
@@ -415,6 +483,13 @@ def write_cut(result: CutResult, folder, *, file_format: str = "npz") -> Path:
     the position stream's dropouts and rejected fixes; ``passages.csv`` the
     same passages as a table.  Every file is written to a temporary name and
     renamed, and ``cut.json`` comes last: a folder without it is unfinished.
+
+    Raises
+    ------
+    ParameterError
+        Before anything is written: ``folder`` holds a cut already
+        (:func:`check_cut_folder`), or two bridge ids would share a folder
+        (:func:`cut_folder_names`).
     """
     from ishm.io import write_crossing, write_crossing_npz
     from ishm.io.inputs import MANIFEST_FORMAT, MANIFEST_NAME
@@ -422,13 +497,14 @@ def write_cut(result: CutResult, folder, *, file_format: str = "npz") -> Path:
     if file_format not in ("csv", "npz"):
         raise ParameterError(f"file_format={file_format!r} must be 'csv' or 'npz'")
     folder = Path(folder)
+    check_cut_folder(folder)
+    folder_of = cut_folder_names(p.bridge_id for p in result.passages)
     folder.mkdir(parents=True, exist_ok=True)
-    (folder / "cut.json").unlink(missing_ok=True)
     by_bridge: dict = {}
     for p in result.passages:
         if p.crossing is None:
             continue
-        sub = folder / _safe(p.bridge_id)
+        sub = folder / folder_of[p.bridge_id]
         sub.mkdir(exist_ok=True)
         stamp = p.crossing.extra["start_time"].replace(":", "").replace("-", "")
         name = f"crossing_{stamp}_{p.number:03d}.{file_format}"
