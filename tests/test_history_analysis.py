@@ -12,7 +12,8 @@ import pytest
 
 from ishm.errors import ParameterError
 from ishm.history import (HistoryRecord, arl_markov, arl_siegmund, design_cusum, detect_change, fit_compensation)
-from ishm.history.detect import cusum
+from ishm.history.detect import cusum, log_arl_siegmund
+from ishm.history.monitor import reference_period
 from ishm.refers_to import UNLOADED
 
 T0 = dt.datetime(2024, 1, 1, 8, 0, tzinfo=dt.timezone.utc)
@@ -132,3 +133,58 @@ def test_bad_designs_are_refused():
         design_cusum(2.0)
     with pytest.raises(ParameterError, match="side"):
         design_cusum(100.0, side="sideways")
+
+
+@pytest.mark.parametrize("arl0, shift", [(1e7, 0.01), (1e300, 1.0), (float("nan"), 1.0), (float("inf"), 1.0),
+                                         (100.0, 10.0), (100.0, 0.0), (100.0, -1.0), (100.0, float("nan")),
+                                         (100.0, float("inf"))])
+def test_an_arl0_or_shift_out_of_range_is_refused(arl0, shift):
+    with pytest.raises(ParameterError, match="ARL0|shift"):
+        design_cusum(arl0, shift_sigma=shift)
+
+
+def test_an_arl0_no_threshold_reaches_is_refused():
+    # k = 3: at h = 0 Siegmund's ARL is already (e^7 - 8)/18 ≈ 60 campaigns, above the 10 asked for
+    with pytest.raises(ParameterError, match="no CUSUM threshold reaches an ARL0 of 10"):
+        design_cusum(10.0, shift_sigma=6.0)
+
+
+def test_siegmunds_arl_is_overflow_safe_and_exact_at_the_extremes():
+    k, h = 5.0, 1000.0
+    b = h + 1.166
+    assert arl_siegmund(h, k) == np.inf                                 # beyond the float range, said so
+    assert log_arl_siegmund(h, k) == pytest.approx(2 * k * b - np.log(2 * k * k), rel=1e-12)
+    assert arl_siegmund(3.0, 1e-7) == pytest.approx((3.0 + 1.166) ** 2, rel=1e-6)   # Δ → 0: b²
+    x = 2 * 0.5 * (4.0 + 1.166)
+    assert arl_siegmund(4.0, 0.5) == pytest.approx((np.exp(x) - x - 1) / 0.5, rel=1e-12)
+
+
+@pytest.mark.parametrize("arl0, shift", [(1e6, 0.01), (1e6, 1.0), (10.0, 0.1), (3652.5, 6.0)])
+def test_designs_at_the_edges_of_the_ranges_reach_their_arl0(arl0, shift):
+    d = design_cusum(arl0, shift_sigma=shift)
+    assert arl_siegmund(d.h, d.k) == pytest.approx(arl0, rel=1e-9)
+    assert d.h >= 0 and np.isfinite(d.arl0_markov) and np.isfinite(d.arl_at_shift)
+
+
+@pytest.mark.parametrize("t0, knee", [(float("nan"), 0.0), (float("inf"), 0.0), (10.0, float("nan")),
+                                      (10.0, float("-inf")), ("ten", 0.0)])
+def test_t0_and_knee_must_be_finite(t0, knee):
+    with pytest.raises(ParameterError, match="must be a finite temperature"):
+        fit_compensation(history(50, 9), "B", REFERENCE, t0_c=t0, knee_c=knee)
+
+
+def test_a_fitted_knee_lies_on_the_tenth_of_a_degree_grid_and_prints_with_one_decimal():
+    comp = fit_compensation(history(600, 3), "B", (T0, T0 + dt.timedelta(days=599)), knee_c="fit")
+    assert comp.knee_c == round(comp.knee_c, 1)                          # exactly a tenth, no -1.8e-14
+    text = comp.summary()
+    assert f"knee at {comp.knee_c:.1f} °C (fitted" in text and "e-" not in text
+
+
+def test_a_date_only_reference_end_includes_that_days_campaigns():
+    records = history(40, 10)                          # one campaign a day at 08:00 from 2024-01-01
+    comp = fit_compensation(records, "B", ("2024-01-01", "2024-01-20"))
+    assert comp.n_reference == 20                      # 1 to 20 January, both included
+    (start, end), how = reference_period(records, "B", ("2024-01-01", "2024-01-20"))
+    assert end == dt.datetime(2024, 1, 20, 23, 59, 59, 999999, tzinfo=dt.timezone.utc) and how == "given"
+    comp = fit_compensation(records, "B", ("2024-01-01", "2024-01-20T08:00:00Z"))
+    assert comp.n_reference == 20                      # a time is taken as given, ends included

@@ -16,7 +16,7 @@ from ishm.history.campaigns import CampaignJob, identify_campaigns, plan_campaig
 from ishm.history.compensate import Compensation, Residuals, fit_compensation
 from ishm.history.detect import Alert, CusumDesign, Detection, arl_markov, arl_siegmund, design_cusum, detect_change
 from ishm.history.export import export_records
-from ishm.history.monitor import BridgeMonitoring, monitor_bridge
+from ishm.history.monitor import BridgeMonitoring, monitor_bridge, monitor_bridges
 from ishm.history.record import HistoryRecord, parse_utc, record_from_identification
 from ishm.history.schema import SCHEMA_VERSION
 from ishm.history.store import DEFAULT_DB, AddOutcome, HistoryStore, open_store
@@ -26,4 +26,5 @@ __all__ = ["HistoryRecord", "record_from_identification", "parse_utc", "HistoryS
            "DEFAULT_DB", "SCHEMA_VERSION", "CampaignJob", "plan_campaigns", "identify_campaigns",
            "TemperatureSeries", "read_temperature_csv", "attach_temperatures", "Compensation", "Residuals",
            "fit_compensation", "CusumDesign", "Alert", "Detection", "design_cusum", "detect_change", "arl_siegmund",
-           "arl_markov", "export_records", "BridgeMonitoring", "monitor_bridge"]
+           "arl_markov", "export_records", "BridgeMonitoring", "monitor_bridge",
+           "monitor_bridges"]

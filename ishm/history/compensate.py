@@ -24,6 +24,7 @@ z = r / sqrt(variance), which is N(0, 1) while the bridge behaves as in the refe
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -31,8 +32,9 @@ from scipy.optimize import minimize_scalar
 
 from ishm.errors import ParameterError
 from ishm.history.record import format_utc, parse_utc, refers_label
+from ishm.messages import plain
 
-__all__ = ["Compensation", "Residuals", "fit_compensation", "DEFAULT_T0_C", "DEFAULT_KNEE_C"]
+__all__ = ["Compensation", "Residuals", "fit_compensation", "check_temperatures", "DEFAULT_T0_C", "DEFAULT_KNEE_C"]
 
 DEFAULT_T0_C = 10.0
 DEFAULT_KNEE_C = 0.0
@@ -140,8 +142,8 @@ class Compensation:
                          "at every temperature")
         else:
             lines.append(f"  beta = {100 * beta[0]:+.3f} ± {100 * beta[1]:.3f} %/°C below the knee")
-        lines.append(f"  knee at {self.knee_c:g} °C " + (f"(fitted, ± {self.knee_uncertainty_c:.1f} °C)"
-                                                          if self.knee_fitted else "(given)"))
+        lines.append(f"  knee at {self.knee_c:.1f} °C (fitted, ± {self.knee_uncertainty_c:.1f} °C)" if self.knee_fitted
+                     else f"  knee at {self.knee_c:g} °C (given)")
         lines.append(f"  extra scatter tau = {self.tau_hz:.4f} Hz (1σ, beyond the answers' own uncertainty)")
         lines += [f"  note: {n}" for n in self.notes]
         return "\n".join(lines)
@@ -198,7 +200,7 @@ def _fit_tau(x, y, s2) -> float:
 def _fit_knee(t, y, s2, t0_c) -> tuple:
     """The maximum-likelihood knee (°C) over a 0.1 °C grid, and its 1σ half-interval (Δ(−2 log L) = 1)."""
     lo, hi = max(_KNEE_RANGE_C[0], float(np.min(t))), min(_KNEE_RANGE_C[1], float(np.max(t)), t0_c)
-    grid = np.arange(math.ceil(lo * 10) / 10, hi + 1e-9, 0.1)
+    grid = np.arange(math.ceil(lo * 10 - 1e-9), math.floor(hi * 10 + 1e-9) + 1) / 10.0      # whole tenths of a °C
     scores = []
     for k in grid:
         x = _design(t, t0_c, k, True)
@@ -215,6 +217,16 @@ def _fit_knee(t, y, s2, t0_c) -> tuple:
     return float(grid[i]), float(max(inside.max() - grid[i], grid[i] - inside.min(), 0.05))
 
 
+def check_temperatures(t0_c, knee_c) -> None:
+    """Refuse (ParameterError) a T0 (°C) or knee (°C, or ``"fit"``) that is not a finite number."""
+    for name, value in (("T0", t0_c), ("the knee", knee_c)):
+        if name == "the knee" and value == "fit":
+            continue
+        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+            raise ParameterError(f"{name} {plain(value)} must be a finite temperature, °C"
+                                 + (" (or 'fit')" if name == "the knee" else ""))
+
+
 def fit_compensation(records, bridge_id: str, reference, *, t0_c: float = DEFAULT_T0_C,
                      knee_c: float | str = DEFAULT_KNEE_C) -> Compensation:
     """Fit the temperature model of ``bridge_id`` on its answers in the ``reference`` period.
@@ -225,7 +237,8 @@ def fit_compensation(records, bridge_id: str, reference, *, t0_c: float = DEFAUL
         With temperatures (°C) attached (:func:`ishm.history.attach_temperatures`).
     bridge_id : str
     reference : (start, end)
-        The reference period (UTC, ISO 8601 or datetimes): campaigns starting in it, ends included.
+        The reference period (UTC, ISO 8601 or datetimes): campaigns starting in it, ends included (a
+        date-only end is the end of that day).
     t0_c : float
         Reference temperature T0, °C (f0 is the frequency there); at or above the knee.
     knee_c : float or "fit"
@@ -234,9 +247,12 @@ def fit_compensation(records, bridge_id: str, reference, *, t0_c: float = DEFAUL
     Raises
     ------
     ParameterError
-        Too few reference answers with temperatures, a bad period, T0 below the knee.
+        Too few reference answers with temperatures, a bad period, T0 below the knee, a T0 or knee
+        that is not a finite number.
     """
-    start, end = (parse_utc(reference[0], what="reference start"), parse_utc(reference[1], what="reference end"))
+    start = parse_utc(reference[0], what="reference start")
+    end = parse_utc(reference[1], what="reference end", end_of_day=True)
+    check_temperatures(t0_c, knee_c)
     if end <= start:
         raise ParameterError(f"the reference period {format_utc(start)} .. {format_utc(end)} must end after it starts")
     mine = [r for r in records if r.bridge_id == bridge_id and start <= r.start_utc <= end]

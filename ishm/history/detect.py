@@ -41,23 +41,52 @@ from ishm.errors import ParameterError
 from ishm.history.record import format_utc
 
 __all__ = ["CusumDesign", "Alert", "Detection", "design_cusum", "arl_siegmund", "arl_markov", "cusum",
-           "detect_change", "SIDES", "DAYS_PER_YEAR"]
+           "detect_change", "log_arl_siegmund", "SIDES", "DAYS_PER_YEAR", "ARL0_RANGE",
+           "MAX_SHIFT_SIGMA"]
 
 SIDES = ("down", "up", "both")
 DAYS_PER_YEAR = 365.25
 _SIEGMUND_SHIFT = 1.166
+_LOG_FLOAT_MAX = math.log(1.7976931348623157e308)
+#: The in-control ARL asked for must lie in this range (campaigns between false alarms).
+ARL0_RANGE = (10.0, 1e6)
+#: The largest shift to detect, σ of the residuals (beyond it a single campaign shows the change).
+MAX_SHIFT_SIGMA = 6.0
+
+
+def _log_g(x: float) -> float:
+    """log(e^x - x - 1) for x != 0, without overflow for large x or cancellation for small |x|."""
+    if x > 30.0:
+        return x + math.log1p(-(x + 1.0) * math.exp(-x))
+    if abs(x) < 1e-4:
+        return math.log(0.5 * x * x * (1.0 + x / 3.0 + x * x / 12.0))
+    return math.log(math.expm1(x) - x)
+
+
+def log_arl_siegmund(h: float, k: float, mu: float = 0.0) -> float:
+    """The natural log of :func:`arl_siegmund` (finite where the ARL itself exceeds the float range)."""
+    delta, b = mu - k, h + _SIEGMUND_SHIFT
+    if delta == 0.0:
+        return 2.0 * math.log(b)
+    return _log_g(-2.0 * delta * b) - math.log(2.0 * delta * delta)
 
 
 def arl_siegmund(h: float, k: float, mu: float = 0.0) -> float:
-    """Siegmund's approximation of a one-sided CUSUM's average run length (observations), N(mu, 1) data."""
-    delta, b = mu - k, h + _SIEGMUND_SHIFT
-    if abs(delta) < 1e-9:
-        return b * b
-    return (math.exp(-2.0 * delta * b) + 2.0 * delta * b - 1.0) / (2.0 * delta * delta)
+    """Siegmund's approximation of a one-sided CUSUM's average run length (observations), N(mu, 1) data.
+
+    ``math.inf`` where the ARL exceeds the float range (about 1.8e308).
+    """
+    log_arl = log_arl_siegmund(h, k, mu)
+    return math.inf if log_arl > _LOG_FLOAT_MAX else math.exp(log_arl)
 
 
-def arl_markov(h: float, k: float, mu: float = 0.0, *, n_states: int = 200) -> float:
-    """The same ARL by the Markov-chain approximation (Brook & Evans 1972), ``n_states`` states in [0, h)."""
+def arl_markov(h: float, k: float, mu: float = 0.0, *, n_states: int | None = None) -> float:
+    """The same ARL by the Markov-chain approximation (Brook & Evans 1972), ``n_states`` states in [0, h).
+
+    ``n_states`` None: one per 0.05 σ of h, at least 200 and at most 1000.
+    """
+    if n_states is None:
+        n_states = int(min(1000, max(200, math.ceil(h / 0.05))))
     w = 2.0 * h / (2 * n_states - 1)
     levels = np.arange(n_states) * w
     upper = (np.arange(n_states) + 0.5) * w
@@ -98,23 +127,52 @@ class CusumDesign:
 def design_cusum(arl0: float, *, shift_sigma: float = 1.0, side: str = "down") -> CusumDesign:
     """The CUSUM (k = shift/2, h from Siegmund's approximation) whose in-control ARL is ``arl0`` campaigns.
 
+    Parameters
+    ----------
+    arl0 : float
+        Campaigns between false alarms while the bridge is unchanged, in :data:`ARL0_RANGE`.
+    shift_sigma : float
+        The shift to detect, σ of the residuals, in (0, :data:`MAX_SHIFT_SIGMA`].
+    side : str
+        One of :data:`SIDES`.
+
     Raises
     ------
     ParameterError
-        For an ARL0 below 10 campaigns, a shift that is not positive, or an unknown side.
+        For an ARL0 or a shift outside its range, an unknown side, or an ARL0 that no threshold h >= 0
+        reaches with this shift (even h = 0 gives more campaigns between false alarms).
     """
     if side not in SIDES:
         raise ParameterError(f"side {side!r} must be one of {', '.join(SIDES)}")
-    if not (math.isfinite(arl0) and arl0 >= 10):
-        raise ParameterError(f"ARL0 {arl0:g} must be at least 10 campaigns between false alarms")
-    if not (math.isfinite(shift_sigma) and shift_sigma > 0):
-        raise ParameterError(f"the shift to detect {shift_sigma:g} must be a positive number of σ")
+    lo, hi = ARL0_RANGE
+    if not (math.isfinite(arl0) and lo <= arl0 <= hi):
+        raise ParameterError(f"ARL0 {arl0:g} must be from {lo:g} to {hi:g} campaigns between false alarms")
+    if not (math.isfinite(shift_sigma) and 0 < shift_sigma <= MAX_SHIFT_SIGMA):
+        raise ParameterError(f"the shift to detect {shift_sigma:g} must be a positive number of σ, at most "
+                             f"{MAX_SHIFT_SIGMA:g}")
     k = shift_sigma / 2.0
     per_side = 2.0 * arl0 if side == "both" else arl0
-    h = brentq(lambda h: arl_siegmund(h, k) - per_side, 1e-6, 100.0)
+    h = _threshold(k, per_side, shift_sigma)
     both = (lambda f: 1.0 / (2.0 / f(h, k))) if side == "both" else (lambda f: f(h, k))
     return CusumDesign(k, h, side, float(arl0), float(both(arl_markov)), float(shift_sigma),
                        float(arl_siegmund(h, k, mu=shift_sigma)))
+
+
+def _threshold(k: float, arl: float, shift_sigma: float) -> float:
+    """The h (σ) whose one-sided in-control ARL (Siegmund) is ``arl``; the ARL grows with h without bound."""
+    target = math.log(arl)
+
+    def gap(h):
+        return log_arl_siegmund(h, k) - target
+
+    if gap(0.0) >= 0.0:
+        raise ParameterError(f"no CUSUM threshold reaches an ARL0 of {arl:g} campaigns per side with a "
+                             f"{shift_sigma:g}σ shift: even h = 0 gives {arl_siegmund(0.0, k):.0f}; ask for a "
+                             "larger --arl0 or a smaller --shift")
+    top = 1.0
+    while gap(top) < 0.0:
+        top *= 2.0
+    return float(brentq(gap, 0.0, top, xtol=1e-10, rtol=1e-12))
 
 
 def cusum(z, k: float) -> tuple:

@@ -3,26 +3,30 @@
 from __future__ import annotations
 
 import datetime as _dt
+import logging
 from dataclasses import dataclass
 
-from ishm.errors import ParameterError
-from ishm.history.compensate import DEFAULT_KNEE_C, DEFAULT_T0_C, fit_compensation
+from ishm.errors import IshmError, ParameterError
+from ishm.history.compensate import DEFAULT_KNEE_C, DEFAULT_T0_C, check_temperatures, fit_compensation
 from ishm.history.detect import DAYS_PER_YEAR, design_cusum, detect_change
 from ishm.history.record import format_utc, parse_utc
 from ishm.history.temperature import attach_temperatures
 
-__all__ = ["BridgeMonitoring", "monitor_bridge", "reference_period", "DEFAULT_REFERENCE_DAYS", "DEFAULT_ARL0"]
+__all__ = ["BridgeMonitoring", "monitor_bridge", "monitor_bridges", "reference_period", "DEFAULT_REFERENCE_DAYS", "DEFAULT_ARL0"]
 
 #: The reference period when none is given: the bridge's first 90 days of campaigns.
 DEFAULT_REFERENCE_DAYS = 90.0
 #: The in-control ARL when none is given: ten years of daily campaigns.
 DEFAULT_ARL0 = 3652.5
 
+log = logging.getLogger(__name__)
+
 
 def reference_period(records, bridge_id: str, given=None, *, days: float = DEFAULT_REFERENCE_DAYS) -> tuple:
     """``given`` (start, end) as UTC datetimes, or the first ``days`` days of the bridge's campaigns; and how chosen."""
     if given is not None:
-        return (parse_utc(given[0], what="reference start"), parse_utc(given[1], what="reference end")), "given"
+        return (parse_utc(given[0], what="reference start"),
+                parse_utc(given[1], what="reference end", end_of_day=True)), "given"
     mine = sorted(r.start_utc for r in records if r.bridge_id == bridge_id)
     if not mine:
         raise ParameterError(f"bridge {bridge_id!r} has no campaigns in the store")
@@ -100,3 +104,29 @@ def monitor_bridge(records, bridge_id: str, *, reference=None, temperature=None,
     if len(notes) > 3:
         notes = notes[:3] + [f"... and {len(notes) - 3} more campaign(s) without a temperature from the series"]
     return BridgeMonitoring(bridge_id, comp, residuals, detection, how, campaigns_per_year(mine), tuple(notes))
+
+
+def monitor_bridges(records, bridge_ids, **options) -> tuple:
+    """:func:`monitor_bridge` on each of ``bridge_ids``; a bridge that cannot be analysed does not stop the others.
+
+    ``options`` as :func:`monitor_bridge`.  Returns ``(monitored, failures)``: the
+    :class:`BridgeMonitoring` of each bridge analysed, and ``(bridge_id, reason)`` of each that could
+    not be (too few reference answers, no temperatures, ...), both in the order of ``bridge_ids``.
+
+    Raises
+    ------
+    ParameterError
+        When the options themselves are bad (T0 or the knee not finite, the CUSUM cannot be designed):
+        no bridge could use them.
+    """
+    check_temperatures(options.get("t0_c", DEFAULT_T0_C), options.get("knee_c", DEFAULT_KNEE_C))
+    design_cusum(options.get("arl0", DEFAULT_ARL0), shift_sigma=options.get("shift_sigma", 1.0),
+                 side=options.get("side", "down"))
+    monitored, failures = [], []
+    for bridge in bridge_ids:
+        try:
+            monitored.append(monitor_bridge(records, bridge, **options))
+        except IshmError as exc:
+            log.info("bridge %s not analysed: %s", bridge, exc)
+            failures.append((bridge, str(exc)))
+    return tuple(monitored), tuple(failures)

@@ -10,17 +10,23 @@ JSON (:meth:`ishm.identification.Identification.to_dict`).
 from __future__ import annotations
 
 import datetime as _dt
+import json
 import math
+import numbers
 from dataclasses import dataclass, field, replace
 
 from ishm.errors import ParameterError
+from ishm.messages import plain
 from ishm.refers_to import LOADED, UNLOADED
 
 __all__ = ["HistoryRecord", "record_from_identification", "parse_utc", "format_utc", "refers_label"]
 
 
-def parse_utc(text, *, what: str = "time") -> _dt.datetime:
+def parse_utc(text, *, what: str = "time", end_of_day: bool = False) -> _dt.datetime:
     """An ISO 8601 time (``2024-05-03T10:15:04Z``; a time without a zone is taken as UTC) as an aware UTC datetime.
+
+    ``end_of_day``: a date alone (``2024-03-31``) is the last microsecond of that day (UTC), for the end
+    of a period whose ends are included; otherwise a date alone is its midnight.
 
     Raises
     ------
@@ -37,9 +43,19 @@ def parse_utc(text, *, what: str = "time") -> _dt.datetime:
             value = _dt.datetime.fromisoformat(s)
         except ValueError:
             raise ParameterError(f"{what} {text!r} is not an ISO 8601 time like 2024-05-03T10:15:04Z") from None
+        if end_of_day and _is_date_only(s):
+            value += _dt.timedelta(days=1, microseconds=-1)
     if value.tzinfo is None:
         value = value.replace(tzinfo=_dt.timezone.utc)
     return value.astimezone(_dt.timezone.utc)
+
+
+def _is_date_only(text: str) -> bool:
+    try:
+        _dt.date.fromisoformat(text)
+    except ValueError:
+        return False
+    return True
 
 
 def format_utc(value: _dt.datetime) -> str:
@@ -52,6 +68,20 @@ def refers_label(refers_to: str | None) -> str:
     return {UNLOADED: "unloaded", LOADED: "loaded"}.get(refers_to, str(refers_to))
 
 
+def _finite(value, what: str, unit: str) -> float:
+    """``value`` as a float when it is a finite number (not text, not a bool), else ParameterError."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+        raise ParameterError(f"{what} {plain(value)} must be a finite number, {unit}")
+    return float(value)
+
+
+def _positive(value, what: str, unit: str) -> float:
+    value = _finite(value, what, unit)
+    if value <= 0:
+        raise ParameterError(f"{what} {plain(value)} must be positive, {unit}")
+    return value
+
+
 @dataclass(frozen=True)
 class HistoryRecord:
     """One campaign's identification as the history store holds it.
@@ -62,7 +92,7 @@ class HistoryRecord:
     start_utc, end_utc : datetime
         The first and last crossing of the campaign (aware, UTC).
     frequency_hz, uncertainty_hz : float or None
-        The answer and its standard uncertainty (1σ), Hz; None for a refusal.
+        The answer and its standard uncertainty (1σ), Hz: finite and positive; both None for a refusal.
     reason : str or None
         Why there is no answer (None when there is one).
     refers_to : str
@@ -73,11 +103,11 @@ class HistoryRecord:
     trains : tuple of str
         The trains' names (as the crossings describe them), in run order.
     speeds_kmh : tuple of float
-        The runs' speeds, km/h.
+        The runs' speeds, km/h (finite, positive).
     temperature_c : float or None
         The temperature at the campaign, °C, where known; ``temperature_from`` says where it came from.
     identification : dict
-        The identification's full JSON.
+        The identification's full JSON (no NaN or infinity anywhere in it).
     record_id : int or None
         The store's id (None before it is stored).
     """
@@ -109,13 +139,28 @@ class HistoryRecord:
         if self.end_utc < self.start_utc:
             raise ParameterError(f"bridge {self.bridge_id}: end_utc {format_utc(self.end_utc)} is before "
                                  f"start_utc {format_utc(self.start_utc)}")
+        where = f"bridge {self.bridge_id}, {format_utc(self.start_utc)}"
         if (self.frequency_hz is None) == (self.reason is None):
-            raise ParameterError(f"bridge {self.bridge_id}, {format_utc(self.start_utc)}: a record holds an answer "
-                                 "with its uncertainty, or a refusal with its reason, not both or neither")
-        if self.temperature_c is not None and not math.isfinite(self.temperature_c):
-            raise ParameterError(f"bridge {self.bridge_id}: temperature_c {self.temperature_c} must be finite, °C")
+            raise ParameterError(f"{where}: a record holds an answer with its uncertainty, or a refusal with its "
+                                 "reason, not both or neither")
+        if self.frequency_hz is not None:
+            for name in ("frequency_hz", "uncertainty_hz"):
+                object.__setattr__(self, name, _positive(getattr(self, name), f"{where}: {name}", "Hz"))
+        elif self.uncertainty_hz is not None:
+            raise ParameterError(f"{where}: a refusal has no uncertainty (uncertainty_hz "
+                                 f"{plain(self.uncertainty_hz)} with no frequency_hz)")
+        if self.temperature_c is not None:
+            object.__setattr__(self, "temperature_c", _finite(self.temperature_c, f"{where}: temperature_c", "°C"))
         object.__setattr__(self, "trains", tuple(self.trains))
-        object.__setattr__(self, "speeds_kmh", tuple(float(v) for v in self.speeds_kmh))
+        object.__setattr__(self, "speeds_kmh", tuple(_positive(v, f"{where}: speeds_kmh", "km/h")
+                                                     for v in self.speeds_kmh))
+        try:
+            json.dumps(self.identification, allow_nan=False)
+        except ValueError:
+            raise ParameterError(f"{where}: the identification's JSON holds NaN or infinity; JSON has no such "
+                                 "numbers (write it with ishm identify --json)") from None
+        except TypeError as exc:
+            raise ParameterError(f"{where}: the identification is not JSON ({exc})") from None
 
     @property
     def mid_utc(self) -> _dt.datetime:
