@@ -2,7 +2,8 @@
 
 :func:`open_store` opens (and, where allowed, creates) a store and brings its schema up to
 :data:`~ishm.history.schema.SCHEMA_VERSION` by the ordered migrations of
-:mod:`ishm.history.schema`.  :meth:`HistoryStore.add` stores records in one transaction and skips
+:mod:`ishm.history.schema`, all in one transaction; opened for reading only, it writes nothing and
+refuses an older store.  :meth:`HistoryStore.add` stores records in one transaction and skips
 those already stored (same bridge, same time span of crossings), saying which.
 
 Examples
@@ -15,6 +16,7 @@ Examples
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import json
 import logging
@@ -26,7 +28,7 @@ from ishm.errors import IshmError, ParameterError
 from ishm.history.record import HistoryRecord, format_utc, parse_utc
 from ishm.history.schema import SCHEMA_VERSION, TABLE, VERSION_TABLE, migration_statements
 
-__all__ = ["HistoryStore", "AddOutcome", "open_store", "DEFAULT_DB", "describe_db"]
+__all__ = ["HistoryStore", "AddOutcome", "open_store", "DEFAULT_DB", "describe_db", "database_errors", "first_line"]
 
 log = logging.getLogger(__name__)
 
@@ -68,12 +70,18 @@ class AddOutcome:
 
 
 class HistoryStore:
-    """An open history store (use :func:`open_store`); a context manager that closes it."""
+    """An open history store (use :func:`open_store`); a context manager that closes it.
 
-    def __init__(self, connection, dialect: str, name: str):
+    Every database error is raised as :class:`~ishm.errors.IshmError` naming the store and the
+    database's first line of complaint.
+    """
+
+    def __init__(self, connection, dialect: str, name: str, *, read_only: bool = False):
         self._conn = connection
         self.dialect = dialect
         self.name = name
+        self.read_only = read_only
+        self._errors = database_errors(dialect)
 
     # -------------------------------------------------------------- lifecycle
     def __enter__(self):
@@ -83,7 +91,8 @@ class HistoryStore:
         self.close()
 
     def close(self) -> None:
-        self._conn.close()
+        with contextlib.suppress(*self._errors):
+            self._conn.close()
 
     def _sql(self, text: str) -> str:
         return text if self.dialect == "sqlite" else text.replace("?", "%s")
@@ -91,6 +100,31 @@ class HistoryStore:
     def _execute(self, cursor, text: str, params=()):
         cursor.execute(self._sql(text), params)
         return cursor
+
+    @contextlib.contextmanager
+    def _transaction(self):
+        """One explicit transaction: committed when the block ends, rolled back (DDL included) when it raises.
+
+        The SQLite connection is in autocommit mode (``isolation_level=None``), so ``BEGIN`` here makes
+        the ALTER TABLEs of a migration part of the transaction; PostgreSQL's DDL is transactional.
+        """
+        if self.dialect == "sqlite":
+            self._conn.execute("BEGIN")
+        try:
+            yield
+        except BaseException:
+            with contextlib.suppress(*self._errors):
+                self._conn.rollback()
+            raise
+        self._conn.commit()
+
+    @contextlib.contextmanager
+    def _reporting(self, doing: str):
+        """Database errors inside the block as one IshmError: what was being done, where, and why."""
+        try:
+            yield
+        except self._errors as exc:
+            raise IshmError(f"{doing} the history store {self.name} failed: {first_line(exc)}") from None
 
     # -------------------------------------------------------------- schema
     def schema_version(self) -> int:
@@ -109,30 +143,42 @@ class HistoryStore:
         return bool(self._execute(cur, q, (table,)).fetchone()[0])
 
     def migrate(self, target: int = SCHEMA_VERSION) -> list:
-        """Apply the migrations up to ``target`` in one transaction; returns the versions applied."""
+        """Apply the migrations up to ``target`` in one transaction (all or none); returns the versions applied.
+
+        Raises
+        ------
+        IshmError
+            ``"migration N failed: ..."`` (the store stays at its old version), a store newer than this
+            ishm, or a store opened read-only.
+        """
         current = self.schema_version()
         if current > SCHEMA_VERSION:
             raise IshmError(f"the history store {self.name} has schema version {current}, newer than this ishm "
                             f"knows ({SCHEMA_VERSION}): upgrade ishm to use it")
         if not 1 <= target <= SCHEMA_VERSION:
             raise ParameterError(f"schema version {target} must be in 1..{SCHEMA_VERSION}")
+        if current >= target:
+            return []
+        if self.read_only:
+            raise IshmError(f"the history store {self.name} is at schema version {current}; `ishm history add` "
+                            "migrates it")
         applied = []
-        cur = self._conn.cursor()
-        try:
-            if current == 0:
-                self._execute(cur, f"CREATE TABLE {VERSION_TABLE} (version INTEGER PRIMARY KEY, applied_utc TEXT NOT NULL)")
+        with self._transaction():
+            cur = self._conn.cursor()
             for version in range(current + 1, target + 1):
-                for statement in migration_statements(version, self.dialect):
-                    self._execute(cur, statement)
-                self._execute(cur, f"INSERT INTO {VERSION_TABLE} (version, applied_utc) VALUES (?, ?)",
-                              (version, format_utc(_dt.datetime.now(_dt.timezone.utc))))
+                try:
+                    if version == 1:
+                        self._execute(cur, f"CREATE TABLE {VERSION_TABLE} (version INTEGER PRIMARY KEY, "
+                                           "applied_utc TEXT NOT NULL)")
+                    for statement in migration_statements(version, self.dialect):
+                        self._execute(cur, statement)
+                    self._execute(cur, f"INSERT INTO {VERSION_TABLE} (version, applied_utc) VALUES (?, ?)",
+                                  (version, format_utc(_dt.datetime.now(_dt.timezone.utc))))
+                except self._errors as exc:
+                    raise IshmError(f"the history store {self.name}: migration {version} failed: {first_line(exc)} "
+                                    f"(the store stays at schema version {current})") from None
                 applied.append(version)
-            self._conn.commit()
-        except BaseException:
-            self._conn.rollback()
-            raise
-        if applied:
-            log.info("history store %s: schema migrated from version %d to %d", self.name, current, target)
+        log.info("history store %s: schema migrated from version %d to %d", self.name, current, target)
         return applied
 
     # -------------------------------------------------------------- records
@@ -147,20 +193,19 @@ class HistoryStore:
         placeholders = ", ".join("?" for _ in _COLUMNS)
         insert = (f"INSERT INTO {TABLE} ({', '.join(_COLUMNS)}) VALUES ({placeholders}) "
                   "ON CONFLICT (bridge_id, start_utc, end_utc) DO NOTHING")
-        cur = self._conn.cursor()
-        try:
+        with self._reporting("adding to"), self._transaction():
+            cur = self._conn.cursor()
             for record in records:
                 self._execute(cur, insert, _row_of(record, now))
                 (added if cur.rowcount == 1 else duplicates).append(record)
-            self._conn.commit()
-        except BaseException:
-            self._conn.rollback()
-            raise
         log.info("history store %s: %d added, %d already stored", self.name, len(added), len(duplicates))
         return AddOutcome(tuple(added), tuple(duplicates))
 
     def records(self, bridge_id: str | None = None, *, start_utc=None, end_utc=None) -> list:
-        """The stored records in time order (of one bridge, and of campaigns starting in [start, end] UTC)."""
+        """The stored records, by bridge id (code-point order, as :meth:`bridges`) and then time.
+
+        Of one bridge, and of campaigns starting in [start, end] UTC (a date-only end: the end of that day).
+        """
         where, params = [], []
         if bridge_id is not None:
             where.append("bridge_id = ?")
@@ -170,16 +215,25 @@ class HistoryStore:
             params.append(format_utc(parse_utc(start_utc, what="start")))
         if end_utc is not None:
             where.append("start_utc <= ?")
-            params.append(format_utc(parse_utc(end_utc, what="end")))
+            params.append(format_utc(parse_utc(end_utc, what="end", end_of_day=True)))
         clause = f" WHERE {' AND '.join(where)}" if where else ""
-        cur = self._execute(self._conn.cursor(), f"SELECT id, {', '.join(_COLUMNS)} FROM {TABLE}{clause} "
-                                                 "ORDER BY bridge_id, start_utc, end_utc", params)
-        return [_record_of(row) for row in cur.fetchall()]
+        with self._reporting("reading"):
+            rows = self._execute(self._conn.cursor(), f"SELECT id, {', '.join(_COLUMNS)} FROM {TABLE}{clause}",
+                                 params).fetchall()
+            self._end_read()
+        # sorted here, not by ORDER BY: SQLite compares text by bytes, PostgreSQL by its locale's collation
+        return sorted((_record_of(row) for row in rows), key=lambda r: (r.bridge_id, r.start_utc, r.end_utc))
 
     def bridges(self) -> list:
-        """The bridge ids in the store, sorted."""
-        cur = self._execute(self._conn.cursor(), f"SELECT DISTINCT bridge_id FROM {TABLE} ORDER BY bridge_id")
-        return [row[0] for row in cur.fetchall()]
+        """The bridge ids in the store, in code-point order (``"B10" < "B2" < "b2"``) on both back ends."""
+        with self._reporting("reading"):
+            rows = self._execute(self._conn.cursor(), f"SELECT DISTINCT bridge_id FROM {TABLE}").fetchall()
+            self._end_read()
+        return sorted(row[0] for row in rows)
+
+    def _end_read(self) -> None:
+        if self.dialect == "postgresql":          # psycopg opened a transaction for the SELECT
+            self._conn.commit()
 
 
 def _row_of(r: HistoryRecord, added_utc: str) -> tuple:
@@ -210,43 +264,77 @@ def open_store(db=DEFAULT_DB, *, create: bool = True, schema_version: int = SCHE
         A SQLite file (created when missing and ``create``) or ``postgresql://user@host:port/dbname``
         (needs ``pip install 'ishm[postgres]'``).
     create : bool
-        False: refuse a SQLite file that does not exist (for commands that only read).
+        True: create a missing SQLite file and migrate an older schema (for commands that add).
+        False: open read-only (for commands that only read): refuse a missing file, and a store whose
+        schema is older than this ishm's, which ``ishm history add`` migrates; nothing is written.
     schema_version : int
-        Migrate up to this version (default: the latest); an older store is migrated on opening.
+        Migrate up to this version (default: the latest); with ``create`` only.
 
     Raises
     ------
     IshmError
-        When the store cannot be opened, does not exist (``create=False``), or is newer than this ishm.
+        When the store cannot be opened or read, does not exist or is older (``create=False``), a
+        migration fails, or the store is newer than this ishm.
     """
-    if _is_url(db):
-        store = HistoryStore(_connect_postgres(str(db)), "postgresql", describe_db(db))
-    else:
-        path = Path(db)
-        if path.is_dir():
-            raise IshmError(f"--db {path} is a folder; give a SQLite file name (e.g. {DEFAULT_DB}) or a postgresql:// URL")
-        if not path.exists() and not create:
-            raise IshmError(f"no history store at {path}: add identifications first (ishm history add ... --db {path})")
-        if not path.parent.exists():
-            raise IshmError(f"--db {path}: its folder {path.parent} does not exist")
-        try:
-            conn = sqlite3.connect(str(path))
-            conn.execute("PRAGMA foreign_keys = ON")
-        except sqlite3.Error as exc:
-            raise IshmError(f"cannot open the SQLite history store {path}: {exc}") from None
-        store = HistoryStore(conn, "sqlite", describe_db(path))
+    store = _connect(db, create=create)
     try:
-        if store.schema_version() < schema_version:
+        current = store.schema_version()
+        if create:
             store.migrate(schema_version)
-        elif store.schema_version() > SCHEMA_VERSION:
-            store.migrate(SCHEMA_VERSION)          # refuses, naming the versions
-    except sqlite3.DatabaseError as exc:
+        elif current == 0:
+            raise IshmError(f"the history store {store.name} is empty: add identifications first "
+                            f"(ishm history add ... --db {db})")
+        elif current != SCHEMA_VERSION:
+            store.migrate(SCHEMA_VERSION)          # refuses: newer than this ishm, or read-only
+        store._end_read()
+    except store._errors as exc:
         store.close()
-        raise IshmError(f"{db} is not a history store (SQLite says: {exc})") from None
+        if store.dialect == "sqlite":
+            raise IshmError(f"{db} is not a history store (SQLite says: {first_line(exc)})") from None
+        raise IshmError(f"opening the history store {store.name} failed: {first_line(exc)}") from None
     except BaseException:
         store.close()
         raise
     return store
+
+
+def _connect(db, *, create: bool) -> HistoryStore:
+    """A :class:`HistoryStore` on ``db``, read-only unless ``create``; nothing read yet."""
+    if _is_url(db):
+        conn = _connect_postgres(str(db))
+        conn.read_only = not create
+        return HistoryStore(conn, "postgresql", describe_db(db), read_only=not create)
+    path = Path(db)
+    if path.is_dir():
+        raise IshmError(f"--db {path} is a folder; give a SQLite file name (e.g. {DEFAULT_DB}) or a postgresql:// URL")
+    if not path.exists() and not create:
+        raise IshmError(f"no history store at {path}: add identifications first (ishm history add ... --db {path})")
+    if not path.parent.exists():
+        raise IshmError(f"--db {path}: its folder {path.parent} does not exist")
+    try:
+        if create:
+            conn = sqlite3.connect(str(path), isolation_level=None)
+        else:
+            conn = sqlite3.connect(path.resolve().as_uri() + "?mode=ro", uri=True, isolation_level=None)
+        conn.execute("PRAGMA foreign_keys = ON")
+    except sqlite3.Error as exc:
+        raise IshmError(f"cannot open the SQLite history store {path}: {exc}") from None
+    return HistoryStore(conn, "sqlite", describe_db(path), read_only=not create)
+
+
+def database_errors(dialect: str) -> tuple:
+    """The exception classes of ``dialect``'s driver (psycopg imported only for PostgreSQL)."""
+    if dialect == "sqlite":
+        return (sqlite3.Error,)
+    import psycopg
+
+    return (psycopg.Error,)
+
+
+def first_line(exc: BaseException) -> str:
+    """The first line of a database error's message (its class name when it has none)."""
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
 
 
 def _connect_postgres(url: str):
@@ -257,5 +345,4 @@ def _connect_postgres(url: str):
     try:
         return psycopg.connect(url, connect_timeout=10)
     except psycopg.Error as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise IshmError(f"cannot connect to {describe_db(url)}: {first}") from None
+        raise IshmError(f"cannot connect to {describe_db(url)}: {first_line(exc)}") from None
