@@ -19,6 +19,14 @@ HISTORY_EXIT = """exit status:
   1    detect: an alert was raised (printed with the bridge, the change's start, size and evidence)
   2    bad input or usage: one line on stderr, nothing stored or written"""
 
+ANALYSIS_EXIT = """Every bridge of the store is analysed (or --bridge's); a bridge that cannot be (too few reference
+answers, no temperatures) is named on stderr with the reason, and the others are analysed.
+
+exit status:
+  0    done (detect: no alert on any bridge analysed)
+  1    detect: an alert was raised on a bridge (printed with the change's start, size and evidence)
+  2    bad input or usage, an empty store, or no bridge could be analysed: one line on stderr"""
+
 
 def add_parser(sub) -> None:
     """The ``ishm history`` subcommands: add, list, export, plot, compensate, detect."""
@@ -38,11 +46,13 @@ def add_parser(sub) -> None:
     a.add_argument("files", nargs="*", metavar="JSON", help="an identification JSON (ishm identify --json)")
     a.add_argument("--identify", nargs="+", metavar="FOLDER", default=None,
                    help="crossing files or folders: grouped by bridge (metadata bridge_id) and campaign window "
-                        "(metadata start_time, as ishm cut writes it), each campaign identified")
+                        "(metadata start_time, as ishm cut writes it), each campaign identified; a campaign the "
+                        "identification rejects is stored as a refusal with the reason")
     a.add_argument("--bridge", default=None, help="bridge id of a JSON file, or of crossings that name none")
-    a.add_argument("--start", default=None, help="a JSON file's first crossing, ISO 8601 UTC")
+    a.add_argument("--start", default=None, help="a JSON file's first crossing, ISO 8601 UTC (not with --identify)")
     a.add_argument("--end", default=None, help="its last crossing's end, ISO 8601 UTC (default: --start)")
-    a.add_argument("--temperature-c", type=float, default=None, help="a JSON file's campaign temperature, °C")
+    a.add_argument("--temperature-c", type=float, default=None,
+                   help="a JSON file's campaign temperature, °C (not with --identify: the crossings' metadata)")
     a.add_argument("--window", type=float, default=24.0, help="campaign window, hours (default 24)")
     a.add_argument("--workers", type=_workers, default=None, help="processes, >= 1 (default: all cores)")
     a.add_argument("--scheduler", default=None, help="address of a Dask scheduler to identify on")
@@ -70,10 +80,11 @@ def add_parser(sub) -> None:
 
     for name, func, text in (("compensate", _cmd_history_compensate, "fit the temperature model on a reference period"),
                              ("detect", _cmd_history_detect, "CUSUM change detection on the compensated residuals")):
-        c = hs.add_parser(name, help=text, epilog=HISTORY_EXIT, formatter_class=_HelpFormatter)
+        c = hs.add_parser(name, help=text, epilog=ANALYSIS_EXIT, formatter_class=_HelpFormatter)
         c.add_argument("--bridge", default=None, help="one bridge (default: every bridge in the store)")
         c.add_argument("--reference", type=_utc_pair, default=None, metavar="START,END",
-                       help="reference period, ISO 8601 (default: each bridge's first 90 days)")
+                       help="reference period, ISO 8601, ends included (a date-only END is the end of that day; "
+                            "default: each bridge's first 90 days)")
         c.add_argument("--temperature", default=None, metavar="CSV",
                        help="temperature series: time,temperature_c[,bridge_id] (default: the records' own)")
         c.add_argument("--t0", type=float, default=10.0, help="reference temperature T0, °C (default 10)")
@@ -106,7 +117,7 @@ def _utc_pair(text: str) -> tuple:
     if len(parts) != 2:
         raise argparse.ArgumentTypeError(f"{text!r} must be START,END in ISO 8601 (e.g. 2024-01-01,2024-03-31)")
     try:
-        return tuple(parse_utc(p, what="--reference") for p in parts)
+        return (parse_utc(parts[0], what="--reference"), parse_utc(parts[1], what="--reference", end_of_day=True))
     except IshmError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
@@ -138,22 +149,43 @@ def _history_json_records(args) -> list:
         raise IshmError(f"{path}: {exc}") from None
 
 
+def _check_add_options(args) -> None:
+    if not args.files and not args.identify:
+        raise IshmError("give identification JSON files, or --identify FOLDER of crossings")
+    if args.identify:
+        given = [option for option, value in (("JSON files", args.files or None), ("--start", args.start),
+                                              ("--end", args.end), ("--temperature-c", args.temperature_c))
+                 if value is not None]
+        if given:
+            raise IshmError(f"{', '.join(given)} cannot go with --identify: the crossings' metadata give each "
+                            "campaign's bridge, time and temperature; add JSON files in a separate ishm history add")
+
+
 def _cmd_history_add(args) -> int:
     from ishm.history import identify_campaigns, plan_campaigns
     from ishm.io import expand_inputs
 
-    if not args.files and not args.identify:
-        raise IshmError("give identification JSON files, or --identify FOLDER of crossings")
-    records = _history_json_records(args)
-    if args.identify:
-        files = [str(p) for p in expand_inputs(args.identify)]
-        jobs = plan_campaigns(files, bridge_id=args.bridge, window_h=args.window)
-        records += identify_campaigns(jobs, workers=args.workers, scheduler=args.scheduler,
-                                      progress=_Progress("identifying", not args.quiet))
-    with _history_store(args, create=True) as store:
-        outcome = store.add(records)
-        print(outcome.summary())
-        print(f"stored in {store.name}")
+    _check_add_options(args)
+    if not args.identify:
+        records = _history_json_records(args)          # checked before the store is opened or created
+        with _history_store(args, create=True) as store:
+            return _add_and_report(store, records)
+    files = [str(p) for p in expand_inputs(args.identify)]
+    jobs = plan_campaigns(files, bridge_id=args.bridge, window_h=args.window)
+    with _history_store(args, create=True) as store:   # opened before the identifications take their time
+        records = identify_campaigns(jobs, workers=args.workers, scheduler=args.scheduler,
+                                     progress=_Progress("identifying", not args.quiet))
+        failed = sum(r.reason is not None and r.reason.startswith("not identified: ") for r in records)
+        if failed:
+            print(f"ishm: {failed} campaign(s) not identified, stored as refusals with the reason "
+                  "(ishm history list shows them)", file=sys.stderr)
+        return _add_and_report(store, records)
+
+
+def _add_and_report(store, records) -> int:
+    outcome = store.add(records)
+    print(outcome.summary())
+    print(f"stored in {store.name}")
     return 0
 
 
@@ -180,21 +212,29 @@ def _cmd_history_export(args) -> int:
 
 
 def _history_monitoring(args):
-    from ishm.history import monitor_bridge, read_temperature_csv
+    from ishm.history import monitor_bridges, read_temperature_csv
 
     series = None if args.temperature is None else read_temperature_csv(args.temperature)
+    knee = "fit" if args.knee == "fit" else _float_option("--knee", args.knee, "°C or 'fit'")
     with _history_store(args, create=False) as store:
         records = store.records()
         bridges = [args.bridge] if args.bridge else store.bridges()
+        name = store.name
+    if not records:
+        raise IshmError(f"the store {name} has no campaigns: add identifications first (ishm history add)")
     if args.bridge and args.bridge not in {r.bridge_id for r in records}:
         raise IshmError(f"--bridge {args.bridge!r} has no campaigns in the store (ishm history list shows them)")
-    knee = "fit" if args.knee == "fit" else _float_option("--knee", args.knee, "°C or 'fit'")
-    out = []
-    for bridge in bridges:
-        out.append(monitor_bridge(records, bridge, reference=args.reference, temperature=series, t0_c=args.t0,
-                                  knee_c=knee, arl0=getattr(args, "arl0", 3652.5),
-                                  shift_sigma=getattr(args, "shift", 1.0), side=getattr(args, "side", "down")))
-    return records, series, out
+    monitored, failures = monitor_bridges(records, bridges, reference=args.reference, temperature=series,
+                                          t0_c=args.t0, knee_c=knee, arl0=getattr(args, "arl0", 3652.5),
+                                          shift_sigma=getattr(args, "shift", 1.0),
+                                          side=getattr(args, "side", "down"))
+    if not monitored:
+        if len(failures) == 1:
+            raise IshmError(failures[0][1])
+        raise IshmError("no bridge could be analysed: " + "; ".join(f"{b}: {why}" for b, why in failures))
+    for bridge, why in failures:
+        print(f"ishm: bridge {bridge} not analysed: {why}", file=sys.stderr)
+    return records, series, monitored
 
 
 def _float_option(option, text, what):

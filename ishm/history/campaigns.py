@@ -17,8 +17,11 @@ import logging
 from dataclasses import dataclass
 from pathlib import Path
 
+from ishm import __version__
 from ishm.errors import IshmError
 from ishm.history.record import HistoryRecord, format_utc, parse_utc, record_from_identification
+from ishm.methods import DEFAULT_METHOD
+from ishm.refers_to import LOADED
 
 __all__ = ["CampaignJob", "plan_campaigns", "identify_campaigns", "identify_job", "BRIDGE_KEY", "TIME_KEY",
            "TEMPERATURE_KEY", "DEFAULT_WINDOW_H"]
@@ -106,16 +109,31 @@ def _job(items, options) -> CampaignJob:
 
 
 def identify_job(job: CampaignJob, stop_event: str | None = None) -> HistoryRecord:
-    """Identify one campaign (in a worker) and return its record; the worker writes nothing."""
+    """Identify one campaign (in a worker) and return its record; the worker writes nothing.
+
+    A campaign the identification rejects (:class:`~ishm.errors.IshmError`, e.g. a crossing whose speed
+    varies too much) becomes a refusal whose reason is ``"not identified: <the error>"``, so one bad
+    campaign does not stop the others; such a refusal's ``refers_to`` is the loaded frequency (the one
+    the bogies see), as nothing was identified.  A crossing that cannot be read still raises.
+    """
     from ishm.identification import identify
     from ishm.io import read_crossing
 
     crossings = list(job.crossings) if job.crossings is not None else [read_crossing(f) for f in job.files]
-    result = identify(crossings, files=[Path(f).name for f in job.files], **job.options)
+    speeds = [c.speed_kmh for c in crossings]
+    temperature_from = None if job.temperature_c is None else "the crossings' metadata"
+    try:
+        result = identify(crossings, files=[Path(f).name for f in job.files], **job.options)
+    except IshmError as exc:
+        log.warning("%s %s: not identified: %s", job.bridge_id, format_utc(job.start_utc), exc)
+        return HistoryRecord(job.bridge_id, job.start_utc, job.end_utc, None, None, f"not identified: {exc}", LOADED,
+                             job.options.get("method", DEFAULT_METHOD), __version__, 0, 0, len(job.files),
+                             trains=job.trains, speeds_kmh=() if None in speeds else speeds,
+                             temperature_c=job.temperature_c, temperature_from=temperature_from,
+                             identification={"error": str(exc), "files": [Path(f).name for f in job.files]})
     return record_from_identification(result.to_dict(), bridge_id=job.bridge_id, start_utc=job.start_utc,
-                                      end_utc=job.end_utc, trains=job.trains,
-                                      speeds_kmh=[c.speed_kmh for c in crossings], temperature_c=job.temperature_c,
-                                      temperature_from=None if job.temperature_c is None else "the crossings' metadata")
+                                      end_utc=job.end_utc, trains=job.trains, speeds_kmh=speeds,
+                                      temperature_c=job.temperature_c, temperature_from=temperature_from)
 
 
 def _with_crossings(job: CampaignJob) -> CampaignJob:
