@@ -18,7 +18,7 @@ import time
 from ishm import __version__
 from ishm.commands import coherence, cut, demo, history, identify, simulate, simulate_journey, speeds
 from ishm.commands import map as map_command
-from ishm.commands._common import EXIT_STATUSES, _CommandParser, _HelpFormatter, _Parser, _UsageError
+from ishm.commands._common import EXIT_STATUSES, CommandParser, HelpFormatter, Parser, UsageError
 from ishm.console import StatusLine, command_logging
 from ishm.errors import IshmError
 from ishm.interrupt import Interrupted, exit_status, raise_on_sigterm, restore_sigterm
@@ -31,12 +31,12 @@ COMMANDS = ("simulate", "identify", "map", "speeds", "coherence", "demo", "simul
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="ishm", description="Drive-by structural health monitoring of railway bridges.",
-                epilog=EXIT_STATUSES, formatter_class=_HelpFormatter)
+    p = Parser(prog="ishm", description="Drive-by structural health monitoring of railway bridges.",
+                epilog=EXIT_STATUSES, formatter_class=HelpFormatter)
     p.add_argument("-v", "--verbose", action="store_true",
                    help="log each stage with its time on stderr (also after the command)")
     p.add_argument("--version", action="version", version=f"ishm {__version__}")
-    sub = p.add_subparsers(dest="command", parser_class=_CommandParser, metavar="COMMAND")
+    sub = p.add_subparsers(dest="command", parser_class=CommandParser, metavar="COMMAND")
     simulate.add_parser(sub)
     identify.add_parser(sub)
     map_command.add_parser(sub)
@@ -63,7 +63,7 @@ def main(argv=None) -> int:
             parser.error(f"a command is required: {', '.join(COMMANDS)}")
         with command_logging(verbose=args.verbose, status=_status_line(args), start=started):
             return int(args.func(args) or 0)
-    except _UsageError as exc:
+    except UsageError as exc:
         print(str(exc), file=sys.stderr)
         return 2
     except IshmError as exc:

@@ -6,7 +6,7 @@ import argparse
 import logging
 import sys
 
-#: The commands log as ``ishm.cli`` (``-v`` shows "cli:"), as when they were one module.
+#: The commands log as ``ishm.cli`` (``-v`` shows "cli:").
 log = logging.getLogger("ishm.cli")
 
 
@@ -21,18 +21,18 @@ EXIT_STATUSES = """exit status:
   143  terminated (SIGTERM)"""
 
 
-class _UsageError(Exception):
+class UsageError(Exception):
     pass
 
 
-class _Parser(argparse.ArgumentParser):
+class Parser(argparse.ArgumentParser):
     """ArgumentParser whose errors are one line (no usage block) and exit 2."""
 
     def error(self, message):
-        raise _UsageError(f"{self.prog}: {message} (see '{self.prog} --help')")
+        raise UsageError(f"{self.prog}: {message} (see '{self.prog} --help')")
 
 
-class _CommandParser(_Parser):
+class CommandParser(Parser):
     """A subcommand's parser: also takes ``-v/--verbose`` after the command (``ishm identify -v ...``)."""
 
     def __init__(self, *args, **kwargs):
@@ -41,7 +41,7 @@ class _CommandParser(_Parser):
                           help="log each stage with its time on stderr (also before the command)")
 
 
-class _HelpFormatter(argparse.HelpFormatter):
+class HelpFormatter(argparse.HelpFormatter):
     """Wraps paragraphs as argparse does, but keeps a text with line breaks (a table) as written."""
 
     def _fill_text(self, text, width, indent):
@@ -50,7 +50,7 @@ class _HelpFormatter(argparse.HelpFormatter):
         return super()._fill_text(text, width, indent)
 
 
-def _workers(text: str) -> int:
+def workers_option(text: str) -> int:
     """``--workers``: a whole number of processes >= 1."""
     try:
         n = int(text)
@@ -61,7 +61,7 @@ def _workers(text: str) -> int:
     return n
 
 
-def _float_pair(text: str) -> tuple:
+def float_pair(text: str) -> tuple:
     try:
         a, b = (float(x) for x in text.split(","))
     except ValueError:
@@ -69,7 +69,7 @@ def _float_pair(text: str) -> tuple:
     return a, b
 
 
-class _Progress:
+class Progress:
     """A one-line progress bar on stderr (only on a terminal)."""
 
     def __init__(self, label: str, enabled: bool):

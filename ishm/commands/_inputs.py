@@ -7,7 +7,7 @@ import argparse
 from ishm.commands._common import log
 
 
-def _add_input_options(p: argparse.ArgumentParser):
+def add_input_options(p: argparse.ArgumentParser):
     p.add_argument("files", nargs="+", metavar="FILE|FOLDER",
                    help="crossing files (.csv, .npz), data-logger exports, or folders of them")
     g = p.add_argument_group("plain logger exports (or a sidecar FILE.toml next to each export)")
@@ -25,7 +25,7 @@ def _add_input_options(p: argparse.ArgumentParser):
     g.add_argument("--direction", choices=("forward", "reverse"))
 
 
-def _read_inputs(args) -> tuple:
+def read_inputs(args) -> tuple:
     """The crossings the command's paths stand for, and their files (a folder's crossing files, as read)."""
     from ishm.io import ColumnMap, expand_inputs, read_many
 

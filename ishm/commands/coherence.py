@@ -6,7 +6,7 @@ import json
 import sys
 from pathlib import Path
 
-from ishm.commands._inputs import _add_input_options, _read_inputs
+from ishm.commands._inputs import add_input_options, read_inputs
 from ishm.console import StatusLine
 from ishm.errors import IshmError
 from ishm.outputs import FILE, check_output, make_output
@@ -21,7 +21,7 @@ def add_parser(sub) -> None:
                                    "load on the bridge's first mode (from the axle pattern, speed and entry time), "
                                    "averaged across the files, with its chance level; prints a summary or JSON and "
                                    "draws it with --out.")
-    _add_input_options(s)
+    add_input_options(s)
     s.add_argument("-a", dest="channel_a", required=True, metavar="CHANNEL", help="first channel, e.g. b3_front")
     s.add_argument("-b", dest="channel_b", default=None, metavar="CHANNEL", help="second channel, e.g. b3_rear")
     s.add_argument("--excitation", action="store_true",
@@ -50,7 +50,7 @@ def _cmd_coherence(args) -> int:
         check_output(out, FILE, option="--out")
     if args.frequency is not None and not (0 < args.frequency < float("inf")):
         raise IshmError(f"--frequency {args.frequency!r} must be a positive frequency in Hz")
-    crossings, files = _read_inputs(args)
+    crossings, files = read_inputs(args)
     result = campaign_coherence(crossings, args.channel_a, args.channel_b, excitation=args.excitation,
                                 window=args.window, bogie=args.bogie, alpha=args.alpha,
                                 files=[Path(f).name for f in files])

@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from ishm.commands._common import _CommandParser, _HelpFormatter, _Progress, _workers
+from ishm.commands._common import CommandParser, HelpFormatter, Progress, workers_option
 from ishm.errors import IshmError
 from ishm.outputs import FILE, check_output, make_output
 
@@ -33,8 +33,8 @@ def add_parser(sub) -> None:
     h = sub.add_parser("history", help="a bridge's frequency history: store, compensate for temperature, detect change",
                        description="Store every identification (SQLite file by default, PostgreSQL by URL), list "
                                    "and export them, compensate for temperature and detect a change.",
-                       epilog=HISTORY_EXIT, formatter_class=_HelpFormatter)
-    hs = h.add_subparsers(dest="history_command", parser_class=_CommandParser, metavar="SUBCOMMAND")
+                       epilog=HISTORY_EXIT, formatter_class=HelpFormatter)
+    hs = h.add_subparsers(dest="history_command", parser_class=CommandParser, metavar="SUBCOMMAND")
     h.set_defaults(func=lambda args: h.error("a subcommand is required: add, list, export, plot, compensate, detect"))
 
     def common(p):
@@ -42,7 +42,7 @@ def add_parser(sub) -> None:
                        help="the store: a SQLite file or postgresql://USER@HOST:PORT/DB (default ./ishm-history.sqlite)")
 
     a = hs.add_parser("add", help="store identifications (JSON files, or identify crossings)", epilog=HISTORY_EXIT,
-                      formatter_class=_HelpFormatter)
+                      formatter_class=HelpFormatter)
     a.add_argument("files", nargs="*", metavar="JSON", help="an identification JSON (ishm identify --json)")
     a.add_argument("--identify", nargs="+", metavar="FOLDER", default=None,
                    help="crossing files or folders: grouped by bridge (metadata bridge_id) and campaign window "
@@ -54,7 +54,7 @@ def add_parser(sub) -> None:
     a.add_argument("--temperature-c", type=float, default=None,
                    help="a JSON file's campaign temperature, °C (not with --identify: the crossings' metadata)")
     a.add_argument("--window", type=float, default=24.0, help="campaign window, hours (default 24)")
-    a.add_argument("--workers", type=_workers, default=None, help="processes, >= 1 (default: all cores)")
+    a.add_argument("--workers", type=workers_option, default=None, help="processes, >= 1 (default: all cores)")
     a.add_argument("--scheduler", default=None, help="address of a Dask scheduler to identify on")
     a.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     common(a)
@@ -80,7 +80,7 @@ def add_parser(sub) -> None:
 
     for name, func, text in (("compensate", _cmd_history_compensate, "fit the temperature model on a reference period"),
                              ("detect", _cmd_history_detect, "CUSUM change detection on the compensated residuals")):
-        c = hs.add_parser(name, help=text, epilog=ANALYSIS_EXIT, formatter_class=_HelpFormatter)
+        c = hs.add_parser(name, help=text, epilog=ANALYSIS_EXIT, formatter_class=HelpFormatter)
         c.add_argument("--bridge", default=None, help="one bridge (default: every bridge in the store)")
         c.add_argument("--reference", type=_utc_pair, default=None, metavar="START,END",
                        help="reference period, ISO 8601, ends included (a date-only END is the end of that day; "
@@ -174,7 +174,7 @@ def _cmd_history_add(args) -> int:
     jobs = plan_campaigns(files, bridge_id=args.bridge, window_h=args.window)
     with _history_store(args, create=True) as store:   # opened before the identifications take their time
         records = identify_campaigns(jobs, workers=args.workers, scheduler=args.scheduler,
-                                     progress=_Progress("identifying", not args.quiet))
+                                     progress=Progress("identifying", not args.quiet))
         failed = sum(r.reason is not None and r.reason.startswith("not identified: ") for r in records)
         if failed:
             print(f"ishm: {failed} campaign(s) not identified, stored as refusals with the reason "

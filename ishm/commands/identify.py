@@ -6,8 +6,8 @@ import json
 import sys
 from pathlib import Path
 
-from ishm.commands._common import EXIT_STATUSES, _float_pair, _HelpFormatter, log
-from ishm.commands._inputs import _add_input_options, _read_inputs
+from ishm.commands._common import EXIT_STATUSES, float_pair, HelpFormatter, log
+from ishm.commands._inputs import add_input_options, read_inputs
 from ishm.console import StatusLine
 from ishm.errors import IshmError
 from ishm.outputs import FOLDER, check_output, make_output
@@ -22,9 +22,9 @@ def add_parser(sub) -> None:
     s = sub.add_parser("identify", help="identify the bridge frequency from crossing files",
                        description="Identify the bridge's first bending frequency from the bogie channels of "
                                    "one or more crossings; prints a summary, or one JSON object with --json.",
-                       epilog=EXIT_STATUSES, formatter_class=_HelpFormatter)
-    _add_input_options(s)
-    s.add_argument("--band", type=_float_pair, default=None,
+                       epilog=EXIT_STATUSES, formatter_class=HelpFormatter)
+    add_input_options(s)
+    s.add_argument("--band", type=float_pair, default=None,
                    help="search band, Hz, as LOW,HIGH (default: EN 1991-2 band for the span, widened x1.25)")
     s.add_argument("--method", default=DEFAULT_METHOD, choices=METHODS,
                    help=f"identification method (default {DEFAULT_METHOD})")
@@ -88,7 +88,7 @@ def _cmd_identify(args) -> int:
             raise IshmError(f"{flag} {value!r} must be a positive mass (kg per axle, kg/m)")
     if args.plot:
         check_output(args.plot, FOLDER, option="--plot")
-    crossings, files = _read_inputs(args)
+    crossings, files = read_inputs(args)
     result = identify(crossings, band_hz=args.band, files=[Path(f).name for f in files], method=args.method,
                       max_rel_uncertainty=args.max_uncertainty, unsprung_mass_kg=args.unsprung_mass,
                       bridge_mass_kg_m=args.bridge_mass, train_model=train_model,

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ishm.commands._common import log
-from ishm.commands._inputs import _add_input_options, _read_inputs
+from ishm.commands._inputs import add_input_options, read_inputs
 from ishm.errors import IshmError
 from ishm.outputs import FILE, check_output, make_output
 
@@ -18,7 +18,7 @@ def add_parser(sub) -> None:
                        description="Spectra of one channel over many crossings stacked over speed, with "
                                    "excitation lines v·i/s, bridge/bogie/car-body frequencies and resonance "
                                    "and cancellation speeds; writes an image and its data (.npz).")
-    _add_input_options(s)
+    add_input_options(s)
     s.add_argument("--channel-name", "-c", required=True, help="channel to map, e.g. b2_front")
     s.add_argument("--window", default="on-bridge", choices=("on-bridge", "approach", "whole", "free-decay"),
                    help="part of each record (default: the channel's bogie on the bridge)")
@@ -41,7 +41,7 @@ def _cmd_map(args) -> int:
     if out.suffix.lower() not in (".png", ".pdf", ".svg"):
         raise IshmError(f"--out {out} must end in .png, .pdf or .svg (the map data goes beside it as .npz)")
     check_output(out, FILE, option="--out")
-    crossings, _ = _read_inputs(args)
+    crossings, _ = read_inputs(args)
     fmap = speed_frequency_map(crossings, args.channel_name, window=args.window, bogie=args.bogie,
                                fmax_hz=args.fmax, resolution_hz=args.resolution, normalisation=args.normalise)
     fig = plot_speed_frequency_map(fmap, fmax_hz=args.fmax, log=args.log)

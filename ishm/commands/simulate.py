@@ -7,7 +7,7 @@ import math
 import sys
 from pathlib import Path
 
-from ishm.commands._common import _float_pair, _Progress, _workers
+from ishm.commands._common import float_pair, Progress, workers_option
 from ishm.errors import IshmError
 from ishm.outputs import FOLDER, check_output
 
@@ -23,7 +23,7 @@ def add_parser(sub) -> None:
                    help="km/h: 135, a list 135,150,160, or a range START:STOP:STEP such as 60:420:1")
     _add_simulation_options(s)
     s.add_argument("--out", required=True, help="output folder (created, with its parents, if missing)")
-    s.add_argument("--workers", type=_workers, default=None, help="processes, >= 1 (default: all cores)")
+    s.add_argument("--workers", type=workers_option, default=None, help="processes, >= 1 (default: all cores)")
     s.add_argument("--scheduler", default=None, help="address of a Dask scheduler to run on (pip install 'ishm[dask]')")
     s.add_argument("--precision", type=int, default=10, help="significant digits in the CSV (default 10)")
     s.add_argument("--format", dest="file_format", choices=("csv", "npz"), default="csv",
@@ -54,7 +54,7 @@ def _add_simulation_options(p: argparse.ArgumentParser):
     g = p.add_argument_group("track and sensors")
     g.add_argument("--irregularity", default="german-low",
                    help="track PSD: german-low (default), german-high, fra-1..fra-6, or none")
-    g.add_argument("--band", type=_float_pair, default=(1.0, 80.0),
+    g.add_argument("--band", type=float_pair, default=(1.0, 80.0),
                    help="irregularity wavelength band, m, as MIN,MAX (default 1,80)")
     g.add_argument("--wheel-roughness", type=float, default=0.0,
                    help="independent roughness per wheel, relative to the shared profile (e.g. 0.1)")
@@ -66,7 +66,7 @@ def _add_simulation_options(p: argparse.ArgumentParser):
     g.add_argument("--wheel-out-of-round", default=None, metavar="MM",
                    help="wheel out-of-roundness of orders 1-3, mm: one amplitude for all three or A1,A2,A3 "
                         "(e.g. 0.05), at an angle drawn per run; default: round wheels")
-    g.add_argument("--payload", type=_float_pair, default=None, metavar="MIN,MAX",
+    g.add_argument("--payload", type=float_pair, default=None, metavar="MIN,MAX",
                    help="mass added to each car body, kg, drawn per run in [MIN, MAX] (default: none)")
     g.add_argument("--noise", type=float, default=0.0049,
                    help="sensor noise, m/s² rms (default 0.0049 = 0.0005 g); 0 for none")
@@ -186,7 +186,7 @@ def _cmd_simulate(args) -> int:
         if not args.quiet:
             print(f"ishm: simulating {estimate.describe()}", file=sys.stderr, flush=True)
 
-    bar = _Progress("simulating", not args.quiet)
+    bar = Progress("simulating", not args.quiet)
     try:
         manifest = simulate_to_folder(bridge, train, speeds, args.out, settings, workers=args.workers,
                                       scheduler=args.scheduler, precision=args.precision,
