@@ -87,7 +87,9 @@ def test_the_bridge_stands_out_of_the_residual(bridge_campaign):
 def test_plain_track_is_refused(plain_campaign):
     r = identify(plain_campaign, band_hz=(3.0, 15.0))
     assert r.method == "cross-run-model" and r.frequency_hz is None
-    assert "only 0 of 6 runs" in r.reason and r.candidate_hz is None
+    # nothing above the floor, alone or combined over the runs (Fisher's method)
+    assert "the runs show no bridge-induced response above the track floor" in r.reason
+    assert "0 significant on its own" in r.reason and r.candidate_hz is None
 
 
 @pytest.mark.slow

@@ -10,6 +10,7 @@ grid, frequencies in Hz, accelerations in m/s².
 from __future__ import annotations
 
 import copy
+import json
 from collections import OrderedDict
 
 import numpy as np
@@ -29,11 +30,20 @@ _PLACEMENTS_KEPT = 16
 
 
 def _train_groups(crossings, runs) -> np.ndarray:
-    """Per used run, the index of its train (by the name its crossing gives; runs of no name are one
-    train): each train's bogies have a transmissibility of their own."""
-    names = [crossings[k].train.name for k in runs]
-    order = list(dict.fromkeys(names))
-    return np.array([order.index(n) for n in names], dtype=int)
+    """Per used run, the index of its train: each train's bogies have a transmissibility of their own.
+
+    A train is its crossing's description (``TrainGeometry.model``, the nominal design, the same
+    whichever way the train runs) where the crossing has one, else its name without the
+    " (reversed)" the simulator adds for a train running backwards; runs of neither are one train."""
+    keys = []
+    for k in runs:
+        train = crossings[k].train
+        if train.model is not None:
+            keys.append(json.dumps(train.model, sort_keys=True, default=str))
+        else:
+            keys.append((train.name or "").removesuffix(" (reversed)"))
+    order = list(dict.fromkeys(keys))
+    return np.array([order.index(key) for key in keys], dtype=int)
 
 
 def _stretch(cancelled, max_shift_m: float) -> tuple:
