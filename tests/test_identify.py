@@ -143,9 +143,14 @@ def _benchmark_module(name: str = "identify_accuracy"):
     import importlib.util
     from pathlib import Path
 
+    import sys
+
+    if name in sys.modules:
+        return sys.modules[name]
     path = Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py"
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module               # its dataclasses look their module up there
     spec.loader.exec_module(module)
     return module
 
