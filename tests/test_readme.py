@@ -47,7 +47,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
-MAX_README_LINES = 520
+MAX_README_LINES = 500
 #: Schemas of the commands whose ``--json`` output has one.
 SCHEMAS = {"identify": "identification.schema.json", "speeds": "speeds.schema.json"}
 NUMBER = r"[-+]?\d+(?:\.\d+)?(?:[eE][-+]?\d+)?"
