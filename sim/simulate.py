@@ -14,6 +14,8 @@ batches) :mod:`sim.planning`'s; the dependency runs one way, from here to them.
 
 from __future__ import annotations
 
+import dataclasses
+
 import json
 import logging
 import math
@@ -270,12 +272,18 @@ def simulate_to_folder(bridge: Bridge, train: Train, speeds_kmh, folder, setting
     groups = speed_batches(speeds, batch_count(n_batches, workers, scheduler), duration,
                            lock_step=not settings.runs_one_by_one)
     tracks = batch_tracks(bridge, train, settings, speeds, groups, track)
-    jobs = [SweepJob(bridge, running, settings, b, t, lead_in, str(folder), precision, file_format)
+    # on a Dask cluster the workers return the crossings and this process writes them: a worker's
+    # disk is not the user's (no shared file system is assumed)
+    worker_folder = None if scheduler is not None else str(folder)
+    jobs = [SweepJob(bridge, running, settings, b, t, lead_in, worker_folder, precision, file_format)
             for b, t in zip(groups, tracks)]
     started_s = time.time()
     try:
         batches = execute(_run_job, jobs, workers=workers, scheduler=scheduler, progress=progress,
                           weights=[g.size for g in groups])
+        if scheduler is not None:
+            here = dataclasses.replace(jobs[0], folder=str(folder))
+            batches = [[_summary(c, _write(c, here).name) for c in batch] for batch in batches]
         summaries = sorted((s for batch in batches for s in batch), key=lambda s: s["speed_kmh"])
         doc = {
             "format": "ishm-simulation-manifest",

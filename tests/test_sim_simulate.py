@@ -91,3 +91,30 @@ def test_settings_refuse_non_finite_values(kwargs, setting):
 def test_irregularity_refuses_non_finite_values(kwargs, setting):
     with pytest.raises(ParameterError, match=setting):
         Irregularity(**kwargs)
+
+
+@pytest.mark.slow
+def test_on_dask_the_crossings_are_written_by_the_caller_not_the_workers(tmp_path, monkeypatch):
+    # a worker's disk is not the user's: the workers return the crossings and the calling process
+    # writes them (with an in-process cluster the workers are threads, so who wrote shows as the thread)
+    import threading
+
+    import sim.simulate as simulate_module
+
+    distributed = pytest.importorskip("dask.distributed")
+    writers = []
+    original = simulate_module._write
+
+    def recording_write(crossing, job):
+        writers.append(threading.current_thread() is threading.main_thread())
+        return original(crossing, job)
+
+    monkeypatch.setattr(simulate_module, "_write", recording_write)
+    bridge = sim.bridge_preset("fictitious-5")
+    with distributed.LocalCluster(processes=False, n_workers=1, threads_per_worker=1,
+                                  dashboard_address=None) as cluster:
+        manifest = simulate_module.simulate_to_folder(
+            bridge, sim.train_preset("quarter-car"), [80.0, 90.0, 100.0], tmp_path,
+            SimulationSettings(fs_hz=200.0, noise_rms_m_s2=0.0), scheduler=cluster.scheduler_address)
+    assert len(writers) == 3 and all(writers)
+    assert len(json.loads(manifest.read_text())["crossings"]) == 3
