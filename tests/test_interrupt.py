@@ -144,7 +144,9 @@ def test_interrupt_cancels_the_dask_futures(tmp_path):
     files = sorted(tmp_path.iterdir())
     assert [f.name for f in files] == [f.name for f in tmp_path.glob("crossing_*.npz")]   # no temporaries
     assert len(files) == written
-    assert 1 <= written < speeds.size                # the later batches never ran or wrote nothing
+    # the workers return their crossings and this process writes them once all are back: an
+    # interrupted run on a cluster writes none (and says so)
+    assert written == 0
     assert not (tmp_path / "manifest.json").exists()
 
 
