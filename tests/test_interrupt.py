@@ -30,8 +30,15 @@ RUN = ["simulate", "--speeds", "150:300:1", "--fs", "500", "--channels", "bogies
 
 def _start(out: Path) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH")) if p))
+    # the run gets Ctrl-C as a foreground command does, whatever this process inherited (a shell
+    # started it in the background: SIGINT ignored, which a child would inherit)
     return subprocess.Popen([sys.executable, "-m", "ishm.cli", *RUN, "--out", str(out)], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=_default_sigint)
+
+
+def _default_sigint():
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def _wait_for_first_crossing(proc: subprocess.Popen, out: Path, timeout_s: float = 300.0):
