@@ -38,11 +38,16 @@ The steps, per campaign (:func:`cancel_track`):
    window, never seen by the fit, measures the residual floor with the same
    fit that is applied on the bridge.
 
+A crossing whose speed changes carries its speed profile: every sample is put at the position the
+profile gives it (:func:`sample_index`), not at ``entry + distance/speed``; the refined speed then
+scales the profile's positions.
+
 All lengths are in m, speeds in m/s, times in s.
 """
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -52,7 +57,8 @@ from ishm.crossing import Crossing
 from ishm.errors import ParameterError
 from ishm.numerics import fast_length, golden_min, shifted
 
-__all__ = ["CancelledCampaign", "cancel_track", "refine_speed", "train_mean", "relative_offsets"]
+__all__ = ["CancelledCampaign", "cancel_track", "refine_speed", "train_mean", "relative_offsets", "sample_index",
+           "run_times_s", "slowest_speed_m_s"]
 
 
 @dataclass(frozen=True)
@@ -132,8 +138,9 @@ def _stack(c: Crossing, speed_m_s: float, entry_s: float, x_m: np.ndarray, chann
     if rows is None:
         rows = _channel_rows(c, chans)
     a = np.array([d for _, d in chans])
-    pos = (entry_s + (a[:, None] + x_m[None, :]) / speed_m_s - c.t0_s) * c.fs_hz     # fractional sample index
-    inside = (pos >= 0) & (pos <= c.n_samples - 1)
+    pos = sample_index(c, speed_m_s, entry_s, a[:, None] + x_m[None, :])
+    inside = (pos >= 0) & (pos <= c.n_samples - 1)                  # (False where NaN: the record does not reach)
+    pos = np.where(inside, pos, 0.0)
     i0 = np.clip(np.floor(pos).astype(int), 0, c.n_samples - 2)
     w = pos - i0
     flat = rows.ravel()
@@ -141,6 +148,51 @@ def _stack(c: Crossing, speed_m_s: float, entry_s: float, x_m: np.ndarray, chann
     out = flat[i0] * (1.0 - w) + flat[i0 + 1] * w
     out[~inside] = np.nan
     return out
+
+
+def sample_index(c: Crossing, speed_m_s: float, entry_s: float, positions_m) -> np.ndarray:
+    """Fractional sample index at which the leading axle is at ``positions_m`` (m) in a run's frame.
+
+    The frame is the crossing's reported one with the cancellation's corrections: speed
+    ``speed_m_s`` (m/s) where ``c.speed_m_s`` was reported, and the bridge reached at ``entry_s``
+    (s) where ``c.entry_time_s`` was.  At constant speed the index is that of
+    ``entry_s + x/speed_m_s``.  With a speed profile, the reported positions of every sample
+    (:meth:`Crossing.positions_m`) are scaled by ``speed_m_s/c.speed_m_s`` and shifted by
+    ``(entry_s - c.entry_time_s)·speed_m_s``, and the index is interpolated linearly between the
+    samples; NaN where the record does not reach.
+    """
+    x = np.asarray(positions_m, dtype=float)
+    if c.speed_profile is None:
+        return (entry_s + x / speed_m_s - c.t0_s) * c.fs_hz
+    offset_m = (entry_s - c.entry_time_s) * speed_m_s
+    reported = (x + offset_m) * (float(c.speed_m_s) / speed_m_s)
+    at_samples = _sample_positions_m(c)
+    return np.interp(reported, at_samples, np.arange(at_samples.size, dtype=float), left=np.nan, right=np.nan)
+
+
+def run_times_s(c: Crossing, speed_m_s: float, entry_s: float, positions_m) -> np.ndarray:
+    """Time (s, the crossing's clock) at which the leading axle is at ``positions_m`` (m) in a run's
+    frame (:func:`sample_index`); NaN where the record does not reach (with a speed profile)."""
+    return c.t0_s + sample_index(c, speed_m_s, entry_s, positions_m) / c.fs_hz
+
+
+_SAMPLE_POSITIONS = weakref.WeakKeyDictionary()
+
+
+def _sample_positions_m(c: Crossing) -> np.ndarray:
+    """The leading axle's reported position at every sample of a crossing with a speed profile, m
+    (kept while the crossing lives)."""
+    found = _SAMPLE_POSITIONS.get(c)
+    if found is None:
+        found = _SAMPLE_POSITIONS[c] = np.maximum.accumulate(c.positions_m())
+    return found
+
+
+def slowest_speed_m_s(c: Crossing) -> float:
+    """The crossing's lowest speed over its record, m/s (its speed at constant speed)."""
+    if c.speed_profile is None:
+        return float(c.speed_m_s)
+    return float(np.min(c.speeds_m_s()))
 
 
 def _channel_rows(c: Crossing, chans) -> np.ndarray:
@@ -389,7 +441,7 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
     span, wheelbase, notes = _check_cancel(crossings, max_frequency_hz)
     crossings = thread_map(lambda c: _bogie_only(c, max_frequency_hz), crossings)
     v_rep = np.array([float(c.speed_m_s) for c in crossings])
-    step, dx = _grid_step(crossings, v_rep, max_frequency_hz, tap_m)
+    step, dx = _grid_step(crossings, max_frequency_hz, tap_m)
     bridge = (-margin_m, span + wheelbase + margin_m)
     first_x, last_x = _covered_range(crossings, v_rep, span, bridge)
     lo = first_x + max_offset_m + half_span_m
@@ -476,12 +528,13 @@ def _check_cancel(crossings, max_frequency_hz) -> tuple:
     return span, wheelbase, notes
 
 
-def _grid_step(crossings, v_rep: np.ndarray, max_frequency_hz, tap_m: float) -> tuple:
-    """Position grid: ``(taps every step-th point, grid spacing dx in m)`` for the runs' speeds (m/s)."""
+def _grid_step(crossings, max_frequency_hz, tap_m: float) -> tuple:
+    """Position grid: ``(taps every step-th point, grid spacing dx in m)`` for the runs' slowest speeds."""
     fs = np.array([c.fs_hz for c in crossings])
-    dx_native = float(np.min(v_rep / fs))
+    slowest = np.array([slowest_speed_m_s(c) for c in crossings])
+    dx_native = float(np.min(slowest / fs))
     if max_frequency_hz is not None:
-        dx_native = max(dx_native, float(np.min(v_rep)) / (3.0 * max_frequency_hz))
+        dx_native = max(dx_native, float(np.min(slowest)) / (3.0 * max_frequency_hz))
     if dx_native >= tap_m:
         step, dx = 1, dx_native
     else:
@@ -500,8 +553,8 @@ def _covered_range(crossings, v_rep: np.ndarray, span: float, bridge: tuple) -> 
     enough = np.ones(probe.size, bool)
     for c, v in zip(crossings, v_rep):
         a = np.array([d for _, d in _bogie_channels(c)])
-        x_first = (c.t0_s - c.entry_time_s) * v - a           # first-axle position at the record's start
-        x_last = (c.t0_s + (c.n_samples - 1) / c.fs_hz - c.entry_time_s) * v - a
+        x_first = _record_start_m(c, v) - a                    # first-axle position at the record's start
+        x_last = _record_end_m(c, v) - a
         count = np.sum((probe[None, :] >= x_first[:, None]) & (probe[None, :] <= x_last[:, None]), axis=0)
         enough &= count >= max(1, (a.size + 1) // 2)
     mid = np.flatnonzero(enough & (probe >= bridge[0]) & (probe <= bridge[1]))
@@ -517,6 +570,20 @@ def _covered_range(crossings, v_rep: np.ndarray, span: float, bridge: tuple) -> 
     while run_hi < probe.size - 1 and enough[run_hi + 1]:
         run_hi += 1
     return float(probe[run_lo]), float(probe[run_hi])
+
+
+def _record_start_m(c: Crossing, v: float) -> float:
+    """The leading axle's position at the record's first sample, m (at the reported speed ``v``, m/s)."""
+    if c.speed_profile is None:
+        return (c.t0_s - c.entry_time_s) * v
+    return float(_sample_positions_m(c)[0])
+
+
+def _record_end_m(c: Crossing, v: float) -> float:
+    """The leading axle's position at the record's last sample, m (at the reported speed ``v``, m/s)."""
+    if c.speed_profile is None:
+        return (c.t0_s + (c.n_samples - 1) / c.fs_hz - c.entry_time_s) * v
+    return float(_sample_positions_m(c)[-1])
 
 
 def _smooth_ratio(crossings, v_rep: np.ndarray, x: np.ndarray, bridge: tuple, approach: np.ndarray) -> tuple:

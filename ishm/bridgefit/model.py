@@ -119,6 +119,7 @@ class BridgeModel:
         self.axle_mass_ratio = float(axle_mass_ratio)      # each axle's moving mass over the modal mass
         self.dx = dx
         self.speeds = cancelled.speed_m_s[runs]
+        self.n_run = runs.size
         self.campaign_x = cancelled.x_m
         self._lo = lo
         self.run_groups = _train_groups(crossings, runs)
@@ -325,10 +326,10 @@ class BridgeModel:
 
     def _contact(self, p: Placement, freqs: np.ndarray, zeta: float, loads: np.ndarray) -> np.ndarray:
         """:meth:`contact` for an array of frequencies, computed."""
-        n_run = self.steps.size
+        n_run = self.n_run
         n_load = loads.size // (n_run * self.nt)
         flat = loads.reshape(n_load * n_run, self.nt)
-        steps = np.tile(self.steps, n_load)
+        steps = np.tile(self.steps, (n_load, 1) if self.steps.ndim == 2 else n_load)
         if p.added_nodes is not None:
             # a(t) with A taken where the loaded bridge vibrates, f/sqrt(1 + a(t)): one fixed-point step from
             # A at f (a is a few per cent and A smooth: the next step moves a by its square)
@@ -388,7 +389,7 @@ class BridgeModel:
         steps = self._steps(state, shifts_m)
         used = state.shift_m + steps * self.dx
         if not freqs.size:
-            return used, np.zeros((steps.size, 0, self.weights.shape[0], 1 + self.steps.size if leave_out else 1))
+            return used, np.zeros((steps.size, 0, self.weights.shape[0], 1 + self.n_run if leave_out else 1))
         self.placement(state.shift_m)                   # made here, not in the threads
         # in batches of four candidates, spread over the cores
         parts = thread_map(lambda s: self._misfits(state, freqs[s:s + 4], zeta, steps, leave_out=leave_out),
@@ -405,7 +406,7 @@ class BridgeModel:
         freqs = np.atleast_1d(np.asarray(f_hz, dtype=float))
         steps = self._steps(state, shifts_m)
         if not freqs.size:
-            return (np.zeros((0, self.weights.shape[0], 1 + self.steps.size)), state.shift_m + steps * self.dx,
+            return (np.zeros((0, self.weights.shape[0], 1 + self.n_run)), state.shift_m + steps * self.dx,
                     np.zeros((steps.size, 0)))
         size = 4 * rival_every
         self.placement(state.shift_m)                   # made here, not in the threads

@@ -1,7 +1,8 @@
 """Where the axles are: each run's modal loads and contact sampler for the bridge at one place.
 
 The model (:class:`ishm.bridgefit.model.BridgeModel`) drives the first mode on a time grid of
-step dx/v per run (an axle advances one position step dx a time step) and reads the mode shape
+step dx/v per run (an axle advances one position step dx a time step; where a run's speed
+changes, the steps follow its speed profile) and reads the mode shape
 under each instrumented bogie's axles on the modelled stretch.  What does not depend on the
 bridge's place is computed once (:func:`axle_timing`, :func:`added_mass_nodes`); what does, for
 each place (:func:`placement`).  Lengths in m, times in s, frequencies in Hz; masses as a share
@@ -14,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ishm.crossrun import run_times_s
 from ishm.errors import ParameterError
 
 __all__ = ["AxleTiming", "AddedMassNodes", "Placement", "axle_timing", "added_mass_nodes", "placement"]
@@ -28,7 +30,8 @@ class AxleTiming:
     x_first : ndarray
         Each axle's position at the first time step (run, axle), m; padded axles at −1e9 m.
     steps_s : ndarray
-        Each run's time step dx/v, s.
+        Each run's time step dx/v, s; with a run whose speed changes, each step of each run
+        (run, t): the time its axles took to advance the last dx.
     n_steps : ndarray
         Each run's number of time steps.
     nt : int
@@ -84,6 +87,21 @@ def _run_axles(c, v: float, entry: float, xs: np.ndarray, dx: float, span_m: flo
     return v * (t0 - entry) - d, nt, dt, (j0, pos - j0, xb, n_axles, counts / counts.sum())
 
 
+def _varying_steps(c, v: float, entry: float, x0_m: float, dx: float, nt: int) -> np.ndarray:
+    """The time steps of a run whose leading axle advances ``dx`` (m) a step from ``x0_m`` (m, the
+    run's frame at speed ``v`` m/s and entry ``entry`` s), from the crossing's speed profile: step j
+    is the time from position j − 1 to position j, s (``nt`` steps; beyond the record at the speed of
+    its nearest end)."""
+    t = run_times_s(c, v, entry, x0_m + dx * np.arange(-1, nt))
+    step = np.diff(t)
+    known = np.flatnonzero(np.isfinite(step))
+    if known.size == 0:
+        raise ParameterError("the record does not reach the modelled stretch of the bridge fit")
+    step[:known[0]] = step[known[0]]
+    step[known[-1] + 1:] = step[known[-1]]
+    return step
+
+
 def axle_timing(cancelled, crossings, runs: np.ndarray, xs: np.ndarray, dx: float, span_m: float) -> AxleTiming:
     """The axles of the runs ``runs`` of ``cancelled`` on the model's time grids (:class:`AxleTiming`).
 
@@ -101,11 +119,15 @@ def axle_timing(cancelled, crossings, runs: np.ndarray, xs: np.ndarray, dx: floa
         n_steps.append(nt)
         steps.append(dt)
         gathers.append(gather)
+    nt = max(n_steps)
+    if any(crossings[k].speed_profile is not None for k in runs):
+        steps = [_varying_steps(crossings[k], float(cancelled.speed_m_s[k]),
+                                crossings[k].entry_time_s + float(cancelled.offset_m[k]) / float(cancelled.speed_m_s[k]),
+                                xs[0] - 5.0, dx, nt) for k in runs]
     n, n_x = runs.size, xs.size
     n_b = max(g[0].size for g in gathers)
     n_m = max(g[2].shape[1] for g in gathers)
     n_a = max(p.size for p in first_positions)
-    nt = max(n_steps)
     x_first = np.full((n, n_a), -1e9)                  # each axle's position at the first step, m
     j0 = np.zeros((n, n_b), dtype=int)
     frac = np.zeros((n, n_b))

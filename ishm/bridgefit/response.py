@@ -21,7 +21,9 @@ def modal_response(loads: np.ndarray, steps_s: np.ndarray, freqs_hz: np.ndarray,
 
     ``loads`` (run, t) is p sampled at each run's step ``steps_s`` (s); the
     result is (frequency, run, t).  ``loads`` may also stack several loads of
-    the same runs, (load·run, t), the steps given once per run.  The
+    the same runs, (load·run, t), the steps given once per run; or, for runs whose speed
+    changes, each step of each run (run, t), s: step n the time from sample n − 1 to sample n
+    (then q[n] = Σ_{m≤n} dt_m·h(t_n − t_m)·p[m], computed by :func:`moving_mass_response`).  The
     impulse-invariant discretisation:
     q[n] = Σ_{m<n} dt·h((n−m)·dt)·p[m] with h(t) = exp(−ζωt)·sin(ω_d t)/ω_d
     the exact impulse response (poles exp(s·dt), so the frequency and damping
@@ -38,6 +40,9 @@ def modal_response(loads: np.ndarray, steps_s: np.ndarray, freqs_hz: np.ndarray,
     freqs_hz = np.asarray(freqs_hz, dtype=float)
     w = 2 * np.pi * freqs_hz[:, None]
     steps_s = np.asarray(steps_s, dtype=float)
+    if steps_s.ndim == 2:                       # steps that change along each run's grid
+        n_load = loads.shape[0] // steps_s.shape[0]
+        return moving_mass_response(loads, np.zeros(loads.shape), np.tile(steps_s, (n_load, 1)), freqs_hz, zeta)
     dt = steps_s[None, :]
     n_f, n_run = w.shape[0], steps_s.size
     n_load, n_t = loads.shape[0] // n_run, loads.shape[1]
@@ -92,7 +97,8 @@ def moving_mass_response(loads: np.ndarray, added: np.ndarray, steps_s: np.ndarr
     """Response of (1 + a(t))·q'' + 2ζωq' + ω²q = p(t) from rest: the first mode carrying moving masses.
 
     ``added`` (run, t) is a(t) = Σ_a m_a·φ²(x_a(t)) over the modal mass, the wheelsets' added
-    modal mass at each step, or (frequency, run, t) one a(t) per frequency; ``loads``, ``steps_s`` and the result as in :func:`modal_response`,
+    modal mass at each step, or (frequency, run, t) one a(t) per frequency; ``loads``, ``steps_s`` and
+    the result as in :func:`modal_response` (``steps_s`` per run, or per step of each run: (run, t), s),
     which this equals for a = 0.  With the coefficients frozen over a step (the mass changes
     over an axle's passage, many steps), the pole of step n is z_n = exp((−σ_n + iω_n)·dt) with
     ω_n² + σ_n² = ω²/(1 + a_n), σ_n = ζω/(1 + a_n), and the load p_n/(1 + a_n); the recursion
@@ -108,13 +114,17 @@ def moving_mass_response(loads: np.ndarray, added: np.ndarray, steps_s: np.ndarr
     one_a = 1.0 + (added if added.ndim == 3 else added[None])                   # (1 or f, run, t)
     sigma = zeta * w / one_a
     wd = np.sqrt(np.maximum(w * w / one_a - sigma * sigma, 0.0))                # (f, run, t)
-    dt = np.asarray(steps_s, dtype=float)[None, :, None]
+    steps_s = np.asarray(steps_s, dtype=float)
+    varying = steps_s.ndim == 2
+    dt = steps_s[None] if varying else steps_s[None, :, None]                  # (1, run, t or 1)
     n_t = loads.shape[1]
-    block = int(np.clip(2.0 / max(float(np.max(zeta * w[:, :, 0] * dt[:, :, 0])), 1e-12), 1, 256))
+    block = int(np.clip(2.0 / max(float(np.max(zeta * w * dt)), 1e-12), 1, 256))
     n_blocks = -(-n_t // block)
     pad = n_blocks * block - n_t
     log_z = np.pad((-sigma + 1j * wd) * dt, ((0, 0), (0, 0), (0, pad)))
-    p = np.pad(loads[None] / one_a, ((0, 0), (0, 0), (0, pad)))
+    # with steps that change, each load is an impulse of its own step's length (below, the
+    # response is not scaled by one step)
+    p = np.pad(loads[None] * (dt if varying else 1.0) / one_a, ((0, 0), (0, 0), (0, pad)))
     shape = log_z.shape[:2] + (n_blocks, block)
     R = np.cumsum(log_z.reshape(shape), axis=3)                                 # Z_n − Z_(block start − 1)
     growth = np.exp(R)
@@ -126,5 +136,5 @@ def moving_mass_response(loads: np.ndarray, added: np.ndarray, steps_s: np.ndarr
         carry = local[:, :, j, -1]
     s = local.reshape(shape[:2] + (n_blocks * block,))[..., :n_t]
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(wd > 0, s.imag * dt / wd, 0.0)
+        return np.where(wd > 0, s.imag * (1.0 if varying else dt) / wd, 0.0)
 

@@ -165,6 +165,8 @@ def _run_evidence(cc, k: int, c, name: str, f_grid: np.ndarray, band: tuple, res
 
 def _cross_run_bogies(c, name, cc, k) -> tuple:
     """Per bogie: the time window (s) in which its first axle is inside the campaign's on-bridge window."""
+    from ishm.crossrun import run_times_s
+
     out = []
     v = float(cc.speed_m_s[k])
     entry = c.entry_time_s + float(cc.offset_m[k]) / v
@@ -174,7 +176,7 @@ def _cross_run_bogies(c, name, cc, k) -> tuple:
         if not axles.size:
             continue
         a = float(c.train.axle_distances_m[axles[0]])
-        t0, t1 = (entry + (a + cc.bridge_m[0]) / v, entry + (a + cc.bridge_m[1]) / v)
+        t0, t1 = (float(t) for t in run_times_s(c, v, entry, np.array(cc.bridge_m) + a))
         out.append(BogieEvidence(name, c.speed_kmh, b, tuple(names), (t0, t1), None, float("nan"),
-                                 v / (cc.bridge_m[1] - cc.bridge_m[0])))
+                                 1.0 / (t1 - t0)))
     return tuple(out)
