@@ -101,3 +101,39 @@ def test_the_modal_response_on_steps_that_change_is_the_sum_of_impulse_responses
     same = modal_response(loads, np.full((2, 300), 0.004), f_hz, zeta)
     np.testing.assert_allclose(same, modal_response(loads, np.array([0.004, 0.004]), f_hz, zeta),
                                rtol=1e-9, atol=1e-12 * np.abs(same).max())
+
+
+def _run(v0_m_s, a_m_s2, entry_error_m, scale, fs_hz=200.0):
+    """A run over 150 m of approach, a 15 m bridge and 80 m of exit; its bogies read ``track`` at their
+    first axle's position.  The profile is reported ``entry_error_m`` late and its positions times ``scale``."""
+    t_entry = (np.sqrt(v0_m_s ** 2 + 2 * a_m_s2 * 150.0) - v0_m_s) / a_m_s2 if a_m_s2 else 150.0 / v0_m_s
+    v_entry = v0_m_s + a_m_s2 * t_entry
+    t_end = t_entry + (np.sqrt(v_entry ** 2 + 2 * a_m_s2 * 135.0) - v_entry) / a_m_s2 if a_m_s2 else \
+        t_entry + 135.0 / v_entry
+    t = np.arange(0.0, t_end, 1.0 / fs_hz)
+    lead = v0_m_s * t + 0.5 * a_m_s2 * t ** 2 - 150.0            # true leading-axle position, m
+    knots = np.linspace(0.0, t[-1], 40)
+    x_k = v0_m_s * knots + 0.5 * a_m_s2 * knots ** 2 - 150.0 - entry_error_m
+    profile = SpeedProfile(knots, scale * x_k, scale * (v0_m_s + a_m_s2 * knots))
+    channels = [Channel(f"b{b}", "bogie", b) for b in (1, 2, 3)]
+    data = np.stack([track(lead - FIRST_AXLE_M[b]) for b in (1, 2, 3)], axis=1)
+    on = (lead >= 0) & (lead <= 15.0 + 37.5)
+    return Crossing(data, fs_hz, channels, speed_kmh=3.6 * scale * float(np.mean((v0_m_s + a_m_s2 * t)[on])),
+                    span_m=15.0, train=GEOMETRY, speed_profile=profile)
+
+
+def test_runs_that_brake_differently_cancel_like_runs_at_constant_speed():
+    from ishm.crossrun import cancel_track
+
+    runs = [_run(25.0, 0.0, 0.0, 1.0), _run(35.0, -1.2, 3.0, 1.004), _run(30.0, 0.6, -2.0, 0.997),
+            _run(40.0, -2.0, 1.0, 1.0)]
+    cc = cancel_track(runs)
+    # the reported frames are put right: the scale errors by the refined speeds, the entry errors
+    # (less their mean, which no cross-run alignment can see) by the offsets
+    np.testing.assert_allclose(cc.speed_correction, [0.0, 1 / 1.004 - 1, 1 / 0.997 - 1, 0.0], atol=3e-4)
+    errors = np.array([0.0, 3.0, -2.0, 1.0])
+    np.testing.assert_allclose(cc.offset_m, -(errors - errors.mean()), atol=0.05)     # the sign as in test_crossrun
+    # every run reads the same function of position: nothing is left on the bridge
+    x = cc.x_m
+    on = (x >= cc.bridge_m[0]) & (x <= cc.bridge_m[1])
+    assert np.nanmax(np.abs(cc.residual[:, on])) < 0.02 * np.nanstd(cc.mean[:, on])
