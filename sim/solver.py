@@ -8,11 +8,13 @@ and bogie frames), wheelsets w (m) in rigid contact with the rail::
     w_j = Σ_i q_i φ_i(x_j) + r_j(x_j)        (wheel on the bridge)
     w_j = r_j(x_j)                           (wheel on the approach track)
 
-with x_j = v·t − a_j the wheel's position and r_j the irregularity under it.
+with x_j = s(t) − a_j the wheel's position and r_j the irregularity under it;
+the train runs s(t) = v0·t + a·t²/2 at the speed v(t) = v0 + a·t (a constant
+acceleration a per run, 0 for a constant speed, when x_j = v·t − a_j).
 Writing E (n×m) = φ_i(x_j) on the bridge (0 off it), Ė = v·∂E/∂x,
-Ë = v²·∂²E/∂x², the wheel kinematics are w = Eᵀq + r, ẇ = Eᵀq̇ + Ėᵀq + v r',
-ẅ = Eᵀq̈ + 2Ėᵀq̇ + Ëᵀq + v² r''.  The vehicle (M, C, K over [u; w]) and the
-contact forces P (downwards on the rail)::
+Ë = v²·∂²E/∂x² + a·∂E/∂x, the wheel kinematics are w = Eᵀq + r,
+ẇ = Eᵀq̇ + Ėᵀq + v r', ẅ = Eᵀq̈ + 2Ėᵀq̇ + Ëᵀq + v² r'' + a r'.  The vehicle
+(M, C, K over [u; w]) and the contact forces P (downwards on the rail)::
 
     M_uu ü + C_uu u̇ + K_uu u + C_uw ẇ + K_uw w = F_u
     P = F_w − M_w ẅ − C_wu u̇ − C_ww ẇ − K_wu u − K_ww w
@@ -92,14 +94,17 @@ class TrackInput:
         coef = np.ascontiguousarray(np.transpose(spline.c, (2, 1, 0)))  # (4, k, p) -> (p, k, 4)
         return cls(float(x[0]), float(x[1] - x[0]), coef, np.asarray(wheel_profile, dtype=int), float(fade_m))
 
-    def wheel_input(self, x: np.ndarray, run_m: np.ndarray, v: np.ndarray):
+    def wheel_input(self, x: np.ndarray, run_m: np.ndarray, v: np.ndarray, accel: np.ndarray | None = None):
         """Irregularity under the wheels as the vehicle feels it: r, ṙ, r̈ (m, m/s, m/s²).
 
         ``x`` (..., m) wheel positions, ``run_m`` (...) distance run since t = 0,
-        ``v`` (...) speed in m/s.  The profile is multiplied by a C²-smooth ramp
+        ``v`` (...) speed in m/s, ``accel`` (...) the train's acceleration in
+        m/s² (None for 0).  The profile is multiplied by a C²-smooth ramp
         g(run_m / fade_m) (0 → 1 over the first ``fade_m``), so every wheel
         starts on a flat rail in static equilibrium and the irregularity grows
-        in without a jolt; afterwards the wheels see the plain profile.
+        in without a jolt; afterwards the wheels see the plain profile.  With
+        R = g·r as a function of the distance run, ṙ = v R' and
+        r̈ = v² R'' + a R'.
         """
         r, r1, r2 = self.evaluate(x)
         v = np.asarray(v)[..., None]
@@ -108,7 +113,13 @@ class TrackInput:
             g = u**3 * (10 - 15 * u + 6 * u**2)
             g1 = 30 * u**2 * (1 - u) ** 2 / self.fade_m
             g2 = 60 * u * (1 - u) * (1 - 2 * u) / self.fade_m**2
-            return g * r, v * (g * r1 + g1 * r), v * v * (g * r2 + 2 * g1 * r1 + g2 * r)
+            slope = g * r1 + g1 * r
+            curvature = v * v * (g * r2 + 2 * g1 * r1 + g2 * r)
+            if accel is not None:
+                curvature = curvature + np.asarray(accel)[..., None] * slope
+            return g * r, v * slope, curvature
+        if accel is not None:
+            return r, v * r1, v * v * r2 + np.asarray(accel)[..., None] * r1
         return r, v * r1, v * v * r2
 
     def run(self, index: int) -> "TrackInput":
@@ -212,10 +223,11 @@ class CoupledModel:
         rhs = self.Fu[None, :] - w0 @ self.Kuw.T
         return np.linalg.solve(self.Kuu, rhs.T).T
 
-    def modes_at(self, x: np.ndarray, v: np.ndarray):
+    def modes_at(self, x: np.ndarray, v: np.ndarray, accel: np.ndarray | None = None):
         """E, Ė, Ë (..., n, m) for wheel positions x (..., m), m, and speeds v broadcastable to x[..., 0].
 
-        E = φ_i(x_j) on the bridge and 0 off it; Ė = v ∂E/∂x; Ë = v² ∂²E/∂x².
+        E = φ_i(x_j) on the bridge and 0 off it; Ė = v ∂E/∂x; Ë = v² ∂²E/∂x²
+        + a ∂E/∂x, with ``accel`` a (m/s², broadcastable as v; None for 0).
         """
         L = self.bridge.span_m
         on = (x >= 0.0) & (x <= L)
@@ -232,6 +244,9 @@ class CoupledModel:
                 S[..., i, :] = c2 * S[..., i - 1, :] - S[..., i - 2, :]
                 Co[..., i, :] = c2 * Co[..., i - 1, :] - Co[..., i - 2, :]
         vk = np.asarray(v)[..., None, None] * self.k_mode[:, None]
+        if accel is not None:
+            ak = np.asarray(accel)[..., None, None] * self.k_mode[:, None]
+            return S, vk * Co, ak * Co - (vk**2) * S
         return S, vk * Co, -(vk**2) * S
 
 
@@ -270,7 +285,8 @@ def max_axles_on_span(lead_m: np.ndarray, span_m: float) -> int:
 
 
 def integrate_batch(model: CoupledModel, speeds_m_s, lead_m: np.ndarray, n_steps: np.ndarray,
-                    track: TrackInput, outputs, *, store_every: int = 1, block: int = 128):
+                    track: TrackInput, outputs, *, accelerations_m_s2=None, store_every: int = 1,
+                    block: int = 128):
     """Integrate all speeds of a batch in lock-step.
 
     Everything that depends only on where the axles are — mode shapes at the
@@ -285,9 +301,14 @@ def integrate_batch(model: CoupledModel, speeds_m_s, lead_m: np.ndarray, n_steps
     ----------
     model : CoupledModel
     speeds_m_s : array (B,)
-        Train speeds, m/s.
+        Train speeds at t = 0, m/s.
     lead_m : array (m,)
-        a_j, m (non-decreasing): wheel j is at x_j = v·t − a_j at time t.
+        a_j, m (non-decreasing): wheel j is at x_j = s(t) − a_j at time t.
+    accelerations_m_s2 : array (B,) or None
+        Each run's constant acceleration a, m/s² (negative when braking):
+        s(t) = v0·t + a·t²/2, v(t) = v0 + a·t.  None, or all 0, for constant
+        speeds (then exactly the constant-speed integration).  A run whose
+        speed would reach 0 by its last step raises ValueError.
     n_steps : array of int (B,)
         Number of steps of each run; must not increase along the batch.
     track : TrackInput
@@ -310,6 +331,18 @@ def integrate_batch(model: CoupledModel, speeds_m_s, lead_m: np.ndarray, n_steps
         raise ValueError("speeds must be sorted so that the number of steps does not increase")
     if np.any(np.diff(lead) < 0):
         raise ValueError("axles must be sorted in arrival order")
+    acc_all = None
+    if accelerations_m_s2 is not None:
+        acc_all = np.broadcast_to(np.asarray(accelerations_m_s2, dtype=float), v_all.shape).copy()
+        if not np.all(np.isfinite(acc_all)):
+            raise ValueError("accelerations_m_s2 must be finite accelerations in m/s²")
+        v_last = v_all + acc_all * (n_steps * model.dt)
+        if np.any(v_last <= 0.0):
+            i = int(np.flatnonzero(v_last <= 0.0)[0])
+            raise ValueError(f"run {i} (starting at {v_all[i]:g} m/s, accelerating at {acc_all[i]:g} m/s²) would "
+                             f"stop before its last step; the train must not stop or reverse within the record")
+        if not np.any(acc_all):
+            acc_all = None                              # constant speeds: the constant-speed integration exactly
     K = max_axles_on_span(lead, model.bridge.span_m)
     d, vel, acc, state0 = _initial_state(model, track, lead, v_all, outputs)
     chunks = [(0, outputs.evaluate(state0)[None])]   # (first record index, records (T, Bb, n_ch))
@@ -318,7 +351,7 @@ def integrate_batch(model: CoupledModel, speeds_m_s, lead_m: np.ndarray, n_steps
     total = int(n_steps[0])
     for start in range(1, total + 1, block):
         stop = min(start + block, total + 1)
-        blk = _block_geometry(model, track, lead, v_all, n_steps, start, stop, K, pads)
+        blk = _block_geometry(model, track, lead, v_all, n_steps, start, stop, K, pads, acc_all)
         state, d, vel, acc, B = _integrate_block(model, outputs, blk, n_steps, start, d, vel, acc, B, K, Hvw)
         chunks.append((start, outputs.evaluate(state)))
     return _records_per_speed(chunks, n_steps, store_every)
@@ -373,8 +406,12 @@ class _Block:
 
 
 def _block_geometry(model: CoupledModel, track: TrackInput, lead: np.ndarray, v_all: np.ndarray,
-                    n_steps: np.ndarray, start: int, stop: int, K: int, pads) -> _Block:
-    """Mode shapes at the wheels, irregularity and Schur complement for ``stop - start`` steps, vectorised."""
+                    n_steps: np.ndarray, start: int, stop: int, K: int, pads,
+                    acc_all: np.ndarray | None = None) -> _Block:
+    """Mode shapes at the wheels, irregularity and Schur complement for ``stop - start`` steps, vectorised.
+
+    ``v_all`` are the runs' speeds at t = 0 (m/s), ``acc_all`` their accelerations (m/s²; None for 0).
+    """
     n, m = model.n, model.m
     L = model.bridge.span_m
     dt, b, g = model.dt, BETA, GAMMA
@@ -386,17 +423,23 @@ def _block_geometry(model: CoupledModel, track: TrackInput, lead: np.ndarray, v_
     Bb = int(np.count_nonzero(n_steps >= start))
     vb = v_all[:Bb]
     t = np.arange(start, stop) * dt                     # (T,)
-    vt = vb[None, :] * t[:, None]                       # (T, Bb): distance run, m
+    if acc_all is None:
+        vt = vb[None, :] * t[:, None]                   # (T, Bb): distance run, m
+        v_now, a_now = vb[None, :], None
+    else:
+        ab = acc_all[None, :Bb]
+        vt = vb[None, :] * t[:, None] + 0.5 * ab * (t * t)[:, None]
+        v_now, a_now = vb[None, :] + ab * t[:, None], ab  # (T, Bb) speed, m/s; (1, Bb) acceleration, m/s²
     x = vt[..., None] - lead                            # (T, Bb, m)
     wr = np.zeros((3, T, Bb, m + 1))                    # r, ṙ, r̈ with a trash column
-    wr[0, ..., :m], wr[1, ..., :m], wr[2, ..., :m] = track.wheel_input(x, vt, vb[None, :])
+    wr[0, ..., :m], wr[1, ..., :m], wr[2, ..., :m] = track.wheel_input(x, vt, v_now, a_now)
     # slots: the K consecutive axles from the first one not yet past the far support
     j = np.searchsorted(lead, (vt - L).ravel(), side="left").reshape(T, Bb)[..., None] + slot
     jc = np.minimum(j, m - 1)
     xs = vt[..., None] - lead[jc]                       # (T, Bb, K)
     on = (j < m) & (xs >= 0.0) & (xs <= L)
     jt = np.where(on, j, m)                             # slot -> wheel, or trash column m
-    E, Ed, Edd = model.modes_at(np.where(on, xs, -1.0), vb[None, :])   # (T, Bb, n, K)
+    E, Ed, Edd = model.modes_at(np.where(on, xs, -1.0), v_now, a_now)  # (T, Bb, n, K)
     Ja = E + 2 * gdt * Ed + bdt2 * Edd                  # (∂ẅ/∂q̈)ᵀ
     Jv = gdt * E + bdt2 * Ed                            # (∂ẇ/∂q̈)ᵀ
     Jw = bdt2 * E                                       # (∂w/∂q̈)ᵀ
