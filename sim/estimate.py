@@ -128,9 +128,10 @@ def estimate_sweep(bridge: Bridge, train: Train, speeds_kmh, settings: Simulatio
     SweepEstimate
     """
     settings = settings or SimulationSettings()
-    speeds = np.sort(check_speeds(speeds_kmh))
+    given = check_speeds(speeds_kmh)
+    speeds = np.sort(given)
     check_output_options(file_format, precision)
-    running, lead_in, outputs, duration = sweep_geometry(bridge, train, settings)
+    running, lead_in, outputs, duration = sweep_geometry(bridge, train, settings, given)
     n_out = np.floor(duration(speeds) * settings.fs_hz + 1e-9).astype(np.int64) + 1
     n_ch = outputs.n_channels
     k = settings.oversampling(bridge, running)

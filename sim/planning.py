@@ -1,10 +1,12 @@
 """The plan of a sweep of simulated crossings, before any integration.
 
 :func:`sweep_geometry` gives the running train, its lead-in (m), its output
-channels and the record length (s) at each speed (km/h); :func:`plan_sweep`
-adds the track under it; :func:`speed_batches` splits the speeds into
-batches integrated in lock-step, :func:`batch_count` says how many, and a
-:class:`SweepJob` is one batch handed to a worker.  Both the simulation
+channels and the record length (s) at each speed (km/h), as a
+:class:`RecordLengths` that also knows each run's acceleration and motion
+(:mod:`sim.motion`); :func:`plan_sweep` adds the track under it;
+:func:`speed_batches` splits the speeds into batches integrated in lock-step,
+:func:`batch_count` says how many, and a :class:`SweepJob` is one batch
+handed to a worker.  Both the simulation
 (:mod:`sim.simulate`) and its a-priori estimate (:mod:`sim.estimate`) plan a
 sweep through here, so they agree on what it will be.
 """
@@ -22,6 +24,7 @@ from ishm.errors import ParameterError
 from ishm.messages import plain
 from sim.bridge import Bridge
 from sim.execute import worker_count
+from sim.motion import check_moving, distance_m, start_speed_m_s
 from sim.outputs import OutputMap
 from sim.settings import SimulationSettings
 from sim.solver import TrackInput
@@ -29,7 +32,8 @@ from sim.train import Train
 
 log = logging.getLogger(__name__)
 
-__all__ = ["SweepJob", "sweep_geometry", "plan_sweep", "batch_tracks", "speed_batches", "batch_count"]
+__all__ = ["SweepJob", "RecordLengths", "sweep_geometry", "plan_sweep", "batch_tracks", "speed_batches",
+           "integration_order", "batch_count"]
 
 
 @dataclass
@@ -43,7 +47,8 @@ class SweepJob:
         The train as it runs (reversed already for ``direction="reverse"``).
     settings : SimulationSettings
     speeds_kmh : numpy.ndarray
-        The batch's speeds, km/h.
+        The batch's speeds, km/h, in the order they are integrated
+        (:func:`speed_batches`).
     track : TrackInput
         The rail profile under every wheel, shared by all speeds.
     lead_in_m : float
@@ -54,6 +59,8 @@ class SweepJob:
         Significant digits of a crossing CSV (``None`` for exact).
     file_format : str
         ``csv`` or ``npz``.
+    accelerations_m_s2 : numpy.ndarray or None
+        Each run's acceleration, m/s², in the order of ``speeds_kmh``; None for constant speeds.
     """
 
     bridge: Bridge
@@ -65,9 +72,84 @@ class SweepJob:
     folder: str | None = None
     precision: int | None = 10
     file_format: str = "csv"
+    accelerations_m_s2: np.ndarray | None = None
 
 
-def sweep_geometry(bridge: Bridge, train: Train, settings: SimulationSettings) -> tuple:
+class RecordLengths:
+    """The record length of each run of a sweep, s, as a function of its speed (km/h); and its motion.
+
+    Calling it with speeds (km/h, any of the sweep's) gives their record
+    lengths: until the last axle has left the bridge, plus ``lead_out_s``.
+    At constant speed that is (lead-in + train + span) / v + lead_out_s; a
+    run at a constant acceleration (:mod:`sim.motion`) starts at the speed
+    that brings it to the bridge at its own speed.  Built for the sweep's
+    speeds as given, it refuses (ParameterError) a run that would stop
+    before its record ends.
+
+    Parameters
+    ----------
+    lead_in_m, axle_length_m, span_m : float
+        Distance from the leading axle to the bridge at t = 0, from the
+        leading to the last axle, and the bridge's span, m.
+    lead_out_s : float
+        Time recorded after the last axle leaves the bridge, s.
+    speeds_kmh : sequence of float or None
+        The sweep's speeds, km/h, in the order given.
+    accelerations_m_s2 : sequence of float or None
+        Their accelerations, m/s² (None: constant speeds, and any speed may be asked for).
+    """
+
+    def __init__(self, lead_in_m: float, axle_length_m: float, span_m: float, lead_out_s: float,
+                 speeds_kmh=None, accelerations_m_s2=None):
+        self.lead_in_m, self.axle_length_m, self.span_m = float(lead_in_m), float(axle_length_m), float(span_m)
+        self.lead_out_s = float(lead_out_s)
+        self._by_speed = None
+        if accelerations_m_s2 is not None and np.any(np.asarray(accelerations_m_s2) != 0.0):
+            speeds = np.atleast_1d(np.asarray(speeds_kmh, dtype=float))
+            acc = np.broadcast_to(np.asarray(accelerations_m_s2, dtype=float), speeds.shape)
+            self._by_speed = {float(v): float(a) for v, a in zip(speeds, acc)}
+            self(speeds)                              # refuses a run that would stop, before any work
+
+    @property
+    def accelerates(self) -> bool:
+        """True if some run's acceleration is not 0."""
+        return self._by_speed is not None
+
+    def accelerations_m_s2(self, speeds_kmh) -> np.ndarray:
+        """The runs' accelerations, m/s² (0 for every run at constant speed)."""
+        speeds = np.atleast_1d(np.asarray(speeds_kmh, dtype=float))
+        if self._by_speed is None:
+            return np.zeros(speeds.shape)
+        try:
+            return np.array([self._by_speed[float(v)] for v in speeds])
+        except KeyError as exc:
+            raise ParameterError(f"speed {exc.args[0]:g} km/h is not one of this sweep's speeds") from None
+
+    def start_speeds_m_s(self, speeds_kmh) -> np.ndarray:
+        """The runs' speeds at t = 0, m/s (their own speeds at a constant speed)."""
+        v = np.atleast_1d(np.asarray(speeds_kmh, dtype=float)) / 3.6
+        if self._by_speed is None:
+            return v
+        return start_speed_m_s(v, self.accelerations_m_s2(speeds_kmh), self.lead_in_m)
+
+    def __call__(self, speeds_kmh) -> np.ndarray:
+        """Record length, s: until the last axle has left the bridge, plus lead_out_s."""
+        if self._by_speed is None:
+            return (self.lead_in_m + self.axle_length_m + self.span_m) / (np.asarray(speeds_kmh) / 3.6) \
+                + self.lead_out_s
+        speeds = np.atleast_1d(np.asarray(speeds_kmh, dtype=float))
+        return check_moving(speeds / 3.6, self.accelerations_m_s2(speeds), self.start_speeds_m_s(speeds),
+                            self.lead_in_m + self.axle_length_m + self.span_m, self.lead_out_s)
+
+    def distance_run_m(self, speeds_kmh) -> np.ndarray:
+        """Distance run by the leading axle from t = 0 to the end of each run's record, m."""
+        speeds = np.atleast_1d(np.asarray(speeds_kmh, dtype=float))
+        if self._by_speed is None:
+            return speeds / 3.6 * self(speeds)
+        return distance_m(self.start_speeds_m_s(speeds), self.accelerations_m_s2(speeds), self(speeds))
+
+
+def sweep_geometry(bridge: Bridge, train: Train, settings: SimulationSettings, speeds_kmh=None) -> tuple:
     """The running train, its lead-in, its output channels and its record length at each speed.
 
     Parameters
@@ -75,6 +157,10 @@ def sweep_geometry(bridge: Bridge, train: Train, settings: SimulationSettings) -
     bridge : Bridge
     train : Train
     settings : SimulationSettings
+    speeds_kmh : numpy.ndarray or None
+        The sweep's speeds, km/h, in the order given: needed when the runs
+        accelerate (:attr:`SimulationSettings.acceleration_m_s2`), which
+        are checked here (none may stop within its record).
 
     Returns
     -------
@@ -84,7 +170,7 @@ def sweep_geometry(bridge: Bridge, train: Train, settings: SimulationSettings) -
         Distance from the leading axle to the bridge at t = 0, m.
     outputs : OutputMap
         The channels recorded (unknown channels raise ParameterError here, before any work).
-    duration_s : callable
+    duration_s : RecordLengths
         Record length, s, as a function of speeds in km/h: until the last
         axle has left the bridge, plus ``settings.lead_out_s``.
     """
@@ -96,11 +182,12 @@ def sweep_geometry(bridge: Bridge, train: Train, settings: SimulationSettings) -
     lead_in = bridge.span_m + 60.0 if settings.lead_in_m is None else settings.lead_in_m
     ax = running.axle_x_m
     axle_len = float(ax[-1] - ax[0])
-
-    def duration(speeds):
-        """Record length, s: until the last axle has left the bridge, plus lead_out_s."""
-        return (lead_in + axle_len + bridge.span_m) / (np.asarray(speeds) / 3.6) + settings.lead_out_s
-
+    accelerations = None
+    if settings.accelerates:
+        if speeds_kmh is None:
+            raise ParameterError("accelerating runs need their speeds_kmh to plan their records")
+        accelerations = settings.run_accelerations_m_s2(speeds_kmh)
+    duration = RecordLengths(lead_in, axle_len, bridge.span_m, settings.lead_out_s, speeds_kmh, accelerations)
     return running, lead_in, outputs, duration
 
 
@@ -126,10 +213,10 @@ def plan_sweep(bridge: Bridge, train: Train, settings: SimulationSettings, speed
         starts to the furthest the leading axle gets at any of the speeds
         (its shared profile only, if it differs from run to run: see
         :func:`batch_tracks`).
-    duration_s : callable
+    duration_s : RecordLengths
         Record length, s, as a function of speeds in km/h (:func:`sweep_geometry`).
     """
-    running, lead_in, _, duration = sweep_geometry(bridge, train, settings)
+    running, lead_in, _, duration = sweep_geometry(bridge, train, settings, speeds_kmh)
     ax = running.axle_x_m
     x_start, x_end = _track_extent(running, lead_in, duration, speeds_kmh)
     if settings.irregularity is None:
@@ -142,12 +229,11 @@ def plan_sweep(bridge: Bridge, train: Train, settings: SimulationSettings, speed
     return running, lead_in, track, duration
 
 
-def _track_extent(running: Train, lead_in_m: float, duration_s: Callable, speeds_kmh: np.ndarray) -> tuple:
+def _track_extent(running: Train, lead_in_m: float, duration_s: RecordLengths, speeds_kmh: np.ndarray) -> tuple:
     """From where the last axle starts to the furthest the leading axle gets at any of the speeds, m."""
     ax = running.axle_x_m
     axle_len = float(ax[-1] - ax[0])
-    v = speeds_kmh / 3.6
-    x_end = float(np.max(v * duration_s(speeds_kmh) - lead_in_m)) + 1.0
+    x_end = float(np.max(duration_s.distance_run_m(speeds_kmh) - lead_in_m)) + 1.0
     x_start = -(lead_in_m + axle_len) - 1.0
     return x_start, x_end
 
@@ -163,7 +249,7 @@ def batch_tracks(bridge: Bridge, train: Train, settings: SimulationSettings, spe
     speeds_kmh : numpy.ndarray
         All the sweep's speeds, km/h (they fix the track's extent).
     groups : list of numpy.ndarray
-        The batches' speeds, km/h (:func:`speed_batches`).
+        The batches' speeds, km/h, in the order they are integrated (:func:`speed_batches`).
     track : TrackInput
         The sweep's track (:func:`plan_sweep`).
 
@@ -172,7 +258,7 @@ def batch_tracks(bridge: Bridge, train: Train, settings: SimulationSettings, spe
     list of TrackInput
         One per batch; when the irregularity varies per run
         (:attr:`sim.settings.Irregularity.varies_per_run`), one profile per run
-        of the batch and wheel, its runs in ascending speed, as the solver
+        of the batch and wheel, its runs in the group's order, as the solver
         integrates them (with ``settings.trainset_scatter_per_run``, each
         run's wheels those of its own trainset).
     """
@@ -183,15 +269,30 @@ def batch_tracks(bridge: Bridge, train: Train, settings: SimulationSettings, spe
         seed = int(np.random.SeedSequence().generate_state(1)[0])
         log.info("irregularity seed None: this sweep's profiles are drawn with seed %d", seed)
         irregularity = dataclasses.replace(irregularity, seed=seed)
-    running, lead_in, _, duration = sweep_geometry(bridge, train, settings)
+    running, lead_in, _, duration = sweep_geometry(bridge, train, settings, speeds_kmh)
     x_start, x_end = _track_extent(running, lead_in, duration, speeds_kmh)
     n_wheels = len(running.axle_x_m)
-    return [irregularity.track_input(x_start, x_end, n_wheels, np.sort(g),
+    return [irregularity.track_input(x_start, x_end, n_wheels, g,
                                      trainset_scatter=settings.trainset_scatter_per_run) for g in groups]
 
 
+def integration_order(speeds_kmh, duration_s: Callable) -> np.ndarray:
+    """``speeds_kmh`` (km/h) in the order a batch integrates them: longest record first, ties by ascending speed.
+
+    The solver needs the number of steps not to increase along a batch; at
+    constant speed this order is ascending speed.
+    """
+    s = np.sort(np.atleast_1d(np.asarray(speeds_kmh, dtype=float)))
+    return s[np.lexsort((s, -np.asarray(duration_s(s), dtype=float)))]
+
+
 def speed_batches(speeds_kmh: np.ndarray, n_groups: int, duration_s: Callable, lock_step: bool = True) -> list:
-    """Split speeds into ``n_groups`` contiguous groups of about equal work.
+    """Split speeds into ``n_groups`` contiguous groups of about equal work, in the order they are integrated.
+
+    The speeds are ordered by record length, longest first (ties by
+    ascending speed; at constant speed simply ascending speed), so that
+    the number of steps does not increase along a batch, as the solver
+    integrates it.
 
     A batch costs about (steps of its slowest run) × c0 + (sum of its runs'
     steps) × c1: a fixed cost per lock-step and a cost per run and step,
@@ -215,9 +316,10 @@ def speed_batches(speeds_kmh: np.ndarray, n_groups: int, duration_s: Callable, l
     Returns
     -------
     list of numpy.ndarray
-        The groups' speeds, km/h, ascending, none empty.
+        The groups' speeds, km/h, none empty: longest record first (ascending
+        speed at constant speed).
     """
-    s = np.sort(speeds_kmh)
+    s = integration_order(speeds_kmh, duration_s)
     n_groups = max(1, min(int(n_groups), s.size))
     steps = duration_s(s)
     c0, c1 = (8.0, 1.0) if lock_step else (0.0, 1.0)

@@ -381,6 +381,15 @@ class SimulationSettings:
         shapes drawn for that trainset (:meth:`Irregularity.run_profiles`).
         0 for the same train in every run.  Each run is then integrated on its
         own, like a run with a payload.
+    acceleration_m_s2 : float or sequence of float
+        Constant acceleration of the train along the track, m/s² (negative
+        when braking; 0 for a constant speed): one value for every run, or
+        one per speed, in the order the speeds are given
+        (:meth:`run_accelerations_m_s2`).  A run's speed is then its speed
+        when the leading axle reaches the bridge's first support, and the
+        crossing carries the leading axle's speed profile
+        (:class:`ishm.crossing.SpeedProfile`; :mod:`sim.motion`).  A run
+        whose speed would reach 0 before its record ends is refused.
     """
 
     fs_hz: float = 1000.0
@@ -397,8 +406,10 @@ class SimulationSettings:
     seed: int = 0
     payload_kg: tuple | None = None
     trainset_scatter_per_run: float = 0.0
+    acceleration_m_s2: float | tuple = 0.0
 
     def __post_init__(self):
+        object.__setattr__(self, "acceleration_m_s2", _acceleration(self.acceleration_m_s2))
         rel = self.trainset_scatter_per_run
         if isinstance(rel, (bool, np.bool_)) or not (_finite(rel) and 0 <= rel <= MAX_TRAINSET_SCATTER):
             raise ParameterError(f"trainset_scatter_per_run={_show(rel)} must be a relative std in "
@@ -443,6 +454,27 @@ class SimulationSettings:
         rng = np.random.default_rng([int(self.seed), 0xA10AD, int(round(float(speed_kmh) * 1000))])
         return rng.uniform(low, high, size=n_cars)
 
+    def run_accelerations_m_s2(self, speeds_kmh) -> np.ndarray:
+        """Each run's acceleration, m/s², in the order of ``speeds_kmh`` (km/h, the speeds as given).
+
+        One value for every run, or :attr:`acceleration_m_s2`'s values in
+        turn; ParameterError if it holds one per speed and their numbers differ.
+        """
+        speeds = np.atleast_1d(np.asarray(speeds_kmh, dtype=float))
+        a = self.acceleration_m_s2
+        if not isinstance(a, tuple):
+            return np.full(speeds.shape, a)
+        if len(a) != speeds.size:
+            raise ParameterError(f"acceleration_m_s2 has {len(a)} values but {speeds.size} speed(s) are given; "
+                                 "give one acceleration for every run or one per speed, in the speeds' order")
+        return np.array(a, dtype=float)
+
+    @property
+    def accelerates(self) -> bool:
+        """True if some run's acceleration is not 0."""
+        a = self.acceleration_m_s2
+        return any(x != 0.0 for x in a) if isinstance(a, tuple) else a != 0.0
+
     @property
     def runs_one_by_one(self) -> bool:
         """True if every run has a train of its own (a payload or a trainset per run), so is integrated alone."""
@@ -469,6 +501,10 @@ class SimulationSettings:
         d = asdict(self)
         if not self.trainset_scatter_per_run:     # appears only when used, as payload_kg
             del d["trainset_scatter_per_run"]
+        if not self.accelerates:          # appears only when used, as payload_kg
+            del d["acceleration_m_s2"]
+        elif isinstance(self.acceleration_m_s2, tuple):
+            d["acceleration_m_s2"] = list(self.acceleration_m_s2)
         if self.payload_kg is None:      # appears only when used, so a record of today's settings is unchanged
             del d["payload_kg"]
         else:
@@ -477,6 +513,26 @@ class SimulationSettings:
         d["channels"] = list(self.channels)
         d["bridge_points"] = list(self.bridge_points)
         return d
+
+
+def _acceleration(value):
+    """``acceleration_m_s2`` as a float, or a tuple of floats (one per speed); ParameterError unless finite."""
+    if isinstance(value, (bool, np.bool_, str, bytes)):
+        raise ParameterError(f"acceleration_m_s2={_show(value)} must be a finite acceleration in m/s² (negative "
+                             "when braking), or one per speed")
+    if np.ndim(value) == 0:
+        if not _finite(value):
+            raise ParameterError(f"acceleration_m_s2={_show(value)} must be a finite acceleration in m/s² "
+                                 "(negative when braking; 0 for a constant speed)")
+        return float(value)
+    try:
+        values = tuple(float(x) for x in np.asarray(value, dtype=float).ravel())
+    except (TypeError, ValueError):
+        values = ()
+    if np.ndim(value) != 1 or not values or not all(np.isfinite(values)):
+        raise ParameterError(f"acceleration_m_s2={_show(value)} must be one finite acceleration in m/s² or a list "
+                             "of them, one per speed")
+    return values
 
 
 def check_speeds(speeds_kmh) -> np.ndarray:

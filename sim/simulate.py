@@ -36,6 +36,7 @@ from sim.bridge import Bridge
 from sim.estimate import estimate_sweep
 from sim.execute import execute, stop_requested, worker_count
 from sim.outputs import OutputMap, simulated_crossing
+from sim.motion import check_moving, start_speed_m_s
 from sim.planning import SweepJob, batch_count, batch_tracks, plan_sweep, speed_batches
 from sim.settings import (CHANNEL_GROUPS, Irregularity, SimulationSettings, WheelOutOfRound, check_output_options,
                           check_speeds)
@@ -43,7 +44,8 @@ from sim.solver import CoupledModel, integrate_batch
 from sim.train import Train
 
 __all__ = ["Irregularity", "WheelOutOfRound", "SimulationSettings", "OutputMap", "simulate", "simulate_to_folder",
-           "parse_speeds", "check_speeds", "check_output_options", "crossing_filename", "CHANNEL_GROUPS"]
+           "parse_speeds", "check_speeds", "check_output_options", "crossing_filename", "run_speed_kmh",
+           "CHANNEL_GROUPS"]
 
 log = logging.getLogger(__name__)
 
@@ -87,14 +89,16 @@ def _run_job(job: SweepJob, stop_event: str | None = None):
     (:meth:`SimulationSettings.run_train`).
     """
     st = job.settings
-    speeds = np.sort(job.speeds_kmh)
+    speeds = np.asarray(job.speeds_kmh, dtype=float)       # in the order they are integrated (speed_batches)
+    acc = np.zeros(speeds.shape) if job.accelerations_m_s2 is None else np.asarray(job.accelerations_m_s2, float)
     if not st.runs_one_by_one:
-        runs = [(job.train, speeds, job.track)]
+        runs = [(job.train, speeds, acc, job.track)]
     else:
-        runs = [(st.run_train(job.train, s), speeds[i:i + 1], job.track.run(i)) for i, s in enumerate(speeds)]
+        runs = [(st.run_train(job.train, s), speeds[i:i + 1], acc[i:i + 1], job.track.run(i))
+                for i, s in enumerate(speeds)]
     results = []
-    for train, run_speeds, track in runs:
-        for crossing in _integrate(job, train, run_speeds, track):
+    for train, run_speeds, run_acc, track in runs:
+        for crossing in _integrate(job, train, run_speeds, track, run_acc):
             if job.folder is None:
                 results.append(crossing)
             elif stop_requested(stop_event):
@@ -104,17 +108,27 @@ def _run_job(job: SweepJob, stop_event: str | None = None):
     return results
 
 
-def _integrate(job: SweepJob, train: Train, speeds: np.ndarray, track):
-    """The crossings of ``train`` at the sorted ``speeds`` (km/h) over ``track``, integrated in lock-step."""
+def _integrate(job: SweepJob, train: Train, speeds: np.ndarray, track, accelerations: np.ndarray):
+    """The crossings of ``train`` at ``speeds`` (km/h) over ``track``, integrated in lock-step.
+
+    ``speeds`` are the runs' speeds at the bridge, in the order they are
+    integrated (record length non-increasing), ``accelerations`` theirs, m/s².
+    """
     st = job.settings
-    v = speeds / 3.6
     ax = train.axle_x_m
     lead = job.lead_in_m + (ax - ax[0])
     k = st.oversampling(job.bridge, train)
     dt = 1.0 / (st.fs_hz * k)
     model = CoupledModel(job.bridge, train, dt)
     outputs = OutputMap(job.bridge, train, st)
-    t_end = (lead[-1] + job.bridge.span_m) / v + st.lead_out_s
+    if np.any(accelerations):
+        v = start_speed_m_s(speeds / 3.6, accelerations, job.lead_in_m)
+        t_end = check_moving(speeds / 3.6, accelerations, v, lead[-1] + job.bridge.span_m, st.lead_out_s)
+        moving = {"accelerations_m_s2": accelerations}
+    else:
+        v = speeds / 3.6
+        t_end = (lead[-1] + job.bridge.span_m) / v + st.lead_out_s
+        moving = {}
     n_out = np.floor(t_end * st.fs_hz + 1e-9).astype(int) + 1
     n_steps = (n_out - 1) * k
     store = 1 if (k > 1 and st.anti_alias) else k
@@ -122,7 +136,7 @@ def _integrate(job: SweepJob, train: Train, speeds: np.ndarray, track):
     # threads, which cost 2-4x in synchronisation (and oversubscribe the cores
     # when several workers run)
     with threadpool_limits(limits=1, user_api="blas"):
-        records = integrate_batch(model, v, lead, n_steps, track, outputs, store_every=store)
+        records = integrate_batch(model, v, lead, n_steps, track, outputs, store_every=store, **moving)
     for i, (s_kmh, rec) in enumerate(zip(speeds, records)):
         data = rec
         if store == 1 and k > 1:
@@ -130,13 +144,13 @@ def _integrate(job: SweepJob, train: Train, speeds: np.ndarray, track):
             data = signal.sosfiltfilt(sos, rec, axis=0)[::k]
         data = _add_sensor_effects(data, outputs.channels, st, s_kmh)
         yield simulated_crossing(job.bridge, train, st, outputs.channels, dt, job.lead_in_m, float(s_kmh),
-                                 data[: n_out[i]])
+                                 data[: n_out[i]], acceleration_m_s2=float(accelerations[i]))
 
 
 def _write(crossing: Crossing, job: SweepJob) -> Path:
     from ishm.io import write_crossing, write_crossing_npz
 
-    path = Path(job.folder) / crossing_filename(crossing.speed_kmh, job.file_format)
+    path = Path(job.folder) / crossing_filename(run_speed_kmh(crossing), job.file_format)
     if job.file_format == "npz":
         return write_crossing_npz(crossing, path)
     return write_crossing(crossing, path, precision=job.precision)
@@ -147,10 +161,24 @@ def crossing_filename(speed_kmh: float, file_format: str = "csv") -> str:
     return f"crossing_{speed_kmh:07.2f}".replace(".", "p") + f"kmh.{file_format}"
 
 
+def run_speed_kmh(crossing: Crossing) -> float:
+    """The speed, km/h, that keys a simulated run (its file name, its seeds): its speed at the bridge.
+
+    That is ``crossing.speed_kmh`` at constant speed; an accelerating run's
+    ``speed_kmh`` is its mean on the bridge, and its key
+    ``extra["entry_speed_kmh"]``.
+    """
+    return float(crossing.extra.get("entry_speed_kmh", crossing.speed_kmh))
+
+
 def _summary(crossing: Crossing, filename: str) -> dict:
     peaks = {c.name: float(np.max(np.abs(crossing.data[:, i]))) for i, c in enumerate(crossing.channels)}
-    return {"file": filename, "speed_kmh": crossing.speed_kmh, "entry_time_s": crossing.entry_time_s,
-            "n_samples": crossing.n_samples, "peak_abs": peaks}
+    summary = {"file": filename, "speed_kmh": crossing.speed_kmh, "entry_time_s": crossing.entry_time_s,
+               "n_samples": crossing.n_samples, "peak_abs": peaks}
+    if "entry_speed_kmh" in crossing.extra:      # an accelerating run: speed_kmh is its mean on the bridge
+        summary.update(entry_speed_kmh=crossing.extra["entry_speed_kmh"],
+                       acceleration_m_s2=crossing.extra["acceleration_m_s2"])
+    return summary
 
 
 def _add_sensor_effects(data: np.ndarray, channels, st: SimulationSettings, speed_kmh: float) -> np.ndarray:
@@ -177,7 +205,9 @@ def simulate(bridge: Bridge, train: Train, speeds_kmh, settings: SimulationSetti
     bridge : Bridge
     train : Train
     speeds_kmh : float or sequence of float
-        Train speeds, km/h.
+        Train speeds, km/h: at the bridge's first support, when the runs
+        accelerate (``settings.acceleration_m_s2``, one value or one per
+        speed in this order).
     settings : SimulationSettings
     workers : int or None
         Processes; ``None`` uses all cores.
@@ -193,7 +223,9 @@ def simulate(bridge: Bridge, train: Train, speeds_kmh, settings: SimulationSetti
     Returns
     -------
     list of Crossing
-        In the order of ``speeds_kmh``.
+        In the order of ``speeds_kmh``.  An accelerating run's crossing
+        carries its speed profile, and its ``speed_kmh`` is its mean speed on
+        the bridge (:func:`sim.outputs.simulated_crossing`).
     """
     settings = settings or SimulationSettings()
     speeds = check_speeds(speeds_kmh)
@@ -202,12 +234,18 @@ def simulate(bridge: Bridge, train: Train, speeds_kmh, settings: SimulationSetti
     groups = speed_batches(speeds, batch_count(n_batches, workers, scheduler), duration,
                            lock_step=not settings.runs_one_by_one)
     tracks = batch_tracks(bridge, train, settings, speeds, groups, track)
-    jobs = [SweepJob(bridge, running, settings, b, t, lead_in) for b, t in zip(groups, tracks)]
+    jobs = [SweepJob(bridge, running, settings, b, t, lead_in, accelerations_m_s2=_accelerations(duration, b))
+            for b, t in zip(groups, tracks)]
     batches = execute(_run_job, jobs, workers=workers, scheduler=scheduler, progress=progress,
                       weights=[g.size for g in groups])
     results = [c for batch in batches for c in batch]
-    by_speed = {c.speed_kmh: c for c in results}
+    by_speed = {run_speed_kmh(c): c for c in results}
     return [by_speed[float(s)] for s in speeds]
+
+
+def _accelerations(duration, speeds_kmh: np.ndarray):
+    """The accelerations (m/s²) of a batch's runs, or None when they all run at constant speed."""
+    return duration.accelerations_m_s2(speeds_kmh) if duration.accelerates else None
 
 
 def _check_folder(folder: Path) -> None:
@@ -275,8 +313,8 @@ def simulate_to_folder(bridge: Bridge, train: Train, speeds_kmh, folder, setting
     # on a Dask cluster the workers return the crossings and this process writes them: a worker's
     # disk is not the user's (no shared file system is assumed)
     worker_folder = None if scheduler is not None else str(folder)
-    jobs = [SweepJob(bridge, running, settings, b, t, lead_in, worker_folder, precision, file_format)
-            for b, t in zip(groups, tracks)]
+    jobs = [SweepJob(bridge, running, settings, b, t, lead_in, worker_folder, precision, file_format,
+                     _accelerations(duration, b)) for b, t in zip(groups, tracks)]
     started_s = time.time()
     try:
         batches = execute(_run_job, jobs, workers=workers, scheduler=scheduler, progress=progress,
@@ -284,7 +322,8 @@ def simulate_to_folder(bridge: Bridge, train: Train, speeds_kmh, folder, setting
         if scheduler is not None:
             here = dataclasses.replace(jobs[0], folder=str(folder))
             batches = [[_summary(c, _write(c, here).name) for c in batch] for batch in batches]
-        summaries = sorted((s for batch in batches for s in batch), key=lambda s: s["speed_kmh"])
+        summaries = sorted((s for batch in batches for s in batch),
+                           key=lambda s: s.get("entry_speed_kmh", s["speed_kmh"]))
         doc = {
             "format": "ishm-simulation-manifest",
             "version": 1,
