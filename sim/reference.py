@@ -25,7 +25,8 @@ from sim.train import Train
 __all__ = ["reference_crossing"]
 
 
-def _modes(bridge: Bridge, x: np.ndarray, v: float):
+def _modes(bridge: Bridge, x: np.ndarray, v: float, accel: float = 0.0):
+    """φ_i(x_j) and its time derivatives for wheels at x (m) moving at v (m/s) with acceleration accel (m/s²)."""
     L = bridge.span_m
     i = bridge.mode_numbers[:, None]
     on = ((x >= 0) & (x <= L))[None, :]
@@ -33,13 +34,15 @@ def _modes(bridge: Bridge, x: np.ndarray, v: float):
     E = np.sin(k * x[None, :]) * on
     Ed = v * k * np.cos(k * x[None, :]) * on
     Edd = -(v * k) ** 2 * np.sin(k * x[None, :]) * on
+    if accel:
+        Edd = Edd + accel * k * np.cos(k * x[None, :]) * on
     return E, Ed, Edd
 
 
 def reference_crossing(bridge: Bridge, train: Train, speed_kmh: float, settings: SimulationSettings,
                        *, track: TrackInput | None = None, lead_in_m: float | None = None,
                        method: str = "Radau", rtol: float = 1e-8, atol_scale: float = 1e-10,
-                       max_step_s: float | None = None):
+                       max_step_s: float | None = None, acceleration_m_s2: float = 0.0):
     """Integrate one crossing with ``solve_ivp`` and return (times_s, channels, channel names).
 
     Parameters
@@ -47,6 +50,7 @@ def reference_crossing(bridge: Bridge, train: Train, speed_kmh: float, settings:
     bridge, train : Bridge, Train
         ``train`` in its running orientation.
     speed_kmh : float
+        Speed, km/h (when the leading axle reaches the bridge, if the train accelerates).
     settings : SimulationSettings
         Output rate, channels and lead-in/out as for :func:`sim.simulate.simulate`.
     track : TrackInput or None
@@ -60,6 +64,9 @@ def reference_crossing(bridge: Bridge, train: Train, speed_kmh: float, settings:
     max_step_s : float or None
         Largest solver step, s (default: the output interval), so
         that wheels entering and leaving the span are not stepped over.
+    acceleration_m_s2 : float
+        Constant acceleration of the train, m/s² (negative when braking):
+        it runs s(t) = v0·t + a·t²/2 from v0 = √(v² − 2·a·lead_in).
     """
     vm = train.matrices()
     N, m, n = vm.n_body_dofs, vm.n_wheelsets, bridge.n_modes
@@ -75,16 +82,25 @@ def reference_crossing(bridge: Bridge, train: Train, speed_kmh: float, settings:
     CB = 2 * bridge.damping_ratio * om * mb
     KB = om**2 * mb
     track = track or TrackInput.flat(m)
-    v = speed_kmh / 3.6
     lead_in = bridge.span_m + 60.0 if lead_in_m is None else lead_in_m
+    acc = float(acceleration_m_s2)
+    v = np.sqrt((speed_kmh / 3.6) ** 2 - 2 * acc * lead_in)      # speed at t = 0, m/s
     ax = train.axle_x_m
     a = lead_in + (ax - ax[0])
-    t_end = (a[-1] + bridge.span_m) / v + settings.lead_out_s
+
+    def time_at(dist):
+        """Time, s, at which the train has run ``dist`` (m)."""
+        return 2 * dist / (v + np.sqrt(v * v + 2 * acc * dist))
+
+    t_end = float(time_at(a[-1] + bridge.span_m)) + settings.lead_out_s
 
     def system(t):
-        x = v * t - a
-        E, Ed, Edd = _modes(bridge, x, v)
-        r, rd, rdd = (z[0] for z in track.wheel_input(x[None, :], np.array([v * t]), np.array([v])))
+        run = v * t + 0.5 * acc * t * t
+        vt = v + acc * t
+        x = run - a
+        E, Ed, Edd = _modes(bridge, x, vt, acc)
+        r, rd, rdd = (z[0] for z in track.wheel_input(x[None, :], np.array([run]), np.array([vt]),
+                                                        np.array([acc]) if acc else None))
         M = np.zeros((n + N, n + N))
         C = np.zeros_like(M)
         K = np.zeros_like(M)
@@ -123,7 +139,7 @@ def reference_crossing(bridge: Bridge, train: Train, speed_kmh: float, settings:
     # The right-hand side jumps whenever an axle enters or leaves the span
     # (the slope of the mode shapes under it appears or vanishes): integrate
     # piecewise between those instants so the stiff solver never steps across one.
-    events = np.concatenate([a / v, (a + bridge.span_m) / v])
+    events = np.concatenate([time_at(a), time_at(a + bridge.span_m)])
     edges = np.unique(np.concatenate([[0.0], events[(events > 0) & (events < t_out[-1])], [t_out[-1]]]))
     Y = np.empty((y0.size, t_out.size))
     y = y0
