@@ -51,6 +51,11 @@ def _add_simulation_options(p: argparse.ArgumentParser):
                    help="forward: the train's first end (b1) leads; reverse: its last bogie leads")
     g.add_argument("--scatter", type=float, default=0.0,
                    help="bogie-to-bogie scatter of masses and suspension, relative std (0.03 = 3 %%)")
+    g.add_argument("--acceleration", default=None, metavar="M_S2",
+                   help="constant acceleration along the track, m/s² (negative: braking), for every run or one "
+                        "per speed as A1,A2,... (a list that starts with a minus as --acceleration=-1,-0.5); each "
+                        "speed is then the speed at the bridge's first support and the crossing carries a speed "
+                        "profile (default 0: constant speed)")
     g = p.add_argument_group("track and sensors")
     g.add_argument("--irregularity", default="german-low",
                    help="track PSD: german-low (default), german-high, fra-1..fra-6, or none")
@@ -110,6 +115,25 @@ def _check_simulation_options(args) -> None:
             raise IshmError(f"{option} {value:g} must be {what}")
 
 
+def _acceleration(text: str | None, n_speeds: int):
+    """The --acceleration values, m/s²: 0.0, one float, or a tuple with one per speed."""
+    if text is None:
+        return 0.0
+    try:
+        values = [float(x) for x in text.split(",")]
+    except ValueError:
+        values = []
+    if not values or not all(math.isfinite(a) for a in values):
+        raise IshmError(f"--acceleration {text!r} must be one finite acceleration in m/s² (negative when braking) "
+                        "or one per speed as A1,A2,...")
+    if len(values) == 1:
+        return values[0]
+    if len(values) != n_speeds:
+        raise IshmError(f"--acceleration has {len(values)} values but --speeds gives {n_speeds} speed(s); give one "
+                        "acceleration for every run or one per speed, in the order of --speeds")
+    return tuple(values)
+
+
 def _out_of_round(text: str | None):
     """The --wheel-out-of-round amplitudes (mm) as a WheelOutOfRound of orders 1-3, or None."""
     if text is None:
@@ -126,8 +150,8 @@ def _out_of_round(text: str | None):
     return WheelOutOfRound(amplitudes_m=tuple(a * 1e-3 for a in mm * (3 // len(mm))), orders=(1, 2, 3))
 
 
-def _build(args):
-    """Bridge, train and settings from parsed simulation options."""
+def _build(args, n_speeds: int = 1):
+    """Bridge, train and settings from parsed simulation options (``n_speeds``: how many speeds --speeds gives)."""
     import sim
     from sim.simulate import Irregularity, SimulationSettings
 
@@ -169,6 +193,7 @@ def _build(args):
         channels=tuple(c.strip() for c in args.channels.split(",") if c.strip()),
         noise_rms_m_s2=args.noise, direction=args.direction, seed=args.seed,
         quantisation_m_s2=args.quantisation, bridge_points=_fractions(args.bridge_points),
+        acceleration_m_s2=_acceleration(args.acceleration, n_speeds),
     )
     return bridge, train, settings
 
@@ -178,7 +203,7 @@ def _cmd_simulate(args) -> int:
 
     check_output(args.out, FOLDER, option="--out")
     speeds = parse_speeds(args.speeds)
-    bridge, train, settings = _build(args)
+    bridge, train, settings = _build(args, len(speeds))
 
     def announce(estimate):
         if not args.yes:
