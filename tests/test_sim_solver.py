@@ -593,3 +593,43 @@ def test_quarter_car_contact_force_at_t0():
     assert f[0] == pytest.approx(10000.0 * GRAVITY, rel=1e-9)     # fails: 0 N
 
 
+
+
+# ===========================================================================
+# 10. Wheelset outputs: the last wheelset on the span
+# ===========================================================================
+def _one_bogie():
+    from sim.train import train_from_dict
+
+    return train_from_dict({
+        "name": "one-bogie", "bogie_spacing_m": 17.5, "length_m": 6.0,
+        "defaults": {"bogie": {"wheelbase_m": 2.7, "mass_kg": 2600.0, "pitch_inertia_kg_m2": 2000.0,
+                               "wheelset_mass_kg": 1800.0, "primary_stiffness_n_m": 1.15e6,
+                               "primary_damping_ns_m": 1.5e4, "sensor_offset_m": 1.05}},
+        "bogies": [{"index": 1, "x_m": 3.0}], "carbodies": []})
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "BUG sim/solver.py _integrate_block: the recorded acceleration and contact force of the LAST wheelset "
+    "lose its E^T q'' term whenever it is on the span with fewer than K axles (a slot is then a trash slot, "
+    "whose index f_P clamps to the last wheel, and the fancy-indexed += with that duplicate index keeps the "
+    "trash slot's 0): w2 is off by 1.3e-2 of its 4.5e-2 m/s2 peak and w2_force by 23 N (one bogie, steel-33, "
+    "140 km/h); the dynamics are right, only these two outputs are wrong"))
+def test_last_wheelset_output_agrees_with_radau():
+    # A single bogie (two wheelsets) on smooth rails: the recorded wheelset accelerations and
+    # the last one's contact force against the stiff reference integration (sim.reference,
+    # Radau rtol 1e-7).  Tolerance: largest difference 2 % of each channel's peak (w1, and w2
+    # while both axles are on the span: measured 0.9 %, the impulses as an axle enters or
+    # leaves sampled differently; w2 while alone on the span: 28 %).
+    from sim.reference import reference_crossing
+
+    train = _one_bogie()
+    st = SimulationSettings(fs_hz=1000.0, channels=("w1", "w2", "w2_force"), lead_in_m=5.0, lead_out_s=0.0,
+                            anti_alias=False)
+    fast = simulate(STEEL, train, [140.0], st)[0]
+    t, ref, names = reference_crossing(STEEL, train, 140.0, st, lead_in_m=5.0, rtol=1e-7)
+    assert list(names) == list(fast.channel_names)
+    peak = np.abs(ref).max(axis=0)
+    worst = np.abs(fast.data - ref).max(axis=0) / peak
+    assert np.all(worst < 0.02), dict(zip(names, worst))
