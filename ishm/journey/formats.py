@@ -26,7 +26,9 @@ HDF5 (``.h5``, ``.hdf5``)
 CSV (``.csv`` and logger exports with a column map)
     A crossing CSV or logger export (:func:`ishm.io.read_any`) whose
     ``extra`` holds ``start_time``; its position comes from a GPS log
-    beside it (``--gps``).
+    beside it (``--gps``), or from a travelled-distance column (named as in
+    :data:`ishm.journey.recording.DISTANCE_NAMES`, in m or km) sampled with
+    the accelerometers.
 
 In every format ishm also writes, where the format has room, a JSON
 description of each channel (``ishm_channel``: quantity, body, index,
@@ -47,7 +49,7 @@ from pathlib import Path
 import numpy as np
 
 from ishm.errors import CrossingFormatError, IshmError
-from ishm.journey.recording import Recording, RecordedChannel, described_channel
+from ishm.journey.recording import DISTANCE_NAMES, Recording, RecordedChannel, described_channel
 
 __all__ = ["read_recording", "write_recording", "RECORDING_SUFFIXES", "require"]
 
@@ -159,7 +161,7 @@ def _file_values(ch: RecordedChannel) -> np.ndarray:
 
 
 def _file_unit(ch: RecordedChannel) -> str:
-    return {"acceleration": "m/s^2", "latitude": "deg", "longitude": "deg", "chainage": "m",
+    return {"acceleration": "m/s^2", "latitude": "deg", "longitude": "deg", "chainage": "m", "distance": "m",
             "temperature": "degC"}.get(ch.quantity, ch.unit)
 
 
@@ -392,7 +394,10 @@ def _read_csv(path: Path) -> Recording:
         raise CrossingFormatError(f"{path}: a CSV recording needs its absolute start time: put \"start_time\" "
                                   "(ISO 8601 with time zone) into its extra metadata")
     start = _iso_time(text, str(path))
-    channels = [RecordedChannel(ch.name, crossing.data[:, i], ch.quantity if ch.quantity == "acceleration"
+    channels = [described_channel(ch.name, crossing.data[:, i], ch.units, fs_hz=crossing.fs_hz,
+                                  t0_s=crossing.t0_s, described={"quantity": "distance"}, source=str(path))
+                if ch.quantity != "acceleration" and ch.name.strip().lower() in DISTANCE_NAMES else
+                RecordedChannel(ch.name, crossing.data[:, i], ch.quantity if ch.quantity == "acceleration"
                                 else "other", ch.units, fs_hz=crossing.fs_hz, t0_s=crossing.t0_s,
                                 meta={k: v for k, v in ch.to_dict().items()
                                       if k in ("body", "index", "position", "offset_m")})

@@ -366,5 +366,5 @@ def fixes_from_recording(recording, *, sigma_m: float | None = None) -> Fixes:
     if "chainage" in pos:
         c = pos["chainage"]
         return Fixes(c.times(), None, None, c.values, np.full(c.n_samples, sigma), recording.source)
-    raise ParameterError(f"{recording.source} has no position stream (no latitude/longitude or chainage "
-                         "channel); give a GPS log beside it with --gps FILE.nmea|FILE.gpx")
+    raise ParameterError(f"{recording.source} has no position stream (no latitude/longitude, chainage or "
+                         "travelled-distance channel); give a GPS log beside it with --gps FILE.nmea|FILE.gpx")

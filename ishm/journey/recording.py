@@ -5,8 +5,18 @@ accelerometers uniformly sampled at 0.5–5 kHz, a GPS or odometer stream at
 1–10 Hz with time stamps of its own — all on one clock: seconds since the
 recording's absolute ``start_time`` (UTC).  Samples are kept in SI units, as
 converted from the unit the file states for each channel (acceleration in
-m/s², latitude and longitude in degrees, chainage in m); a channel whose unit
-does not fit its quantity is refused, never guessed.
+m/s², latitude and longitude in degrees, chainage and travelled distance in
+m); a channel whose unit does not fit its quantity is refused, never guessed.
+
+Position quantities: ``latitude`` and ``longitude`` (WGS84), ``chainage``
+(a position along the line: names ``chainage``, ``chainage_m``,
+``chainage_km``, and ``odometer``, ``odometer_m``, ``odometer_km``, which
+have always meant chainage here) and ``distance``, the distance the train has
+travelled from an arbitrary origin (``distance``, ``distance_m``,
+``distance_km``, ``travelled``, ``travelled_m``, ``travelled_km``,
+``travelled_distance``; any other channel in m or km with
+:func:`with_distance_channel`), which needs an anchor on the line
+(:mod:`ishm.journey.odometer`).
 """
 
 from __future__ import annotations
@@ -21,13 +31,18 @@ import numpy as np
 from ishm.crossing import BODIES, Channel
 from ishm.errors import CrossingFormatError, ParameterError
 
-__all__ = ["RecordedChannel", "Recording", "acceleration_factor", "POSITION_QUANTITIES", "STANDARD_GRAVITY"]
+__all__ = ["RecordedChannel", "Recording", "acceleration_factor", "with_distance_channel", "POSITION_QUANTITIES",
+           "DISTANCE_NAMES", "STANDARD_GRAVITY"]
 
 #: Standard gravity, m/s² (1 g).
 STANDARD_GRAVITY = 9.80665
 
-#: Quantities of position channels: latitude and longitude (deg, WGS84), chainage along the line (m).
-POSITION_QUANTITIES = ("latitude", "longitude", "chainage")
+#: Quantities of position channels: latitude and longitude (deg, WGS84), chainage along the line (m), and the
+#: distance travelled from an arbitrary origin (m), which needs an anchor on the line.
+POSITION_QUANTITIES = ("latitude", "longitude", "chainage", "distance")
+#: Channel names read as travelled distance (quantity ``distance``), in m or km.
+DISTANCE_NAMES = ("distance", "distance_m", "distance_km", "travelled", "travelled_m", "travelled_km",
+                  "travelled_distance", "travelled_distance_m", "travelled_distance_km")
 
 _ACCELERATION_UNITS = {"m/s2": 1.0, "m/s^2": 1.0, "m/s²": 1.0, "m s-2": 1.0, "m/s/s": 1.0, "m*s^-2": 1.0,
                        "mm/s2": 1e-3, "mm/s^2": 1e-3, "mm/s²": 1e-3,
@@ -38,6 +53,7 @@ _NAME_QUANTITY = {"lat": "latitude", "latitude": "latitude", "gps_lat": "latitud
                   "lon": "longitude", "long": "longitude", "longitude": "longitude", "gps_lon": "longitude",
                   "chainage": "chainage", "chainage_km": "chainage", "chainage_m": "chainage",
                   "odometer": "chainage", "odometer_m": "chainage", "odometer_km": "chainage"}
+_NAME_QUANTITY.update({k: "distance" for k in DISTANCE_NAMES})
 _NAME_QUANTITY.update({k: "temperature" for k in ("temperature", "temperature_c", "temp", "air_temperature",
                                                    "ambient_temperature", "rail_temperature")})
 #: Temperature units and their conversion to °C: (factor, offset), °C = value·factor + offset.
@@ -62,7 +78,8 @@ class RecordedChannel:
     name : str
     values : ndarray
         Samples in SI units: m/s² for accelerations, degrees for latitude and
-        longitude, m for chainage; as stored for other quantities.
+        longitude, m for chainage and travelled distance; as stored for other
+        quantities.
     quantity : str
         ``acceleration``, one of :data:`POSITION_QUANTITIES`, or ``other``.
     unit : str
@@ -164,10 +181,11 @@ def described_channel(name: str, values, unit: str, *, fs_hz=None, t0_s=0.0, tim
         if conversion is None:
             raise CrossingFormatError(f"{where} (temperature) has unit {unit!r}; give it in °C (degC) or K")
         values, meta = values.astype(float) * conversion[0] + conversion[1], {}
-    elif quantity == "chainage":
+    elif quantity in ("chainage", "distance"):
         factor = _LENGTH_UNITS.get(str(unit).strip().lower())
         if factor is None:
-            raise CrossingFormatError(f"{where} (chainage) has unit {unit!r}; give it in km or m")
+            raise CrossingFormatError(f"{where} ({'travelled distance' if quantity == 'distance' else quantity}) "
+                                      f"has unit {unit!r}; give it in km or m")
         values, meta = values.astype(float) * factor, {}
     else:
         quantity, meta = "other", {}
@@ -252,8 +270,18 @@ class Recording:
         return found[0] if found else None
 
     def position_channels(self) -> dict:
-        """The position streams by quantity (``latitude``, ``longitude``, ``chainage``)."""
-        return {c.quantity: c for c in self.channels if c.quantity in POSITION_QUANTITIES}
+        """The position streams by quantity (``latitude``, ``longitude``, ``chainage``, ``distance``).
+
+        Raises ParameterError when a quantity has several channels (keep one).
+        """
+        found: dict = {}
+        for c in self.channels:
+            if c.quantity in POSITION_QUANTITIES:
+                if c.quantity in found:
+                    raise ParameterError(f"{self.source}: several {c.quantity} channels ({found[c.quantity].name}, "
+                                         f"{c.name}); keep one")
+                found[c.quantity] = c
+        return found
 
     @property
     def duration_s(self) -> float:
@@ -265,3 +293,41 @@ class Recording:
 
     def train_json(self) -> str | None:
         return None if self.train is None else json.dumps(self.train, allow_nan=False)
+
+
+def with_distance_channel(recording: Recording, name: str) -> Recording:
+    """``recording`` with its channel ``name`` taken as the travelled distance (quantity ``distance``, m).
+
+    For a channel whose name says nothing of what it counts — an ``odometer``
+    that counts travelled distance rather than chainage, a logger's
+    ``pulse_distance``.  Its samples are in m already when the channel was
+    read as a chainage or distance; a channel of no known quantity is
+    converted from its stated unit (m or km).
+
+    Raises
+    ------
+    ParameterError
+        No channel ``name``; a channel that is an acceleration, a latitude or
+        longitude or a temperature; another channel is the travelled distance
+        already; a unit that is no length.
+    """
+    ch = recording.channel(name)
+    if ch.quantity in ("chainage", "distance"):
+        values = ch.values
+    elif ch.quantity == "other":
+        factor = _LENGTH_UNITS.get(str(ch.unit).strip().lower())
+        if factor is None:
+            raise ParameterError(f"{recording.source}: channel {name!r} has unit {ch.unit!r}; a travelled distance "
+                                 "is given in m or km")
+        values = np.asarray(ch.values, dtype=float) * factor
+    else:
+        raise ParameterError(f"{recording.source}: channel {name!r} is a {ch.quantity} channel, not a travelled "
+                             "distance")
+    others = [c.name for c in recording.channels if c.quantity == "distance" and c.name != name]
+    if others:
+        raise ParameterError(f"{recording.source}: channel {others[0]!r} is the travelled distance already; name "
+                             "one distance channel")
+    new = RecordedChannel(ch.name, values, "distance", ch.unit, fs_hz=ch.fs_hz, t0_s=ch.t0_s, times_s=ch.times_s)
+    channels = tuple(new if c.name == name else c for c in recording.channels)
+    return Recording(recording.start_time, channels, train=recording.train, extra=recording.extra,
+                     source=recording.source)
