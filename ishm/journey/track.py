@@ -60,6 +60,15 @@ class LinePath:
         Intervals without a fix longer than the allowed gap, s.
     notes : list of str
         What was rejected, and why.
+    anchor_sigma_m : ndarray or None
+        For positions from a travelled distance (:mod:`ishm.journey.odometer`):
+        the 1-sigma error, m, that all positions share at each time (the
+        anchor's, growing with the distance from it); added in quadrature to
+        the motion fit's uncertainty, which ``sigma_m`` (the stream's own
+        sample noise) gives.  None for fixes whose errors are independent.
+    anchor : dict or None
+        How a travelled distance was placed on the line (JSON-ready), for the
+        crossing's position fit.
     """
 
     times_s: np.ndarray
@@ -70,10 +79,24 @@ class LinePath:
     s_smooth_m: np.ndarray
     dropouts: list
     notes: list
+    anchor_sigma_m: np.ndarray | None = None
+    anchor: dict | None = None
 
     @property
     def is_gps(self) -> bool:
         return self.path_en is not None
+
+    @property
+    def from_distance(self) -> bool:
+        """True for positions from a travelled distance placed by an anchor."""
+        return self.anchor_sigma_m is not None
+
+    def anchor_sigma_at(self, t) -> np.ndarray:
+        """The anchor's 1-sigma position error, m, at times ``t`` (s); zeros for independent fixes."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if self.anchor_sigma_m is None:
+            return np.zeros(t.shape)
+        return np.interp(t, self.times_s, self.anchor_sigma_m)
 
 
 def line_path(fixes: Fixes, *, max_gap_s: float = 3.0, max_speed_kmh: float = 400.0,
