@@ -62,16 +62,59 @@ def add_parser(sub) -> None:
     s.add_argument("--max-gap", type=number_type("s"), default=3.0, help="longest gap between fixes, s (default 3)")
     s.add_argument("--antenna-offset", type=number_type("m", minimum=None), default=0.0,
                    help="GPS antenna's distance behind the leading axle, m (default 0)")
+    s.add_argument("--start-chainage", type=number_type("km", minimum=None), action="append", default=None,
+                   metavar="KM",
+                   help="chainage at the first sample of the recording's travelled-distance stream, km (once per "
+                        "recording, in the same order; with --chainage-direction and a register by chainage)")
+    s.add_argument("--chainage-direction", choices=("up", "down"), action="append", default=None,
+                   help="with --start-chainage: up if chainage increases as the train travels, down if it decreases "
+                        "(once per recording)")
+    s.add_argument("--odometer-sigma", type=number_type("m"), default=None, metavar="M",
+                   help="with --start-chainage: its 1-sigma error, m (default 5)")
+    s.add_argument("--odometer-scale-sigma", type=number_type("%", minimum=0.0, inclusive=True), default=None,
+                   metavar="PCT",
+                   help="with --start-chainage: the odometer's 1-sigma scale error, %% of the distance travelled "
+                        "(default 0.3)")
+    s.add_argument("--distance-channel", default=None, metavar="NAME",
+                   help="take channel NAME (m or km) as the travelled distance, e.g. an 'odometer' that counts "
+                        "travelled distance (a channel named odometer is chainage otherwise)")
     s.add_argument("--format", dest="file_format", choices=("npz", "csv"), default="npz",
                    help="crossing files: npz (default) or csv")
     s.add_argument("--out", required=True, metavar="FOLDER", help="output folder (created if missing)")
     s.set_defaults(func=_cmd_cut)
 
 
-def _cut_sources(args):
-    """(recording, fixes) of each RECORDING, read when the cut asks for it (one recording in memory at a time)."""
+def _start_chainages(args) -> list:
+    """The anchor of each recording's travelled distance (``--start-chainage``), or Nones; options checked."""
+    from ishm.journey.odometer import DEFAULT_ODOMETER_SIGMA_M, DEFAULT_SCALE_SIGMA_PCT, StartChainage
+
+    n = len(args.recordings)
+    starts, directions = args.start_chainage or [], args.chainage_direction or []
+    if not starts:
+        for option, value in (("--chainage-direction", args.chainage_direction), ("--odometer-sigma", args.odometer_sigma),
+                              ("--odometer-scale-sigma", args.odometer_scale_sigma)):
+            if value is not None:
+                raise IshmError(f"{option} applies to --start-chainage, which is not given (a travelled distance tied "
+                                "to GPS fixes takes its uncertainty from the tie)")
+        return [None] * n
+    if args.gps or args.gps_sigma is not None:
+        raise IshmError("--start-chainage places the travelled distance on a register by chainage; --gps and "
+                        "--gps-sigma do not apply to it: leave them out")
+    for option, values in (("--start-chainage", starts), ("--chainage-direction", directions)):
+        if len(values) != n:
+            raise IshmError(f"{option} is given {len(values)} time(s) for {n} recording(s); give it once per "
+                            "recording, in the same order")
+    sigma = DEFAULT_ODOMETER_SIGMA_M if args.odometer_sigma is None else args.odometer_sigma
+    scale = DEFAULT_SCALE_SIGMA_PCT if args.odometer_scale_sigma is None else args.odometer_scale_sigma
+    return [StartChainage(km, d, sigma, scale) for km, d in zip(starts, directions)]
+
+
+def _cut_sources(args, anchors):
+    """(recording, fixes, start chainage) of each RECORDING, read when the cut asks for it (one recording in memory
+    at a time)."""
     from ishm.journey.formats import read_recording
     from ishm.journey.gps import fixes_from_recording, read_position_log
+    from ishm.journey.recording import with_distance_channel
 
     logs = args.gps or []
     if logs and len(logs) != len(args.recordings):
@@ -79,13 +122,19 @@ def _cut_sources(args):
                         "per recording, in the same order, or none (the recordings' own GPS channels)")
     for k, path in enumerate(args.recordings):
         recording = read_recording(path)
+        if args.distance_channel is not None:
+            recording = with_distance_channel(recording, args.distance_channel)
         if logs:
             fixes = read_position_log(logs[k], recording.start_time, sigma_m=args.gps_sigma)
         elif args.gps_sigma is not None:
+            pos = recording.position_channels()
+            if not (("latitude" in pos and "longitude" in pos) or "chainage" in pos) and "distance" in pos:
+                raise IshmError(f"--gps-sigma is given but {recording.source} has no GPS fixes to apply it to (its "
+                                "position stream is a travelled distance); leave it out or give --gps LOG")
             fixes = fixes_from_recording(recording, sigma_m=args.gps_sigma)
         else:
             fixes = None
-        yield recording, fixes
+        yield recording, fixes, anchors[k]
 
 
 def _cmd_cut(args) -> int:
@@ -106,7 +155,8 @@ def _cmd_cut(args) -> int:
 
         train = train_geometry(args.train, direction=args.direction)
     channels = None if args.channels is None else [c.strip() for c in args.channels.split(",") if c.strip()]
-    result = cut_recordings(_cut_sources(args), register, train=train, channels=channels, options=options)
+    anchors = _start_chainages(args)
+    result = cut_recordings(_cut_sources(args, anchors), register, train=train, channels=channels, options=options)
     make_output(args.out, FOLDER, option="--out")
     listing = write_cut(result, args.out, file_format=args.file_format)   # the cut logged each skip and note
     bridges = sorted({p.bridge_id for p in result.passages if p.crossing is not None})

@@ -34,6 +34,7 @@ from ishm.errors import ParameterError
 from ishm.identification.validate import MAX_SPEED_VARIATION
 from ishm.io.atomic import atomic_write
 from ishm.journey.gps import Fixes, fixes_from_recording
+from ishm.journey.odometer import OdometerError, StartChainage, chainage_path, distance_stream, gps_tie, tie_path
 from ishm.journey.recording import Recording
 from ishm.journey.register import BridgeRegister, RegisteredBridge
 from ishm.journey.track import LinePath, fit_motion, line_path, support_passes
@@ -158,8 +159,13 @@ def cancellation_track_m(span_m: float, train: TrainGeometry) -> tuple:
 
 def cut_journey(recording: Recording, register: BridgeRegister, *, fixes: Fixes | None = None,
                 train: TrainGeometry | None = None, channels=None, options: CutOptions | None = None,
-                first_passage: dict | None = None) -> CutResult:
+                first_passage: dict | None = None, start_chainage: StartChainage | None = None) -> CutResult:
     """Every passage of every bridge of ``register`` in ``recording``, cut or listed with its reason.
+
+    The position comes from GPS fixes or a chainage stream, or from a
+    travelled-distance stream (:mod:`ishm.journey.odometer`) placed by
+    ``start_chainage`` (a register by chainage) or tied to the GPS fixes (a
+    register by coordinates; each passage's tie in its position fit).
 
     Parameters
     ----------
@@ -168,6 +174,8 @@ def cut_journey(recording: Recording, register: BridgeRegister, *, fixes: Fixes 
     fixes : Fixes or None
         The position stream; ``None`` takes the recording's own (latitude and
         longitude, or chainage channels).
+    start_chainage : StartChainage or None
+        The anchor of the recording's travelled-distance stream by chainage.
     train : TrainGeometry or None
         The train as it runs; ``None`` takes the recording's.
     channels : sequence of str or None
@@ -184,29 +192,105 @@ def cut_journey(recording: Recording, register: BridgeRegister, *, fixes: Fixes 
         No position stream, no train, channels at different rates, a
         register whose positions are not of the stream's kind, a lasting jump
         of the position stream.
+    OdometerError
+        A travelled distance with no anchor (neither ``start_chainage`` nor
+        GPS fixes with a register by coordinates), ``start_chainage`` with a
+        register by coordinates or without a distance stream, a distance that
+        runs backwards or jumps.
     """
     opts = options or CutOptions()
-    fixes = fixes if fixes is not None else fixes_from_recording(recording)
+    stream = distance_stream(recording, max_gap_s=opts.max_gap_s, max_speed_kmh=opts.max_jump_speed_kmh)
+    fixes = _position_fixes(recording, register, fixes, stream, start_chainage)
     train = train or _recording_train(recording)
     chans = _cut_channels(recording, channels)
-    if fixes.is_gps == register.by_chainage:
-        raise ParameterError(f"{register.source} gives the supports by {'chainage' if register.by_chainage else 'coordinates'} "
-                             f"but the position stream of {fixes.source} is {'GPS' if fixes.is_gps else 'chainage'}; "
-                             "give a register of the stream's kind")
-    path = line_path(fixes, max_gap_s=opts.max_gap_s, max_speed_kmh=opts.max_jump_speed_kmh)
-    passages = []
     first = first_passage or {}
-    for bridge in register.bridges:
-        for number, (t_pass, s_first, sign) in enumerate(_bridge_passes(path, bridge, opts),
-                                                         start=int(first.get(bridge.id, 1))):
-            passages.append(_passage(recording, chans, train, bridge, number, path, t_pass, s_first, sign, opts))
+    passages = []
+    if start_chainage is not None:
+        path = chainage_path(stream, start_chainage)
+        dropouts, notes = path.dropouts, []
+        for bridge in register.bridges:
+            for number, (t_pass, s_first, sign) in enumerate(_bridge_passes(path, bridge, opts),
+                                                             start=int(first.get(bridge.id, 1))):
+                passages.append(_passage(recording, chans, train, bridge, number, path, t_pass, s_first, sign, opts))
+    else:
+        if fixes.is_gps == register.by_chainage:
+            raise ParameterError(f"{register.source} gives the supports by "
+                                 f"{'chainage' if register.by_chainage else 'coordinates'} but the position stream of "
+                                 f"{fixes.source} is {'GPS' if fixes.is_gps else 'chainage'}; give a register of the "
+                                 "stream's kind")
+        path = line_path(fixes, max_gap_s=opts.max_gap_s, max_speed_kmh=opts.max_jump_speed_kmh)
+        tied = stream is not None and fixes.is_gps
+        dropouts, notes = (stream.dropouts, path.notes + [
+            f"GPS dropout of {b - a:.1f} s ({a:.1f}-{b:.1f} s after the start): bridged by the travelled distance"
+            for a, b in path.dropouts]) if tied else (path.dropouts, path.notes)
+        for bridge in register.bridges:
+            for number, (t_pass, s_first, sign) in enumerate(_bridge_passes(path, bridge, opts),
+                                                             start=int(first.get(bridge.id, 1))):
+                if tied:
+                    passages.append(_tied_passage(recording, chans, train, bridge, number, path, stream, t_pass,
+                                                  s_first, opts))
+                else:
+                    passages.append(_passage(recording, chans, train, bridge, number, path, t_pass, s_first, sign,
+                                             opts))
     passages.sort(key=lambda p: p.entry_time or "")
     for p in passages:
         p.recording = recording.source
     for p in passages:
         if p.reason is not None:
             logger.warning("%s passage %d (%s): not cut: %s", p.bridge_id, p.number, p.entry_time, p.reason)
-    return CutResult(passages, path.dropouts, path.notes, recording.source, (recording.source,))
+    return CutResult(passages, dropouts, notes, recording.source, (recording.source,))
+
+
+def _position_fixes(recording: Recording, register: BridgeRegister, fixes, stream, start_chainage):
+    """The GPS or chainage fixes the cut places the train by (None when ``start_chainage`` anchors the distance),
+    with every mismatch of stream, anchor and register refused."""
+    if start_chainage is not None:
+        if stream is None:
+            raise OdometerError(f"{recording.source}: a start chainage (--start-chainage) is given but the recording "
+                                "has no travelled-distance stream (a channel named distance, distance_m, travelled_m, "
+                                "..., or one chosen with --distance-channel)")
+        if not register.by_chainage:
+            raise OdometerError(f"a start chainage (--start-chainage) places the travelled distance by chainage, but "
+                                f"{register.source} gives the supports by coordinates; give a register by chainage "
+                                "(support1_km, support2_km), or leave --start-chainage out to tie the distance to the "
+                                "GPS fixes")
+        if fixes is not None:
+            raise OdometerError(f"{recording.source}: both a GPS log and a start chainage are given; the start chainage "
+                                "places the travelled distance on a register by chainage: leave the GPS log out")
+        return None
+    pos = recording.position_channels()
+    if fixes is None and (("latitude" in pos and "longitude" in pos) or "chainage" in pos or stream is None):
+        fixes = fixes_from_recording(recording)
+    if stream is None:
+        return fixes
+    if fixes is not None and fixes.is_gps and not register.by_chainage:
+        return fixes                                        # the distance is tied to the GPS fixes
+    if fixes is not None and not fixes.is_gps and register.by_chainage:
+        logger.info("%s: the chainage channel places the train; the travelled distance (channel %r) is not used",
+                    recording.source, stream.channel)
+        return fixes
+    raise OdometerError(f"{recording.source}: the position stream is a travelled distance (channel "
+                        f"{stream.channel!r}) with no anchor on the line: give --start-chainage KM and "
+                        "--chainage-direction up|down with a register by chainage, or GPS fixes (latitude/longitude "
+                        "channels or --gps LOG) with a register by coordinates")
+
+
+def _tied_passage(recording, chans, train, bridge, number, gps_path, stream, t_pass, s_first, opts) -> Passage:
+    """One passage placed by the travelled distance tied to the GPS fixes around the bridge."""
+    try:
+        tie = gps_tie(stream, gps_path, s_first, t_pass)
+    except OdometerError as exc:
+        entry_text = recording.absolute_time(t_pass).isoformat().replace("+00:00", "Z")
+        return Passage(bridge.id, number, entry_text, None, reason=str(exc))
+    path = tie_path(stream, tie)
+    t_odo = float(np.interp(s_first, np.maximum.accumulate(path.s_m), path.times_s))
+    note = (f"placed by the travelled distance tied to {tie.n_fixes} GPS fixes: scale {tie.scale:.5f} "
+            f"+- {float(np.sqrt(tie.cov[1, 1])):.5f}, residual {tie.residual_rms_m:.2f} m rms")
+    gaps = [g for g in gps_path.dropouts if g[1] > t_odo - 30.0 and g[0] < t_odo + 30.0]
+    notes = [f"GPS dropout of {b - a:.1f} s ({a:.1f}-{b:.1f} s after the start) near the bridge: bridged by "
+             "the travelled distance" for a, b in gaps]
+    return _passage(recording, chans, train, bridge, number, path, t_odo, s_first, 1, opts, notes=notes,
+                    placement=note)
 
 
 def cut_recordings(sources, register: BridgeRegister, *, train: TrainGeometry | None = None, channels=None,
@@ -215,10 +299,11 @@ def cut_recordings(sources, register: BridgeRegister, *, train: TrainGeometry | 
 
     Parameters
     ----------
-    sources : iterable of (Recording, Fixes or None)
-        Each recording with its position stream (None: its own channels);
-        taken one at a time, so a generator that reads each file when asked
-        keeps one recording in memory.
+    sources : iterable of (Recording, Fixes or None) or (Recording, Fixes or None, StartChainage or None)
+        Each recording with its position stream (None: its own channels) and
+        the anchor of its travelled distance by chainage, if any; taken one at
+        a time, so a generator that reads each file when asked keeps one
+        recording in memory.
     register, train, channels, options
         As for :func:`cut_journey`, for every recording.
 
@@ -237,9 +322,10 @@ def cut_recordings(sources, register: BridgeRegister, *, train: TrainGeometry | 
     """
     counts: dict = {}
     passages, results = [], []
-    for recording, fixes in sources:
+    for source in sources:
+        recording, fixes, start = (tuple(source) + (None,))[:3]
         result = cut_journey(recording, register, fixes=fixes, train=train, channels=channels, options=options,
-                             first_passage={b: n + 1 for b, n in counts.items()})
+                             first_passage={b: n + 1 for b, n in counts.items()}, start_chainage=start)
         for p in result.passages:
             counts[p.bridge_id] = max(counts.get(p.bridge_id, 0), p.number)
         passages += result.passages
@@ -295,11 +381,21 @@ def _bridge_passes(path: LinePath, bridge: RegisteredBridge, opts: CutOptions) -
     return out
 
 
-def _passage(recording, chans, train, bridge, number, path, t_pass, s_first, sign, opts) -> Passage:
-    """One passage: its motion fitted, judged, and cut (or its reason)."""
+def _passage(recording, chans, train, bridge, number, path, t_pass, s_first, sign, opts, *, notes=(),
+             placement=None) -> Passage:
+    """One passage: its motion fitted, judged, and cut (or its reason).
+
+    ``notes`` (warnings) and ``placement`` (how a travelled distance was placed, logged as information) go into
+    the crossing's notes.
+    """
     span = bridge.span_m
     x_fix = sign * (path.s_m - s_first) + opts.antenna_offset_m
-    local = _forward_run(path, sign * (path.s_smooth_m - s_first), t_pass)
+    if path.from_distance:                  # a travelled distance runs one way (checked): no turn to look for
+        local = np.abs(path.times_s - t_pass) < 600.0
+        margin_s = 2.0 * float(np.median(np.diff(path.times_s)))
+    else:
+        local = _forward_run(path, sign * (path.s_smooth_m - s_first), t_pass)
+        margin_s = 3.0
     t_loc = path.times_s[local]
     x_loc = np.maximum.accumulate(sign * (path.s_smooth_m[local] - s_first) + opts.antenna_offset_m)
     x_end = span + train.length_m + opts.exit_m
@@ -310,9 +406,10 @@ def _passage(recording, chans, train, bridge, number, path, t_pass, s_first, sig
     gap = [g for g in path.dropouts if g[1] > t_lo - 1.0 and g[0] < t_hi + 1.0]
     if gap:
         a, b = gap[0]
-        skipped.reason = f"GPS dropout of {b - a:.1f} s ({a:.1f}-{b:.1f} s after the start) over the passage"
+        stream = "travelled-distance" if path.from_distance else "GPS"
+        skipped.reason = f"{stream} dropout of {b - a:.1f} s ({a:.1f}-{b:.1f} s after the start) over the passage"
         return skipped
-    use = local & (path.times_s >= t_lo - 3.0) & (path.times_s <= t_hi + 3.0)
+    use = local & (path.times_s >= t_lo - margin_s) & (path.times_s <= t_hi + margin_s)
     if use.sum() < 4:
         skipped.reason = f"only {int(use.sum())} position fix(es) over the passage; at least 4 are needed"
         return skipped
@@ -325,7 +422,8 @@ def _passage(recording, chans, train, bridge, number, path, t_pass, s_first, sig
     if reason is not None:
         skipped.reason = reason
         return skipped
-    return _cut(recording, chans, train, bridge, number, motion, t_lo, t_hi, opts, entry_text, skipped.speed_kmh)
+    return _cut(recording, chans, train, bridge, number, motion, t_lo, t_hi, opts, entry_text, skipped.speed_kmh,
+                path, list(notes), placement)
 
 
 def _forward_run(path: LinePath, x_m: np.ndarray, t_pass: float, *, window_s: float = 600.0) -> np.ndarray:
@@ -367,8 +465,12 @@ def _speed_reason(v_on_kmh: np.ndarray, opts: CutOptions) -> str | None:
     return None
 
 
-def _cut(recording, chans, train, bridge, number, motion, t_lo, t_hi, opts, entry_text, speed_kmh) -> Passage:
-    """The crossing of one judged passage, with what is short of the cancellation's needs noted."""
+def _cut(recording, chans, train, bridge, number, motion, t_lo, t_hi, opts, entry_text, speed_kmh, path,
+         notes, placement=None) -> Passage:
+    """The crossing of one judged passage, with what is short of the cancellation's needs noted.
+
+    The position's uncertainty is the motion fit's and, for a travelled distance, its anchor's, in quadrature.
+    """
     ch0 = chans[0]
     i0 = max(0, int(np.ceil((t_lo - ch0.t0_s) * ch0.fs_hz)))
     i1 = min(ch0.n_samples - 1, int(np.floor((t_hi - ch0.t0_s) * ch0.fs_hz)))
@@ -380,10 +482,21 @@ def _cut(recording, chans, train, bridge, number, motion, t_lo, t_hi, opts, entr
     t_last = ch0.t0_s + i1 / ch0.fs_hz
     t_entry = _entry_time(motion, t_lo, t_hi)
     v_entry = float(motion.speed_m_s(t_entry))
-    sigma_x = float(motion.position_sigma_m(t_entry)[0])
-    notes = _track_notes(motion, train, bridge.span_m, t_first, t_last)
+    sigma_fit = float(motion.position_sigma_m(t_entry)[0])
+    sigma_anchor = float(path.anchor_sigma_at(t_entry)[0])
+    sigma_x = float(np.hypot(sigma_fit, sigma_anchor))
+    notes = notes + _track_notes(motion, train, bridge.span_m, t_first, t_last)
     fit = {"degree": motion.degree, "n_fixes": motion.n_fixes, "residual_rms_m": round(motion.residual_rms_m, 3),
            "stated_sigma_scaled_by": round(motion.scaled_by, 3)}
+    if path.anchor is not None:
+        fit["anchor"] = {**path.anchor, "anchor_sigma_m": round(sigma_anchor, 4)}
+        if path.anchor["kind"] == "start_chainage":
+            travelled = float(np.interp(t_entry, path.times_s, np.abs(path.s_m - path.s_m[0])))
+            placement = (f"placed by the travelled distance from --start-chainage {path.anchor['chainage_km']:g} km "
+                         f"({path.anchor['direction']}): position error {sigma_anchor:.1f} m from "
+                         f"{path.anchor['sigma_m']:g} m at the start (--odometer-sigma) and "
+                         f"{path.anchor['scale_sigma_pct']:g} % of the {travelled:.0f} m travelled "
+                         "(--odometer-scale-sigma)")
     if motion.scaled_by > 1.5:
         notes.append(f"the fixes scatter {motion.scaled_by:.1f}x more than their stated error: the position "
                      "uncertainty is scaled up to match")
@@ -391,11 +504,11 @@ def _cut(recording, chans, train, bridge, number, motion, t_lo, t_hi, opts, entr
     if motion.degree > 1:
         knots = np.unique(np.concatenate([np.arange(t_first, t_last, opts.knot_step_s), [t_last]]))
         profile = SpeedProfile(knots - t_first, motion.position_m(knots), motion.speed_m_s(knots),
-                               motion.position_sigma_m(knots))
+                               np.hypot(motion.position_sigma_m(knots), path.anchor_sigma_at(knots)))
     extra = {"source": recording.source, "bridge_id": bridge.id, "bridge": bridge.to_dict(),
              "start_time": recording.absolute_time(t_first).isoformat().replace("+00:00", "Z"),
              "entry_time_uncertainty_s": round(sigma_x / v_entry, 6), "position_uncertainty_m": round(sigma_x, 4),
-             "position_fit": fit, "cut_notes": notes}
+             "position_fit": fit, "cut_notes": ([placement] if placement else []) + notes}
     temperature = _passage_temperature(recording, t_first, t_last)
     if temperature is not None:
         extra["temperature_c"] = temperature
@@ -410,7 +523,9 @@ def _cut(recording, chans, train, bridge, number, motion, t_lo, t_hi, opts, entr
         passage.reason = (f"speed varies by {100 * variation:.1f} % over the passage: ishm identify refuses "
                           f"crossings above {100 * MAX_SPEED_VARIATION:g} %")
         return passage
-    passage.crossing, passage.notes = crossing, notes
+    passage.crossing, passage.notes = crossing, ([placement] if placement else []) + notes
+    if placement:
+        logger.info("%s passage %d: %s", bridge.id, number, placement)
     for note in notes:
         logger.warning("%s passage %d: %s", bridge.id, number, note)
     return passage
