@@ -51,7 +51,8 @@ SPEED_MS = {"A": 25.0, "B": 20.0}
 
 
 def _recording(position: str, *, scale=1.002, origin_m=5000.0, noise_m=0.02, rate_hz=10.0, gps_sigma_m=3.0,
-               gps_gap_s=None, distance_name="distance_m", backwards_at_s=None, seed=11) -> Recording:
+               gps_gap_s=None, gps_only_s=None, distance_name="distance_m", backwards_at_s=None,
+               seed=11) -> Recording:
     """One bogie channel (noise, 50 Hz) and the position streams ``position`` names, '+'-joined:
     ``chainage`` (exact, 10 Hz), ``distance`` (odometer reading ``scale`` times the truth from ``origin_m``,
     with ``noise_m`` rms, at ``rate_hz``) and ``gps`` (2 Hz, ``gps_sigma_m`` in east and north)."""
@@ -73,6 +74,8 @@ def _recording(position: str, *, scale=1.002, origin_m=5000.0, noise_m=0.02, rat
         t = np.arange(0.25, DURATION_S, 0.5)
         if gps_gap_s is not None:
             t = t[(t < gps_gap_s[0]) | (t > gps_gap_s[1])]
+        if gps_only_s is not None:
+            t = t[(t >= gps_only_s[0]) & (t <= gps_only_s[1])]
         s = X_OF_T(t)
         east = s * math.sin(BEARING) + gps_sigma_m * rng.standard_normal(t.size)
         north = s * math.cos(BEARING) + gps_sigma_m * rng.standard_normal(t.size)
@@ -302,3 +305,17 @@ def test_several_recordings_each_with_its_start_chainage(tmp_path, capsys):
     for p in passages:
         assert p["status"] == "cut" and p["position_uncertainty_m"] == pytest.approx(1.0, abs=0.01)
         assert p["notes"][0].startswith("placed by the travelled distance from --start-chainage 0.2 km (up)")
+
+
+def test_a_tie_without_enough_fixes_or_with_a_wrong_scale_lists_the_passage(tmp_path):
+    """GPS fixes only for 3 s around bridge A (6 fixes): too few to tie the distance to, so A is listed with that
+    reason.  A distance in km labelled m (scale 0.001) is refused at every bridge."""
+    reg = read_register(_coordinate_register(tmp_path / "r.csv"))
+    result = cut_journey(_recording("distance+gps", gps_only_s=(TRUTH_S["A"] - 2.0, TRUTH_S["A"] + 1.0)), reg)
+    (a,) = result.passages
+    assert a.bridge_id == "A" and a.reason == ("only 6 GPS fix(es) within 1000 m of the bridge to tie the travelled "
+                                               "distance to; at least 8 are needed")
+    rec = _recording("distance+gps", scale=0.001)
+    result = cut_journey(rec, reg)
+    assert all("m along the GPS path per metre" in p.reason and "check the distance channel's unit" in p.reason
+               for p in result.passages)

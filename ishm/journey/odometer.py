@@ -265,8 +265,9 @@ def gps_tie(stream: DistanceStream, path: LinePath, s_centre_m: float, t_centre_
     Raises
     ------
     OdometerError
-        Fewer than :data:`MIN_TIE_FIXES` fixes, or less than 50 m of travel
-        among them; a scale further than :data:`MAX_TIE_SCALE_ERROR` from 1.
+        Fewer than :data:`MIN_TIE_FIXES` fixes, or less than 50 m of the path
+        among them; a distance that does not change over them; a scale
+        further than :data:`MAX_TIE_SCALE_ERROR` from 1.
     """
     t = path.times_s
     use = ((np.abs(path.s_m - s_centre_m) <= half_length_m) & (np.abs(t - t_centre_s) < window_s)
@@ -275,10 +276,14 @@ def gps_tie(stream: DistanceStream, path: LinePath, s_centre_m: float, t_centre_
     if n < MIN_TIE_FIXES:
         raise OdometerError(f"only {n} GPS fix(es) within {half_length_m:g} m of the bridge to tie the travelled "
                             f"distance to; at least {MIN_TIE_FIXES} are needed")
+    spread = float(np.ptp(path.s_m[use]))
+    if spread < _MIN_TIE_SPREAD_M:
+        raise OdometerError(f"the GPS fixes that tie the travelled distance span {spread:.0f} m of the path; at least "
+                            f"{_MIN_TIE_SPREAD_M:g} m are needed")
     d = stream.at(t[use])
-    if float(np.ptp(d)) < _MIN_TIE_SPREAD_M:
-        raise OdometerError(f"the GPS fixes that tie the travelled distance span {float(np.ptp(d)):.0f} m of travel; "
-                            f"at least {_MIN_TIE_SPREAD_M:g} m are needed")
+    if float(np.ptp(d)) <= 0:
+        raise OdometerError(f"the travelled distance does not change over the {n} GPS fixes ({spread:.0f} m of "
+                            "the path) that would tie it; check that it is the train's")
     d_ref = float(stream.at(t_centre_s))
     w = 1.0 / path.sigma_m[use]
     A = np.column_stack([np.ones(n), d - d_ref]) * w[:, None]
