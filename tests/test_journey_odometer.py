@@ -240,6 +240,10 @@ def test_the_stream_noise_is_estimated():
     ("two starts", "--start-chainage is given 2 time(s) for 1 recording(s)"),
     ("sigma alone", "--odometer-sigma applies to --start-chainage, which is not given"),
     ("with gps sigma", "--gps and --gps-sigma do not apply to it"),
+    ("negative scale sigma", "argument --odometer-scale-sigma: -1 must be a finite number >= 0 %"),
+    ("zero sigma", "argument --odometer-sigma: 0 must be a finite number > 0 m"),
+    ("start nan", "argument --start-chainage: nan must be a finite number (km)"),
+    ("unknown channel", "no channel named 'pulses'"),
 ])
 def test_bad_odometer_inputs_exit_2_and_write_nothing(tmp_path, capsys, monkeypatch, case, message):
     monkeypatch.chdir(tmp_path)
@@ -254,6 +258,10 @@ def test_bad_odometer_inputs_exit_2_and_write_nothing(tmp_path, capsys, monkeypa
         "two starts": ("distance", anchor + ["--start-chainage", "0.3", "--chainage-direction", "up"]),
         "sigma alone": ("distance", ["--odometer-sigma", "2"]),
         "with gps sigma": ("distance", anchor + ["--gps-sigma", "3"]),
+        "negative scale sigma": ("distance", anchor + ["--odometer-scale-sigma", "-1"]),
+        "zero sigma": ("distance", anchor + ["--odometer-sigma", "0"]),
+        "start nan": ("distance", ["--start-chainage", "nan", "--chainage-direction", "up"]),
+        "unknown channel": ("distance", anchor + ["--distance-channel", "pulses"]),
     }[case]
     if case == "coordinate register":
         _coordinate_register(tmp_path / "r.csv")
