@@ -227,17 +227,24 @@ def test_braking_moving_force_matches_modal_equations(speed_kmh, accel):
 # ===========================================================================
 def test_zero_acceleration_gives_the_constant_speed_records_bit_for_bit():
     # data/sim_constant_speed.npz was written by the simulator before runs could accelerate
-    # (data/README.md); zero acceleration, as the default, one value or one per speed, must
-    # give exactly those records (np.array_equal), with no speed profile and settings
-    # whose dict has no acceleration key (the crossing header as before).
+    # (data/README.md).  Zero acceleration, as the default, one value or one per speed, gives
+    # the default's records bit for bit (same process), and those agree with the file to
+    # 1e-12 of each record's peak: another numpy or BLAS build reorders the floating-point
+    # sums (measured 1e-14 between two builds), while an acceleration term left in would be
+    # far larger.  No speed profile, and settings whose dict has no acceleration key (the
+    # crossing header as before).
     ref = np.load(DATA / "sim_constant_speed.npz")
     base = FIXTURE.settings()
+    default = simulate(SHORT, THREE_BOGIES, list(FIXTURE.SPEEDS_KMH), base)
+    for c in default:
+        expected = ref[f"v{c.speed_kmh:g}"]
+        assert [ch.name for ch in c.channels] == list(ref["channels"])
+        np.testing.assert_allclose(c.data, expected, rtol=0, atol=1e-12 * np.abs(expected).max())
     for st in (base, dataclasses.replace(base, acceleration_m_s2=0.0),
                dataclasses.replace(base, acceleration_m_s2=(0.0, 0.0))):
         crossings = simulate(SHORT, THREE_BOGIES, list(FIXTURE.SPEEDS_KMH), st)
-        for c in crossings:
-            assert [ch.name for ch in c.channels] == list(ref["channels"])
-            np.testing.assert_array_equal(c.data, ref[f"v{c.speed_kmh:g}"])
+        for c, d in zip(crossings, default):
+            np.testing.assert_array_equal(c.data, d.data)
             assert c.speed_profile is None and "entry_speed_kmh" not in c.extra
             assert "acceleration_m_s2" not in c.extra["settings"]
             assert c.entry_time_s == st.lead_in_m / (c.speed_kmh / 3.6)
