@@ -327,3 +327,62 @@ def test_a_tie_without_enough_fixes_or_with_a_wrong_scale_lists_the_passage(tmp_
     result = cut_journey(rec, reg)
     assert all("m along the GPS path per metre" in p.reason and "check the distance channel's unit" in p.reason
                for p in result.passages)
+
+
+@pytest.mark.slow
+def test_a_simulated_journey_cut_from_its_odometer(tmp_path, capsys):
+    """A simulated journey (sim.journey) with exact GPS gives the true path; an odometer 0.25 % long from an origin
+    of 777 m follows it at 10 Hz, and the GPS gets 3 m of error.  Anchored by the true start chainage (given to
+    1 m) or tied to the GPS, every bridge is cut with its entry within the stated uncertainty of the truth."""
+    import csv
+
+    import sim
+    from ishm.journey.gps import to_local_m
+    from sim.journey import JourneySettings, LineBridge, register_rows, simulate_journey
+
+    train = sim.train_from("articulated-004")
+    bridges = [LineBridge("B1", sim.Bridge.from_frequency(15.0, 8.0, 8000, 0.02, 3), 300.0, 100.0),
+               LineBridge("B2", sim.Bridge.from_frequency(20.0, 6.5, 9000, 0.02, 3), 1050.0, 80.0),
+               LineBridge("B3", sim.Bridge.from_frequency(11.0, 11.5, 7253, 0.0163, 3), 1750.0, 110.0)]
+    settings = JourneySettings(gps_rate_hz=2.0, gps_sigma_m=0.0, irregularity=None, fs_hz=200.0)
+    journey = simulate_journey(bridges, train, settings)
+    rec = journey.recording
+    lat, lon = rec.channel("lat"), rec.channel("lon")
+    east, north = to_local_m(lat.values, lon.values, settings.origin)
+    b = math.radians(settings.bearing_deg)
+    x_gps = east * math.sin(b) + north * math.cos(b)                   # the true chainage at the fixes
+    t_odo = np.arange(lat.times_s[0], lat.times_s[-1], 0.1)
+    x_odo = np.interp(t_odo, lat.times_s, x_gps)
+    rng = np.random.default_rng(5)
+    noisy = from_local_m(east + 3.0 * rng.standard_normal(east.size), north + 3.0 * rng.standard_normal(east.size),
+                         settings.origin)
+    accel = [c for c in rec.channels if c.quantity == "acceleration"]
+    chans = accel + [RecordedChannel("lat", noisy[0], "latitude", "deg", times_s=lat.times_s),
+                     RecordedChannel("lon", noisy[1], "longitude", "deg", times_s=lat.times_s),
+                     RecordedChannel("distance_m", 777.0 + 1.0025 * (x_odo - x_odo[0]), "distance", "m",
+                                     times_s=t_odo)]
+    path = write_recording(Recording(rec.start_time, chans, train=rec.train, source="sim"), tmp_path / "j.mf4")
+    rows = register_rows(journey, settings)
+    with open(tmp_path / "coordinates.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    (tmp_path / "chainage.csv").write_text("id,support1_km,support2_km,span_m\n" + "".join(
+        f"{lb.id},{lb.chainage_m / 1000:.6f},{(lb.chainage_m + lb.bridge.span_m) / 1000:.6f},{lb.bridge.span_m}\n"
+        for lb in bridges))
+    runs = {"start": ["--register", str(tmp_path / "chainage.csv"), "--start-chainage",
+                      f"{(x_odo[0] + 1.0) / 1000:.6f}", "--chainage-direction", "up", "--odometer-sigma", "1.5"],
+            "tie": ["--register", str(tmp_path / "coordinates.csv")]}
+    for name, options in runs.items():
+        out = tmp_path / name
+        assert main(["cut", str(path), *options, "--out", str(out)]) == 0
+        capsys.readouterr()
+        listing = json.loads((out / "cut.json").read_text())["passages"]
+        assert [(p["bridge_id"], p["status"]) for p in listing] == [("B1", "cut"), ("B2", "cut"), ("B3", "cut")]
+        for p in listing:
+            c = read_crossing(out / p["file"])
+            start = dt.datetime.fromisoformat(c.extra["start_time"].replace("Z", "+00:00"))
+            error_s = (start - settings.start_time).total_seconds() + c.entry_time_s \
+                - journey.entry_times_s[p["bridge_id"]]
+            assert abs(error_s) < 2 * c.extra["entry_time_uncertainty_s"], (name, p["bridge_id"], error_s)
+            assert c.extra["position_fit"]["anchor"]["kind"] == {"start": "start_chainage", "tie": "gps_tie"}[name]
