@@ -517,8 +517,11 @@ def _integrate_block(model: CoupledModel, outputs, blk: _Block, n_steps: np.ndar
         st[:, :n + N] = acc
         st[:, n + N:2 * n + N] = d[:, :n]
         if needs_wheels:
-            wdd = wdd_k.copy()
-            wdd.reshape(-1)[f_P[s, :B]] += np.where(on[s, :B], (aq[:, None, :] @ Ja[s, :B])[:, 0], 0.0)
+            # through the padded index: a slot off the span adds to the trash column, not to a wheel
+            wdd = np.zeros((B, m + 1))
+            wdd[:, :m] = wdd_k
+            wdd.reshape(-1)[fw] += np.where(on[s, :B], (aq[:, None, :] @ Ja[s, :B])[:, 0], 0.0)
+            wdd = wdd[:, :m]
             wd = wds + jfull[:, :m]
             w = ws + jfull[:, m + 1:2 * m + 1]
             st[:, 2 * n + N:2 * n + N + m] = wdd

@@ -232,14 +232,17 @@ def test_zero_acceleration_gives_the_constant_speed_records_bit_for_bit():
     # 1e-12 of each record's peak: another numpy or BLAS build reorders the floating-point
     # sums (measured 1e-14 between two builds), while an acceleration term left in would be
     # far larger.  No speed profile, and settings whose dict has no acceleration key (the
-    # crossing header as before).
+    # crossing header as before).  The last wheelset's channel (w6) is left out of the
+    # comparison with the file: the fixture holds its output from before the fix of the
+    # last wheelset's record (test_sim_solver.py::test_last_wheelset_output_agrees_with_radau).
     ref = np.load(DATA / "sim_constant_speed.npz")
     base = FIXTURE.settings()
     default = simulate(SHORT, THREE_BOGIES, list(FIXTURE.SPEEDS_KMH), base)
+    kept = [k for k, name in enumerate(ref["channels"]) if name != "w6"]
     for c in default:
-        expected = ref[f"v{c.speed_kmh:g}"]
+        expected = ref[f"v{c.speed_kmh:g}"][:, kept]
         assert [ch.name for ch in c.channels] == list(ref["channels"])
-        np.testing.assert_allclose(c.data, expected, rtol=0, atol=1e-12 * np.abs(expected).max())
+        np.testing.assert_allclose(c.data[:, kept], expected, rtol=0, atol=1e-12 * np.abs(expected).max())
     for st in (base, dataclasses.replace(base, acceleration_m_s2=0.0),
                dataclasses.replace(base, acceleration_m_s2=(0.0, 0.0))):
         crossings = simulate(SHORT, THREE_BOGIES, list(FIXTURE.SPEEDS_KMH), st)

@@ -610,18 +610,13 @@ def _one_bogie():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG sim/solver.py _integrate_block: the recorded acceleration and contact force of the LAST wheelset "
-    "lose its E^T q'' term whenever it is on the span with fewer than K axles (a slot is then a trash slot, "
-    "whose index f_P clamps to the last wheel, and the fancy-indexed += with that duplicate index keeps the "
-    "trash slot's 0): w2 is off by 1.3e-2 of its 4.5e-2 m/s2 peak and w2_force by 23 N (one bogie, steel-33, "
-    "140 km/h); the dynamics are right, only these two outputs are wrong"))
 def test_last_wheelset_output_agrees_with_radau():
     # A single bogie (two wheelsets) on smooth rails: the recorded wheelset accelerations and
     # the last one's contact force against the stiff reference integration (sim.reference,
     # Radau rtol 1e-7).  Tolerance: largest difference 2 % of each channel's peak (w1, and w2
     # while both axles are on the span: measured 0.9 %, the impulses as an axle enters or
-    # leaves sampled differently; w2 while alone on the span: 28 %).
+    # leaves sampled differently; w2 while alone on the span was 28 % off before its record
+    # took the bridge's acceleration through the padded slot index).
     from sim.reference import reference_crossing
 
     train = _one_bogie()

@@ -6,7 +6,8 @@ Run from the repository root with the code whose output is the reference::
 
 The fixture was written by the simulator as it was before runs could accelerate
 (commit 4343a6c); ``tests/test_sim_acceleration.py`` checks that today's
-simulator, at zero acceleration, gives these records bit for bit.  Do not
+simulator, at zero acceleration, gives these records to 1e-12 of their peak
+(all channels but the last wheelset's, whose record was fixed since).  Do not
 regenerate it from a later commit to make that test pass: a difference means the
 constant-speed records changed.
 """
