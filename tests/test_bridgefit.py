@@ -266,3 +266,27 @@ def test_options_refuse_the_axles_mass_given_twice_or_negative():
         with pytest.raises(ParameterError, match="axle_mass_ratio"):
             BridgeFitOptions(axle_mass_ratio=bad)
     assert BridgeFitOptions(damping=[0.01, 0.02]).damping == (0.01, 0.02)      # held as a tuple
+
+
+def test_a_placement_is_the_same_whether_the_steps_are_per_run_or_per_step():
+    # runs whose speed changes carry one time step per step of each run, (run, t); a placement
+    # depends on the axles' positions per step only, so constant steps given either way agree
+    from ishm.bridgefit.placement import AxleTiming, placement
+
+    n, nt, n_x, dx = 2, 120, 30, 0.25
+    x_first = np.array([[-5.0, -7.5, -22.5, -25.0], [-4.0, -6.5, -21.5, -24.0]])
+    j0 = np.array([[10], [12]])
+    cols = (np.arange(n) * nt)[:, None, None] + j0[:, None, :] + np.arange(n_x)[None, :, None]
+    common = dict(x_first=x_first, n_steps=np.array([110, 120]), nt=nt, frac=np.array([[0.3], [0.6]]),
+                  xb=np.zeros((n, 1, 2, n_x)) + np.arange(n_x) * dx - np.array([0.0, 2.5])[:, None],
+                  bogie_weight=np.full((n, 1), 0.5), sampler_cols=np.stack([cols, cols + 1], axis=-1).ravel(),
+                  sampler_ptr=np.arange(0, 2 * n * n_x + 1, 2))
+    steps = np.array([dx / 30.0, dx / 40.0])
+    kw = dict(span_m=6.0, dx=dx, n_x=n_x, axle_mass_ratio=0.01, nodes=None, sensor_lead=np.array([1.0, 1.0]),
+              x0_m=-1.0)
+    per_run = placement(AxleTiming(steps_s=steps, **common), 1.5, **kw)
+    per_step = placement(AxleTiming(steps_s=np.repeat(steps[:, None], nt, axis=1), **common), 1.5, **kw)
+    assert per_run.loads.shape == per_step.loads.shape == (n, nt) and per_run.loads.any()
+    np.testing.assert_array_equal(per_run.loads, per_step.loads)
+    np.testing.assert_array_equal(per_run.added, per_step.added)
+    assert (per_run.sampler != per_step.sampler).nnz == 0

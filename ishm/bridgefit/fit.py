@@ -18,9 +18,9 @@ __all__ = ["fit_bridge"]
 def _checked_response(response, model: BridgeModel, cancelled) -> np.ndarray:
     """A given bridge response (run fitted, campaign position; m/s²) as a float array, checked."""
     response = np.asarray(response, dtype=float)
-    if response.shape != (model.steps.size, cancelled.x_m.size) or not np.all(np.isfinite(response)):
+    if response.shape != (model.n_run, cancelled.x_m.size) or not np.all(np.isfinite(response)):
         raise ParameterError(f"bridge_response_m_s2 must be finite, one row per run fitted on the campaign's "
-                             f"position grid: shape {(model.steps.size, cancelled.x_m.size)}, not "
+                             f"position grid: shape {(model.n_run, cancelled.x_m.size)}, not "
                              f"{response.shape}")
     return response
 

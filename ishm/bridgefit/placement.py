@@ -281,7 +281,7 @@ def placement(timing: AxleTiming, shift_m: float, *, span_m: float, dx: float, n
     from scipy.sparse import csr_matrix
 
     s = float(shift_m)
-    L, n_run, nt = span_m, timing.steps_s.size, timing.nt
+    L, n_run, nt = span_m, timing.steps_s.shape[0], timing.nt
 
     def shape(x):
         return np.where((x >= 0) & (x <= L), np.sin(np.pi / L * x), 0.0)
