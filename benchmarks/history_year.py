@@ -125,6 +125,19 @@ def identify_throughput(jobs, **where) -> tuple:
     return records, len(jobs) / ((time.perf_counter() - t0) / 60.0)
 
 
+def same_answers(records, others) -> tuple:
+    """Whether two runs' records answer alike (refusals alike, frequencies within 1e-9 relative; the
+    floating-point sums of another process's BLAS may differ in the last bits) and the largest
+    relative difference of their frequencies."""
+    largest, same = 0.0, True
+    for a, b in zip(records, others):
+        if (a.frequency_hz is None) != (b.frequency_hz is None):
+            same = False
+        elif a.frequency_hz is not None:
+            largest = max(largest, abs(a.frequency_hz - b.frequency_hz) / abs(a.frequency_hz))
+    return same and largest <= 1e-9, largest
+
+
 def dask_throughput(jobs, workers: int):
     try:
         from dask.distributed import LocalCluster
@@ -208,9 +221,10 @@ def main(argv=None):
     if dask_records is None:
         print(f"Dask: not measured: {dask_rate}")
     else:
-        same = all(a.frequency_hz == b.frequency_hz for a, b in zip(records, dask_records))
+        same, largest = same_answers(records, dask_records)
         print(f"identified {n_dask} campaigns on a local Dask cluster ({args.workers} workers, 1 thread each): "
-              f"{dask_rate:.1f} campaigns/min; the same answers as locally: {same}")
+              f"{dask_rate:.1f} campaigns/min; the same answers as locally (to 1e-9 of each, the same refusals): "
+              f"{same}, largest difference {largest:.1e} of the answer")
     write_temperature_csv(work / "temperature.csv", times, temps, args.seed)
     series = read_temperature_csv(work / "temperature.csv")
     stores = [("SQLite", str(work / "history.sqlite"))] + ([("PostgreSQL", args.postgres)] if args.postgres else [])

@@ -153,7 +153,9 @@ def _on_dask(fn, jobs, scheduler: str, report: _Progress) -> list:
         raise ParameterError(f"cannot connect to the Dask scheduler at {scheduler!r}: {exc}") from None
     try:
         stop = Event(f"ishm-stop-{uuid.uuid4().hex}", client=client)
-        futures = client.map(functools.partial(fn, stop_event=stop.name), jobs, pure=False)
+        # the jobs go to the workers as data, not inside the task graph (they may hold crossings)
+        scattered = client.scatter(list(jobs), hash=False)
+        futures = client.map(functools.partial(fn, stop_event=stop.name), scattered, pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
         results = [None] * len(jobs)
         try:
