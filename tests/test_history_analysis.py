@@ -188,3 +188,40 @@ def test_a_date_only_reference_end_includes_that_days_campaigns():
     assert end == dt.datetime(2024, 1, 20, 23, 59, 59, 999999, tzinfo=dt.timezone.utc) and how == "given"
     comp = fit_compensation(records, "B", ("2024-01-01", "2024-01-20T08:00:00Z"))
     assert comp.n_reference == 20                      # a time is taken as given, ends included
+
+
+def _cold_then_warm(seed, n_before=100, n_after=60, step_rel=-0.02):
+    """A reference period in the cold (−8 to 12 °C), then a step and campaigns in the warm (12-25 °C)."""
+    rng = np.random.default_rng([seed, 11])
+    t = np.concatenate([rng.uniform(-8.0, 12.0, n_before), rng.uniform(12.0, 25.0, n_after)])
+    u = rng.uniform(0.005, 0.015, t.size)
+    truth = law(t) * np.where(np.arange(t.size) >= n_before, 1.0 + step_rel, 1.0)
+    f = truth + rng.normal(0.0, np.hypot(u, TAU))
+    records = [HistoryRecord("B", T0 + dt.timedelta(days=i), T0 + dt.timedelta(days=i, hours=1), float(f[i]),
+                             float(u[i]), None, UNLOADED, "cross-run-model", "test", 5, 5, 5,
+                             temperature_c=float(t[i]), temperature_from="test") for i in range(t.size)]
+    return records, law(t[n_before:]) * step_rel
+
+
+def test_a_change_sizes_uncertainty_carries_the_temperature_models_shared_error():
+    # fitted in the cold and applied in the warm, the model's error (its α) is the same in every
+    # residual after the step: the stated uncertainty of the size must cover the truth as often as
+    # it says (300 histories: the standardised error's std within 0.85-1.2, 2σ coverage >= 90 %);
+    # averaged as if independent, the model's part would shrink with the campaigns and the error's
+    # std be 2.6 (measured: 1.04 and 95 % with the shared part, 2.6 and 58 % without)
+    from ishm.history.detect import change_size
+
+    z, z_independent = [], []
+    for seed in range(300):
+        records, step_hz = _cold_then_warm(seed)
+        comp = fit_compensation(records, "B", (T0, T0 + dt.timedelta(days=99, hours=12)))
+        res = comp.residuals(records)
+        size, u = change_size(res, 100)
+        w = 1.0 / res.u_hz[100:] ** 2
+        truth = float(np.sum(w * step_hz) / np.sum(w))
+        z.append((size - truth) / u)
+        before, after = res.u_hz[:100], res.u_hz[100:]
+        z_independent.append((size - truth) / np.hypot(1 / np.sqrt(np.sum(after**-2)), 1 / np.sqrt(np.sum(before**-2))))
+    z, z_independent = np.array(z), np.array(z_independent)
+    assert 0.85 < np.std(z) < 1.2 and np.mean(np.abs(z) <= 2.0) >= 0.9, (np.std(z), np.mean(np.abs(z) <= 2))
+    assert np.std(z_independent) > 2.0

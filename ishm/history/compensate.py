@@ -47,7 +47,13 @@ _KNEE_RANGE_C = (-5.0, 5.0)
 
 @dataclass(frozen=True)
 class Residuals:
-    """Compensated residuals of one bridge in time order: ``r_hz`` ± ``u_hz`` (1σ) and ``z`` = r/u."""
+    """Compensated residuals of one bridge in time order: ``r_hz`` ± ``u_hz`` (1σ) and ``z`` = r/u.
+
+    ``u_hz`` holds each answer's own uncertainty, the extra scatter τ and the temperature model's
+    uncertainty at its temperature.  The model's part is one error shared by every residual:
+    ``model_rows`` (the model's design row at each temperature) and ``model_covariance`` (of its
+    coefficients, Hz²) carry it, so that an average over residuals does not average it away.
+    """
 
     bridge_id: str
     times_utc: tuple
@@ -59,9 +65,19 @@ class Residuals:
     u_hz: np.ndarray
     z: np.ndarray
     skipped: tuple = ()
+    model_rows: np.ndarray | None = None
+    model_covariance: np.ndarray | None = None
 
     def __len__(self):
         return len(self.times_utc)
+
+    @property
+    def own_u_hz(self) -> np.ndarray:
+        """Each residual's uncertainty without the model's shared part (answer and τ), Hz (1σ)."""
+        if self.model_rows is None:
+            return self.u_hz
+        shared = np.einsum("ij,jk,ik->i", self.model_rows, self.model_covariance, self.model_rows)
+        return np.sqrt(np.maximum(self.u_hz**2 - shared, 0.0))
 
 
 @dataclass(frozen=True)
@@ -126,8 +142,10 @@ class Compensation:
         s = np.array([r.uncertainty_hz for r in keep], float)
         pred, u_model = self.predict(t) if keep else (np.empty(0), np.empty(0))
         u = np.sqrt(s**2 + self.tau_hz**2 + u_model**2)
+        rows = self._design(t) if keep else np.empty((0, self.theta.size))
         return Residuals(self.bridge_id, tuple(r.mid_utc for r in keep), tuple(r.record_id for r in keep), t, f,
-                         pred, f - pred, u, (f - pred) / u, tuple(skipped))
+                         pred, f - pred, u, (f - pred) / u, tuple(skipped), model_rows=rows,
+                         model_covariance=self.covariance)
 
     def summary(self) -> str:
         co = self.coefficients

@@ -24,8 +24,9 @@ approximation of Brook and Evans (1972) as a check.  Damage lowers the frequency
 
 An alert names the bridge and the campaign of the alarm, when the change started (the campaign after
 the CUSUM's last zero before the alarm), its size (the weighted mean of the residuals from the start
-on, minus that before it, Hz and % of f0, with its standard error) and the evidence (campaigns after
-and before).
+on, minus that before it, Hz and % of f0, with its standard uncertainty: the answers' own errors and
+the temperature model's, shared by all residuals, through :func:`change_size`) and the evidence
+(campaigns after and before).
 """
 
 from __future__ import annotations
@@ -236,9 +237,30 @@ def _alarm(stat: np.ndarray, h: float):
     return None if above.size == 0 else int(above[0])
 
 
-def _weighted_mean(r, u):
+def _weights(u: np.ndarray) -> np.ndarray:
+    """Inverse-variance weights normalised to sum 1."""
     w = 1.0 / u**2
-    return float(np.sum(w * r) / np.sum(w)), float(1.0 / math.sqrt(np.sum(w)))
+    return w / np.sum(w)
+
+
+def change_size(residuals, start: int) -> tuple:
+    """The weighted mean residual from campaign ``start`` on minus that before it, and its standard
+    uncertainty, Hz.  The answers' own errors are independent; the temperature model's is shared, so
+    it enters once, through the difference of the two groups' mean design rows (before ``start`` = 0,
+    the size is against the model itself)."""
+    r, u, own = residuals.r_hz, residuals.u_hz, residuals.own_u_hz
+    w_after = _weights(u[start:])
+    size, var = float(w_after @ r[start:]), float(np.sum(w_after**2 * own[start:]**2))
+    rows = None if residuals.model_rows is None else w_after @ residuals.model_rows[start:]
+    if start > 0:
+        w_before = _weights(u[:start])
+        size -= float(w_before @ r[:start])
+        var += float(np.sum(w_before**2 * own[:start]**2))
+        if rows is not None:
+            rows = rows - w_before @ residuals.model_rows[:start]
+    if rows is not None:
+        var += float(rows @ residuals.model_covariance @ rows)
+    return size, math.sqrt(var)
 
 
 def detect_change(residuals, design: CusumDesign, *, f0_hz: float) -> Detection:
@@ -256,14 +278,8 @@ def detect_change(residuals, design: CusumDesign, *, f0_hz: float) -> Detection:
             continue
         zeros = np.nonzero(stat[: i + 1] == 0.0)[0]
         start = 0 if zeros.size == 0 else int(zeros[-1]) + 1
-        r, u = residuals.r_hz, residuals.u_hz
-        after, u_after = _weighted_mean(r[start:], u[start:])
-        if start > 0:
-            before, u_before = _weighted_mean(r[:start], u[:start])
-        else:
-            before, u_before = 0.0, 0.0              # no campaign before: against the model itself
-        size, size_u = after - before, math.hypot(u_after, u_before)
+        size, size_u = change_size(residuals, start)
         alerts.append(Alert(residuals.bridge_id, direction, residuals.times_utc[i], i, residuals.times_utc[start],
-                            start, size, size_u, size / f0_hz, size_u / f0_hz, len(r) - start, start,
+                            start, size, size_u, size / f0_hz, size_u / f0_hz, len(residuals) - start, start,
                             float(stat[i])))
     return Detection(residuals.bridge_id, design, lower, upper, tuple(alerts), len(residuals))
