@@ -407,21 +407,21 @@ def test_cut_refuses_a_folder_that_holds_a_cut(tmp_path, capsys):
 
 
 def test_cut_lists_a_passage_whose_speed_varies_more_than_identify_takes(tmp_path):
-    """Braking at 0.2 m/s² from 30 m/s at chainage 0: the record runs from 120 m before the bridge
-    (880 m) to the last axle 60 m past it (1100 m), where v = sqrt(900 - 0.4 x)."""
+    """Braking at 0.3 m/s² from 30 m/s at chainage 0: the record runs from 120 m before the bridge
+    (880 m) to the last axle 60 m past it (1100 m), where v = sqrt(900 - 0.6 x)."""
     from ishm.identification.validate import MAX_SPEED_VARIATION
     from ishm.journey.cut import cut_journey, write_cut
 
     (tmp_path / "r.csv").write_text(SHUTTLE_REGISTER)
-    rec = _chainage_recording(lambda t: 30.0 * t - 0.1 * t**2, 100.0)
+    rec = _chainage_recording(lambda t: 30.0 * t - 0.15 * t**2, 100.0)
     result = cut_journey(rec, read_register(tmp_path / "r.csv"), fixes=fixes_from_recording(rec, sigma_m=0.5))
     (p,) = result.passages
-    v_in, v_out = math.sqrt(900 - 0.4 * 880), math.sqrt(900 - 0.4 * 1100)
+    v_in, v_out = math.sqrt(900 - 0.6 * 880), math.sqrt(900 - 0.6 * 1100)
     truth = 100 * (v_in - v_out) / (0.5 * (v_in + v_out))          # v is linear in t: its time mean is the midpoint
     assert truth > 100 * MAX_SPEED_VARIATION and p.crossing is None
     shown = float(p.reason.split("speed varies by ")[1].split(" %")[0])
     assert abs(shown - truth) < 0.2                                  # the record's ends to a sample or two
-    assert p.reason.endswith("over the passage: ishm identify refuses crossings above 1 %")
+    assert p.reason.endswith(f"over the passage: ishm identify refuses crossings above {100 * MAX_SPEED_VARIATION:g} %")
     write_cut(result, tmp_path / "out")
     (entry,) = json.loads((tmp_path / "out" / "cut.json").read_text())["passages"]
     assert entry["status"] == "skipped" and entry["reason"] == p.reason and not (tmp_path / "out" / "A").exists()

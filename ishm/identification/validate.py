@@ -18,9 +18,10 @@ __all__ = ["Setup", "validate", "en1991_frequency_band", "METHODS", "DEFAULT_MET
 
 logger = logging.getLogger(__name__)
 
-#: Largest relative speed range (max - min) / mean over a crossing's record that identify accepts: the
-#: cancellation and the bridge fit take each run's speed as constant.
-MAX_SPEED_VARIATION = 0.01
+#: Largest relative speed range (max - min) / mean over a crossing's record that identify accepts (0.1 is
+#: 10 %): each sample is read at its position from the crossing's speed profile, while the vehicle's
+#: transmissibility and the evidence spectrum are taken at the run's mean speed (docs/method.md).
+MAX_SPEED_VARIATION = 0.10
 
 
 
@@ -91,8 +92,9 @@ def validate(crossings, *, band_hz, resolution_hz, method, files, max_chance, ma
             raise ParameterError(f"{name}: no bogie acceleration channel (a channel with body 'bogie' and an index)")
         if c.speed_variation() > MAX_SPEED_VARIATION:
             raise ParameterError(f"{name}: the speed varies by {100 * c.speed_variation():.1f} % across the record "
-                                 f"(identify takes each run's speed as constant, within {100 * MAX_SPEED_VARIATION:g} %); "
-                                 "leave this crossing out, or cut a passage at a steadier speed")
+                                 f"(identify takes up to {100 * MAX_SPEED_VARIATION:g} %: beyond it the vehicle's response is no "
+                                 "longer that at one mean speed); leave this crossing out, or cut a passage at a "
+                                 "steadier speed")
     band = _search_band(span, band_hz)
     fs_min = min({c.fs_hz for c in crossings})
     if band[1] >= 0.5 * fs_min:
