@@ -44,7 +44,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import math
 import sys
 import tempfile
@@ -56,7 +55,7 @@ from threadpoolctl import threadpool_limits
 
 import sim
 from identify_offgrid import campaign_settings, draw, train_source
-from identify_robustness import answer
+from identify_robustness import answer, answer_text, campaign_label, figure_columns, figures, report
 from ishm.crossing import SpeedProfile
 from sim import Bridge
 from sim.execute import execute
@@ -64,8 +63,6 @@ from sim.simulate import simulate
 
 LEVELS_PCT = (0.0, 3.0, 10.0, 25.0)
 READINGS = ("profile", "mean speed")
-WITHIN_PCT = 2.0
-OFF_PCT = 5.0
 
 
 def bridge_and_train(spec: dict) -> tuple:
@@ -132,24 +129,14 @@ def run_point(job: tuple) -> dict:
 
 
 def point_figures(campaigns: list, level: float, reading: str) -> dict:
-    """Figures of one level and reading over ``campaigns`` (errors in per cent of the unloaded n1)."""
+    """Figures of one level and reading over ``campaigns`` (``identify_robustness.figures``) and the
+    median measured speed variation, per cent."""
     key = f"{level:g}%"
     rows = [c for c in campaigns if reading in c["points"][key]["answers"]]
-    bridges = [c for c in rows if not c["plain"]]
-    errors, covered = [], []
-    for c in bridges:
-        a = c["points"][key]["answers"][reading]
-        if a["frequency_hz"] is not None:
-            errors.append(abs(100.0 * (a["frequency_hz"] / c["n1_hz"] - 1.0)))
-            covered.append(abs(a["frequency_hz"] - c["n1_hz"]) <= 2.0 * a["uncertainty_hz"])
-    e, n = np.asarray(errors), len(bridges)
+    f = figures([(c["points"][key]["answers"][reading], c["n1_hz"]) for c in rows if not c["plain"]],
+                [c["points"][key]["answers"][reading] for c in rows if c["plain"]])
     variation = [v for c in rows for v in c["points"][key]["variation"]]
-    return {"bridges": n, "answered": int(e.size), "median_pct": float(np.median(e)) if e.size else None,
-            "within_share": float(np.sum(e <= WITHIN_PCT) / n) if n else None, "nulls": n - int(e.size),
-            "off": int(np.sum(e > OFF_PCT)), "coverage": float(np.mean(covered)) if covered else None,
-            "plain": len(rows) - n, "variation_pct": 100.0 * float(np.median(variation)) if variation else None,
-            "plain_answered": sum(c["points"][key]["answers"][reading]["frequency_hz"] is not None
-                                  for c in rows if c["plain"])}
+    return {**f, "variation_pct": 100.0 * float(np.median(variation)) if variation else None}
 
 
 def summary_lines(campaigns: list, levels_pct) -> list:
@@ -162,12 +149,7 @@ def summary_lines(campaigns: list, levels_pct) -> list:
     for level in levels_pct:
         for reading in READINGS if level else READINGS[:1]:
             f = point_figures(campaigns, level, reading)
-            median = "—" if f["median_pct"] is None else f"{f['median_pct']:.2f} %"
-            within = "—" if f["within_share"] is None else f"{100 * f['within_share']:.0f}%"
-            cover = "—" if f["coverage"] is None else f"{100 * f['coverage']:.0f} %"
-            lines.append(f"{level:>5g}% {reading:>10s} {f['variation_pct']:>7.1f} % {f['answered']:>5d}/"
-                         f"{f['bridges']:<3d} {median:>7s} {within:>6s} {f['nulls']:>5d} {f['off']:>7d} "
-                         f"{cover:>8s} {f['plain_answered']:>8d}/{f['plain']}")
+            lines.append(f"{level:>5g}% {reading:>10s} {f['variation_pct']:>7.1f} % {figure_columns(f)}")
     return lines
 
 
@@ -204,21 +186,13 @@ def main(argv=None):
         results = execute(run_point, [(spec, level) for level in args.levels], workers=args.workers)
         record = {**spec, "points": {f"{level:g}%": r for level, r in zip(args.levels, results)}}
         campaigns.append(record)
-        label = "plain track" if spec["plain"] else f"L {spec['span_m']:.1f} m, n1 {spec['n1_hz']:.2f} Hz"
-        shown = ", ".join(f"{key} {reading} {'—' if a['frequency_hz'] is None else format(a['frequency_hz'], '.3f')}"
+        shown = ", ".join(f"{key} {reading} {answer_text(a)}"
                           for key, r in record["points"].items() for reading, a in r["answers"].items())
-        print(f"[{k + 1}/{args.n}] {label}, {spec['train']}, {len(spec['speeds_kmh'])} runs: {shown}; "
+        print(f"[{k + 1}/{args.n}] {campaign_label(spec)}, {spec['train']}, {len(spec['speeds_kmh'])} runs: {shown}; "
               f"{time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
-    print()
-    for line in summary_lines(campaigns, args.levels):
-        print(line)
-    total = time.perf_counter() - t_start
-    print(f"time: {total:.0f} s")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"format": "ishm-identify-braking", "version": 1, "seed": args.seed,
-                               "levels_pct": list(args.levels), "time_s": total, "campaigns": campaigns}, indent=1))
-    print(f"per-campaign results: {out}", file=sys.stderr)
-
+    report(summary_lines(campaigns, args.levels), t_start, out,
+           {"format": "ishm-identify-braking", "version": 1, "seed": args.seed, "levels_pct": list(args.levels),
+            "campaigns": campaigns})
 
 if __name__ == "__main__":
     from _docs import documented      # beside this script: its report goes into docs/benchmarks.md

@@ -91,22 +91,56 @@ def point_key(level_pct: float, config: str) -> str:
     return f"{level_pct:g}%/{config}"
 
 
-def point_figures(campaigns: list, key: str) -> dict:
-    """The figures of one point of the curve over ``campaigns`` (errors in per cent of the unloaded n1)."""
-    bridges = [c for c in campaigns if not c["plain"]]
+def figures(bridge_answers, plain_answers) -> dict:
+    """Figures of answers: ``bridge_answers`` as (answer, unloaded n1 in Hz) pairs, ``plain_answers`` the
+    plain-track campaigns' answers (errors in per cent of n1; any plain-track answer is wrong)."""
     errors, covered = [], []
-    for c in bridges:
-        a = c["answers"][key]
+    for a, n1 in bridge_answers:
         if a["frequency_hz"] is not None:
-            errors.append(abs(100.0 * (a["frequency_hz"] / c["n1_hz"] - 1.0)))
-            covered.append(abs(a["frequency_hz"] - c["n1_hz"]) <= 2.0 * a["uncertainty_hz"])
-    e = np.asarray(errors)
-    n = len(bridges)
+            errors.append(abs(100.0 * (a["frequency_hz"] / n1 - 1.0)))
+            covered.append(abs(a["frequency_hz"] - n1) <= 2.0 * a["uncertainty_hz"])
+    e, n = np.asarray(errors), len(bridge_answers)
     return {"bridges": n, "answered": int(e.size), "median_pct": float(np.median(e)) if e.size else None,
             "within_share": float(np.sum(e <= WITHIN_PCT) / n) if n else None, "nulls": n - int(e.size),
             "off": int(np.sum(e > OFF_PCT)), "coverage": float(np.mean(covered)) if covered else None,
-            "plain": len(campaigns) - n,
-            "plain_answered": sum(c["answers"][key]["frequency_hz"] is not None for c in campaigns if c["plain"])}
+            "plain": len(plain_answers), "plain_answered": sum(a["frequency_hz"] is not None for a in plain_answers)}
+
+
+def point_figures(campaigns: list, key: str) -> dict:
+    """The figures of one point of the curve over ``campaigns`` (:func:`figures`)."""
+    return figures([(c["answers"][key], c["n1_hz"]) for c in campaigns if not c["plain"]],
+                   [c["answers"][key] for c in campaigns if c["plain"]])
+
+
+def figure_columns(f: dict) -> str:
+    """A line's columns of :func:`figures`: answered, median, within 2 %, nulls, off, coverage, plain answered."""
+    median = "—" if f["median_pct"] is None else f"{f['median_pct']:.2f} %"
+    within = "—" if f["within_share"] is None else f"{100 * f['within_share']:.0f}%"
+    cover = "—" if f["coverage"] is None else f"{100 * f['coverage']:.0f} %"
+    return (f"{f['answered']:>5d}/{f['bridges']:<3d} {median:>7s} {within:>6s} {f['nulls']:>5d} {f['off']:>7d} "
+            f"{cover:>8s} {f['plain_answered']:>8d}/{f['plain']}")
+
+
+def campaign_label(spec: dict) -> str:
+    """A campaign's bridge (or plain track), as progress shows it."""
+    return "plain track" if spec["plain"] else f"L {spec['span_m']:.1f} m, n1 {spec['n1_hz']:.2f} Hz"
+
+
+def answer_text(a: dict) -> str:
+    """An answer's frequency (Hz, 3 decimals) or — for a null."""
+    return "—" if a["frequency_hz"] is None else format(a["frequency_hz"], ".3f")
+
+
+def report(lines: list, t_start: float, out: Path, document: dict) -> None:
+    """Print the summary ``lines`` and the time since ``t_start`` (s); write ``document`` with the time to ``out``."""
+    print()
+    for line in lines:
+        print(line)
+    total = time.perf_counter() - t_start
+    print(f"time: {total:.0f} s")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({**document, "time_s": total}, indent=1))
+    print(f"per-campaign results: {out}", file=sys.stderr)
 
 
 def summary_lines(campaigns: list, levels_pct) -> list:
@@ -119,12 +153,7 @@ def summary_lines(campaigns: list, levels_pct) -> list:
     for level in levels_pct:
         for config in CONFIGS:
             f = point_figures(campaigns, point_key(level, config))
-            median = "—" if f["median_pct"] is None else f"{f['median_pct']:.2f} %"
-            within = "—" if f["within_share"] is None else f"{100 * f['within_share']:.0f}%"
-            cover = "—" if f["coverage"] is None else f"{100 * f['coverage']:.0f} %"
-            lines.append(f"{level:>5g}% {config:>11s} {f['answered']:>5d}/{f['bridges']:<3d} {median:>7s} "
-                         f"{within:>6s} {f['nulls']:>5d} {f['off']:>7d} {cover:>8s} "
-                         f"{f['plain_answered']:>8d}/{f['plain']}")
+            lines.append(f"{level:>5g}% {config:>11s} {figure_columns(f)}")
     return lines
 
 
@@ -182,22 +211,13 @@ def main(argv=None):
         spec, t0 = draw(args.seed, k), time.perf_counter()
         record = run_campaign(spec, args.levels, args.workers)
         campaigns.append(record)
-        label = ("plain track" if spec["plain"] else f"L {spec['span_m']:.1f} m, n1 {spec['n1_hz']:.2f} Hz")
-        shown = ", ".join(f"{key} {'—' if a['frequency_hz'] is None else format(a['frequency_hz'], '.3f')}"
-                          for key, a in record["answers"].items())
-        print(f"[{k + 1}/{args.n}] {label}, {spec['train']}, {len(spec['speeds_kmh'])} runs: {shown}; "
+        shown = ", ".join(f"{key} {answer_text(a)}" for key, a in record["answers"].items())
+        print(f"[{k + 1}/{args.n}] {campaign_label(spec)}, {spec['train']}, {len(spec['speeds_kmh'])} runs: {shown}; "
               f"{time.perf_counter() - t0:.0f} s ({sum(record['cpu_s'].values()):.0f} s CPU)", file=sys.stderr,
               flush=True)
-    print()
-    for line in summary_lines(campaigns, args.levels):
-        print(line)
-    total = time.perf_counter() - t_start
-    print(f"time: {total:.0f} s")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"format": "ishm-identify-robustness", "version": 1, "seed": args.seed,
-                               "levels_pct": list(args.levels), "time_s": total, "campaigns": campaigns}, indent=1))
-    print(f"per-campaign results: {out}", file=sys.stderr)
-
+    report(summary_lines(campaigns, args.levels), t_start, out,
+           {"format": "ishm-identify-robustness", "version": 1, "seed": args.seed, "levels_pct": list(args.levels),
+            "campaigns": campaigns})
 
 if __name__ == "__main__":
     from _docs import documented      # beside this script: its report goes into docs/benchmarks.md
