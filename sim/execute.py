@@ -153,9 +153,10 @@ def _on_dask(fn, jobs, scheduler: str, report: _Progress) -> list:
         raise ParameterError(f"cannot connect to the Dask scheduler at {scheduler!r}: {exc}") from None
     try:
         stop = Event(f"ishm-stop-{uuid.uuid4().hex}", client=client)
-        # the jobs go to the workers as data, not inside the task graph (they may hold crossings)
-        scattered = client.scatter(list(jobs), hash=False)
-        futures = client.map(functools.partial(fn, stop_event=stop.name), scattered, pure=False)
+        # one task per job, each sent on its own: a job may hold crossings, and one graph of them all
+        # would be large; inside its task a job can still be rerun elsewhere if its worker is lost
+        task = functools.partial(fn, stop_event=stop.name)
+        futures = [client.submit(task, job, pure=False) for job in jobs]
         index = {f.key: i for i, f in enumerate(futures)}
         results = [None] * len(jobs)
         try:

@@ -225,3 +225,13 @@ def test_a_change_sizes_uncertainty_carries_the_temperature_models_shared_error(
     z, z_independent = np.array(z), np.array(z_independent)
     assert 0.85 < np.std(z) < 1.2 and np.mean(np.abs(z) <= 2.0) >= 0.9, (np.std(z), np.mean(np.abs(z) <= 2))
     assert np.std(z_independent) > 2.0
+
+
+def test_a_change_size_needs_its_start_among_the_campaigns():
+    from ishm.history.detect import change_size
+
+    records, _ = _cold_then_warm(0, n_before=20, n_after=10)
+    res = fit_compensation(records, "B", (T0, T0 + dt.timedelta(days=19, hours=12))).residuals(records)
+    for start in (-1, 30):
+        with pytest.raises(ParameterError, match="a change's start must be one of the 30 campaigns"):
+            change_size(res, start)

@@ -484,7 +484,9 @@ class BridgeModel:
         """The columns on the fitted stretch with the bridge k grid steps further on: the stretch
         reads the field k samples earlier.  The filtering is circular over nfft samples, so a
         shifted contact field gives exactly the circularly shifted output (the contact itself
-        stays inside the modelled stretch xs)."""
+        stays inside the modelled stretch xs).  For a run whose speed changes (steps per step) the
+        shifted mode keeps the time steps of the fitted place: exact in position, approximate in
+        time by the relative change of speed over k steps."""
         start, stop = self.fit.start - int(k), self.fit.stop - int(k)
         if 0 <= start and stop <= self.nfft:                 # no wrap-around: a view
             return full[..., start:stop]

@@ -248,6 +248,9 @@ def change_size(residuals, start: int) -> tuple:
     uncertainty, Hz.  The answers' own errors are independent; the temperature model's is shared, so
     it enters once, through the difference of the two groups' mean design rows (before ``start`` = 0,
     the size is against the model itself)."""
+    if not 0 <= start < len(residuals):
+        raise ParameterError(f"a change's start must be one of the {len(residuals)} campaigns (0 to "
+                             f"{len(residuals) - 1}), not {start}")
     r, u, own = residuals.r_hz, residuals.u_hz, residuals.own_u_hz
     w_after = _weights(u[start:])
     size, var = float(w_after @ r[start:]), float(np.sum(w_after**2 * own[start:]**2))
