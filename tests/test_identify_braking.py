@@ -35,8 +35,9 @@ def braking():
 
 @pytest.mark.slow
 def test_braking_and_accelerating_runs_give_the_unloaded_n1(braking):
-    # measured: 11.54 ± 0.15 Hz against n1 11.51 Hz (+0.3 %); read at their mean speeds instead, the
-    # same runs are refused (place and frequency trade off; benchmarks/identify_braking.py measures both)
+    # measured: 11.54 ± 0.15 Hz against n1 11.51 Hz (+0.3 %); read at their mean speeds instead, a
+    # campaign braking a little harder was refused (place and frequency traded off;
+    # benchmarks/identify_braking.py measures both readings)
     bridge, runs = braking
     variation = [c.speed_variation() for c in runs]
     assert min(variation) > 0.05 and max(variation) <= MAX_SPEED_VARIATION, variation
