@@ -55,7 +55,7 @@ from threadpoolctl import threadpool_limits
 
 import sim
 from identify_offgrid import campaign_settings, draw, train_source
-from identify_robustness import answer, answer_text, campaign_label, figure_columns, figures, report
+from identify_robustness import answer, answer_text, campaign_label, figure_columns, figures, per_cent_levels, report
 from ishm.crossing import SpeedProfile
 from sim import Bridge
 from sim.execute import execute
@@ -154,14 +154,8 @@ def summary_lines(campaigns: list, levels_pct) -> list:
 
 
 def _levels(text: str) -> tuple:
-    """``--levels`` as per cent values: comma-separated numbers in [0, 60), distinct."""
-    try:
-        levels = tuple(float(x) for x in text.split(",") if x.strip())
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"cannot read levels {text!r}; give per cent values such as 0,3,10") from None
-    if not levels or any(not (0 <= x < 60) for x in levels) or len(set(levels)) != len(levels):
-        raise argparse.ArgumentTypeError(f"levels {text!r} must be distinct per cent values in [0, 60)")
-    return levels
+    """``--levels`` as per cent values in [0, 60), distinct (a braking run must not stop)."""
+    return per_cent_levels(text, below_pct=60.0)
 
 
 def main(argv=None):

@@ -175,14 +175,16 @@ def run_campaign(spec: dict, levels_pct, workers: int) -> dict:
             "cpu_s": {k: r[1] for k, r in zip(keys, results)}}
 
 
-def _levels(text: str) -> tuple:
-    """``--levels`` as per cent values: comma-separated numbers >= 0, distinct."""
+def per_cent_levels(text: str, below_pct: float = float("inf")) -> tuple:
+    """``--levels`` as per cent values: comma-separated numbers >= 0 and below ``below_pct``, distinct."""
+    bound = "" if below_pct == float("inf") else f" and below {below_pct:g}"
     try:
         levels = tuple(float(x) for x in text.split(",") if x.strip())
     except ValueError:
         raise argparse.ArgumentTypeError(f"cannot read levels {text!r}; give per cent values such as 0,10,20") from None
-    if not levels or any(not np.isfinite(x) or x < 0 for x in levels) or len(set(levels)) != len(levels):
-        raise argparse.ArgumentTypeError(f"levels {text!r} must be distinct per cent values >= 0, such as 0,10,20")
+    if not levels or any(not (0 <= x < below_pct) for x in levels) or len(set(levels)) != len(levels):
+        raise argparse.ArgumentTypeError(f"levels {text!r} must be distinct per cent values >= 0{bound}, "
+                                         "such as 0,10,20")
     return levels
 
 
@@ -190,7 +192,7 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--n", type=int, default=20, help="campaigns, the same at every level (default 20)")
     p.add_argument("--seed", type=int, default=1, help="seed of every random draw (default 1)")
-    p.add_argument("--levels", type=_levels, default=LEVELS_PCT,
+    p.add_argument("--levels", type=per_cent_levels, default=LEVELS_PCT,
                    help="levels of the per-run wheel roughness, per cent of the shared profile's 1-10 m rms "
                         "(default 0,10,20,40,70)")
     p.add_argument("--workers", type=int, default=2,
