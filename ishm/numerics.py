@@ -37,17 +37,75 @@ def golden_min(fun, a: float, b: float, tol: float) -> tuple:
     return (x1, f1) if f1 <= f2 else (x2, f2)
 
 
+#: Brent's relative tolerance: the square root of the double's machine epsilon.
+_SQRT_EPS = float(np.sqrt(2.2e-16))
+#: The golden section's smaller share, (3 − √5)/2.
+_GOLDEN = 0.5 * (3.0 - np.sqrt(5.0))
+
+
 def bounded_min(fun, a: float, b: float, tol: float) -> tuple:
     """The least value of ``fun`` in its valley on [a, b], located to ``tol``: (x, fun(x)).
 
-    Brent's bounded method (parabolic steps where the function is smooth, golden sections where
-    not; :func:`scipy.optimize.minimize_scalar`).  A local minimum: the callers bracket one valley.
+    Brent's method (R. P. Brent, *Algorithms for Minimization without Derivatives*, 1973, ch. 5):
+    a step to the vertex of the parabola through the three best points where that parabola is
+    trusted, a golden section of the larger part of the bracket where not.  It stops when the
+    bracket around the best point is within 2·(√ε·|x| + ``tol``/3) of it, as scipy's bounded
+    ``minimize_scalar`` does with ``xatol=tol``.  A local minimum: the callers bracket one valley.
     ``tol`` is in the unit of x (m for a place, Hz for a frequency).
     """
-    from scipy.optimize import minimize_scalar
+    x = w = v = a + _GOLDEN * (b - a)
+    fx = fw = fv = fun(x)
+    step = last_step = 0.0                    # this step and the one before it
+    while True:
+        middle = 0.5 * (a + b)
+        tol1 = _SQRT_EPS * abs(x) + tol / 3.0
+        if abs(x - middle) <= 2.0 * tol1 - 0.5 * (b - a):
+            return float(x), float(fx)
+        parabolic = None
+        if abs(last_step) > tol1:
+            parabolic = _parabola_step(x, w, v, fx, fw, fv, a, b, last_step)
+            last_step = step
+        if parabolic is not None:
+            step = parabolic
+            if (x + step) - a < 2.0 * tol1 or b - (x + step) < 2.0 * tol1:   # not that close to an end
+                step = tol1 if middle >= x else -tol1
+        else:                                     # golden section of the larger part
+            last_step = (a if x >= middle else b) - x
+            step = _GOLDEN * last_step
+        u = x + (step if abs(step) >= tol1 else (tol1 if step >= 0 else -tol1))
+        fu = fun(u)
+        a, b, (x, fx), (w, fw), (v, fv) = _brent_update(a, b, (x, fx), (w, fw), (v, fv), (u, fu))
 
-    res = minimize_scalar(fun, bounds=(a, b), method="bounded", options={"xatol": tol})
-    return float(res.x), float(res.fun)
+
+def _parabola_step(x, w, v, fx, fw, fv, a, b, last_step):
+    """The step from ``x`` to the vertex of the parabola through (x, fx), (w, fw), (v, fv), or None
+    where it is not trusted: outside the bracket [a, b], or longer than half ``last_step`` (the
+    step before the last one)."""
+    r = (x - w) * (fx - fv)
+    q = (x - v) * (fx - fw)
+    p = (x - v) * q - (x - w) * r
+    q = 2.0 * (q - r)
+    if q > 0.0:
+        p = -p
+    q = abs(q)
+    if abs(p) < abs(0.5 * q * last_step) and q * (a - x) < p < q * (b - x):
+        return p / q
+    return None
+
+
+def _brent_update(a, b, best, second, third, new):
+    """The bracket and the three best points (x, f(x)) after the point ``new``: the best, the
+    second best and the one before it."""
+    (x, fx), (w, fw), (u, fu) = best, second, new
+    if fu <= fx:
+        a, b = (x, b) if u >= x else (a, x)
+        return a, b, new, best, second
+    a, b = (u, b) if u < x else (a, u)
+    if fu <= fw or w == x:
+        return a, b, best, new, second
+    if fu <= third[1] or third[0] == x or third[0] == w:
+        return a, b, best, second, new
+    return a, b, best, second, third
 
 
 def parabolic_min(grid: np.ndarray, y: np.ndarray, i: int | None = None) -> float:

@@ -27,3 +27,24 @@ def test_shifted_rows_and_powers_of_two():
     np.testing.assert_array_equal(shifted(x, 2, 0.0)[0], [2, 3, 4, 5, 0, 0])
     np.testing.assert_array_equal(shifted(x, -1, -1.0)[1], [-1, 0, 1, 2, 3, 4])
     assert [pow2_at_least(n) for n in (1, 2, 3, 1000, 1024, 1025)] == [1, 2, 4, 1024, 1024, 2048]
+
+
+def test_bounded_min_takes_the_steps_of_scipys_bounded_brent():
+    # Brent's method as scipy's minimize_scalar(method="bounded") runs it: the same points tried,
+    # so the same minimum, on smooth valleys, kinked ones, flat stretches and a minimum at an end
+    from scipy.optimize import minimize_scalar
+
+    rng = np.random.default_rng(3)
+    functions = [lambda x: (x - 1.3) ** 2 + 0.2, lambda x: abs(x - 0.7) + 0.1 * np.sin(7 * x),
+                 lambda x: np.cos(3 * x), lambda x: x, lambda x: np.round(4 * (x - 1.1) ** 2, 2)]
+    for fun in functions:
+        for _ in range(20):
+            a = rng.uniform(-2, 1)
+            b = a + rng.uniform(0.1, 4)
+            tol = 10 ** rng.uniform(-8, -2)
+            tried, theirs = [], []
+            ours = bounded_min(lambda x: tried.append(x) or fun(x), a, b, tol)
+            ref = minimize_scalar(lambda x: theirs.append(x) or fun(x), bounds=(a, b), method="bounded",
+                                  options={"xatol": tol})
+            assert tried == theirs
+            assert ours == (ref.x, ref.fun)
