@@ -27,6 +27,9 @@ __all__ = ["BridgeModel"]
 
 #: Placements kept (the search comes back to a place it left a few evaluations, or a round, before).
 _PLACEMENTS_KEPT = 16
+#: Candidate frequencies computed together hold about this many samples of the runs' responses (time
+#: step · run · frequency): fewer, larger batches where the runs are few and short.
+_BATCH_SAMPLES = 2 ** 16
 
 
 def _train_groups(crossings, runs) -> np.ndarray:
@@ -131,6 +134,7 @@ class BridgeModel:
         self.timing = axle_timing(cancelled, crossings, runs, self.xs, dx, span_m)
         self.steps = self.timing.steps_s
         self.nt = self.timing.nt
+        self._batch = int(np.clip(_BATCH_SAMPLES // (self.n_run * self.nt), 4, 32))   # frequencies per batch
         self.added_nodes = None
         if axle_mass_matrices is not None:
             self.added_nodes = added_mass_nodes(axle_mass_matrices, self.timing,
@@ -391,9 +395,10 @@ class BridgeModel:
         if not freqs.size:
             return used, np.zeros((steps.size, 0, self.weights.shape[0], 1 + self.n_run if leave_out else 1))
         self.placement(state.shift_m)                   # made here, not in the threads
-        # in batches of four candidates, spread over the cores
-        parts = thread_map(lambda s: self._misfits(state, freqs[s:s + 4], zeta, steps, leave_out=leave_out),
-                           range(0, freqs.size, 4))
+        # in batches of candidates, spread over the cores
+        size = self._batch
+        parts = thread_map(lambda s: self._misfits(state, freqs[s:s + size], zeta, steps, leave_out=leave_out),
+                           range(0, freqs.size, size))
         return used, np.concatenate(parts, axis=1)
 
     def profile_and_rivals(self, state: ModelState, f_hz, zeta: float, shifts_m, rival_every: int = 1) -> tuple:
@@ -408,7 +413,7 @@ class BridgeModel:
         if not freqs.size:
             return (np.zeros((0, self.weights.shape[0], 1 + self.n_run)), state.shift_m + steps * self.dx,
                     np.zeros((steps.size, 0)))
-        size = 4 * rival_every
+        size = self._batch * rival_every
         self.placement(state.shift_m)                   # made here, not in the threads
         parts = thread_map(lambda s: self._here_and_there(state, freqs[s:s + size], zeta, steps, rival_every),
                            range(0, freqs.size, size))

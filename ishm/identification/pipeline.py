@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from threadpoolctl import threadpool_limits
+
 from ishm.errors import ParameterError
 from ishm.identification import fit, refusals
 from ishm.identification.answer import answer
@@ -110,8 +112,11 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
                      max_chance=max_chance, max_spread=max_spread, max_rel_uncertainty=max_rel_uncertainty,
                      unsprung_mass_kg=unsprung_mass_kg, bridge_mass_kg_m=bridge_mass_kg_m, train_model=train_model,
                      mass_uncertainty=mass_uncertainty)
-    loaded, unloaded = _estimates(setup)
-    return answer(loaded, unloaded, corroborate(setup, loaded))
+    # one BLAS thread: the fits' matrices are small, and the candidates are already spread over the
+    # cores (ishm._threads); BLAS threads on top of them contend for the same cores
+    with threadpool_limits(limits=1, user_api="blas"):
+        loaded, unloaded = _estimates(setup)
+        return answer(loaded, unloaded, corroborate(setup, loaded))
 
 
 def _estimates(setup) -> tuple:
