@@ -1,23 +1,27 @@
 """Benchmark: `ishm identify` on 6 runs (target: <= 1 s) and on 16 crossing CSVs (target: <= 2 s).
 
-    python benchmarks/identify_speed.py [--no-docs]
+    python benchmarks/identify_speed.py [--repeats N] [--no-docs]
 
 Simulates two campaigns of the 33.3 m reference bridge (track irregularity and noise):
 
 * 6 runs at 100-200 km/h, 500 Hz, bogie channels, npz files (a small campaign);
 * 16 crossings at 80-200 km/h, 1 kHz, all bogie sensors, crossing CSVs;
 
-then times `ishm identify` on each two ways:
+then times `ishm identify` on each:
 
-* as a user runs it: a fresh Python process running the command line (the
-  interpreter's start, the imports, reading and identification), best of 3;
-* in this process, through the command line's entry point (reading and
-  identification only; the modules are already imported), best of 3.
+* as a user runs it: the `ishm` program in a fresh process (the interpreter's start, the
+  imports, reading and identification), wall and CPU time (the child's user + system), the
+  median and the least of N runs;
+* where the time goes: each run has -v, whose log times each stage from the command's start
+  (the identification's imports and the reading, the cancellation, the bridge fit, the rest of
+  the identification); the interpreter's start, the command line's imports, the output and the
+  exit are the rest of the wall time.  From the run of median wall time.
 """
 
 import argparse
-import contextlib
-import io
+import os
+import re
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -27,39 +31,59 @@ from pathlib import Path
 import numpy as np
 
 import sim
-from ishm.cli import main as ishm_main
 from sim.simulate import Irregularity, SimulationSettings, simulate_to_folder
-
-REPEATS = 3
 
 #: The two campaigns: (label, speeds in km/h, sampling rate in Hz, file format).
 CAMPAIGNS = (("6 runs", np.arange(100.0, 201.0, 20.0), 500.0, "npz"),
              ("16 crossings", np.linspace(80, 200, 16), 1000.0, "csv"))
+#: The `ishm` program as the console script runs it.
+PROGRAM = [sys.executable, "-c", "import sys; from ishm.cli import run; sys.argv[0] = 'ishm'; sys.exit(run())"]
+#: The -v log's stages, timed from the command's start: (label, the text of the log line that ends it).
+STAGES = (("identification's imports and reading", "cli: read"), ("validation and cancellation", "cancellation:"),
+          ("bridge fit", "fit: the loaded bridge"), ("verdict, unloaded estimate, coherence", "answer:"))
 
 
-def _timed(files) -> tuple:
-    """Best of REPEATS wall times (s) of `ishm identify FILES --json` in a fresh process and in this one,
-    with the exit statuses."""
-    fresh = []
-    for _ in range(REPEATS):
-        t0 = time.perf_counter()
-        done = subprocess.run([sys.executable, "-c", "import sys; from ishm.cli import main; sys.exit(main())",
-                               "identify", *files, "--json"], capture_output=True, text=True)
-        fresh.append(time.perf_counter() - t0)
-    inside = []
-    for _ in range(REPEATS):
-        out = io.StringIO()
-        t0 = time.perf_counter()
-        with contextlib.redirect_stdout(out):
-            code = ishm_main(["identify", *files, "--json"])
-        inside.append(time.perf_counter() - t0)
-    return min(fresh), done.returncode, min(inside), code
+def _fresh_run(files) -> tuple:
+    """One fresh `ishm -v identify FILES --json`: wall s, CPU s (user + system), exit status, its log."""
+    before = os.times()
+    t0 = time.perf_counter()
+    done = subprocess.run([*PROGRAM, "-v", "identify", *files, "--json"], capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    after = os.times()
+    cpu = (after.children_user - before.children_user) + (after.children_system - before.children_system)
+    return wall, cpu, done.returncode, done.stderr
+
+
+def _stage_ends(log: str) -> list:
+    """Each stage's end, s from the command's start (the -v log's clock)."""
+    stamps = [(float(m.group(1)), m.group(2)) for m in re.finditer(r"^ishm \[\s*([\d.]+) s\] (.*)$", log, re.M)]
+    return [next(t for t, text in stamps if marker in text) for _, marker in STAGES]
+
+
+def _report(label, files, fs_hz, file_format, runs) -> None:
+    """Print one campaign's figures."""
+    size = sum(Path(f).stat().st_size for f in files) / 1e6
+    walls, cpus = [r[0] for r in runs], [r[1] for r in runs]
+    statuses = sorted({r[2] for r in runs})
+    median_run = sorted(runs, key=lambda r: r[0])[len(runs) // 2]
+    print(f"ishm identify on {label} ({len(files)} {file_format} files, {size:.0f} MB, {fs_hz:.0f} Hz, "
+          f"bogie channels), {len(runs)} fresh processes (exit {', '.join(map(str, statuses))}):")
+    print(f"  wall: median {statistics.median(walls):.2f} s, least {min(walls):.2f} s")
+    print(f"  CPU (user + system): median {statistics.median(cpus):.2f} s, least {min(cpus):.2f} s")
+    ends = _stage_ends(median_run[3])
+    print("  where the time goes (the median run's -v log):")
+    start = 0.0
+    for (stage, _), end in zip(STAGES, ends):
+        print(f"    {stage:<48} {end - start:5.2f} s")
+        start = end
+    print(f"    {'the rest: interpreter, ishm.cli imports, output':<48} {median_run[0] - ends[-1]:5.2f} s")
 
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--repeats", type=int, default=7, help="fresh processes per campaign (default 7)")
     p.add_argument("--no-docs", action="store_true", help="do not write this run into docs/benchmarks.md")
-    p.parse_args()
+    args = p.parse_args()
     for label, speeds, fs_hz, file_format in CAMPAIGNS:
         st = SimulationSettings(fs_hz=fs_hz, channels=("bogies",), irregularity=Irregularity(seed=1),
                                 noise_rms_m_s2=0.0049, direction="reverse")
@@ -67,12 +91,9 @@ def main():
             simulate_to_folder(sim.bridge_preset("steel-33"), sim.train_preset("articulated-004"), speeds, tmp, st,
                                file_format=file_format)
             files = sorted(str(p) for p in Path(tmp).glob(f"crossing_*.{file_format}"))
-            size = sum(Path(f).stat().st_size for f in files) / 1e6
-            fresh, fresh_code, inside, inside_code = _timed(files)
-        print(f"ishm identify on {label} ({len(files)} {file_format} files, {size:.0f} MB, {fs_hz:.0f} Hz, "
-              f"bogie channels), best of {REPEATS}:")
-        print(f"  fresh process (as a user runs it): {fresh:.2f} s (exit {fresh_code})")
-        print(f"  in process, modules imported:      {inside:.2f} s (exit {inside_code})")
+            _fresh_run(files)                                   # the file cache warmed, not counted
+            runs = [_fresh_run(files) for _ in range(args.repeats)]
+            _report(label, files, fs_hz, file_format, runs)
 
 
 if __name__ == "__main__":

@@ -23,7 +23,7 @@ from ishm.console import StatusLine, command_logging
 from ishm.errors import IshmError
 from ishm.interrupt import Interrupted, exit_status, raise_on_sigterm, restore_sigterm
 
-__all__ = ["main"]
+__all__ = ["main", "run"]
 
 
 #: The subcommands, as a bare ``ishm`` lists them.
@@ -47,6 +47,16 @@ def _parser() -> argparse.ArgumentParser:
     simulate_journey.add_parser(sub)
     history.add_parser(sub)
     return p
+
+
+def run() -> int:
+    """The ``ishm`` program: :func:`main` on the process's arguments, the C allocator first set to
+    keep the memory of freed arrays (:func:`ishm._allocator.keep_freed_arrays`; a library call
+    leaves the process's allocator as it is)."""
+    from ishm._allocator import keep_freed_arrays
+
+    keep_freed_arrays()
+    return main()
 
 
 def main(argv=None) -> int:
