@@ -319,9 +319,18 @@ def test_speed_column_mean_and_spread(tmp_path):
     fast = np.linspace(90.0, 110.0, N)                               # 20 %
     path = _write(tmp_path, "s2.csv", _table(["Time (s)", "A (m/s2)", "B (m/s2)", "v (m/s)"],
                                               [T, A, B, fast / 3.6]))
-    with pytest.raises(CrossingFormatError, match="constant speed") as err:
+    with pytest.raises(CrossingFormatError, match="reads a changing speed up to 10 % of the mean") as err:
         read_export(path, _map(speed_kmh=None, speed_column="v"))
-    assert "s2.csv" in str(err.value)
+    assert "s2.csv" in str(err.value) and "cut the file to the bridge passage" in str(err.value)
+    assert "\n" not in str(err.value)
+
+
+def test_the_speed_limit_of_a_map_is_identifys():
+    from ishm.identification.validate import MAX_SPEED_VARIATION
+
+    assert ColumnMap().max_speed_variation == MAX_SPEED_VARIATION
+    assert "max_speed_variation" not in _map().to_dict()
+    assert _map(max_speed_variation=0.05).to_dict()["max_speed_variation"] == 0.05
 
 
 def test_position_column_gives_entry_time(tmp_path):

@@ -27,9 +27,9 @@ without editing it::
     # quantity = "acceleration"     # acceleration | velocity | displacement | force | other
 
 Further optional keys: ``time_units``, ``speed_units``, ``position_units``
-(when a header gives none), ``max_speed_variation`` (default 0.05: the speed
-column may vary by 5 % of its mean), ``delimiter`` and ``decimal`` (to
-override the detection).  Relative ``train_file`` paths are relative to the
+(when a header gives none), ``max_speed_variation`` (default 0.10: the speed
+column may vary by 10 % of its mean, the most ``ishm identify`` takes),
+``delimiter`` and ``decimal`` (to override the detection).  Relative ``train_file`` paths are relative to the
 map's folder.
 
 :func:`ishm.io.read_any` reads either kind of file: an ishm crossing CSV (first

@@ -60,11 +60,14 @@ class ColumnMap:
     speed_kmh : float or None
         Constant train speed, km/h.
     speed_column : str or None
-        Column holding the speed; its mean over the file is used.
+        Column holding the speed: read as its mean over the file when it
+        varies little, else as a speed profile (:mod:`ishm.io.exports.runinfo`).
     speed_units : str or None
         Unit of the speed column when its header gives none (``km/h``, ``m/s``).
     max_speed_variation : float
-        Largest allowed (max − min)/mean of the speed column (0.05 = 5 %).
+        Largest allowed (max − min)/mean of the speed column (0.10 = 10 %,
+        the most ``ishm identify`` takes:
+        :data:`ishm.identification.validate.MAX_SPEED_VARIATION`).
     entry_time_s : float or str or None
         Time at which the leading axle reaches the bridge, s, on the export's
         clock (seconds from the first sample for timestamps, or a timestamp).
@@ -99,7 +102,7 @@ class ColumnMap:
     speed_kmh: float | None = None
     speed_column: str | None = None
     speed_units: str | None = None
-    max_speed_variation: float = 0.05
+    max_speed_variation: float = 0.10
     entry_time_s: float | str | None = None
     position_column: str | None = None
     position_units: str | None = None
@@ -295,7 +298,7 @@ class ColumnMap:
             if f.name in ("channels", "source"):
                 continue
             v = getattr(self, f.name)
-            if v is None or (f.name == "resample" and v is False) or (f.name == "max_speed_variation" and v == 0.05):
+            if v is None or (f.name in ("resample", "max_speed_variation") and v == f.default):
                 continue
             if isinstance(v, TrainGeometry):
                 v = v.to_dict()

@@ -93,14 +93,23 @@ def read_speed(table: Table, cm: ColumnMap, log: ReadLog) -> Speed:
     low, high = float(np.min(speeds)), float(np.max(speeds))
     spread = (high - low) / mean
     if spread > cm.max_speed_variation:
+        limit = 100 * _identify_limit()
         raise CrossingFormatError(
             f"{src}, column {table.header[j]!r}: the speed varies from {low:.4g} to {high:.4g} km/h "
             f"({100 * spread:.3g} % of its mean {mean:.4g} km/h), more than the "
-            f"{100 * cm.max_speed_variation:g} % allowed: the windowing assumes a constant speed; cut the file "
-            "to the bridge passage or raise max_speed_variation"
+            f"{100 * cm.max_speed_variation:g} % allowed: ishm identify reads a changing speed up to {limit:g} % "
+            f"of the mean; cut the file to the bridge passage (or raise max_speed_variation, which identify "
+            f"will still refuse beyond {limit:g} %)"
         )
     log.note(f"speed {mean:.6g} km/h: mean of column {table.header[j]!r} (spread {100 * spread:.3g} % of the mean)")
     return Speed(mean, j, dict(speed_kmh_min=low, speed_kmh_max=high, speed_kmh_std=float(np.std(speeds))))
+
+
+def _identify_limit() -> float:
+    """The largest speed variation ``ishm identify`` takes, (max − min)/mean (imported only to say it)."""
+    from ishm.identification.validate import MAX_SPEED_VARIATION
+
+    return MAX_SPEED_VARIATION
 
 
 def read_entry_time(table: Table, cm: ColumnMap, timebase: TimeBase, log: ReadLog) -> tuple:
