@@ -310,11 +310,13 @@ def test_time_without_unit_is_assumed_seconds_and_warned(tmp_path):
 
 
 def test_speed_column_mean_and_spread(tmp_path):
-    speed = 100.0 + 1.0 * np.sin(T)                                  # ±1 %
+    speed = 100.0 + 1.0 * np.sin(T)                                  # ±1 % at most (0.56 % over the record)
     path = _write(tmp_path, "s.csv", _table(["Time (s)", "A (m/s2)", "B (m/s2)", "GPS speed (km/h)"],
                                              [T, A, B, speed]))
     c = read_export(path, _map(speed_kmh=None, speed_column="GPS speed"))
-    assert c.speed_kmh == pytest.approx(np.mean(speed))
+    assert c.speed_kmh == pytest.approx(np.mean(speed)) and c.speed_profile is None
+    assert any("mean of column 'GPS speed (km/h)'" in h for h in c.history)
+    assert not any("speed profile" in h for h in c.history)
     assert c.extra["speed_kmh_min"] == pytest.approx(speed.min()) and "speed_kmh_std" in c.extra
     fast = np.linspace(90.0, 110.0, N)                               # 20 %
     path = _write(tmp_path, "s2.csv", _table(["Time (s)", "A (m/s2)", "B (m/s2)", "v (m/s)"],
@@ -331,6 +333,115 @@ def test_the_speed_limit_of_a_map_is_identifys():
     assert ColumnMap().max_speed_variation == MAX_SPEED_VARIATION
     assert "max_speed_variation" not in _map().to_dict()
     assert _map(max_speed_variation=0.05).to_dict()["max_speed_variation"] == 0.05
+
+
+# a longer record for speeds that change: 4 s at FS
+T4 = np.arange(400) / FS
+SPEED_HEADER = ["Time (s)", "A (m/s2)", "B (m/s2)", "GPS speed (km/h)"]
+
+
+def _speed_export(tmp_path, name, speeds_kmh, times_s=T4) -> Path:
+    """An export of two bogie channels and a speed column (km/h), every value written to the last digit."""
+    a, b = 0.3 * np.sin(2 * np.pi * 5 * times_s), 0.2 * np.cos(2 * np.pi * 7 * times_s)
+    return _write(tmp_path, name, _table(SPEED_HEADER, [times_s, a, b, speeds_kmh], fmt="%.17g"))
+
+
+def _speed_map(**changes) -> ColumnMap:
+    return _map(**{"speed_kmh": None, "speed_column": "GPS speed", **changes})
+
+
+@pytest.mark.parametrize("t0", [0.0, 12.0])
+def test_a_braking_speed_column_gives_a_speed_profile(tmp_path, t0):
+    # braking linearly from 100 to 94 km/h over 4 s, the leading axle on the bridge 0.55 s into the record
+    t, te = T4 + t0, t0 + 0.55
+    v0, a = 100.0 / 3.6, -6.0 / 3.6 / (T4[-1] - T4[0])               # m/s at t0, m/s²
+
+    def exact_m(x):                                                  # the integral of v0 + a (τ - t0) from te to x
+        return v0 * (x - te) + 0.5 * a * ((x - t0) ** 2 - (te - t0) ** 2)
+
+    c = read_export(_speed_export(tmp_path, "brake.csv", 3.6 * (v0 + a * (t - t0)), t), _speed_map(entry_time_s=te))
+    p = c.speed_profile
+    assert p is not None and p.position_sigma_m is None and c.entry_time_s == te and c.t0_s == t0
+    assert p.times_s[0] == t[0] and p.times_s[-1] == t[-1] and np.max(np.diff(p.times_s)) <= 0.1 + 1e-9
+    # the trapezoid rule integrates a linear speed exactly, and second-order slopes differentiate it exactly:
+    # positions and speeds to rounding
+    assert np.max(np.abs(p.position_m - exact_m(p.times_s))) <= 1e-6
+    assert np.allclose(p.speed_m_s, v0 + a * (p.times_s - t0), rtol=1e-9, atol=0)
+    assert np.max(np.abs(c.positions_m() - exact_m(c.times_s))) <= 1e-6
+    x = np.array([0.0, 10.0, 20.0, 30.0])
+    w = v0 + a * (te - t0)                                           # speed at the entry, m/s
+    t_at = te + (np.sqrt(w**2 + 2 * a * x) - w) / a                  # exact_m(t_at) = x
+    assert np.max(np.abs(c.time_at_position_s(x) - t_at)) <= 1e-6
+    assert np.allclose(c.axle_entry_times_s(), te + (np.sqrt(w**2 + 2 * a * GEOMETRY.axle_distances_m) - w) / a,
+                       rtol=0, atol=1e-6)
+    # the representative speed: span + train (10 + 20 m) over the time from entry to the last axle's exit
+    assert c.speed_kmh == pytest.approx(3.6 * 30.0 / (t_at[-1] - te), rel=1e-9)
+    assert c.extra["speed_kmh_min"] == pytest.approx(94.0) and c.extra["speed_kmh_max"] == pytest.approx(100.0)
+    note = next(h for h in c.history if "speed profile" in h)
+    assert "speed varies 6.19 %" in note and "the mean while the train is on the bridge" in note
+
+
+def test_a_gps_like_staircase_speed_gives_the_ramps_positions(tmp_path):
+    # a speed logged as GPS does: a ramp (braking at 0.4 m/s²) held over 0.2 s steps, each step holding the
+    # ramp's mean over it; the trapezoid rule over the rows blurs each jump over one row interval (0.4 mm)
+    te, v0, a = 1.0, 100.0 / 3.6, -0.4
+    held_s = np.floor(T4 / 0.2 + 1e-9) * 0.2 + 0.1
+    c = read_export(_speed_export(tmp_path, "gps.csv", 3.6 * (v0 + a * held_s)), _speed_map(entry_time_s=te))
+    exact_m = v0 * (c.times_s - te) + 0.5 * a * (c.times_s**2 - te**2)
+    assert c.speed_profile is not None
+    assert np.max(np.abs(c.positions_m() - exact_m)) <= 0.05
+
+
+def test_a_braking_run_of_7_percent_is_read_under_the_default_limit(tmp_path):
+    speeds = np.linspace(100.0, 93.0, T4.size)                       # 7.25 % of the mean
+    c = read_export(_speed_export(tmp_path, "b7.csv", speeds), _speed_map(entry_time_s=0.5))
+    assert c.speed_profile is not None
+    assert c.speed_variation() == pytest.approx(7.0 / 96.5, rel=1e-6)
+
+
+def test_a_varying_speed_needs_the_entry_in_the_record_and_no_negative_value(tmp_path):
+    braking = np.linspace(100.0, 94.0, T4.size)
+    path = _speed_export(tmp_path, "brake.csv", braking)
+    with pytest.raises(CrossingFormatError, match="outside the record") as err:
+        read_export(path, _speed_map(entry_time_s=5.0))
+    msg = str(err.value)
+    assert "brake.csv" in msg and "'GPS speed (km/h)'" in msg and "\n" not in msg
+    assert "cut the export to include the entry" in msg and "constant speed_kmh" in msg
+    # a speed read as constant needs no anchor in the record, as before
+    flat = read_export(_speed_export(tmp_path, "flat.csv", np.full(T4.size, 100.0)), _speed_map(entry_time_s=5.0))
+    assert flat.speed_profile is None and flat.speed_kmh == 100.0
+    backwards = braking.copy()
+    backwards[10] = -1.0
+    with pytest.raises(CrossingFormatError, match="negative") as err:
+        read_export(_speed_export(tmp_path, "neg.csv", backwards), _speed_map(entry_time_s=0.5))
+    assert "neg.csv, line 12" in str(err.value) and "\n" not in str(err.value)
+
+
+def test_a_profiles_speed_without_the_time_on_the_bridge_is_said(tmp_path):
+    te, v0, a = 0.55, 100.0 / 3.6, -6.0 / 3.6 / T4[-1]
+    path = _speed_export(tmp_path, "brake.csv", 3.6 * (v0 + a * T4))
+    with pytest.warns(UserWarning, match="the map gives no span_m"):
+        c = read_export(path, _speed_map(entry_time_s=te, span_m=None))
+    assert c.speed_profile is not None and c.speed_kmh == pytest.approx(np.mean(3.6 * (v0 + a * T4)))
+    # entering 3.5 s into a 4 s record: the last axle is 30 m on, not reached; the mean from the entry to the end
+    te = 3.5
+    with pytest.warns(UserWarning, match="the record ends before the last axle leaves the bridge"):
+        c = read_export(path, _speed_map(entry_time_s=te))
+    t1 = T4[-1]
+    assert c.speed_kmh == pytest.approx(3.6 * (v0 + a * 0.5 * (te + t1)), rel=1e-9)
+
+
+@pytest.mark.parametrize("npz", [False, True])
+def test_a_speed_profile_read_from_an_export_survives_the_native_format(tmp_path, npz):
+    from ishm.io.native import read_crossing, write_crossing_npz
+
+    c = read_export(_speed_export(tmp_path, "brake.csv", np.linspace(100.0, 94.0, T4.size)),
+                    _speed_map(entry_time_s=0.55))
+    path = write_crossing_npz(c, tmp_path / "c.npz") if npz else write_crossing(c, tmp_path / "c.csv", precision=None)
+    back = read_crossing(path)
+    assert back.speed_profile is not None and back.equals(c)
+    assert np.array_equal(back.speed_profile.position_m, c.speed_profile.position_m)
+    assert np.array_equal(back.positions_m(), c.positions_m())
 
 
 def test_position_column_gives_entry_time(tmp_path):

@@ -43,8 +43,10 @@ The reading runs in stages, one module each: :mod:`~ishm.io.exports.detect`
 :class:`~ishm.io.exports.table.Table`), :mod:`~ishm.io.exports.timebase`
 (time column or sample index, uniform sampling), :mod:`~ishm.io.exports.channels`
 (mapped columns in SI units), :mod:`~ishm.io.exports.runinfo` (train, speed,
-entry time) and :mod:`~ishm.io.exports.assemble` (the crossing, its history and
-``extra``); the map itself is :mod:`~ishm.io.exports.columnmap`.
+entry time), :mod:`~ishm.io.exports.speedprofile` (a speed column that varies
+by more than 1 % as the crossing's speed profile) and
+:mod:`~ishm.io.exports.assemble` (the crossing, its history and ``extra``); the
+map itself is :mod:`~ishm.io.exports.columnmap`.
 
 Detection (nothing to edit in the export)
 -----------------------------------------

@@ -14,6 +14,7 @@ from ishm.io.exports.columnmap import ColumnMap, as_column_map
 from ishm.io.exports.detect import parse_table, read_text
 from ishm.io.exports.messages import ReadLog, flattened, one_line
 from ishm.io.exports.runinfo import read_entry_time, read_speed, train_geometry
+from ishm.io.exports.speedprofile import read_speed_profile
 from ishm.io.exports.table import Table
 from ishm.io.exports.timebase import TimeBase, read_timebase
 from ishm.io.native import is_native
@@ -39,7 +40,9 @@ def read_export(path, column_map) -> Crossing:
         Samples in SI units (m/s² for accelerations), uniformly sampled at
         fs_hz = 1/median interval (see :mod:`ishm.io.exports.timebase`);
         ``history`` says how the file was read and ``extra`` holds the source
-        file, detected format, ignored columns and the column map.
+        file, detected format, ignored columns and the column map.  A speed
+        column that varies gives a ``speed_profile``
+        (:mod:`ishm.io.exports.speedprofile`).
 
     Raises
     ------
@@ -80,6 +83,7 @@ def read_export_quietly(path: Path, cm: ColumnMap, text: str | None = None) -> t
     columns, values, channels = read_channels(table, cm, geometry, [timebase.column], log)
     speed = read_speed(table, cm, log)
     entry_s, position_column = read_entry_time(table, cm, timebase, log)
+    speed_kmh, profile = read_speed_profile(speed, timebase, entry_s, cm.span_m, geometry, src, log)
     used = {timebase.column, *columns, speed.column, position_column}
     data = np.column_stack(values)
     if timebase.resampled:
@@ -88,10 +92,10 @@ def read_export_quietly(path: Path, cm: ColumnMap, text: str | None = None) -> t
     extra.update(_export_extra(path, table, cm, timebase, used))
     try:
         crossing = Crossing(
-            data=data, fs_hz=timebase.fs_hz, channels=tuple(channels), t0_s=timebase.t0_s, speed_kmh=speed.kmh,
+            data=data, fs_hz=timebase.fs_hz, channels=tuple(channels), t0_s=timebase.t0_s, speed_kmh=speed_kmh,
             entry_time_s=entry_s, span_m=cm.span_m,
             direction=cm.direction or ("forward" if geometry is not None else None), train=geometry,
-            history=(_read_note(path, table, cm),) + tuple(log.notes), extra=extra,
+            history=(_read_note(path, table, cm),) + tuple(log.notes), extra=extra, speed_profile=profile,
         )
     except IshmError as exc:
         raise CrossingFormatError(one_line(f"{src}: {exc}")) from None

@@ -1,13 +1,15 @@
 """What an export says about its run: the train, its speed, and when it reaches the bridge.
 
 Each comes from the column map — a constant or a column of the export (a speed
-column averaged over the file, a position column crossed with the bridge's
-start, an entry time given as a timestamp).
+column, read as its mean when it varies by at most
+:data:`CONSTANT_SPEED_SPREAD` and kept for a speed profile otherwise
+(:mod:`~ishm.io.exports.speedprofile`), a position column crossed with the
+bridge's start, an entry time given as a timestamp).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +22,12 @@ from ishm.io.exports.messages import ReadLog, one_line
 from ishm.io.exports.table import Table
 from ishm.io.exports.timebase import TimeBase
 
-__all__ = ["Speed", "read_entry_time", "read_speed", "train_geometry"]
+__all__ = ["CONSTANT_SPEED_SPREAD", "Speed", "read_entry_time", "read_speed", "train_geometry"]
+
+#: Largest (max − min)/mean of a speed column read as its mean speed (0.01 = 1 %): below it, reading
+#: each sample at the mean speed misplaces it by well under a metre over a few hundred metres of
+#: track, and the crossing stays the simple constant-speed case (no speed profile).
+CONSTANT_SPEED_SPREAD = 0.01
 
 
 def train_geometry(cm: ColumnMap, src: str, log: ReadLog) -> TrainGeometry | None:
@@ -61,11 +68,24 @@ class Speed:
         Index of the speed column, None for a constant.
     extra : dict
         ``speed_kmh_min``, ``speed_kmh_max``, ``speed_kmh_std`` of a speed column, km/h.
+    name : str or None
+        Header of the speed column, None for a constant.
+    values_kmh : ndarray or None
+        The speed column, km/h, one value per row, when it varies by more than
+        :data:`CONSTANT_SPEED_SPREAD` (to be read as a speed profile); None
+        for a speed read as constant.
     """
 
     kmh: float | None
     column: int | None = None
     extra: dict | None = None
+    name: str | None = None
+    values_kmh: np.ndarray | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def varies(self) -> bool:
+        """True if the speed is to be read as a speed profile."""
+        return self.values_kmh is not None
 
 
 def _column_in_units(table: Table, column: str, units: str | None, kind: str, choices: str) -> tuple:
@@ -81,11 +101,18 @@ def _column_in_units(table: Table, column: str, units: str | None, kind: str, ch
 
 
 def read_speed(table: Table, cm: ColumnMap, log: ReadLog) -> Speed:
-    """The map's constant speed, or the mean of its speed column if that varies little enough."""
+    """The map's constant speed, or its speed column (km/h): its mean, and its values if they vary.
+
+    A column whose (max − min)/mean is at most :data:`CONSTANT_SPEED_SPREAD`
+    is read as its mean (noted in the history); up to
+    ``cm.max_speed_variation`` its values are kept for a speed profile;
+    beyond, or with a negative value, the file is refused.
+    """
     if cm.speed_column is None:
         return Speed(cm.speed_kmh)
     src = table.source
     j, speeds = _column_in_units(table, cm.speed_column, cm.speed_units, "speed", '"km/h" or "m/s"')
+    _refuse_negative(table, j, speeds)
     mean = float(np.mean(speeds))
     if not mean > 0:
         raise CrossingFormatError(f"{src}, column {table.header[j]!r}: the mean speed is {mean:.4g} km/h; "
@@ -101,8 +128,23 @@ def read_speed(table: Table, cm: ColumnMap, log: ReadLog) -> Speed:
             f"of the mean; cut the file to the bridge passage (or raise max_speed_variation, which identify "
             f"will still refuse beyond {limit:g} %)"
         )
+    extra = dict(speed_kmh_min=low, speed_kmh_max=high, speed_kmh_std=float(np.std(speeds)))
+    if spread > CONSTANT_SPEED_SPREAD:
+        return Speed(mean, j, extra, table.header[j], speeds)
     log.note(f"speed {mean:.6g} km/h: mean of column {table.header[j]!r} (spread {100 * spread:.3g} % of the mean)")
-    return Speed(mean, j, dict(speed_kmh_min=low, speed_kmh_max=high, speed_kmh_std=float(np.std(speeds))))
+    return Speed(mean, j, extra)
+
+
+def _refuse_negative(table: Table, j: int, speeds_kmh: np.ndarray) -> None:
+    """Refuse a speed column with a negative value: the train must run forwards."""
+    bad = np.flatnonzero(speeds_kmh < 0)
+    if bad.size:
+        k = int(bad[0])
+        raise CrossingFormatError(
+            f"{table.source}, line {table.linenos[k]}, column {table.header[j]!r}: the speed {speeds_kmh[k]:.4g} km/h "
+            "is negative; the train must run forwards over the record: repair that row, or give a constant "
+            "speed_kmh"
+        )
 
 
 def _identify_limit() -> float:

@@ -68,6 +68,13 @@ class TimeBase:
         """True if the samples are resampled onto :attr:`grid_s`."""
         return self.grid_s is not None
 
+    @property
+    def last_sample_s(self) -> float:
+        """Time of the crossing's last sample, s: the grid's last, or t0 + (rows − 1)/fs when taken as uniform."""
+        if self.grid_s is not None:
+            return float(self.grid_s[-1])
+        return float(self.t0_s + (self.times_s.size - 1) / self.fs_hz)
+
 
 def read_timebase(table: Table, cm: ColumnMap, path: Path, log: ReadLog) -> TimeBase:
     """Read the map's time column (or sample index) and decide the crossing's uniform sampling.
