@@ -444,6 +444,60 @@ def test_a_speed_profile_read_from_an_export_survives_the_native_format(tmp_path
     assert np.array_equal(back.positions_m(), c.positions_m())
 
 
+def _export_of(crossing: Crossing, tmp_path, name: str, speed_cells=None) -> tuple:
+    """(path, column map) of ``crossing`` written as a logger export: time, its channels, a speed column in km/h.
+
+    The speed column holds ``speed_cells`` (text, one per row), by default the crossing's own profile speed at
+    each row; the map gives the entry time, span, train and direction.  Every number is written to the last
+    digit.
+    """
+    header = ["Time (s)"] + [f"{ch.name} (m/s2)" for ch in crossing.channels] + ["Speed (km/h)"]
+    speeds = 3.6 * crossing.speeds_m_s() if speed_cells is None else speed_cells
+    columns = [crossing.times_s, *crossing.data.T, speeds]
+    path = _write(tmp_path, name, _table(header, columns, fmt="%.17g"))
+    cm = ColumnMap(time_column="Time", speed_column="Speed", entry_time_s=crossing.entry_time_s,
+                   span_m=crossing.span_m, train=crossing.train, direction=crossing.direction,
+                   channels=tuple(ChannelSpec(ch.name, ch.body, ch.index, ch.position, ch.offset_m)
+                                  for ch in crossing.channels))
+    return path, cm
+
+
+@pytest.mark.slow
+def test_a_braking_campaign_read_from_exports_identifies_as_the_simulated_one(tmp_path):
+    import sim
+    from ishm.identification import UNLOADED, identify
+    from sim.simulate import SimulationSettings, simulate
+
+    # six runs braking or accelerating by 5-7 % of their speed over their records
+    bridge = sim.bridge_preset("fictitious-11")
+    settings = SimulationSettings(fs_hz=400.0, channels=("bogies",), noise_rms_m_s2=0.0049, seed=3,
+                                  acceleration_m_s2=(-0.15, 0.2, -0.3, 0.3, -0.35, 0.4))
+    train = sim.train_preset("articulated-004").with_scatter(0.03, seed=4)
+    native = simulate(bridge, train, [100.0, 120.0, 140.0, 160.0, 180.0, 200.0], settings, workers=2)
+    exports = [read_export(*_export_of(c, tmp_path, f"run{k}.csv")) for k, c in enumerate(native)]
+    for c, e in zip(native, exports):
+        assert e.speed_profile is not None and np.array_equal(e.data, c.data)
+        # a constant acceleration is a linear speed: the trapezoid rule gives the simulated positions and
+        # speed on the bridge to rounding
+        assert np.max(np.abs(e.positions_m() - c.positions_m())) <= 1e-6
+        assert e.speed_kmh == pytest.approx(c.speed_kmh, rel=1e-9)
+    # the same speeds as a GPS logs them: 5 Hz, held between fixes (each the speed mid-interval), 0.1 km/h
+    gps = []
+    for k, c in enumerate(native):
+        held_s = np.minimum(np.floor(c.times_s / 0.2) * 0.2 + 0.1, c.times_s[-1])
+        cells = ["%.1f" % v for v in 3.6 * c.speeds_m_s(held_s)]
+        gps.append(read_export(*_export_of(c, tmp_path, f"gps{k}.csv", cells)))
+        assert np.max(np.abs(gps[-1].positions_m() - c.positions_m())) <= 0.05
+    a, b, g = identify(native), identify(exports), identify(gps)
+    assert a.refers_to == b.refers_to == g.refers_to == UNLOADED, (a.reason, b.reason, g.reason)
+    assert abs(a.frequency_hz - bridge.frequency_hz) <= 2 * a.uncertainty_hz
+    # measured: the exact speeds give the same answer to 1e-12 Hz, the GPS-like ones to 0.3 % of the
+    # stated uncertainty (0.16 Hz)
+    assert abs(b.frequency_hz - a.frequency_hz) <= 0.01 * a.uncertainty_hz
+    assert abs(g.frequency_hz - a.frequency_hz) <= 0.1 * a.uncertainty_hz
+    assert g.uncertainty_hz == pytest.approx(a.uncertainty_hz, rel=0.05)
+
+
 def test_position_column_gives_entry_time(tmp_path):
     pos = 1500.0 + 25.0 * T                                          # 90 km/h odometer, m
     path = _write(tmp_path, "p.csv", _table(["Time (s)", "A (m/s2)", "B (m/s2)", "Odometer (km)"],
