@@ -392,6 +392,21 @@ def test_a_gps_like_staircase_speed_gives_the_ramps_positions(tmp_path):
     assert np.max(np.abs(c.positions_m() - exact_m)) <= 0.05
 
 
+def test_a_profile_covers_the_uniform_samples_of_rounded_times(tmp_path):
+    # 2400 Hz times written to 1 µs: the uniform sampling's last sample falls a fraction of a µs after the
+    # last written time, and the profile runs on to it at the last row's speed (said in the history)
+    n, fs, te = 4800, 2400.0, 0.5
+    t = np.arange(n) / fs
+    v0, a = 100.0 / 3.6, -0.5
+    text = _table(SPEED_HEADER, [t, np.sin(t), np.cos(t), 3.6 * (v0 + a * t)], fmt="%.6f")
+    c = read_export(_write(tmp_path, "r.csv", text), _speed_map(entry_time_s=te))
+    assert c.speed_profile.times_s[-1] >= c.times_s[-1] > float("%.6f" % t[-1])
+    assert any("the speed profile reaches it at the last row's speed" in h for h in c.history)
+    # the written times and speeds are rounded to 0.5 µs and 0.5e-6 km/h: positions to 0.1 mm
+    exact_m = v0 * (c.times_s - te) + 0.5 * a * (c.times_s**2 - te**2)
+    assert np.max(np.abs(c.positions_m() - exact_m)) <= 1e-4
+
+
 def test_a_braking_run_of_7_percent_is_read_under_the_default_limit(tmp_path):
     speeds = np.linspace(100.0, 93.0, T4.size)                       # 7.25 % of the mean
     c = read_export(_speed_export(tmp_path, "b7.csv", speeds), _speed_map(entry_time_s=0.5))
