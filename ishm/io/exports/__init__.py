@@ -27,9 +27,9 @@ without editing it::
     # quantity = "acceleration"     # acceleration | velocity | displacement | force | other
 
 Further optional keys: ``time_units``, ``speed_units``, ``position_units``
-(when a header gives none), ``max_speed_variation`` (default 0.05: the speed
-column may vary by 5 % of its mean), ``delimiter`` and ``decimal`` (to
-override the detection).  Relative ``train_file`` paths are relative to the
+(when a header gives none), ``max_speed_variation`` (default 0.10: the speed
+column may vary by 10 % of its mean, the most ``ishm identify`` takes),
+``delimiter`` and ``decimal`` (to override the detection).  Relative ``train_file`` paths are relative to the
 map's folder.
 
 :func:`ishm.io.read_any` reads either kind of file: an ishm crossing CSV (first
@@ -43,8 +43,10 @@ The reading runs in stages, one module each: :mod:`~ishm.io.exports.detect`
 :class:`~ishm.io.exports.table.Table`), :mod:`~ishm.io.exports.timebase`
 (time column or sample index, uniform sampling), :mod:`~ishm.io.exports.channels`
 (mapped columns in SI units), :mod:`~ishm.io.exports.runinfo` (train, speed,
-entry time) and :mod:`~ishm.io.exports.assemble` (the crossing, its history and
-``extra``); the map itself is :mod:`~ishm.io.exports.columnmap`.
+entry time), :mod:`~ishm.io.exports.speedprofile` (a speed column that varies
+by more than 1 % as the crossing's speed profile) and
+:mod:`~ishm.io.exports.assemble` (the crossing, its history and ``extra``); the
+map itself is :mod:`~ishm.io.exports.columnmap`.
 
 Detection (nothing to edit in the export)
 -----------------------------------------
