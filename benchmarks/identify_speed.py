@@ -55,9 +55,10 @@ def _fresh_run(files) -> tuple:
 
 
 def _stage_ends(log: str) -> list:
-    """Each stage's end, s from the command's start (the -v log's clock)."""
+    """Each stage's end, s from the command's start (the -v log's clock); None for a stage the log
+    does not show (a refused campaign stops early)."""
     stamps = [(float(m.group(1)), m.group(2)) for m in re.finditer(r"^ishm \[\s*([\d.]+) s\] (.*)$", log, re.M)]
-    return [next(t for t, text in stamps if marker in text) for _, marker in STAGES]
+    return [next((t for t, text in stamps if marker in text), None) for _, marker in STAGES]
 
 
 def _report(label, files, fs_hz, file_format, runs) -> None:
@@ -70,13 +71,15 @@ def _report(label, files, fs_hz, file_format, runs) -> None:
           f"bogie channels), {len(runs)} fresh processes (exit {', '.join(map(str, statuses))}):")
     print(f"  wall: median {statistics.median(walls):.2f} s, least {min(walls):.2f} s")
     print(f"  CPU (user + system): median {statistics.median(cpus):.2f} s, least {min(cpus):.2f} s")
+    if any(status not in (0, 1) for status in statuses):
+        print(f"  a run failed; its stderr:\n{median_run[3]}")
     ends = _stage_ends(median_run[3])
     print("  where the time goes (the median run's -v log):")
     start = 0.0
     for (stage, _), end in zip(STAGES, ends):
-        print(f"    {stage:<48} {end - start:5.2f} s")
-        start = end
-    print(f"    {'the rest: interpreter, ishm.cli imports, output':<48} {median_run[0] - ends[-1]:5.2f} s")
+        print(f"    {stage:<48} " + (f"{end - start:5.2f} s" if end is not None else "    — (not in the log)"))
+        start = end if end is not None else start
+    print(f"    {'the rest: interpreter, ishm.cli imports, output':<48} {median_run[0] - start:5.2f} s")
 
 
 def main():

@@ -10,7 +10,7 @@ ceiling keeps the memory of the arrays a run frees for the arrays it makes next.
 
 from __future__ import annotations
 
-import ctypes
+import os
 import sys
 
 __all__ = ["keep_freed_arrays"]
@@ -26,15 +26,25 @@ _TRIM_THRESHOLD_BYTES = 2 * _MMAP_THRESHOLD_BYTES
 def keep_freed_arrays() -> bool:
     """Start glibc's allocator at the thresholds it would reach by itself; True if it took them.
 
-    Elsewhere than on Linux, or with a C library without ``mallopt`` (or one that refuses, as
-    musl's does), nothing changes and False is returned: the run is the same, only slower.
+    Elsewhere than on Linux, with a C library without ``mallopt`` (or one that refuses, as musl's
+    does), or where the environment sets glibc's malloc itself (``MALLOC_MMAP_THRESHOLD_``,
+    ``MALLOC_TRIM_THRESHOLD_``, ``GLIBC_TUNABLES``), nothing changes and False is returned: the
+    run is the same, only slower.
     """
-    if not sys.platform.startswith("linux"):
+    if not sys.platform.startswith("linux") or _set_by_environment():
         return False
     try:
+        import ctypes
+
         mallopt = ctypes.CDLL(None).mallopt
-    except (OSError, AttributeError):
+    except (ImportError, OSError, AttributeError):
         return False
     mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
     return bool(mallopt(_M_MMAP_THRESHOLD, _MMAP_THRESHOLD_BYTES)) and bool(
         mallopt(_M_TRIM_THRESHOLD, _TRIM_THRESHOLD_BYTES))
+
+
+def _set_by_environment() -> bool:
+    """The environment sets glibc's malloc thresholds itself."""
+    return any(name in os.environ for name in ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_")) or (
+        "malloc" in os.environ.get("GLIBC_TUNABLES", ""))

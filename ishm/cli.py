@@ -105,4 +105,4 @@ def _status_line(args):
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    sys.exit(run())

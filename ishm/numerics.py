@@ -13,7 +13,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.special import fdtrc
 
-__all__ = ["golden_min", "bounded_min", "parabolic_min", "fast_length", "pow2_at_least", "shifted",
+from ishm.errors import ParameterError
+
+__all__ = ["MAX_EVALUATIONS", "golden_min", "bounded_min", "parabolic_min", "fast_length", "pow2_at_least", "shifted",
            "hat_functions", "effective_samples", "better_fit_p_value", "jackknife_pick"]
 
 
@@ -41,6 +43,9 @@ def golden_min(fun, a: float, b: float, tol: float) -> tuple:
 _SQRT_EPS = float(np.sqrt(2.2e-16))
 #: The golden section's smaller share, (3 − √5)/2.
 _GOLDEN = 0.5 * (3.0 - np.sqrt(5.0))
+#: The most evaluations :func:`bounded_min` makes (scipy's bound too); Brent's method needs about
+#: (log₂((b − a)/tol))² at worst, a few dozen for the bridge fit's searches.
+MAX_EVALUATIONS = 500
 
 
 def bounded_min(fun, a: float, b: float, tol: float) -> tuple:
@@ -52,11 +57,22 @@ def bounded_min(fun, a: float, b: float, tol: float) -> tuple:
     bracket around the best point is within 2·(√ε·|x| + ``tol``/3) of it, as scipy's bounded
     ``minimize_scalar`` does with ``xatol=tol``.  A local minimum: the callers bracket one valley.
     ``tol`` is in the unit of x (m for a place, Hz for a frequency).
+
+    Raises
+    ------
+    ParameterError
+        For bounds that are not finite with a <= b, or a ``tol`` that is not finite and positive.
+    ArithmeticError
+        If :data:`MAX_EVALUATIONS` evaluations do not locate the minimum (not met on a bracket of
+        finite width and a positive ``tol``).
     """
+    if not (np.isfinite(a) and np.isfinite(b) and a <= b and np.isfinite(tol) and tol > 0):
+        raise ParameterError(f"bounded_min needs finite bounds a <= b and a positive tolerance, not a={a!r}, "
+                             f"b={b!r}, tol={tol!r}")
     x = w = v = a + _GOLDEN * (b - a)
     fx = fw = fv = fun(x)
     step = last_step = 0.0                    # this step and the one before it
-    while True:
+    for _ in range(MAX_EVALUATIONS - 1):         # the first evaluation made above
         middle = 0.5 * (a + b)
         tol1 = _SQRT_EPS * abs(x) + tol / 3.0
         if abs(x - middle) <= 2.0 * tol1 - 0.5 * (b - a):
@@ -75,6 +91,8 @@ def bounded_min(fun, a: float, b: float, tol: float) -> tuple:
         u = x + (step if abs(step) >= tol1 else (tol1 if step >= 0 else -tol1))
         fu = fun(u)
         a, b, (x, fx), (w, fw), (v, fv) = _brent_update(a, b, (x, fx), (w, fw), (v, fv), (u, fu))
+    raise ArithmeticError(f"bounded_min did not locate the minimum to {tol!r} in {MAX_EVALUATIONS} evaluations "
+                          f"(bracket [{a!r}, {b!r}] left)")
 
 
 def _parabola_step(x, w, v, fx, fw, fv, a, b, last_step):

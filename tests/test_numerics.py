@@ -48,3 +48,14 @@ def test_bounded_min_takes_the_steps_of_scipys_bounded_brent():
                                   options={"xatol": tol})
             assert tried == theirs
             assert ours == (ref.x, ref.fun)
+
+
+def test_bounded_min_refuses_what_it_cannot_bracket():
+    from ishm.errors import ParameterError
+
+    # a point bracket is its own answer; reversed, infinite or NaN bounds and a zero or NaN tolerance are refused
+    assert bounded_min(lambda x: (x - 2.0) ** 2, 1.5, 1.5, 1e-6) == (1.5, 0.25)
+    for a, b, tol in ((1.0, 0.0, 1e-6), (0.0, np.inf, 1e-6), (np.nan, 1.0, 1e-6), (0.0, 1.0, 0.0),
+                      (0.0, 1.0, np.nan)):
+        with pytest.raises(ParameterError, match="finite bounds"):
+            bounded_min(lambda x: x * x, a, b, tol)

@@ -3,8 +3,7 @@
 
 from __future__ import annotations
 
-from threadpoolctl import threadpool_limits
-
+from ishm._threads import one_blas_thread
 from ishm.errors import ParameterError
 from ishm.identification import fit, refusals
 from ishm.identification.answer import answer
@@ -114,7 +113,7 @@ def identify(crossings, *, band_hz=None, resolution_hz: float = 0.05, method: st
                      mass_uncertainty=mass_uncertainty)
     # one BLAS thread: the fits' matrices are small, and the candidates are already spread over the
     # cores (ishm._threads); BLAS threads on top of them contend for the same cores
-    with threadpool_limits(limits=1, user_api="blas"):
+    with one_blas_thread():
         loaded, unloaded = _estimates(setup)
         return answer(loaded, unloaded, corroborate(setup, loaded))
 

@@ -13,6 +13,8 @@ speed the cutter gives: the mean while the train is on the bridge.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from ishm.crossing import SpeedProfile, TrainGeometry
@@ -79,6 +81,8 @@ def read_speed_profile(speed: Speed, timebase: TimeBase, entry_s: float, span_m:
     note = (f"speed varies {100 * (high - low) / speed.kmh:.3g} % over the record (from {low:.4g} to {high:.4g} km/h "
             f"in column {speed.name!r}): read as a speed profile (knots every {KNOT_INTERVAL_S:g} s, one at the entry "
             f"time); representative speed {kmh:.6g} km/h, {how}")
+    if not known:                         # a warning: it names its file
+        note = f"{Path(src).name}: {note}"
     (log.note if known else log.assume)(note)
     return kmh, profile
 
@@ -144,6 +148,8 @@ def _knot_speeds_m_s(position_m, knots_s: np.ndarray, first_s: float, end_s: flo
     v[central] = (position_m(tc + h) - position_m(tc - h)) / (2 * h)
     v[forward] = (-3 * position_m(tf) + 4 * position_m(tf + h) - position_m(tf + 2 * h)) / (2 * h)
     v[backward] = (3 * position_m(tb) - 4 * position_m(tb - h) + position_m(tb - 2 * h)) / (2 * h)
+    # a standstill's differences round to a few 1e-16 m/s either side of zero: that is zero
+    v[(v < 0) & (v > -1e-12 * max(float(np.max(np.abs(v))), 1.0))] = 0.0
     return v
 
 
