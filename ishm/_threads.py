@@ -15,14 +15,15 @@ from concurrent.futures import ThreadPoolExecutor
 
 from threadpoolctl import threadpool_limits
 
-__all__ = ["one_blas_thread", "thread_map"]
+__all__ = ["one_blas_thread", "thread_map", "workers"]
 
 _blas_lock = threading.Lock()
 _blas_users = 0              # the calls inside one_blas_thread now
 _blas_limits = None          # the limits they share (restored by the last one out)
 
 
-def _workers() -> int:
+def workers() -> int:
+    """The threads :func:`thread_map` runs on: the cores this process may use, at most four."""
     try:
         n = len(os.sched_getaffinity(0))
     except AttributeError:                      # pragma: no cover - not on Linux
@@ -33,10 +34,10 @@ def _workers() -> int:
 def thread_map(fn, items) -> list:
     """``[fn(x) for x in items]``, on up to four threads (one when the machine has one core)."""
     items = list(items)
-    workers = min(_workers(), len(items))
-    if workers <= 1:
+    n_threads = min(workers(), len(items))
+    if n_threads <= 1:
         return [fn(x) for x in items]
-    with ThreadPoolExecutor(max_workers=workers) as pool:
+    with ThreadPoolExecutor(max_workers=n_threads) as pool:
         return list(pool.map(fn, items))
 
 

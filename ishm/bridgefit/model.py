@@ -15,7 +15,7 @@ from collections import OrderedDict
 
 import numpy as np
 
-from ishm._threads import thread_map
+from ishm._threads import thread_map, workers
 from ishm.bridgefit import lsq
 from ishm.bridgefit.placement import Placement, added_mass_nodes, axle_timing, placement
 from ishm.bridgefit.response import modal_response, moving_mass_response
@@ -396,10 +396,16 @@ class BridgeModel:
             return used, np.zeros((steps.size, 0, self.weights.shape[0], 1 + self.n_run if leave_out else 1))
         self.placement(state.shift_m)                   # made here, not in the threads
         # in batches of candidates, spread over the cores
-        size = self._batch
+        size = self._batch_size(freqs.size)
         parts = thread_map(lambda s: self._misfits(state, freqs[s:s + size], zeta, steps, leave_out=leave_out),
                            range(0, freqs.size, size))
         return used, np.concatenate(parts, axis=1)
+
+    def _batch_size(self, n_freqs: int, multiple: int = 1) -> int:
+        """Candidate frequencies per batch: about 2¹⁶ samples of the runs' responses, but no fewer
+        batches than cores for ``n_freqs`` frequencies; a multiple of ``multiple``."""
+        per_core = -(-n_freqs // (multiple * workers()))
+        return multiple * max(1, min(self._batch, per_core))
 
     def profile_and_rivals(self, state: ModelState, f_hz, zeta: float, shifts_m, rival_every: int = 1) -> tuple:
         """:meth:`misfits` for an array of frequencies at the state's place, and the fits to all runs
@@ -413,7 +419,7 @@ class BridgeModel:
         if not freqs.size:
             return (np.zeros((0, self.weights.shape[0], 1 + self.n_run)), state.shift_m + steps * self.dx,
                     np.zeros((steps.size, 0)))
-        size = self._batch * rival_every
+        size = self._batch_size(freqs.size, rival_every)
         self.placement(state.shift_m)                   # made here, not in the threads
         parts = thread_map(lambda s: self._here_and_there(state, freqs[s:s + size], zeta, steps, rival_every),
                            range(0, freqs.size, size))
