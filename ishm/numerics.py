@@ -83,7 +83,7 @@ def bounded_min(fun, a: float, b: float, tol: float) -> tuple:
             last_step = step
         if parabolic is not None:
             step = parabolic
-            if (x + step) - a < 2.0 * tol1 or b - (x + step) < 2.0 * tol1:   # not that close to an end
+            if (x + step) - a < 2.0 * tol1 or b - (x + step) < 2.0 * tol1:   # no nearer an end than 2·tol1
                 step = tol1 if middle >= x else -tol1
         else:                                     # golden section of the larger part
             last_step = (a if x >= middle else b) - x

@@ -134,7 +134,6 @@ class BridgeModel:
         self.timing = axle_timing(cancelled, crossings, runs, self.xs, dx, span_m)
         self.steps = self.timing.steps_s
         self.nt = self.timing.nt
-        self._batch = int(np.clip(_BATCH_SAMPLES // (self.n_run * self.nt), 4, 32))   # frequencies per batch
         self.added_nodes = None
         if axle_mass_matrices is not None:
             self.added_nodes = added_mass_nodes(axle_mass_matrices, self.timing,
@@ -404,8 +403,9 @@ class BridgeModel:
     def _batch_size(self, n_freqs: int, multiple: int = 1) -> int:
         """Candidate frequencies per batch: about 2¹⁶ samples of the runs' responses, but no fewer
         batches than cores for ``n_freqs`` frequencies; a multiple of ``multiple``."""
+        by_size = int(np.clip(_BATCH_SAMPLES // (self.n_run * self.nt), 4, 32))
         per_core = -(-n_freqs // (multiple * workers()))
-        return multiple * max(1, min(self._batch, per_core))
+        return multiple * max(1, min(by_size, per_core))
 
     def profile_and_rivals(self, state: ModelState, f_hz, zeta: float, shifts_m, rival_every: int = 1) -> tuple:
         """:meth:`misfits` for an array of frequencies at the state's place, and the fits to all runs
