@@ -55,7 +55,7 @@ from threadpoolctl import threadpool_limits
 
 import sim
 from identify_offgrid import campaign_settings, draw, train_source
-from identify_robustness import answer, answer_text, campaign_label, figure_columns, figures, per_cent_levels, report
+from identify_robustness import answer, answer_text, figure_columns, figures, per_cent_levels, progress, report
 from ishm.crossing import SpeedProfile
 from sim import Bridge
 from sim.execute import execute
@@ -182,8 +182,7 @@ def main(argv=None):
         campaigns.append(record)
         shown = ", ".join(f"{key} {reading} {answer_text(a)}"
                           for key, r in record["points"].items() for reading, a in r["answers"].items())
-        print(f"[{k + 1}/{args.n}] {campaign_label(spec)}, {spec['train']}, {len(spec['speeds_kmh'])} runs: {shown}; "
-              f"{time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
+        progress(k, args.n, spec, shown, f"{time.perf_counter() - t0:.0f} s")
     report(summary_lines(campaigns, args.levels), t_start, out,
            {"format": "ishm-identify-braking", "version": 1, "seed": args.seed, "levels_pct": list(args.levels),
             "campaigns": campaigns})

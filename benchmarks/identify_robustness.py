@@ -121,9 +121,12 @@ def figure_columns(f: dict) -> str:
             f"{cover:>8s} {f['plain_answered']:>8d}/{f['plain']}")
 
 
-def campaign_label(spec: dict) -> str:
-    """A campaign's bridge (or plain track), as progress shows it."""
-    return "plain track" if spec["plain"] else f"L {spec['span_m']:.1f} m, n1 {spec['n1_hz']:.2f} Hz"
+def progress(k: int, n: int, spec: dict, shown: str, took: str) -> None:
+    """Campaign ``k`` of ``n``'s progress line on stderr: its bridge (or plain track), train and runs, the
+    answers ``shown`` and the time it ``took``."""
+    where = "plain track" if spec["plain"] else f"L {spec['span_m']:.1f} m, n1 {spec['n1_hz']:.2f} Hz"
+    print(f"[{k + 1}/{n}] {where}, {spec['train']}, {len(spec['speeds_kmh'])} runs: {shown}; {took}", file=sys.stderr,
+          flush=True)
 
 
 def answer_text(a: dict) -> str:
@@ -214,9 +217,7 @@ def main(argv=None):
         record = run_campaign(spec, args.levels, args.workers)
         campaigns.append(record)
         shown = ", ".join(f"{key} {answer_text(a)}" for key, a in record["answers"].items())
-        print(f"[{k + 1}/{args.n}] {campaign_label(spec)}, {spec['train']}, {len(spec['speeds_kmh'])} runs: {shown}; "
-              f"{time.perf_counter() - t0:.0f} s ({sum(record['cpu_s'].values()):.0f} s CPU)", file=sys.stderr,
-              flush=True)
+        progress(k, args.n, spec, shown, f"{time.perf_counter() - t0:.0f} s ({sum(record['cpu_s'].values()):.0f} s CPU)")
     report(summary_lines(campaigns, args.levels), t_start, out,
            {"format": "ishm-identify-robustness", "version": 1, "seed": args.seed, "levels_pct": list(args.levels),
             "campaigns": campaigns})
