@@ -217,7 +217,8 @@ def main(argv=None):
         record = run_campaign(spec, args.levels, args.workers)
         campaigns.append(record)
         shown = ", ".join(f"{key} {answer_text(a)}" for key, a in record["answers"].items())
-        progress(k, args.n, spec, shown, f"{time.perf_counter() - t0:.0f} s ({sum(record['cpu_s'].values()):.0f} s CPU)")
+        took = f"{time.perf_counter() - t0:.0f} s ({sum(record['cpu_s'].values()):.0f} s CPU)"
+        progress(k, args.n, spec, shown, took)
     report(summary_lines(campaigns, args.levels), t_start, out,
            {"format": "ishm-identify-robustness", "version": 1, "seed": args.seed, "levels_pct": list(args.levels),
             "campaigns": campaigns})
