@@ -64,7 +64,8 @@ def fit_bridge(cancelled, crossings, span_m: float, band_hz: tuple,
     if matrices is not None and len(matrices) != len(crossings):
         raise ParameterError(f"axle_mass_matrices has {len(matrices)} entries for {len(crossings)} crossings")
     model = BridgeModel(cancelled, crossings, span_m, band_hz, options.n_knots, options.max_shift_m,
-                        options.axle_mass_ratio, matrices, with_dynamic_loads=options.dynamic_loads)
+                        options.axle_mass_ratio, matrices, with_dynamic_loads=options.dynamic_loads,
+                        whiten=options.whiten)
     if model.run_power.sum() <= 0:
         raise ParameterError("the cross-run residual is zero on the bridge: nothing to fit")
     response = options.bridge_response_m_s2

@@ -21,6 +21,7 @@ from ishm.bridgefit.placement import Placement, added_mass_nodes, axle_timing, p
 from ishm.bridgefit.response import modal_response, moving_mass_response
 from ishm.bridgefit.standin import StandIn, stand_in
 from ishm.bridgefit.state import ModelState
+from ishm.bridgefit.whiten import floor_gains
 from ishm.numerics import fast_length, hat_functions
 
 __all__ = ["BridgeModel"]
@@ -87,13 +88,18 @@ class BridgeModel:
         Per crossing, the axles' mass matrix over the modal mass as a function of frequency (Hz).
     with_dynamic_loads : bool
         Build the dynamic loads' term (left out where the prediction is zero everywhere).
+    whiten : bool
+        Weigh each run's residual and columns by the inverse of its floor's amplitude spectrum
+        (:func:`ishm.bridgefit.whiten.floor_gains`; nothing is weighed without a control window).
 
     Attributes
     ----------
     xs : ndarray
         The modelled stretch of the campaign grid, m; :attr:`fit` the fitted part of it (a slice).
     fitted_data : ndarray
-        The cross-run residual on the fitted stretch (run, sample), m/s².
+        The cross-run residual on the fitted stretch (run, sample), m/s², whitened with :attr:`gains`.
+    gains : ndarray or None
+        Per run, the floor's whitening gain on the model's FFT grid (run, rfft bin); None: not whitened.
     run_power : ndarray
         Each run's sum of squares of :attr:`fitted_data`.
     weights : ndarray
@@ -108,7 +114,8 @@ class BridgeModel:
     """
 
     def __init__(self, cancelled, crossings, span_m: float, band_hz: tuple, n_knots: int, max_shift_m: float = 0.0,
-                 axle_mass_ratio: float = 0.0, axle_mass_matrices=None, with_dynamic_loads: bool = True):
+                 axle_mass_ratio: float = 0.0, axle_mass_matrices=None, with_dynamic_loads: bool = True,
+                 whiten: bool = True):
         x = cancelled.x_m
         dx = float(x[1] - x[0])
         runs = np.flatnonzero(cancelled.used)
@@ -127,6 +134,7 @@ class BridgeModel:
         self._lo = lo
         self.run_groups = _train_groups(crossings, runs)
         self.n_groups = int(self.run_groups.max()) + 1
+        self.gains = floor_gains(cancelled, runs, self.nfft, dx) if whiten else None
         mix = self._transfer(cancelled, runs, band_hz, n_knots)
         self.dynamic_stand_in = stand_in(cancelled, crossings, runs, slice(lo, hi), with_dynamic_loads)
         self._dynamic_columns(mix)
@@ -176,7 +184,10 @@ class BridgeModel:
         equally (its residual power normalised; a run without residual counts for nothing), and every
         run by its residual power (the plain least squares)."""
         lo, hi = self._lo, self._lo + self.n_x
-        self.fitted_data = np.nan_to_num(cancelled.residual[runs][:, lo:hi][:, self.fit])     # (n_run, n_fit)
+        rows = np.nan_to_num(cancelled.residual[runs][:, lo:hi])
+        if self.gains is not None:
+            rows = np.fft.irfft(np.fft.rfft(rows, self.nfft, axis=1) * self.gains, self.nfft, axis=1)[:, :self.n_x]
+        self.fitted_data = rows[:, self.fit]                                                   # (n_run, n_fit)
         self.run_power = np.sum(self.fitted_data ** 2, axis=1)
         equal = np.where(self.run_power > 0, 1.0 / np.where(self.run_power > 0, self.run_power, 1.0), 0.0)
         self.weights = np.stack([equal, np.ones(runs.size) / max(float(self.run_power.mean()), 1e-300)])
@@ -471,6 +482,8 @@ class BridgeModel:
             G, n_knots = (self.G_t, self.n_knots) if not loads else (self.G_dyn, 1)
             E = np.matmul(G, om.transpose(2, 1, 0))                            # (q, k·j, f)
             E = E.reshape(-1, n_run, n_knots, n_f).transpose(3, 1, 2, 0)       # (f, k, j, q)
+            if self.gains is not None:                                         # run k's floor whitened
+                E = E * self.gains[None, :, None, :]
             cols = np.fft.irfft(np.concatenate([E, 1j * E], axis=2), self.nfft, axis=3)
         else:
             if not loads:                                                      # each run's own, uncancelled

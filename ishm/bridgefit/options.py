@@ -70,6 +70,10 @@ class BridgeFitOptions:
         :attr:`BridgeFit.bridge_response_m_s2` of the same campaign, e.g. the moving-force fit's
         for the moving-mass one).  None: the fit of the weight alone is made first for it (and
         returned as :attr:`BridgeFit.weight_only`).
+    whiten : bool
+        Weigh each run's residual and the model's columns by the inverse of the residual floor's
+        amplitude spectrum, measured in the control window (:mod:`ishm.bridgefit.whiten`): least
+        squares with the floor as the noise.  False: every wavenumber alike.
     place_doubt : bool
         Scan the place's uncertainty (:attr:`BridgeFit.place_rel_std`).  False when only the
         fit's misfit is needed: ``place_rel_std`` is then NaN and ``place_range_hz`` (NaN, NaN)
@@ -96,6 +100,7 @@ class BridgeFitOptions:
     dynamic_loads: bool = True
     bridge_response_m_s2: np.ndarray | None = dataclasses.field(default=None, repr=False)
     place_doubt: bool = True
+    whiten: bool = True
 
     def __post_init__(self):
         object.__setattr__(self, "damping", tuple(self.damping))
