@@ -94,8 +94,6 @@ class CancelledCampaign:
         The cancelling filters: run k's prediction is Σ_l Σ_t filters[k, l, t]·mean_l(x + taps[t]·dx).
     taps : ndarray of int
         Tap offsets in grid samples.
-    max_frequency_hz : float or None
-        Where the bogie channels were low-passed before the train means, Hz (None: not low-passed).
     """
 
     x_m: np.ndarray
@@ -112,7 +110,6 @@ class CancelledCampaign:
     notes: tuple = ()
     filters: np.ndarray = field(repr=False, default=None)
     taps: np.ndarray = field(repr=False, default=None)
-    max_frequency_hz: float | None = None
 
 
 def _bogie_channels(c: Crossing) -> list:
@@ -501,7 +498,7 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
     control, fit, residual, filters, taps = _fit_cancellation(x, bridge, guard, off_bridge, half_span_m, step, dx,
                                                               means, used, ridge, notes)
     return CancelledCampaign(x, residual, means, speeds, speeds / v_rep - 1.0, offsets, match, bridge, control,
-                             fit, used, tuple(notes), filters, taps, max_frequency_hz)
+                             fit, used, tuple(notes), filters, taps)
 
 
 def _check_cancel(crossings, max_frequency_hz) -> tuple:

@@ -216,7 +216,9 @@ def test_off_the_grid_a_moving_mass_answer_the_masses_do_not_decide_is_refused()
     # regional EMU, german-high track, 5 runs (3 with bridge evidence), GPS errors.  The loaded fit
     # refuses (3.57 Hz against a rival at 3.97 Hz, 4.7 m back).  Given the train's model and the
     # deck's mass, the moving-mass fit answered 3.40 Hz (-13.6 % against n1) with a stated 0.7 %;
-    # the masses leave 49.8 % unexplained against 51.1 % without them (p ~ 0.93), so it is refused
+    # the masses leave 49.8 % unexplained against 51.1 % without them (p ~ 0.93), so it is refused.
+    # With the residual weighed by its floor's spectrum both fits land near the truth (loaded 3.93 Hz,
+    # moving-mass 4.01 Hz) but a rival 10 % away explains nearly as much (p ~ 0.9): still refused
     import re
 
     offgrid = _benchmark_module("identify_offgrid")
@@ -238,7 +240,8 @@ def test_off_the_grid_a_moving_mass_answer_the_masses_do_not_decide_is_refused()
     assert ("the masses do not decide what the loaded fit could not" in r.unloaded_reason
             or "no distinct bridge frequency" in r.unloaded_reason), r.unloaded_reason
     refused = float(re.search(r"(?:the moving-mass fit's|a bridge at) ([0-9.]+) Hz", r.unloaded_reason).group(1))
-    assert refused / spec["n1_hz"] - 1 < -0.10                      # the answer it would have given, far off
+    assert abs(refused / spec["n1_hz"] - 1) < 0.03          # the answer it would have given, the rival 10 % away
+    assert re.search(r"more than 10 % away", r.unloaded_reason)
 
 
 @pytest.mark.slow

@@ -67,12 +67,27 @@ and cancels in both, like everything fixed in position.  For every
 candidate the share of the residual power on the bridge that the best T(f)
 leaves unexplained is the misfit; the frequency and damping with the least
 misfit are the estimate, found by an explicit search over the bridge's place,
-frequency and damping (:mod:`~ishm.bridgefit.search`).  Every run counts
-equally in the fit (its residual normalised by its own power): what the
-model misses (interaction with the vehicle, the train's mass) grows with the
-bridge response, so a plain least squares would let the runs near a
-resonance speed, with 10-40× the residual power of the others, decide alone
-— and they can place the "bridge" where the bogies bounce.  The plain
+frequency and damping (:mod:`~ishm.bridgefit.search`).
+
+6. the noise: what the runs do not share (wheel roughness new in every run,
+   out-of-roundness at a new angle, sensor noise) is the residual's floor,
+   which the control window off the bridge measures, and it is far from
+   white (the bogies' own modes carry most of it).  Each run's residual and
+   the model's columns are divided, wavenumber by wavenumber, by the
+   amplitude spectrum of its noise: the floor plus a flat share of what the
+   run shows on the bridge for the model's own error
+   (:mod:`~ishm.bridgefit.whiten`).  Where the floor is a small share of it,
+   as on smooth rails, the weighing is flat.
+
+Each run counts by its noise (:func:`~ishm.bridgefit.whiten.noise_weights`):
+its floor plus the model's error, a share of what the bridge adds above the
+floor.  Where the floor is small every run counts equally (its residual
+normalised by its own power): what the model misses (interaction with the
+vehicle, the train's mass) grows with the bridge response, so a plain least
+squares would let the runs near a resonance speed, with 10-40× the residual
+power of the others, decide alone — and they can place the "bridge" where
+the bogies bounce.  Where the floor is not small, a run barely above it
+counts for less than one the bridge rises far above.  The plain
 least-squares estimate is fitted alongside (both weightings come out of
 every evaluation; it gets its own bridge place and damping) as a check.  By
 default the train's mass on the bridge is not in the model (moving forces),

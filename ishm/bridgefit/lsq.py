@@ -4,8 +4,8 @@ For a candidate bridge the model's columns (frequency, run, column, sample) are 
 of the predicted residual (:meth:`ishm.bridgefit.model.BridgeModel.misfits`); the transmissibility
 T and the dynamic loads' gain are the coefficients.  Every function here takes the runs' data
 (run, sample; the cross-run residual on the fitted stretch, m/s²) and their weights (weighting,
-run), one fit per weighting: row 0 every run counting equally, row 1 every run by its residual
-power.
+run), one fit per weighting: row 0 each run by its noise (every run counting equally where the floor
+is small; :func:`ishm.bridgefit.whiten.noise_weights`), row 1 every run by its residual power.
 """
 
 from __future__ import annotations

@@ -21,7 +21,7 @@ from ishm.bridgefit.placement import Placement, added_mass_nodes, axle_timing, p
 from ishm.bridgefit.response import modal_response, moving_mass_response
 from ishm.bridgefit.standin import StandIn, stand_in
 from ishm.bridgefit.state import ModelState
-from ishm.bridgefit.whiten import floor_gains
+from ishm.bridgefit.whiten import floor_gains, noise_weights
 from ishm.numerics import fast_length, hat_functions
 
 __all__ = ["BridgeModel"]
@@ -89,8 +89,9 @@ class BridgeModel:
     with_dynamic_loads : bool
         Build the dynamic loads' term (left out where the prediction is zero everywhere).
     whiten : bool
-        Weigh each run's residual and columns by the inverse of its floor's amplitude spectrum
-        (:func:`ishm.bridgefit.whiten.floor_gains`; nothing is weighed without a control window).
+        Weigh each run's residual and columns by the inverse of its noise's amplitude spectrum and
+        each run by its noise (:mod:`ishm.bridgefit.whiten`; nothing is weighed by wavenumber
+        without a control window).  False: every wavenumber alike, every run counting equally.
 
     Attributes
     ----------
@@ -103,7 +104,8 @@ class BridgeModel:
     run_power : ndarray
         Each run's sum of squares of :attr:`fitted_data`.
     weights : ndarray
-        The runs' weights (weighting, run): row 0 every run counting equally, row 1 by its power.
+        The runs' weights (weighting, run): row 0 each run by its noise (every run counting equally
+        where the floor is small), row 1 by its power.
     stand_in : ndarray or None
         The dynamic loads' stand-in on the campaign grid (run, x) in units of the static loads'
         level (:meth:`dynamic_loads`); None without the term.
@@ -134,11 +136,12 @@ class BridgeModel:
         self._lo = lo
         self.run_groups = _train_groups(crossings, runs)
         self.n_groups = int(self.run_groups.max()) + 1
-        self.gains = floor_gains(cancelled, runs, self.nfft, dx) if whiten else None
+        raw = np.nan_to_num(cancelled.residual[runs][:, lo:hi][:, self.fit])
+        self.gains, floor = floor_gains(cancelled, runs, raw, self.nfft) if whiten else (None, None)
         mix = self._transfer(cancelled, runs, band_hz, n_knots)
         self.dynamic_stand_in = stand_in(cancelled, crossings, runs, slice(lo, hi), with_dynamic_loads)
         self._dynamic_columns(mix)
-        self._weights_of(cancelled, runs)
+        self._weights_of(cancelled, runs, floor)
         self.timing = axle_timing(cancelled, crossings, runs, self.xs, dx, span_m)
         self.steps = self.timing.steps_s
         self.nt = self.timing.nt
@@ -179,19 +182,19 @@ class BridgeModel:
         self.G_dyn = (np.ascontiguousarray(np.einsum("klq,lq->qkl", mix, self._bogie_gain))
                       if self.dynamic_stand_in.rows is not None else None)
 
-    def _weights_of(self, cancelled, runs) -> None:
-        """The data on the fitted stretch, each run's power and the runs' weights: every run counting
-        equally (its residual power normalised; a run without residual counts for nothing), and every
-        run by its residual power (the plain least squares)."""
+    def _weights_of(self, cancelled, runs, floor) -> None:
+        """The data on the fitted stretch, each run's power and the runs' weights: each run by its
+        noise (:func:`~ishm.bridgefit.whiten.noise_weights`, ``floor`` the whitened floor's power per
+        sample or None), and every run by its residual power (the plain least squares)."""
         lo, hi = self._lo, self._lo + self.n_x
         rows = np.nan_to_num(cancelled.residual[runs][:, lo:hi])
         if self.gains is not None:
             rows = np.fft.irfft(np.fft.rfft(rows, self.nfft, axis=1) * self.gains, self.nfft, axis=1)[:, :self.n_x]
         self.fitted_data = rows[:, self.fit]                                                   # (n_run, n_fit)
         self.run_power = np.sum(self.fitted_data ** 2, axis=1)
-        equal = np.where(self.run_power > 0, 1.0 / np.where(self.run_power > 0, self.run_power, 1.0), 0.0)
-        self.weights = np.stack([equal, np.ones(runs.size) / max(float(self.run_power.mean()), 1e-300)])
         self.n_fit = self.fitted_data.shape[1]
+        by_noise = noise_weights(self.run_power, None if floor is None else floor * self.n_fit)
+        self.weights = np.stack([by_noise, np.ones(runs.size) / max(float(self.run_power.mean()), 1e-300)])
 
     # -- states and places ----------------------------------------------------------------------
 
@@ -527,7 +530,7 @@ class BridgeModel:
         full = self._columns(state, f, zeta)
         cols = self._columns_at(state, full, f, zeta, (0,))[0][0]              # (run, column, sample)
         _, gram, rhs = lsq.normal_equations(cols[None], self.fitted_data)
-        coef = lsq.all_runs_fit(self.weights, gram, rhs)[0][0, 0]             # every run counting equally
+        coef = lsq.all_runs_fit(self.weights, gram, rhs)[0][0, 0]             # each run by its noise
         parts = [self._columns(state, f, zeta, cancelled=False)[0]]
         if self.n_dynamic(state):
             parts.append(self._columns(state, f, zeta, self.dynamic_loads(state, 0)[None], cancelled=False)[0, 0])

@@ -71,9 +71,10 @@ class BridgeFitOptions:
         for the moving-mass one).  None: the fit of the weight alone is made first for it (and
         returned as :attr:`BridgeFit.weight_only`).
     whiten : bool
-        Weigh each run's residual and the model's columns by the inverse of the residual floor's
-        amplitude spectrum, measured in the control window (:mod:`ishm.bridgefit.whiten`): least
-        squares with the floor as the noise.  False: every wavenumber alike.
+        Weigh each run's residual and the model's columns by the inverse of its noise's amplitude
+        spectrum (the floor measured in the control window plus the model's error) and each run by
+        its noise (:mod:`ishm.bridgefit.whiten`): least squares with the floor as the noise.  False:
+        every wavenumber alike and every run counting equally.
     place_doubt : bool
         Scan the place's uncertainty (:attr:`BridgeFit.place_rel_std`).  False when only the
         fit's misfit is needed: ``place_rel_std`` is then NaN and ``place_range_hz`` (NaN, NaN)

@@ -9,7 +9,7 @@ a sequence of explicit rounds over immutable model states (:class:`~ishm.bridgef
    place (the centre of the GPS error) with the place scanned at its optimum frequency only;
 2. **the plain least squares** (:func:`_plain_fit`, a check on how much the answer depends on the
    runs' strength): from the same start its own place, damping, frequency and profile;
-3. **rounds** (:func:`_round`), every run counting equally: tune the place at the start's
+3. **rounds** (:func:`_round`), each run by its noise: tune the place at the start's
    frequency and damping, then the frequency and the damping at that place, the profile at that
    damping with the rivals at every place (the costly part), the rival, the noise's degrees of
    freedom, the curvature, and the scans near the estimate at other places;
