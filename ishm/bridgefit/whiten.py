@@ -7,7 +7,7 @@ the bogies' own frequencies carry most of it.  Least squares that weigh every wa
 let those bands drown the bridge's; dividing a run's residual and model columns by the noise's
 amplitude spectrum (generalised least squares) weighs each wavenumber by how much noise it
 carries.  The noise is taken as the floor plus two flat terms: the floor's own mean (its
-estimate from one short window is rough, and no band may weigh more than a few mean bands) and
+estimate from one short window is rough: no band weighs more than twice one at the mean) and
 a share of the run's power on the bridge (what the model misses grows with what it explains, and
 the control window cannot see it).  Where the floor is a small share of what the run shows on the
 bridge, as on smooth rails, the weights are flat and the fit is the plain one.  Positions in m,
