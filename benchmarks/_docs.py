@@ -59,12 +59,14 @@ def machine_line() -> str:
 
 
 def code_version() -> str:
-    """The commit the benchmark ran (with ``+changes`` when the work tree differs from it)."""
+    """The commit the benchmark ran (with ``+changes`` when the work tree differs from it outside the
+    benchmarks' own page, which an earlier benchmark of the same session may have written)."""
     top = Path(__file__).resolve().parents[1]
     try:
         head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=top, capture_output=True,
                               text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=top,
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", ".",
+                                f":(exclude){DOCS_PAGE.relative_to(top).as_posix()}"], cwd=top,
                                capture_output=True, text=True, check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown (not a git checkout)"
