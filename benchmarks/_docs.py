@@ -22,7 +22,9 @@ import tempfile
 import time
 from pathlib import Path
 
-DOCS_PAGE = Path(__file__).resolve().parents[1] / "docs" / "benchmarks.md"
+#: The page's place in the repository, which the benchmarks themselves write.
+PAGE_IN_REPOSITORY = "docs/benchmarks.md"
+DOCS_PAGE = Path(__file__).resolve().parents[1] / PAGE_IN_REPOSITORY
 PAGE_HEAD = ("# Benchmarks\n\n"
              "Each section below is written by the benchmark script it names, at the end of a complete run\n"
              "(`benchmarks/_docs.py`); rerun the command to refresh it. Nothing here is typed by hand.\n")
@@ -66,7 +68,7 @@ def code_version() -> str:
         head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=top, capture_output=True,
                               text=True, check=True).stdout.strip()
         dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", ".",
-                                f":(exclude){DOCS_PAGE.relative_to(top).as_posix()}"], cwd=top,
+                                f":(exclude){PAGE_IN_REPOSITORY}"], cwd=top,
                                capture_output=True, text=True, check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown (not a git checkout)"

@@ -58,7 +58,7 @@ def explain(cols: np.ndarray, data: np.ndarray, weights: np.ndarray, run_power: 
     The share of the weighted data power (``run_power`` per run, weighted by ``weights``) that each
     fit leaves unexplained: shape (frequency, weighting, 1 + run) for the fit to all runs and with
     each run left out; without ``leave_out`` only the fits to all runs (shape (frequency,
-    weighting, 1)).  With ``residual``: what the equal-weight fit to all runs leaves of each run's
+    weighting, 1)).  With ``residual``: what the noise-weighted fit to all runs leaves of each run's
     data instead, (frequency, run, sample), in the data's units.
     """
     power = weights @ run_power

@@ -387,7 +387,7 @@ class BridgeModel:
         return self._misfits(state, np.array([f_hz], dtype=float), zeta, (0,), False, leave_out)[0][0]
 
     def fit_residuals(self, state: ModelState, f_hz: float, zeta: float) -> np.ndarray:
-        """What the equal-weight fit to all runs of the candidate (f Hz, ζ) leaves of each run's
+        """What the noise-weighted fit to all runs of the candidate (f Hz, ζ) leaves of each run's
         data on the fitted stretch: (run, sample), m/s²."""
         return self._misfits(state, np.array([f_hz], dtype=float), zeta, (0,), True, True)[0][0]
 
@@ -426,7 +426,7 @@ class BridgeModel:
         at the places ``shifts_m`` (rounded as in :meth:`misfits_at_shifts`) on every
         ``rival_every``-th of those frequencies, from one response of the axles' weight per frequency
         (and one of their dynamic loads per place).  Returns the misfits here (frequency, weighting,
-        1 + run), the places used (m) and the equal-weight misfits there, shape (n_shift, n_frequency
+        1 + run), the places used (m) and the noise-weighted misfits there, shape (n_shift, n_frequency
         // rival_every rounded up)."""
         freqs = np.atleast_1d(np.asarray(f_hz, dtype=float))
         steps = self._steps(state, shifts_m)
@@ -523,7 +523,7 @@ class BridgeModel:
 
     def fitted_response(self, state: ModelState, f_hz: float, zeta: float) -> np.ndarray:
         """The bogies' train-mean bridge-induced acceleration, before the cancellation, of the
-        equal-weight fit to all runs of the candidate (f Hz, ζ): shape (run, x) on :attr:`xs`, m/s²
+        noise-weighted fit to all runs of the candidate (f Hz, ζ): shape (run, x) on :attr:`xs`, m/s²
         (the fitted T applied to the contact displacement, with the dynamic loads' term when the
         state has it)."""
         f = np.array([f_hz], dtype=float)
@@ -537,7 +537,7 @@ class BridgeModel:
         return np.einsum("c,ckn->kn", coef, np.concatenate(parts, axis=0)[..., :self.n_x])
 
     def transmissibility(self, state: ModelState, f_hz: float, zeta: float) -> np.ndarray:
-        """The fitted T at ``f_hz`` of the equal-weight fit of the candidate (f Hz, ζ): complex,
+        """The fitted T at ``f_hz`` of the noise-weighted fit of the candidate (f Hz, ζ): complex,
         shape (1 + run,), fitted to all runs and with each run left out in turn, N/kg.
 
         The model's loads are unit forces (N) on a unit modal mass (kg), so the fitted T carries the
@@ -549,6 +549,6 @@ class BridgeModel:
             return np.full(1 + self.speeds.size, np.nan + 0j)
         cols = self._columns_at(state, self._columns(state, f, zeta), f, zeta, (0,))[0]   # (1, run, column, sample)
         _, gram, rhs = lsq.normal_equations(cols, self.fitted_data)
-        coef = lsq.leave_one_out_fits(self.weights, gram, rhs)[0][0, 0]              # equal weights: (1 + run, col)
+        coef = lsq.leave_one_out_fits(self.weights, gram, rhs)[0][0, 0]              # weighed by noise: (1 + run, col)
         k = self.n_knots
         return (coef[:, :k] + 1j * coef[:, k:2 * k]) @ hat_functions(self.log_knots, f)[:, 0]

@@ -50,7 +50,7 @@ class BridgeFit:
         instead of equally, with its own bridge place, damping and profile (its jackknife): the
         strongest runs decide it.
     power_weighted_unexplained, power_weighted_unexplained_at_estimate : float
-        The plain least squares' unexplained share at its own estimate, and at the equal-weight
+        The plain least squares' unexplained share at its own estimate, and at the noise-weighted
         estimate (that fit's place and damping).
     curvature_rel_std : float
         Relative standard error of the estimate from the misfit's curvature and the noise left
@@ -89,7 +89,7 @@ class BridgeFit:
         added to each run.
     power_weighted_dof : float
         Degrees of freedom of a sum of squares weighted as the plain least squares' (Satterthwaite,
-        from the equal-weight fit's residual at its estimate: the strongest runs' samples count).
+        from the noise-weighted fit's residual at its estimate: the strongest runs' samples count).
     speeds_m_s : ndarray
         Speeds of the runs fitted, m/s.
     """

@@ -103,7 +103,7 @@ class RoundStart(NamedTuple):
 
 @dataclass(frozen=True, eq=False)
 class Round:
-    """What one round of the search found (the equal-weight fit)."""
+    """What one round of the search found (the noise-weighted fit)."""
 
     start: RoundStart
     state: ModelState
@@ -134,7 +134,7 @@ class PlainFit(NamedTuple):
 
 
 def _start(space: _Space, state: ModelState, zeta: float) -> tuple:
-    """Where the rounds and the plain fit start: the shift grid used (m), the equal-weight start
+    """Where the rounds and the plain fit start: the shift grid used (m), the noise-weighted start
     (:class:`RoundStart`, the place to be tuned) and the plain fit's (grid index, place index)."""
     model, grid, shifts = space.model, space.grid, space.shifts
     if space.options.scan_all_shifts and shifts.size > 1:
@@ -307,7 +307,7 @@ def _rounds(space: _Space, start: RoundStart, state: ModelState) -> Round:
 def _jackknife(space: _Space, rnd: Round, plain: PlainFit) -> tuple:
     """The estimate with each run left out, per weighting: the best of its misfit
     (:func:`~ishm.numerics.jackknife_pick`, from each weighting's own minimum on its own profile),
-    refined by a parabola in log f.  Returns (equal-weight, plain) estimates (Hz) and whether any
+    refined by a parabola in log f.  Returns (noise-weighted, plain) estimates (Hz) and whether any
     minimum taken lies at the grid's ends."""
     grid = space.grid
     n_run = rnd.run_dof.size

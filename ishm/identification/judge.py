@@ -56,8 +56,9 @@ class Verdict(NamedTuple):
 def fit_uncertainty(bf) -> FitUncertainty:
     """The uncertainty of a bridge fit's estimate ``bf.frequency_hz`` and its parts, Hz.
 
-    The estimate weighs each run by its noise (every run equally where the floor is small); weighted
-    by their residual power the strongest runs decide.  Where the power-weighted fit significantly prefers its own estimate (F test at
+    The estimate weighs each run by its noise (every run equally where the floor is small);
+    weighted by their residual power the strongest runs decide.  Where the power-weighted fit
+    significantly prefers its own estimate (F test at
     :data:`~ishm.identification.refusals.DISTINCT_LEVEL`) and the two differ by more than
     :data:`~ishm.identification.refusals.WEIGHTING_SIGMAS` combined jackknife errors, the runs do not
     tell one story and half the difference joins.  The total is at least a tenth of the searched
