@@ -94,6 +94,9 @@ class CancelledCampaign:
         The cancelling filters: run k's prediction is Σ_l Σ_t filters[k, l, t]·mean_l(x + taps[t]·dx).
     taps : ndarray of int
         Tap offsets in grid samples.
+    max_frequency_hz : float or None
+        The highest frequency of interest the cancellation was given, Hz: the bogie channels were
+        low-passed there and the grid made fine enough for it (None: neither).
     """
 
     x_m: np.ndarray
@@ -110,6 +113,7 @@ class CancelledCampaign:
     notes: tuple = ()
     filters: np.ndarray = field(repr=False, default=None)
     taps: np.ndarray = field(repr=False, default=None)
+    max_frequency_hz: float | None = None
 
 
 def _bogie_channels(c: Crossing) -> list:
@@ -338,7 +342,8 @@ def _control_window(x, bridge, guard, half_span_m):
     return None
 
 
-def _smooth_campaign(x, means, speeds, span, wheelbase, margin_m, half_span_m, tap_m, step, dx, notes):
+def _smooth_campaign(x, means, speeds, span, wheelbase, margin_m, half_span_m, tap_m, step, dx, notes,
+                     max_frequency_hz=None):
     """The campaign as it is when there is no shared track response to cancel (residual = train mean)."""
     bridge = (-margin_m, span + wheelbase + margin_m)
     guard = half_span_m + dx
@@ -350,7 +355,8 @@ def _smooth_campaign(x, means, speeds, span, wheelbase, margin_m, half_span_m, t
     taps = np.arange(-n_half, n_half + 1) * step
     off = (x < bridge[0] - guard) | (x > bridge[1] + guard)
     return CancelledCampaign(x, means.copy(), means, speeds.copy(), np.zeros(n), np.zeros(n), np.full(n, np.nan),
-                             bridge, control, off, np.ones(n, bool), notes, np.zeros((n, n, taps.size)), taps)
+                             bridge, control, off, np.ones(n, bool), notes, np.zeros((n, n, taps.size)), taps,
+                             max_frequency_hz)
 
 
 def _bogie_only(c: Crossing, max_frequency_hz: float | None) -> Crossing:
@@ -466,7 +472,7 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
                          f"approach (median power ratio > {smooth_ratio:g}): smooth rails, no track response to "
                          "cancel; the reported speeds and entry times are used as given and nothing is cancelled")
             return _smooth_campaign(x, raw, v_rep, span, wheelbase, margin_m, half_span_m, tap_m, step, dx,
-                                    tuple(notes))
+                                    tuple(notes), max_frequency_hz)
         speeds = _refined_speeds(crossings, v_rep, x, approach, notes)
     means = np.array([train_mean(c, v, c.entry_time_s, x) for c, v in zip(crossings, speeds)])
     ref = int(np.argsort(speeds)[len(speeds) // 2])
@@ -486,7 +492,7 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
                      "is cancelled")
         means = np.array([train_mean(c, v, c.entry_time_s, x) for c, v in zip(crossings, v_rep)])
         return _smooth_campaign(x, means, v_rep, span, wheelbase, margin_m, half_span_m, tap_m, step, dx,
-                                tuple(notes))
+                                tuple(notes), max_frequency_hz)
     for k in np.flatnonzero(~used):
         notes.append(f"run {k + 1} left out: its response off the bridge correlates only {match[k]:.2f} with "
                      f"run {ref + 1}'s (another track or direction?)")
@@ -498,7 +504,7 @@ def cancel_track(crossings, *, half_span_m: float = 1.5, tap_m: float = 0.1, rid
     control, fit, residual, filters, taps = _fit_cancellation(x, bridge, guard, off_bridge, half_span_m, step, dx,
                                                               means, used, ridge, notes)
     return CancelledCampaign(x, residual, means, speeds, speeds / v_rep - 1.0, offsets, match, bridge, control,
-                             fit, used, tuple(notes), filters, taps)
+                             fit, used, tuple(notes), filters, taps, max_frequency_hz)
 
 
 def _check_cancel(crossings, max_frequency_hz) -> tuple:

@@ -321,8 +321,8 @@ def test_the_dynamic_loads_stand_in_leaves_the_bridge_out(bridge_campaign, plain
     # a mass on the deck.  The truth is the same prediction from the plain campaign (the same track, train,
     # noise and alignment, a bridge nothing of which reaches the bogies).  Taking out the other runs'
     # share of the fitted bridge-induced response (the weight-only fit's) brings the stand-in from 52 %
-    # to 30 % rms off that truth on the bridge; and that response through the same filters is, to
-    # rounding, the cancelled model the fit compared with the data
+    # to 30 % rms off that truth on the bridge; and that response through the same filters, weighed by
+    # the run's noise, is to rounding the cancelled model the fit compared with the data
     from ishm.bridgefit import BridgeFitOptions, fit_bridge
     from ishm.bridgefit.model import BridgeModel
     from ishm.crossrun import train_mean
@@ -330,7 +330,7 @@ def test_the_dynamic_loads_stand_in_leaves_the_bridge_out(bridge_campaign, plain
     cc = cancel_track(bridge_campaign, max_frequency_hz=30.0)
     band = (3.0, 15.0)
     w = fit_bridge(cc, bridge_campaign, 17.0, band, BridgeFitOptions(dynamic_loads=False))
-    model = BridgeModel(cc, bridge_campaign, 17.0, band, 6, 4.0, whiten=False)    # the cancellation alone
+    model = BridgeModel(cc, bridge_campaign, 17.0, band, 6, 4.0)
     state = model.initial_state(dynamic_loads=False).at(w.shift_m)
     response = model.fitted_response(state, w.frequency_hz, w.damping_ratio)
     fitted = model.fitted_data - model.fit_residuals(state, w.frequency_hz, w.damping_ratio)
@@ -338,8 +338,9 @@ def test_the_dynamic_loads_stand_in_leaves_the_bridge_out(bridge_campaign, plain
     full = np.zeros((len(cc.used), cc.x_m.size))
     i0 = int(np.searchsorted(cc.x_m, model.xs[0]))
     full[runs, i0:i0 + model.n_x] = response
-    cancelled = full[runs] - _filtered(cc, full)
-    np.testing.assert_allclose(cancelled[:, i0:i0 + model.n_x][:, model.fit], fitted, atol=1e-9 * np.abs(fitted).max())
+    cancelled = (full[runs] - _filtered(cc, full))[:, i0:i0 + model.n_x]
+    weighed = np.fft.irfft(np.fft.rfft(cancelled, model.nfft, axis=1) * model.gains, model.nfft, axis=1)
+    np.testing.assert_allclose(weighed[:, :model.n_x][:, model.fit], fitted, atol=1e-9 * np.abs(fitted).max())
     raw = model.stand_in * model.stand_in_scale
     clean = model.cleaned(response).stand_in * model.stand_in_scale
     v = cc.speed_m_s

@@ -216,9 +216,7 @@ def test_off_the_grid_a_moving_mass_answer_the_masses_do_not_decide_is_refused()
     # regional EMU, german-high track, 5 runs (3 with bridge evidence), GPS errors.  The loaded fit
     # refuses (3.57 Hz against a rival at 3.97 Hz, 4.7 m back).  Given the train's model and the
     # deck's mass, the moving-mass fit answered 3.40 Hz (-13.6 % against n1) with a stated 0.7 %;
-    # the masses leave 49.8 % unexplained against 51.1 % without them (p ~ 0.93), so it is refused.
-    # With the residual weighed by its floor's spectrum both fits land near the truth (loaded 3.93 Hz,
-    # moving-mass 4.01 Hz) but a rival 10 % away explains nearly as much (p ~ 0.9): still refused
+    # the masses leave 49.8 % unexplained against 51.1 % without them (p ~ 0.93), so it is refused
     import re
 
     offgrid = _benchmark_module("identify_offgrid")
@@ -240,8 +238,7 @@ def test_off_the_grid_a_moving_mass_answer_the_masses_do_not_decide_is_refused()
     assert ("the masses do not decide what the loaded fit could not" in r.unloaded_reason
             or "no distinct bridge frequency" in r.unloaded_reason), r.unloaded_reason
     refused = float(re.search(r"(?:the moving-mass fit's|a bridge at) ([0-9.]+) Hz", r.unloaded_reason).group(1))
-    assert abs(refused / spec["n1_hz"] - 1) < 0.03          # the answer it would have given, the rival 10 % away
-    assert re.search(r"more than 10 % away", r.unloaded_reason)
+    assert refused / spec["n1_hz"] - 1 < -0.10                      # the answer it would have given, far off
 
 
 @pytest.mark.slow
@@ -286,7 +283,7 @@ def test_on_rough_track_the_axles_dynamic_loads_keep_the_answer_honest(key):
     # window as its response to their weight (simulated apart: 20-95 %).  With static loads alone, one campaign was
     # answered 8.52 Hz (+16 %) with a stated 0.6 %, another refused with its candidate 15 % off; with the
     # dynamic loads (the bogies' acceleration the other runs predict, where each axle is) the first is
-    # refused (no distinct frequency), the second answered within 1 % of n1, inside its 2-sigma interval
+    # refused (no distinct frequency, or a place that trades off with it), the second answered within 1 % of n1, inside its 2-sigma interval
     bench = _benchmark_module()
     spec = {"kind": "bridge", "key": [9, key], "span_m": 17.0, "level": "mid",
             "n1_hz": bench.level_frequency(17.0, "mid"), "mu_kg_m": bench.mass_per_length(17.0),
@@ -301,7 +298,9 @@ def test_on_rough_track_the_axles_dynamic_loads_keep_the_answer_honest(key):
     r = identify(crossings, train_model=None)
     if key == 0:
         assert static.frequency_hz is not None
-        assert r.frequency_hz is None and r.reason.startswith("no distinct bridge frequency"), r.reason
+        # refused: no distinct frequency, or one that trades off with the bridge's place
+        assert r.frequency_hz is None, r.reason
+        assert r.reason.startswith(("no distinct bridge frequency", "the bridge's place is uncertain")), r.reason
     else:
         assert static.frequency_hz is None
         assert r.frequency_hz is not None, r.reason

@@ -72,15 +72,18 @@ def fit_bridge(cancelled, crossings, span_m: float, band_hz: tuple,
     if response is not None:
         response = _checked_response(response, model, cancelled)
     state = model.initial_state(options.dynamic_loads)
-    if not state.dynamic_loads:
-        return search(model, state, band_hz, options)    # (a given bridge response has nothing to clean)
+    weighed = model.gains is not None
+    if not state.dynamic_loads:                            # (a given bridge response has nothing to clean)
+        return dataclasses.replace(search(model, state, band_hz, options), floor_weighed=weighed)
     # the dynamic loads' stand-in (the other runs' prediction) holds their bridge responses too, as
     # filtered for the run: with a free gain that part acts as a mass on the deck and trades off with
     # the frequency.  The fit of the weight alone models them (unless another fit's response is given);
     # the fitted bridge-induced response leaves the stand-in, and the fit with the dynamic loads follows.
     weight_only = None
     if response is None:
-        weight_only = search(model, dataclasses.replace(state, dynamic_loads=False), band_hz, options)
+        weight_only = dataclasses.replace(search(model, dataclasses.replace(state, dynamic_loads=False), band_hz,
+                                                 options), floor_weighed=weighed)
         response = weight_only.bridge_response_m_s2
     cleaned = model.cleaned(model.on_xs(response))
-    return dataclasses.replace(search(cleaned, state, band_hz, options), weight_only=weight_only)
+    return dataclasses.replace(search(cleaned, state, band_hz, options), weight_only=weight_only,
+                               floor_weighed=weighed)

@@ -136,12 +136,16 @@ class BridgeModel:
         self._lo = lo
         self.run_groups = _train_groups(crossings, runs)
         self.n_groups = int(self.run_groups.max()) + 1
-        raw = np.nan_to_num(cancelled.residual[runs][:, lo:hi][:, self.fit])
-        self.gains, floor = floor_gains(cancelled, runs, raw, self.nfft) if whiten else (None, None)
+        rows = np.nan_to_num(cancelled.residual[runs][:, lo:hi])                  # the modelled stretch
+        # a fitted sample is weighed with the cancelled residual no farther than the stretch's margin less
+        # the filters' reach: data and model columns alike hold what the modelled stretch holds there
+        reach = max(0, min(self.fit.start, self.n_x - self.fit.stop) - h)
+        self.gains, floor = (floor_gains(cancelled, runs, rows[:, self.fit], self.nfft, dx, reach) if whiten
+                             else (None, None))
         mix = self._transfer(cancelled, runs, band_hz, n_knots)
         self.dynamic_stand_in = stand_in(cancelled, crossings, runs, slice(lo, hi), with_dynamic_loads)
         self._dynamic_columns(mix)
-        self._weights_of(cancelled, runs, floor)
+        self._weights_of(rows, floor)
         self.timing = axle_timing(cancelled, crossings, runs, self.xs, dx, span_m)
         self.steps = self.timing.steps_s
         self.nt = self.timing.nt
@@ -182,19 +186,18 @@ class BridgeModel:
         self.G_dyn = (np.ascontiguousarray(np.einsum("klq,lq->qkl", mix, self._bogie_gain))
                       if self.dynamic_stand_in.rows is not None else None)
 
-    def _weights_of(self, cancelled, runs, floor) -> None:
-        """The data on the fitted stretch, each run's power and the runs' weights: each run by its
-        noise (:func:`~ishm.bridgefit.whiten.noise_weights`, ``floor`` the whitened floor's power per
-        sample or None), and every run by its residual power (the plain least squares)."""
-        lo, hi = self._lo, self._lo + self.n_x
-        rows = np.nan_to_num(cancelled.residual[runs][:, lo:hi])
+    def _weights_of(self, rows, floor) -> None:
+        """The data on the fitted stretch (from ``rows``, the residual on the modelled stretch (run,
+        sample), m/s², weighed by :attr:`gains`), each run's power and the runs' weights: each run by
+        its noise (:func:`~ishm.bridgefit.whiten.noise_weights`, ``floor`` the weighed floor's power
+        per sample or None), and every run by its weighed residual power (the plain least squares)."""
         if self.gains is not None:
             rows = np.fft.irfft(np.fft.rfft(rows, self.nfft, axis=1) * self.gains, self.nfft, axis=1)[:, :self.n_x]
         self.fitted_data = rows[:, self.fit]                                                   # (n_run, n_fit)
         self.run_power = np.sum(self.fitted_data ** 2, axis=1)
         self.n_fit = self.fitted_data.shape[1]
         by_noise = noise_weights(self.run_power, None if floor is None else floor * self.n_fit)
-        self.weights = np.stack([by_noise, np.ones(runs.size) / max(float(self.run_power.mean()), 1e-300)])
+        self.weights = np.stack([by_noise, np.ones(self.n_run) / max(float(self.run_power.mean()), 1e-300)])
 
     # -- states and places ----------------------------------------------------------------------
 

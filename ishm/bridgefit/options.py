@@ -73,8 +73,8 @@ class BridgeFitOptions:
     whiten : bool
         Weigh each run's residual and the model's columns by the inverse of its noise's amplitude
         spectrum (the floor measured in the control window plus the model's error) and each run by
-        its noise (:mod:`ishm.bridgefit.whiten`): least squares with the floor as the noise.  False:
-        every wavenumber alike and every run counting equally.
+        its noise (:mod:`ishm.bridgefit.whiten`): least squares with the floor and the model's error
+        as the noise.  False: every wavenumber alike and every run counting equally.
     place_doubt : bool
         Scan the place's uncertainty (:attr:`BridgeFit.place_rel_std`).  False when only the
         fit's misfit is needed: ``place_rel_std`` is then NaN and ``place_range_hz`` (NaN, NaN)

@@ -18,7 +18,8 @@ class BridgeFit:
     frequency_hz, damping_ratio : float
         The candidate with the least misfit: its frequency (Hz) and damping ratio.
     unexplained : float
-        Share of the residual power on the bridge left unexplained by it (0-1).
+        Share of the residual power on the bridge left unexplained by it (0-1), the residual weighed
+        by its noise where :attr:`floor_weighed`.
     frequencies_hz, profile : ndarray
         The misfit over the searched frequencies (at the best damping).
     second_unexplained, second_frequency_hz, second_shift_m : float
@@ -69,6 +70,9 @@ class BridgeFit:
         From the lowest to the highest of those frequencies with the place free, Hz (there can be
         gaps between; the estimate always within; cut at 10 % from it and at the band's edges);
         (NaN, NaN) if not computed.
+    floor_weighed : bool
+        Whether each run's residual was weighed by its noise (:mod:`~ishm.bridgefit.whiten`); False
+        where no control window measured a floor or ``whiten`` was off: every wavenumber alike.
     dynamic_loads : bool
         The axles' dynamic loads were in the model (False: their weight alone, by choice or as
         nothing was predicted).
@@ -119,6 +123,7 @@ class BridgeFit:
     second_frequency_hz: float = float("nan")
     second_shift_m: float = float("nan")
     dynamic_loads: bool = False
+    floor_weighed: bool = False
     weight_only: "BridgeFit | None" = field(repr=False, default=None)
     bridge_response_m_s2: np.ndarray = field(repr=False, default=None)
     transmissibility: np.ndarray = field(repr=False, default=None)
