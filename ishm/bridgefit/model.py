@@ -100,7 +100,7 @@ class BridgeModel:
     fitted_data : ndarray
         The cross-run residual on the fitted stretch (run, sample), m/s², whitened with :attr:`gains`.
     gains : ndarray or None
-        Per run, the floor's whitening gain on the model's FFT grid (run, rfft bin); None: not whitened.
+        Per run, the gain that whitens its noise on the model's FFT grid (run, rfft bin); None: not weighed.
     run_power : ndarray
         Each run's sum of squares of :attr:`fitted_data`.
     weights : ndarray
