@@ -41,7 +41,7 @@ def test_a_white_floor_leaves_the_fit_as_it_is():
     gains, floor = _gains(rng.standard_normal((3, 400)), rng.standard_normal((3, 400)))
     assert gains.shape == (3, NFFT // 2 + 1)
     np.testing.assert_allclose(np.mean(gains ** 2, axis=1), 1.0, rtol=1e-12)     # normalised
-    # a periodogram smoothed over ~4 degrees of freedom scatters by ~50 % rms, the gains by a third of it
+    # a periodogram smoothed to ~4 degrees of freedom scatters by ~70 % rms, the gains by a quarter of it
     assert np.std(gains) < 0.25 and np.all((gains > 0.5) & (gains < 1.6))
     # unit variance per sample, weighed by gains drawn from the same periodogram (quieter bins weigh
     # more: a little below 1)
