@@ -330,7 +330,7 @@ def test_the_dynamic_loads_stand_in_leaves_the_bridge_out(bridge_campaign, plain
     cc = cancel_track(bridge_campaign, max_frequency_hz=30.0)
     band = (3.0, 15.0)
     w = fit_bridge(cc, bridge_campaign, 17.0, band, BridgeFitOptions(dynamic_loads=False))
-    model = BridgeModel(cc, bridge_campaign, 17.0, band, 6, 4.0)
+    model = BridgeModel(cc, bridge_campaign, 17.0, band, 6, 4.0, whiten=True)      # the noise weighing on
     state = model.initial_state(dynamic_loads=False).at(w.shift_m)
     response = model.fitted_response(state, w.frequency_hz, w.damping_ratio)
     fitted = model.fitted_data - model.fit_residuals(state, w.frequency_hz, w.damping_ratio)

@@ -236,7 +236,8 @@ def fit_too_uncertain(bf, u, max_rel_uncertainty: float, n_runs: int = 0) -> str
                 f"is {unc:.2f} Hz ({100 * unc / f_hat:.1f} %, more than {100 * max_rel_uncertainty:g} %; "
                 "the runs share the GPS error of their entry times)")
     if u.weightings_differ:
-        how = (f"each run weighted by its noise; {bf.power_weighted_hz:.2f} ± {u.power_weighted_hz:.2f} Hz weighted by "
+        how = ("each run weighted by its noise" if bf.floor_weighed else "every run weighted equally") + (
+               f"; {bf.power_weighted_hz:.2f} ± {u.power_weighted_hz:.2f} Hz weighted by "
                "residual power")
     else:
         how = "the jackknife over runs with the misfit's curvature"
