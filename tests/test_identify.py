@@ -96,7 +96,7 @@ def test_fit_verdict_weighs_the_plain_fit_only_on_evidence():
                     power_weighted_unexplained=0.10, power_weighted_unexplained_at_estimate=0.10,
                     power_weighted_dof=100.0, curvature_rel_std=0.002, grid_step=0.015, dof=200.0, unexplained=0.2,
                     second_unexplained=0.6, second_frequency_hz=6.5, second_shift_m=0.0, shift_m=0.0, at_edge=False,
-                    place_rel_std=0.0, place_range_hz=(5.0, 5.0))
+                    place_rel_std=0.0, place_range_hz=(5.0, 5.0), floor_weighed=False)
         return types.SimpleNamespace(**{**base, **kw})
 
     jack = np.sqrt(3 / 4 * 2 * 0.01 ** 2)                     # the equal-weight jackknife's standard error
