@@ -485,6 +485,30 @@ def test_half_the_load_models_difference_joins_the_uncertainty(monkeypatch):
                              "axles' loads (7.00 Hz with their dynamic loads, 7.28 ± 0.05 Hz"), reason
 
 
+def test_an_estimate_the_axles_weight_does_not_explain_is_refused():
+    # a campaign of the history benchmark (4 runs, three at 94-96 km/h): the dynamic loads' fit put the bridge at
+    # 4.48 Hz for 6.07 Hz, where the weight alone explained 7 % of the residual: with 14 parameters and 216 samples
+    # F = (0.07/14)/(0.93/202) = 1.09, p = 0.37 against no bridge at all, so it is refused
+    from types import SimpleNamespace
+
+    from scipy.special import fdtrc
+
+    from ishm.identification import refusals
+
+    freqs = np.array([4.0, 5.0, 6.0])
+    weight_only = SimpleNamespace(frequencies_hz=freqs, profile=np.array([0.93, 0.93, 0.87]), n_parameters=12,
+                                  dof=216.0, frequency_hz=5.92)
+    reason = refusals.weight_explains_nothing(SimpleNamespace(frequency_hz=4.48, weight_only=weight_only))
+    expected = fdtrc(14, 202, (0.07 / 14) / (0.93 / 202))
+    assert expected > refusals.DISTINCT_LEVEL
+    assert reason.startswith("a bridge at 4.48 Hz explains the residual only through the axles' dynamic loads")
+    assert f"explains 7 % of it (p = {expected:.2f} against no bridge)" in reason and "best at 5.92 Hz" in reason
+    # where the weight explains a quarter of the residual (F = 4.9, p ~ 1e-7) the estimate stands
+    weight_only.profile = np.array([0.75, 0.75, 0.70])
+    assert refusals.weight_explains_nothing(SimpleNamespace(frequency_hz=4.48, weight_only=weight_only)) is None
+    assert refusals.weight_explains_nothing(SimpleNamespace(frequency_hz=4.48, weight_only=None)) is None
+
+
 @pytest.mark.slow
 def test_the_moving_mass_fit_is_not_confidently_wrong_where_the_load_models_disagreed():
     # a campaign of benchmarks/identify_offgrid.py --seed 2 (#25): 26.8 m, n1 4.53 Hz, 9.3 t/m, the regional

@@ -117,7 +117,7 @@ class BridgeModel:
 
     def __init__(self, cancelled, crossings, span_m: float, band_hz: tuple, n_knots: int, max_shift_m: float = 0.0,
                  axle_mass_ratio: float = 0.0, axle_mass_matrices=None, with_dynamic_loads: bool = True,
-                 whiten: bool = False):
+                 whiten: bool = True):
         x = cancelled.x_m
         dx = float(x[1] - x[0])
         runs = np.flatnonzero(cancelled.used)

@@ -74,9 +74,7 @@ class BridgeFitOptions:
         Weigh each run's residual and the model's columns by the inverse of its noise's amplitude
         spectrum (the floor measured in the control window plus the model's error) and each run by
         its noise (:mod:`ishm.bridgefit.whiten`): least squares with the floor and the model's error
-        as the noise.  False (the default): every wavenumber alike and every run counting equally —
-        with the weighing one campaign of the history benchmark was answered confidently wrong
-        (docs/history.md), so it is not the default yet.
+        as the noise (the default).  False: every wavenumber alike and every run counting equally.
     place_doubt : bool
         Scan the place's uncertainty (:attr:`BridgeFit.place_rel_std`).  False when only the
         fit's misfit is needed: ``place_rel_std`` is then NaN and ``place_range_hz`` (NaN, NaN)
@@ -103,7 +101,7 @@ class BridgeFitOptions:
     dynamic_loads: bool = True
     bridge_response_m_s2: np.ndarray | None = dataclasses.field(default=None, repr=False)
     place_doubt: bool = True
-    whiten: bool = False
+    whiten: bool = True
 
     def __post_init__(self):
         object.__setattr__(self, "damping", tuple(self.damping))

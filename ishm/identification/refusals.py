@@ -204,6 +204,29 @@ def not_distinct(bf, n_parameters: int) -> str | None:
             f"({where}p = {p_value:.2f})" + _runs_that_would_distinguish(bf, p))
 
 
+def weight_explains_nothing(bf) -> str | None:
+    """With the axles' weight alone (``bf.weight_only``, its misfit profile at its own place and
+    damping) a bridge at the estimate must explain the residual: F test against no bridge at all at
+    :data:`DISTINCT_LEVEL`, all the weight-only fit's parameters in the numerator.  The weight is the
+    load every bridge feels; an estimate that only the dynamic loads' stand-in (with its free gain)
+    explains is not the bridge's.  None without a weight-only fit."""
+    from ishm.bridgefit import better_fit_p_value
+
+    bf_w = bf.weight_only
+    if bf_w is None:
+        return None
+    f_hat = bf.frequency_hz
+    unexplained = float(np.interp(np.log(f_hat), np.log(bf_w.frequencies_hz), bf_w.profile))
+    p = bf_w.n_parameters + 2
+    p_value = better_fit_p_value(1.0, unexplained, p, p, bf_w.dof)
+    if p_value <= DISTINCT_LEVEL:
+        return None
+    return (f"a bridge at {f_hat:.2f} Hz explains the residual only through the axles' dynamic loads (the "
+            f"bogies' acceleration standing for them, with a free gain): driven by their weight alone it "
+            f"explains {100 * (1 - unexplained):.0f} % of it (p = {p_value:.2f} against no bridge), and the "
+            f"weight alone fits best at {bf_w.frequency_hz:.2f} Hz")
+
+
 def _runs_that_would_distinguish(bf, n_parameters: int) -> str:
     """How many runs like the campaign's (the fitted track's degrees of freedom growing with them) would
     make the distinctness test of :func:`not_distinct` pass, if the estimate's edge over the rival is
@@ -478,7 +501,7 @@ RULES = {
     "cancellation": (too_few_crossings, no_cancellation, too_few_share_the_track, run_shows_no_bridge,
                      campaign_shows_no_bridge),
     "verdict": (no_bridge_fit, too_few_jackknife_runs, at_band_edge, misfit_not_convex, band_too_narrow,
-                too_little_track, not_distinct, fit_too_uncertain, depends_on_load_model),
+                too_little_track, not_distinct, fit_too_uncertain, weight_explains_nothing, depends_on_load_model),
     "unloaded": (moving_mass_too_few_runs, weighing_does_not_settle, weighing_swing_too_uncertain,
                  masses_do_not_decide, moving_mass_too_uncertain),
     "baselines": (too_few_evidence_runs, spectrum_without_peak, jackknife_without_peak, too_few_jackknife_runs, spectrum_runs_disagree,
