@@ -503,7 +503,7 @@ def test_an_estimate_the_axles_weight_does_not_explain_is_refused():
     assert expected > refusals.DISTINCT_LEVEL
     assert reason.startswith("a bridge at 4.48 Hz explains the residual only through the axles' dynamic loads")
     assert f"explains 7 % of it (p = {expected:.2f} against no bridge)" in reason and "best at 5.92 Hz" in reason
-    # where the weight explains a quarter of the residual (F = 4.9, p ~ 1e-7) the estimate stands
+    # where the weight explains a quarter of the residual (F = 4.8, p ~ 1e-7) the estimate stands
     weight_only.profile = np.array([0.75, 0.75, 0.70])
     assert refusals.weight_explains_nothing(SimpleNamespace(frequency_hz=4.48, weight_only=weight_only)) is None
     assert refusals.weight_explains_nothing(SimpleNamespace(frequency_hz=4.48, weight_only=None)) is None

@@ -138,14 +138,15 @@ def model_dependence(bf, unc: float, band, max_rel_uncertainty, loaded=None) -> 
 
 def judge_fit(bf, band, max_rel_uncertainty, loaded=None) -> Verdict:
     """A bridge fit's uncertainty (Hz) and reason to refuse (or None): :func:`fit_verdict`, then, with the
-    axles' dynamic loads in its model, whether their weight alone explains anything at the estimate
-    (:func:`~ishm.identification.refusals.weight_explains_nothing`) and how much it depends on that model (:func:`model_dependence`,
-    ``loaded`` the loaded fit whose term a moving-mass fit without a weight-only fit carries)."""
+    axles' dynamic loads in its model, whether their weight alone explains the residual at the
+    estimate (:func:`~ishm.identification.refusals.weight_explains_nothing`) and how much it depends
+    on that model (:func:`model_dependence`, ``loaded`` the loaded fit whose term a moving-mass fit
+    without a weight-only fit carries)."""
     unc, reason = fit_verdict(bf, band, max_rel_uncertainty)
     if reason is None and bf.dynamic_loads:
         reason = refusals.weight_explains_nothing(bf)
-    if reason is None and bf.dynamic_loads:
-        unc, reason = model_dependence(bf, unc, band, max_rel_uncertainty, loaded=loaded)
+        if reason is None:
+            unc, reason = model_dependence(bf, unc, band, max_rel_uncertainty, loaded=loaded)
     return Verdict(unc, reason)
 
 
