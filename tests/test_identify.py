@@ -510,6 +510,29 @@ def test_an_estimate_the_axles_weight_does_not_explain_is_refused():
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("day, f_true_hz", [(111, 6.067), (204, 5.790)])
+def test_history_campaigns_the_dynamic_loads_alone_explain_are_refused(tmp_path, day, f_true_hz):
+    # two campaigns of benchmarks/history_year.py (B2-20m, 4 runs, three of them at one speed, the bridge
+    # near the bogies' own mode): with the noise weighing the dynamic loads' fit put the bridge 26 % low
+    # (4.48 and 4.28 Hz) with a stated 2 %, where the axles' weight alone explains 7 % and 1 % of the
+    # residual.  They are refused, for that; the weight-only fit is near the truth (5.92 and 5.94 Hz)
+    import argparse
+    from pathlib import Path
+
+    from ishm.io import read_crossing
+
+    bench = _benchmark_module("history_year")
+    args = argparse.Namespace(days=365, every=3, runs=(4, 8), damage_day=240, seed=1, data=tmp_path)
+    times, temps = bench.temperature_series(args.days, args.seed)
+    spec = next(s for s in bench.campaign_specs(args, times, temps) if s["bridge"] == "B2-20m" and s["day"] == day)
+    assert spec["f_hz"] == pytest.approx(f_true_hz, abs=5e-4)
+    bench.simulate_campaign(spec)
+    r = identify([read_crossing(p) for p in sorted(Path(spec["folder"]).glob("*.npz"))])
+    assert r.frequency_hz is None, (r.frequency_hz, r.uncertainty_hz)
+    assert r.reason.startswith("a bridge at ") and "only through the axles' dynamic loads" in r.reason, r.reason
+
+
+@pytest.mark.slow
 def test_the_moving_mass_fit_is_not_confidently_wrong_where_the_load_models_disagreed():
     # a campaign of benchmarks/identify_offgrid.py --seed 2 (#25): 26.8 m, n1 4.53 Hz, 9.3 t/m, the regional
     # EMU, 6 runs.  The loaded fit refused: 3.91 Hz with the axles' dynamic loads, 4.49 Hz with their weight
