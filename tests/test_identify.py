@@ -487,26 +487,33 @@ def test_half_the_load_models_difference_joins_the_uncertainty(monkeypatch):
 
 def test_an_estimate_the_axles_weight_does_not_explain_is_refused():
     # a campaign of the history benchmark (4 runs, three at 94-96 km/h): the dynamic loads' fit put the bridge at
-    # 4.48 Hz for 6.07 Hz, where the weight alone explained 7 % of the residual: with 14 parameters and 216 samples
-    # F = (0.07/14)/(0.93/202) = 1.09, p = 0.37 against no bridge at all, so it is refused
+    # 4.48 Hz for 6.07 Hz, where the same bridge driven by the weight alone explained 7 % of the residual: with 14
+    # parameters and 216 samples F = (0.07/14)/(0.93/202) = 1.09, p = 0.37 against no bridge at all: refused
     from types import SimpleNamespace
 
     from scipy.special import fdtrc
 
     from ishm.identification import refusals
 
-    freqs = np.array([4.0, 5.0, 6.0])
-    weight_only = SimpleNamespace(frequencies_hz=freqs, profile=np.array([0.93, 0.93, 0.87]), n_parameters=12,
-                                  dof=216.0, frequency_hz=5.92)
-    reason = refusals.weight_explains_nothing(SimpleNamespace(frequency_hz=4.48, weight_only=weight_only))
+    weight_only = SimpleNamespace(n_parameters=12, dof=216.0, frequency_hz=5.92, frequencies_hz=np.array([4.48, 6.0]),
+                                  profile=np.array([0.93, 0.87]))
+    reason = refusals.weight_explains_nothing(SimpleNamespace(frequency_hz=4.48, weight_only=weight_only,
+                                                              weight_unexplained=0.93))
     expected = fdtrc(14, 202, (0.07 / 14) / (0.93 / 202))
     assert expected > refusals.DISTINCT_LEVEL
-    assert reason.startswith("a bridge at 4.48 Hz explains the residual only through the axles' dynamic loads")
+    assert reason.startswith("the axles' weight does not explain the estimate: a bridge at 4.48 Hz explains")
     assert f"explains 7 % of it (p = {expected:.2f} against no bridge)" in reason and "best at 5.92 Hz" in reason
-    # where the weight explains a quarter of the residual (F = 4.8, p ~ 1e-7) the estimate stands
-    weight_only.profile = np.array([0.75, 0.75, 0.70])
-    assert refusals.weight_explains_nothing(SimpleNamespace(frequency_hz=4.48, weight_only=weight_only)) is None
-    assert refusals.weight_explains_nothing(SimpleNamespace(frequency_hz=4.48, weight_only=None)) is None
+    # the better of the two bridges counts: the weight-only fit's own at 4.48 Hz leaves 0.93 on its profile too
+    reason = refusals.weight_explains_nothing(SimpleNamespace(frequency_hz=4.48, weight_only=weight_only,
+                                                              weight_unexplained=0.97))
+    assert f"explains 7 % of it (p = {expected:.2f} against no bridge)" in reason
+    # where the weight explains a quarter of the residual (F = 4.8, p ~ 1e-7), or all of it, the estimate stands
+    for unexplained in (0.75, 0.0):
+        assert refusals.weight_explains_nothing(SimpleNamespace(frequency_hz=4.48, weight_only=weight_only,
+                                                                weight_unexplained=unexplained)) is None
+    # without a weight-only fit there is nothing to test
+    assert refusals.weight_explains_nothing(SimpleNamespace(frequency_hz=4.48, weight_only=None,
+                                                            weight_unexplained=float("nan"))) is None
 
 
 @pytest.mark.slow
@@ -529,7 +536,7 @@ def test_history_campaigns_the_dynamic_loads_alone_explain_are_refused(tmp_path,
     bench.simulate_campaign(spec)
     r = identify([read_crossing(p) for p in sorted(Path(spec["folder"]).glob("*.npz"))])
     assert r.frequency_hz is None, (r.frequency_hz, r.uncertainty_hz)
-    assert r.reason.startswith("a bridge at ") and "only through the axles' dynamic loads" in r.reason, r.reason
+    assert r.reason.startswith("the axles' weight does not explain the estimate"), r.reason
 
 
 @pytest.mark.slow

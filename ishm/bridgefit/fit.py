@@ -10,6 +10,7 @@ from ishm.bridgefit.model import BridgeModel
 from ishm.bridgefit.options import BridgeFitOptions
 from ishm.bridgefit.result import BridgeFit
 from ishm.bridgefit.search import search
+from ishm.bridgefit.state import ModelState
 from ishm.errors import ParameterError
 
 __all__ = ["fit_bridge"]
@@ -85,5 +86,10 @@ def fit_bridge(cancelled, crossings, span_m: float, band_hz: tuple,
                                                  options), floor_weighed=weighed)
         response = weight_only.bridge_response_m_s2
     cleaned = model.cleaned(model.on_xs(response))
-    return dataclasses.replace(search(cleaned, state, band_hz, options), weight_only=weight_only,
+    bf = search(cleaned, state, band_hz, options)
+    weight_unexplained = float("nan")
+    if weight_only is not None:                # the estimate's bridge driven by the weight alone
+        weight_unexplained = float(model.misfits(ModelState(bf.shift_m, False), bf.frequency_hz, bf.damping_ratio,
+                                                 leave_out=False)[0][0])
+    return dataclasses.replace(bf, weight_only=weight_only, weight_unexplained=weight_unexplained,
                                floor_weighed=weighed)

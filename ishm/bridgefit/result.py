@@ -80,6 +80,10 @@ class BridgeFit:
         With the dynamic loads: the fit of the axles' weight alone, made first (its bridge-induced
         response is taken out of the dynamic loads' stand-in); a second model of the same residuals.
         None without the dynamic loads, or when another fit's response was given to clean with.
+    weight_unexplained : float
+        With :attr:`weight_only`: the share of the residual power (0-1, weighed as :attr:`unexplained`)
+        that the estimate's bridge (its frequency, damping and place) driven by the axles' weight
+        alone leaves unexplained; NaN without.
     transmissibility : ndarray
         The fitted vehicle transmissibility at the estimate, complex, fitted to all runs and with each
         run left out in turn (shape (1 + run,)), times the axles' load over the loaded modal mass
@@ -125,5 +129,6 @@ class BridgeFit:
     dynamic_loads: bool = False
     floor_weighed: bool = False
     weight_only: "BridgeFit | None" = field(repr=False, default=None)
+    weight_unexplained: float = float("nan")
     bridge_response_m_s2: np.ndarray = field(repr=False, default=None)
     transmissibility: np.ndarray = field(repr=False, default=None)

@@ -19,7 +19,8 @@ __all__ = ["RULES", "CROSS_RUN_LEVEL", "DISTINCT_LEVEL", "MIN_CROSS_RUN_RUNS", "
 #: Level of the per-run test that the cross-run residual on the bridge exceeds its control floor.
 CROSS_RUN_LEVEL = 1e-3
 #: Level of the test that the best bridge model explains the residuals better than any other >10 % away
-#: (and of the tests of the power-weighted fit and of the masses, which use the same F statistic).
+#: (and of the tests of the power-weighted fit, of the masses and of the axles' weight at the estimate, which
+#: use the same F statistic).
 DISTINCT_LEVEL = 0.05
 #: Below this combined p-value (but above :data:`CROSS_RUN_LEVEL`) the runs show an excess over the track
 #: floor too weak to answer: the refusal then says how many runs of the same strength would decide.
@@ -205,26 +206,31 @@ def not_distinct(bf, n_parameters: int) -> str | None:
 
 
 def weight_explains_nothing(bf) -> str | None:
-    """With the axles' weight alone (``bf.weight_only``, its misfit profile at its own place and
-    damping) a bridge at the estimate must explain the residual: F test against no bridge at all at
-    :data:`DISTINCT_LEVEL`, all the weight-only fit's parameters in the numerator.  The weight is the
-    load every bridge feels; an estimate that only the dynamic loads' stand-in (with its free gain)
-    explains is not the bridge's.  None without a weight-only fit."""
+    """A bridge at the estimate's frequency driven by the axles' weight alone must explain the
+    residual: F test against no bridge at all at :data:`DISTINCT_LEVEL`, all the weight-only fit's
+    parameters in the numerator, for the better of two such bridges: the estimate's own (its damping
+    and place, :attr:`~ishm.bridgefit.BridgeFit.weight_unexplained`) and the weight-only fit's at that
+    frequency (its profile, at its own damping and place).  The weight is the load every bridge
+    feels; an estimate that only the dynamic loads' stand-in (with its free gain) explains is not
+    the bridge's.  None without a weight-only fit."""
     from ishm.bridgefit import better_fit_p_value
 
     bf_w = bf.weight_only
     if bf_w is None:
         return None
-    f_hat = bf.frequency_hz
-    unexplained = float(np.interp(np.log(f_hat), np.log(bf_w.frequencies_hz), bf_w.profile))
+    on_profile = float(np.interp(np.log(bf.frequency_hz), np.log(bf_w.frequencies_hz), bf_w.profile))
+    unexplained = float(np.fmin(bf.weight_unexplained, on_profile))         # (fmin: NaN if not computed)
+    if not unexplained > 0:                          # nothing left unexplained: the weight explains it all
+        return None
     p = bf_w.n_parameters + 2
     p_value = better_fit_p_value(1.0, unexplained, p, p, bf_w.dof)
     if p_value <= DISTINCT_LEVEL:
         return None
-    return (f"a bridge at {f_hat:.2f} Hz explains the residual only through the axles' dynamic loads (the "
-            f"bogies' acceleration standing for them, with a free gain): driven by their weight alone it "
-            f"explains {100 * (1 - unexplained):.0f} % of it (p = {p_value:.2f} against no bridge), and the "
-            f"weight alone fits best at {bf_w.frequency_hz:.2f} Hz")
+    return (f"the axles' weight does not explain the estimate: a bridge at {bf.frequency_hz:.2f} Hz explains the "
+            f"residual only through the axles' dynamic loads (the bogies' acceleration standing for them, with "
+            f"a free gain); driven by their weight alone, the same bridge explains {100 * (1 - unexplained):.0f} % "
+            f"of it (p = {p_value:.2f} against no bridge), and the weight alone fits best at "
+            f"{bf_w.frequency_hz:.2f} Hz")
 
 
 def _runs_that_would_distinguish(bf, n_parameters: int) -> str:
