@@ -219,7 +219,7 @@ def weight_explains_nothing(bf) -> str | None:
     if bf_w is None:
         return None
     on_profile = float(np.interp(np.log(bf.frequency_hz), np.log(bf_w.frequencies_hz), bf_w.profile))
-    unexplained = float(np.fmin(bf.weight_unexplained, on_profile))         # (fmin: NaN if not computed)
+    unexplained = float(np.fmin(bf.weight_unexplained, on_profile))      # (fmin passes over a NaN: not computed)
     if not unexplained > 0:                          # nothing left unexplained: the weight explains it all
         return None
     p = bf_w.n_parameters + 2
@@ -228,9 +228,9 @@ def weight_explains_nothing(bf) -> str | None:
         return None
     return (f"the axles' weight does not explain the estimate: a bridge at {bf.frequency_hz:.2f} Hz explains the "
             f"residual only through the axles' dynamic loads (the bogies' acceleration standing for them, with "
-            f"a free gain); driven by their weight alone, the same bridge explains {100 * (1 - unexplained):.0f} % "
-            f"of it (p = {p_value:.2f} against no bridge), and the weight alone fits best at "
-            f"{bf_w.frequency_hz:.2f} Hz")
+            f"a free gain); driven by their weight alone, a bridge at that frequency explains "
+            f"{100 * (1 - unexplained):.0f} % of it (p = {p_value:.2f} against no bridge), and the weight alone fits "
+            f"best at {bf_w.frequency_hz:.2f} Hz")
 
 
 def _runs_that_would_distinguish(bf, n_parameters: int) -> str:
