@@ -69,8 +69,9 @@ leaves unexplained is the misfit; the frequency and damping with the least
 misfit are the estimate, found by an explicit search over the bridge's place,
 frequency and damping (:mod:`~ishm.bridgefit.search`).
 
-6. the noise (``BridgeFitOptions(whiten=False)`` leaves it out): what the runs do not share (wheel roughness new in every run,
-   out-of-roundness at a new angle, sensor noise) is the residual's floor,
+6. the noise (``BridgeFitOptions(whiten=False)`` leaves it out): what the
+   runs do not share (wheel roughness new in every run, out-of-roundness at a
+   new angle, sensor noise) is the residual's floor,
    which the control window off the bridge measures, and it is far from
    white (the bogies' own modes carry most of it).  Each run's residual and
    the model's columns are divided, wavenumber by wavenumber, by the
