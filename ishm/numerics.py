@@ -11,8 +11,8 @@ where it calls them).
 from __future__ import annotations
 
 import numpy as np
-from scipy.special import fdtrc
 
+from ishm.distributions import f_sf
 from ishm.errors import ParameterError
 
 __all__ = ["MAX_EVALUATIONS", "golden_min", "bounded_min", "parabolic_min", "fast_length", "pow2_at_least", "shifted",
@@ -215,7 +215,7 @@ def better_fit_p_value(m_other: float, m_best: float, n_differ: int, n_parameter
     if not (dof - n_parameters >= 1 and m_best > 0) or m_other <= m_best:
         return 1.0
     F = ((m_other - m_best) / n_differ) / (m_best / (dof - n_parameters))
-    return float(fdtrc(n_differ, dof - n_parameters, F))
+    return float(f_sf(n_differ, dof - n_parameters, F))
 
 
 def jackknife_pick(y: np.ndarray, i: int, n_parameters: int, dof: float, level: float = 0.05) -> int:

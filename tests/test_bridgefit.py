@@ -268,6 +268,24 @@ def test_options_refuse_the_axles_mass_given_twice_or_negative():
     assert BridgeFitOptions(damping=[0.01, 0.02]).damping == (0.01, 0.02)      # held as a tuple
 
 
+def test_the_contact_sampler_is_each_bogies_weighted_read_of_two_neighbouring_steps():
+    # at the x-th position bogie b of run k reads q at steps[k, 2b + s] + x, weighted: a plain loop
+    from ishm.bridgefit.placement import ContactSampler
+
+    rng = np.random.default_rng(3)
+    n_run, n_bogie, n_x, nt = 3, 2, 7, 20
+    j0 = rng.integers(0, nt - n_x - 1, size=(n_run, n_bogie))
+    steps = np.stack([j0, j0 + 1], axis=-1).reshape(n_run, -1)
+    weights = rng.normal(size=(n_run, 2 * n_bogie, n_x))
+    q = rng.normal(size=(4, n_run, nt))
+    expected = np.zeros((4, n_run, n_x))
+    for k in range(n_run):
+        for c in range(2 * n_bogie):
+            for x in range(n_x):
+                expected[:, k, x] += weights[k, c, x] * q[:, k, steps[k, c] + x]
+    np.testing.assert_allclose(ContactSampler(steps, weights)(q), expected, rtol=1e-12, atol=1e-12)
+
+
 def test_a_placement_is_the_same_whether_the_steps_are_per_run_or_per_step():
     # runs whose speed changes carry one time step per step of each run, (run, t); a placement
     # depends on the axles' positions per step only, so constant steps given either way agree
@@ -276,11 +294,9 @@ def test_a_placement_is_the_same_whether_the_steps_are_per_run_or_per_step():
     n, nt, n_x, dx = 2, 120, 30, 0.25
     x_first = np.array([[-5.0, -7.5, -22.5, -25.0], [-4.0, -6.5, -21.5, -24.0]])
     j0 = np.array([[10], [12]])
-    cols = (np.arange(n) * nt)[:, None, None] + j0[:, None, :] + np.arange(n_x)[None, :, None]
     common = dict(x_first=x_first, n_steps=np.array([110, 120]), nt=nt, frac=np.array([[0.3], [0.6]]),
                   xb=np.zeros((n, 1, 2, n_x)) + np.arange(n_x) * dx - np.array([0.0, 2.5])[:, None],
-                  bogie_weight=np.full((n, 1), 0.5), sampler_cols=np.stack([cols, cols + 1], axis=-1).ravel(),
-                  sampler_ptr=np.arange(0, 2 * n * n_x + 1, 2))
+                  bogie_weight=np.full((n, 1), 0.5), sampler_steps=np.stack([j0, j0 + 1], axis=-1))
     steps = np.array([dx / 30.0, dx / 40.0])
     kw = dict(span_m=6.0, dx=dx, n_x=n_x, axle_mass_ratio=0.01, nodes=None, sensor_lead=np.array([1.0, 1.0]),
               x0_m=-1.0)
@@ -289,4 +305,5 @@ def test_a_placement_is_the_same_whether_the_steps_are_per_run_or_per_step():
     assert per_run.loads.shape == per_step.loads.shape == (n, nt) and per_run.loads.any()
     np.testing.assert_array_equal(per_run.loads, per_step.loads)
     np.testing.assert_array_equal(per_run.added, per_step.added)
-    assert (per_run.sampler != per_step.sampler).nnz == 0
+    np.testing.assert_array_equal(per_run.sampler.steps, per_step.sampler.steps)
+    np.testing.assert_array_equal(per_run.sampler.weights, per_step.sampler.weights)

@@ -361,7 +361,7 @@ class BridgeModel:
             q = modal_response(flat, self.steps, freqs, zeta, self._powers)   # (f, load·run, t)
         else:
             q = moving_mass_response(flat, np.tile(p.added, (n_load, 1)), steps, freqs, zeta)
-        out = (p.sampler @ q.reshape(freqs.size * n_load, -1).T).T.reshape(freqs.size, n_load, n_run, self.n_x)
+        out = p.sampler(q.reshape(freqs.size, n_load, n_run, -1))                   # (f, load, run, x)
         return out[:, 0] if loads.ndim == 2 else out
 
     def _added_at(self, p: Placement, log_f: np.ndarray) -> np.ndarray:

@@ -11,7 +11,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from scipy.special import fdtri
+
+from ishm.distributions import f_isf
 
 __all__ = ["PLACE_LEVEL", "MisfitPoint", "NO_POINT", "PlaceDoubt", "place_doubt"]
 
@@ -141,7 +142,7 @@ def place_doubt(model, state, band_hz, f_hat: float, zeta: float, best: float, s
     here = state.shift_m
     step = 0.5 * float(shifts[1] - shifts[0])
     places = np.append(np.arange(shifts[0], shifts[-1] + 1e-9, step), here)
-    level_factor = 1.0 + n_par * fdtri(n_par, dof - n_par, 1.0 - PLACE_LEVEL) / (dof - n_par)
+    level_factor = 1.0 + n_par * f_isf(n_par, dof - n_par, PLACE_LEVEL) / (dof - n_par)
 
     def scan(s):                                        # (place, frequency) at the fine steps s
         used, m = model.misfits_at_shifts(state, f_hat * np.exp(s * h / 3), zeta, places, leave_out=False)

@@ -14,11 +14,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 
 from ishm.crossrun import run_times_s
 from ishm.errors import ParameterError
 
-__all__ = ["AxleTiming", "AddedMassNodes", "Placement", "axle_timing", "added_mass_nodes", "placement"]
+__all__ = ["AxleTiming", "AddedMassNodes", "ContactSampler", "Placement", "axle_timing", "added_mass_nodes", "placement"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -44,8 +45,9 @@ class AxleTiming:
         of the stretch, m (padded axles at −1e9 m).
     bogie_weight : ndarray
         (run, bogie): each bogie's share of the train mean over its number of axles.
-    sampler_cols, sampler_ptr : ndarray
-        The column indices and row pointers of the sparse sampler (row (run, x), two steps per bogie).
+    sampler_steps : ndarray
+        (run, bogie, 2): the two time steps each bogie's first axle is between when it is at the
+        stretch's first position (the contact at the stretch's x-th position reads x steps later).
     """
 
     x_first: np.ndarray
@@ -55,8 +57,7 @@ class AxleTiming:
     frac: np.ndarray
     xb: np.ndarray
     bogie_weight: np.ndarray
-    sampler_cols: np.ndarray
-    sampler_ptr: np.ndarray
+    sampler_steps: np.ndarray
 
 
 def _run_axles(c, v: float, entry: float, xs: np.ndarray, dx: float, span_m: float) -> tuple:
@@ -138,13 +139,9 @@ def axle_timing(cancelled, crossings, runs: np.ndarray, xs: np.ndarray, dx: floa
         j0[i, :j.size], frac[i, :j.size] = j, f
         xb_all[i, :j.size, :xb.shape[1]] = xb
         bogie_weight[i, :j.size] = share / n_axles
-    # the sampler's pattern: row (run, x) takes each bogie's q at two neighbouring steps
-    x = np.arange(n_x)
-    cols = (np.arange(n) * nt)[:, None, None] + j0[:, None, :] + x[None, :, None]   # (run, x, bogie)
-    sampler_cols = np.stack([cols, cols + 1], axis=-1).ravel()
-    sampler_ptr = np.arange(0, sampler_cols.size + 1, 2 * n_b)
+    # the sampler's pattern: at the stretch's x-th position each bogie reads q at two neighbouring steps
     return AxleTiming(x_first=x_first, steps_s=np.array(steps), n_steps=np.array(n_steps), nt=nt, frac=frac,
-                      xb=xb_all, bogie_weight=bogie_weight, sampler_cols=sampler_cols, sampler_ptr=sampler_ptr)
+                      xb=xb_all, bogie_weight=bogie_weight, sampler_steps=np.stack([j0, j0 + 1], axis=-1))
 
 
 @dataclass(frozen=True, eq=False)
@@ -240,6 +237,28 @@ def added_mass_nodes(matrices, timing: AxleTiming, n_axles, runs, band_hz, max_s
 
 
 @dataclass(frozen=True, eq=False)
+class ContactSampler:
+    """The train mean of every run's contact displacement from the modal coordinate q on the time grid.
+
+    At the stretch's x-th position, bogie b of run k reads q at the steps ``steps[k, 2b + s] + x``
+    (s = 0, 1: the two steps its first axle is between) with the weight ``weights[k, 2b + s, x]``
+    (its axles' mode shape there, its share of the train mean and the linear interpolation).
+    """
+
+    steps: np.ndarray            # (run, 2·bogie), int
+    weights: np.ndarray          # (run, 2·bogie, x)
+
+    def __call__(self, q: np.ndarray) -> np.ndarray:
+        """The contact displacement (…, run, x) from q (…, run, t) (the units of q)."""
+        n_run, _, n_x = self.weights.shape
+        windows = sliding_window_view(q, n_x, axis=-1)                  # (…, run, t − n_x + 1, x), a view
+        out = np.empty(q.shape[:-1] + (n_x,))
+        for k in range(n_run):                    # run by run: what is read at once stays small
+            out[..., k, :] = np.einsum("...cx,cx->...x", windows[..., k, self.steps[k], :], self.weights[k])
+        return out
+
+
+@dataclass(frozen=True, eq=False)
 class Placement:
     """The model's loads and contact sampler with the bridge at [shift_m, shift_m + span] (m).
 
@@ -257,8 +276,8 @@ class Placement:
         The axles' added modal mass Σ m·φ² (run, t) for a mass per axle, or None.
     added_nodes : ndarray or None
         With mass matrices: a(t) at each frequency node (node, run, t), or None.
-    sampler : scipy.sparse.csr_matrix
-        The train mean of every run's contact displacement from the flattened modal coordinate.
+    sampler : ContactSampler
+        The train mean of every run's contact displacement from the modal coordinate.
     """
 
     shift_m: float
@@ -266,7 +285,7 @@ class Placement:
     dynamic_at: tuple | None
     added: np.ndarray | None
     added_nodes: np.ndarray | None
-    sampler: object
+    sampler: ContactSampler
 
 
 def placement(timing: AxleTiming, shift_m: float, *, span_m: float, dx: float, n_x: int, axle_mass_ratio: float,
@@ -278,8 +297,6 @@ def placement(timing: AxleTiming, shift_m: float, *, span_m: float, dx: float, n
     ``sensor_lead`` (per run, m: the sensors behind a bogie's first axle) is given with the dynamic
     loads' term, None without; ``x0_m`` is the campaign grid's first position, m.
     """
-    from scipy.sparse import csr_matrix
-
     s = float(shift_m)
     L, n_run, nt = span_m, timing.steps_s.shape[0], timing.nt
 
@@ -313,10 +330,8 @@ def placement(timing: AxleTiming, shift_m: float, *, span_m: float, dx: float, n
         added_nodes = (1.0 - w) * first + w * at0[:, :, pad - k - 1:pad - k - 1 + nt]
     # the mode shape under each bogie's axles, averaged over its axles and weighted by its channels
     phi = shape(timing.xb - s).sum(axis=2) * timing.bogie_weight[..., None]                # (run, bogie, x)
-    phi = phi.transpose(0, 2, 1)                                                        # (run, x, bogie)
-    w1 = timing.frac[:, None, :] * phi                # linear interpolation between the two steps
-    data = np.stack([phi - w1, w1], axis=-1).ravel()
-    # the train mean of every run's contact displacement as one sparse map of the flattened q
-    sampler = csr_matrix((data, timing.sampler_cols, timing.sampler_ptr), shape=(n_run * n_x, n_run * nt))
+    w1 = timing.frac[..., None] * phi                 # linear interpolation between the two steps
+    weights = np.stack([phi - w1, w1], axis=2).reshape(n_run, -1, n_x)                  # (run, 2·bogie, x)
+    sampler = ContactSampler(steps=timing.sampler_steps.reshape(n_run, -1), weights=weights)
     return Placement(shift_m=s, loads=loads, dynamic_at=dynamic_at, added=added, added_nodes=added_nodes,
                      sampler=sampler)

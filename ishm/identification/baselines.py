@@ -21,8 +21,8 @@ import logging
 import time
 
 import numpy as np
-from scipy.special import fdtrc          # F distribution's survival function (scipy.stats is slow to import)
 
+from ishm.distributions import f_sf
 from ishm.errors import ParameterError
 from ishm.identification import refusals
 from ishm.identification.cancel import cancel
@@ -238,7 +238,7 @@ def _excess_significance(p_on, p_off, in_band, n_windows: int, duration_s: float
     if not np.isfinite(r_max):
         return 0.0
     dof = 2 * max(1, n_windows)
-    return float(min(1.0, max(1.0, width_hz * duration_s) * fdtrc(dof, dof, r_max)))
+    return float(min(1.0, max(1.0, width_hz * duration_s) * f_sf(dof, dof, r_max)))
 
 
 def _aligned_windows(c, groups) -> tuple:

@@ -16,8 +16,8 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import fdtrc          # F distribution's survival function (scipy.stats is slow to import)
 
+from ishm.distributions import f_sf
 from ishm.errors import ParameterError
 from ishm.identification import refusals
 from ishm.identification.validate import DEFAULT_METHOD
@@ -150,7 +150,7 @@ def _run_evidence(cc, k: int, c, name: str, f_grid: np.ndarray, band: tuple, res
     p_ctl = summed_power([cc.residual[k][ctl]], fs_x, nfft, f_grid)
     ratio = float(p_on[in_band].sum() / p_ctl[in_band].sum()) if p_ctl[in_band].sum() > 0 else float("inf")
     dof = max(2.0, width * duration)
-    p_value = float(fdtrc(dof, dof, ratio))
+    p_value = float(f_sf(dof, dof, ratio))
     details.update({"on_to_control_power": ratio, "p_value": p_value,
                     "window_m": [float(cc.bridge_m[0]), float(cc.bridge_m[1])],
                     "control_window_m": [float(cc.control_m[0]), float(cc.control_m[1])]})

@@ -10,7 +10,8 @@ below (``max_rel_uncertainty``, ``max_chance`` and ``max_spread`` are the user's
 from __future__ import annotations
 
 import numpy as np
-from scipy.special import fdtrc          # F distribution's survival function (scipy.stats is slow to import)
+
+from ishm.distributions import chi2_sf, f_sf
 
 __all__ = ["RULES", "CROSS_RUN_LEVEL", "DISTINCT_LEVEL", "MIN_CROSS_RUN_RUNS", "MIN_JACKKNIFE_RUNS",
            "MIN_SPARE_DOF", "CORRECTION_SPREAD", "SELF_WEIGHING_TOL", "SELF_WEIGHING_FITS", "WEIGHTING_SIGMAS",
@@ -95,21 +96,19 @@ def campaign_shows_no_bridge(p_values, n_crossings: int, notes: str) -> str | No
     shows nothing above the floor.  Protects against fitting a bridge to the floor; unlike a count of
     runs significant on their own, it lets a response below one run's floor add up over the runs.
     The reason says how many runs of the same strength would decide, where more would."""
-    from scipy.special import chdtrc          # χ² survival function (scipy.stats is slow to import)
-
     p = np.clip(np.asarray(p_values, dtype=float), 1e-300, 1.0)
     if p.size < MIN_CROSS_RUN_RUNS:
         return (f"only {p.size} of {n_crossings} runs have a control window to measure the track floor "
                 f"(at least {MIN_CROSS_RUN_RUNS} needed, {MIN_JACKKNIFE_RUNS} to answer)"
                 + (f"; {notes}" if notes else ""))
     statistic = float(-2.0 * np.log(p).sum())
-    combined = float(chdtrc(2 * p.size, statistic))
+    combined = float(chi2_sf(2 * p.size, statistic))
     if combined <= CROSS_RUN_LEVEL:
         return None
     per_run = statistic / p.size
     if combined <= HINT_LEVEL:                # an excess over the floor, too weak yet: more runs would decide
         needed = p.size
-        while needed < 10_000 and chdtrc(2 * needed, per_run * needed) > CROSS_RUN_LEVEL:
+        while needed < 10_000 and chi2_sf(2 * needed, per_run * needed) > CROSS_RUN_LEVEL:
             needed += 1
         more = (f"if that excess is the bridge's, about {needed} runs of the same strength would decide "
                 f"({needed - p.size} more)" if needed < 10_000 else
@@ -486,7 +485,7 @@ def present_off_bridge(contrast: list, f_grid: np.ndarray, f_hz: float, resoluti
         return None
     ratio = on / off
     dof = 2 * len(contrast)
-    p = float(fdtrc(dof, dof, ratio))
+    p = float(f_sf(dof, dof, ratio))
     if p > OFF_BRIDGE_LEVEL:
         return (f"the line near {f_hz:.2f} Hz is about as strong on the approach as on the bridge "
                 f"(power ratio {ratio:.2f}, p = {p:.2f} over {len(contrast)} runs): it may be the vehicle's "
