@@ -58,3 +58,15 @@ def test_the_tails_at_their_ends_and_outside_their_ranges():
     for value in (f_sf(0, 10, 1.0), f_sf(3, -1, 1.0), f_sf(3, 10, math.nan), chi2_sf(0, 1.0),
                   f_isf(3, 10, 0.0), f_isf(3, 10, 1.0), f_isf(3, 0, 0.5)):
         assert np.isnan(value)
+
+
+def test_an_identification_from_the_command_line_imports_no_scipy():
+    # the command's own modules and the identification's: scipy's import would be a large share
+    # of a small campaign's time (docs/history.md)
+    import subprocess
+    import sys
+
+    code = ("import sys; import ishm.cli, ishm.commands.identify, ishm.identification, ishm.io.inputs; "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'scipy'))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "[]"
