@@ -4,6 +4,8 @@ import io
 import json
 import logging
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -440,3 +442,12 @@ def test_a_bare_ishm_says_in_one_line_that_a_command_is_required(capsys):
     for command in COMMANDS:                          # every command listed is one, and none is missing
         assert run(capsys, command, "--help")[0] == 0
     assert set(re.findall(r"^    ([\w-]+)(?: |$)", run(capsys, "--help")[1], re.M)) == set(COMMANDS)
+
+
+def test_an_identification_from_the_command_line_imports_no_scipy():
+    # the command's own modules and the identification's: scipy's import would be a large share
+    # of a small campaign's time (docs/history.md)
+    code = ("import sys; import ishm.cli, ishm.commands.identify, ishm.identification, ishm.io.inputs; "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'scipy'))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "[]"

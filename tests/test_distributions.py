@@ -60,13 +60,30 @@ def test_the_tails_at_their_ends_and_outside_their_ranges():
         assert np.isnan(value)
 
 
-def test_an_identification_from_the_command_line_imports_no_scipy():
-    # the command's own modules and the identification's: scipy's import would be a large share
-    # of a small campaign's time (docs/history.md)
-    import subprocess
-    import sys
 
-    code = ("import sys; import ishm.cli, ishm.commands.identify, ishm.identification, ishm.io.inputs; "
-            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'scipy'))")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert done.stdout.strip() == "[]"
+def test_the_f_tail_far_out_is_its_closed_form():
+    # F(2, d) = (1 + 2x/d)^(−d/2) and F(1, 1): P(F > x) = (2/π)·atan(1/√x), from 1e-300 to 1e300
+    for x in (1e-300, 1e-20, 1e-16, 1e-12, 1e8, 1e12, 1e16, 1e20, 1e100, 1e300):
+        assert f_sf(1, 1, x) == pytest.approx(2 / math.pi * math.atan(1 / math.sqrt(x)), rel=1e-12)
+        for dfd in (1.0, 3.0, 40.0, 40000.0):
+            expected = math.exp(-dfd / 2 * math.log1p(2 * x / dfd))
+            assert f_sf(2, dfd, x) == pytest.approx(expected, rel=1e-12, abs=1e-300)
+    assert f_sf(3, 10, 1.7e308) == pytest.approx(0.0, abs=1e-300)
+
+
+def test_the_f_upper_quantile_far_out_is_its_closed_form_and_beyond_the_range_an_error():
+    # F(2, d): x = d/2·((1/p)^(2/d) − 1); near p = 1 the tail's own rounding limits the quantile
+    for p in (1e-200, 1e-12, 1e-6, 0.05, 0.5, 1 - 1e-6):
+        for dfd in (3.0, 40.0, 40000.0):
+            expected = dfd / 2 * math.expm1(-2 / dfd * math.log(p))
+            assert f_isf(2, dfd, p) == pytest.approx(expected, rel=1e-9)
+    with pytest.raises(ArithmeticError, match="above the floating-point range"):
+        f_isf(2, 1, 1e-300)
+    with pytest.raises(ArithmeticError, match="below the floating-point range"):
+        f_isf(0.05, 3, 1 - 1e-9)
+
+
+def test_the_chi2_tail_far_out_is_its_closed_form():
+    # χ²(2): P(χ² > x) = e^(−x/2), down to the smallest normal numbers
+    for x in (1e-300, 1e-3, 1.0, 100.0, 1400.0):
+        assert chi2_sf(2, x) == pytest.approx(math.exp(-x / 2), rel=1e-12)
