@@ -10,9 +10,8 @@ a sequence of explicit rounds over immutable model states (:class:`~ishm.bridgef
 2. **the plain least squares** (:func:`_plain_fit`, a check on how much the answer depends on the
    runs' strength): from the same start its own place, damping, frequency and profile;
 3. **rounds** (:func:`_round`), each run by its noise: tune the place at the start's
-   frequency and damping, then the damping at that place (where the misfit is least within
-   :data:`TUNED_REACH` grid steps of the start's frequency), the profile at that damping with the
-   rivals at every place (the costly part), the frequency, the rival, the noise's degrees of
+   frequency and damping, then the frequency and the damping at that place, the profile at that
+   damping with the rivals at every place (the costly part), the rival, the noise's degrees of
    freedom, the curvature, and the scans near the estimate at other places;
 4. **restart** from a lower misfit those scans found within 10 % of the estimate at another place,
    the bridge put there (at most :data:`PLACE_RESTARTS` times);
@@ -38,7 +37,7 @@ from ishm.bridgefit.result import BridgeFit
 from ishm.bridgefit.state import ModelState
 from ishm.numerics import bounded_min, effective_samples, jackknife_pick, parabolic_min
 
-__all__ = ["JACKKNIFE_LEVEL", "RIVAL_EVERY", "PLACE_RESTARTS", "RESTART_GAIN", "TUNED_REACH", "search"]
+__all__ = ["JACKKNIFE_LEVEL", "RIVAL_EVERY", "PLACE_RESTARTS", "RESTART_GAIN", "search"]
 
 #: Level of the F test by which a run left out moves the jackknife's estimate to another minimum.
 JACKKNIFE_LEVEL = 0.05
@@ -50,9 +49,6 @@ RIVAL_EVERY = 2
 #: estimate's by more than the share RESTART_GAIN of it.
 PLACE_RESTARTS = 2
 RESTART_GAIN = 1e-3
-#: With the place tuned, a round's damping is chosen at the least misfit within TUNED_REACH grid steps of
-#: the start's frequency (the profile at the chosen damping then spans the whole grid).
-TUNED_REACH = 3
 
 
 @dataclass(frozen=True, eq=False)
@@ -237,8 +233,7 @@ def _tuned(space: _Space, start: RoundStart, state: ModelState) -> tuple:
     if shifts.size > 1:                               # at the refined place (or the lower point's)
         place = space.tune_place(state, 0, grid[i], start.zeta, int(start.j))[0] if start.place is None else start.place
         state = state.at(place)
-        near = np.arange(max(i - TUNED_REACH, 0), min(i + TUNED_REACH + 1, grid.size))
-        i = int(near[np.argmin(model.misfits(state, grid[near], start.zeta, leave_out=False)[:, 0, 0])])
+        i = int(np.argmin(space.profile(state, start.zeta, leave_out=False)[:, 0, 0]))
     zeta = space.best_damping(state, 0, grid[i])
     if shifts.size > 1:                               # at the damping chosen, with the rivals (the costly part)
         prof, places, there = model.profile_and_rivals(state, grid, zeta, np.append(shifts, state.shift_m),
