@@ -48,12 +48,12 @@ def f_isf(dfn: float, dfd: float, p: float) -> float:
     if not (dfn > 0 and dfd > 0 and 0.0 < p < 1.0):
         return float("nan")
     lo, hi = 1.0, 1.0
-    while f_sf(dfn, dfd, lo) < p:                # P(F > x) falls with x: bracket the root
-        lo *= 1e-3
+    while f_sf(dfn, dfd, lo) < p:                # P(F > x) falls with x: bracket the root within 3 decades
+        lo, hi = lo * 1e-3, lo
         if lo == 0.0:
             raise ArithmeticError(f"the F({dfn}, {dfd}) quantile with tail {p} is below the floating-point range")
     while f_sf(dfn, dfd, hi) > p:
-        hi *= 1e3
+        lo, hi = hi, hi * 1e3
         if math.isinf(hi):
             raise ArithmeticError(f"the F({dfn}, {dfd}) quantile with tail {p} is above the floating-point range")
     for _ in range(_MAX_BISECTIONS):
