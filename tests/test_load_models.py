@@ -117,6 +117,40 @@ def test_half_the_load_models_difference_joins_the_uncertainty(monkeypatch):
                              "axles' loads (7.00 Hz with their dynamic loads, 7.28 ± 0.05 Hz"), reason
 
 
+def test_a_weight_only_fit_the_dynamic_loads_reject_is_no_second_reading(monkeypatch):
+    # off-grid field tier, 12.4 m (n1 13.30 Hz), 4 runs on FRA class 6 track: with the dynamic loads the bridge is
+    # at 13.32 Hz leaving 28.8 % of the residual (the best rival more than 10 % away 38.2 %), with the weight alone
+    # at 11.45 Hz leaving 34.3 %.  The fits are nested (the gain's 2 parameters between them): with 286 samples
+    # and 16 parameters F = (0.055/2)/(0.288/270) = 25.8, p = 6e-11, so the weight-only model is rejected and its
+    # estimate, among the rivals the distinctness test set aside, adds nothing to the uncertainty
+    from types import SimpleNamespace
+
+    import ishm.identification.judge as ident
+
+    def fits(f_w, u_w, second=0.382):
+        weight_only = SimpleNamespace(frequency_hz=f_w, unexplained=u_w, n_parameters=12)
+        return SimpleNamespace(frequency_hz=13.32, unexplained=0.288, second_unexplained=second, n_parameters=14,
+                               dof=286.0, weight_only=weight_only, jackknife_hz=np.zeros(4),
+                               second_frequency_hz=10.99, second_shift_m=0.0, shift_m=0.0)
+
+    monkeypatch.setattr(ident, "fit_verdict", lambda b, band, limit: (0.05, None))
+    bf = fits(11.45, 0.343)
+    assert ident.weight_only_rejected(bf, bf.weight_only)
+    assert ident.model_dependence(bf, 0.075, (5.0, 25.0), 0.025) == (0.075, None)
+    # the same weight-only fit barely worse (F = (0.002/2)/(0.288/270) = 0.94, p = 0.39): the models' doubt
+    bf = fits(11.45, 0.290)
+    assert not ident.weight_only_rejected(bf, bf.weight_only)
+    unc, reason = ident.model_dependence(bf, 0.075, (5.0, 25.0), 0.025)
+    assert unc == pytest.approx(np.hypot(0.075, 0.935), rel=1e-12) and "depends on the model" in reason
+    # within 10 % of the estimate the distinctness test says nothing of the weight-only fit's estimate: the
+    # difference joins, however much better the dynamic loads fit
+    bf = fits(12.20, 0.343)
+    assert not ident.weight_only_rejected(bf, bf.weight_only)
+    # nor where the fit with the dynamic loads is not distinct itself (its rival leaves 29.0 %: p = 1.00)
+    bf = fits(11.45, 0.343, second=0.290)
+    assert not ident.weight_only_rejected(bf, bf.weight_only)
+
+
 def test_an_estimate_the_axles_weight_does_not_explain_is_refused():
     # a campaign of the history benchmark (4 runs, three at 94-96 km/h): the dynamic loads' fit put the bridge at
     # 4.48 Hz for 6.07 Hz, where the same bridge driven by the weight alone explained 7 % of the residual: with 14

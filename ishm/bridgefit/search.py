@@ -37,13 +37,16 @@ from ishm.bridgefit.result import BridgeFit
 from ishm.bridgefit.state import ModelState
 from ishm.numerics import bounded_min, effective_samples, jackknife_pick, parabolic_min
 
-__all__ = ["JACKKNIFE_LEVEL", "RIVAL_EVERY", "PLACE_RESTARTS", "RESTART_GAIN", "search"]
+__all__ = ["JACKKNIFE_LEVEL", "RIVAL_EVERY", "RIVAL_RATIO", "PLACE_RESTARTS", "RESTART_GAIN", "search"]
 
 #: Level of the F test by which a run left out moves the jackknife's estimate to another minimum.
 JACKKNIFE_LEVEL = 0.05
 #: The rivals of the distinctness test are scanned at every place on every RIVAL_EVERY-th frequency of the
 #: grid (the best one's valley then refined): valleys are wider than two grid steps.
 RIVAL_EVERY = 2
+#: A rival of the distinctness test lies more than this factor from the estimate (10 %): nearer, the
+#: place search's restarts and the estimate's valley decide between the two.
+RIVAL_RATIO = 1.1
 #: The fit's place-and-frequency search starts again (at most PLACE_RESTARTS times) from a misfit,
 #: found within 10 % of the estimate at another place by the scans that follow it, lower than the
 #: estimate's by more than the share RESTART_GAIN of it.
@@ -173,8 +176,8 @@ def _rival(space: _Space, state: ModelState, prof: np.ndarray, rivals, f_hat: fl
     grid, step = space.grid, space.options.step
     second = MisfitPoint(misfit=float("nan"), frequency_hz=float("nan"), shift_m=float("nan"))
     places, there, rival_grid = rivals
-    far_fine = np.abs(np.log(grid / f_hat)) > np.log(1.1)
-    far = np.abs(np.log(rival_grid / f_hat)) > np.log(1.1)
+    far_fine = np.abs(np.log(grid / f_hat)) > np.log(RIVAL_RATIO)
+    far = np.abs(np.log(rival_grid / f_hat)) > np.log(RIVAL_RATIO)
     if far.any():
         j, k = np.unravel_index(int(np.argmin(there[:, far])), there[:, far].shape)
         second = MisfitPoint(misfit=float(there[j, far][k]), frequency_hz=float(rival_grid[far][k]),
@@ -211,7 +214,7 @@ def _lower_point(space: _Space, state: ModelState, rivals, f_hat: float, zeta: f
     damping (the round tuned it at the start's), one step of the search either side."""
     shifts = space.shifts
     places, there, rival_grid = rivals
-    near = np.abs(np.log(rival_grid / f_hat)) <= np.log(1.1)
+    near = np.abs(np.log(rival_grid / f_hat)) <= np.log(RIVAL_RATIO)
     if shifts.size > 1 and near.any():
         j, k = np.unravel_index(int(np.argmin(there[:, near])), there[:, near].shape)
         if there[:, near][j, k] < lowest.misfit:

@@ -5,7 +5,7 @@ half the difference to the power-weighted estimate where the two weightings tell
 stories, the precision of the misfit's curvature (the noise all runs share, which the jackknife
 cannot see), the doubt of the bridge's place (:attr:`ishm.bridgefit.BridgeFit.place_rel_std`,
 common to all runs too) and, with the axles' dynamic loads in the model, half the difference to
-the fit with their weight alone.  The rules of :mod:`ishm.identification.refusals` then decide.
+the fit with their weight alone (unless the data reject that fit as a model).  The rules of :mod:`ishm.identification.refusals` then decide.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from ishm.identification.result import Candidate, LoadedEvidence, loaded_estimat
 from ishm.identification.spectra import jackknife_std, speed_flags
 
 __all__ = ["FitUncertainty", "Verdict", "fit_uncertainty", "fit_verdict", "model_dependence", "judge_fit",
-           "judge_loaded"]
+           "judge_loaded", "weight_only_rejected"]
 
 logger = logging.getLogger(__name__)
 
@@ -115,7 +115,8 @@ def model_dependence(bf, unc: float, band, max_rel_uncertainty, loaded=None) -> 
     how much the answer depends on how the axles' loads are modelled, and half of it joins the
     uncertainty ``unc`` (Hz).  It is not tested against the two fits' own uncertainties first:
     both fit the same residuals, so the noise moves them together and their difference is mostly
-    the models'.  A refused weight-only fit is no evidence either way.
+    the models'.  A refused weight-only fit is no evidence either way, nor is one the fit with the
+    dynamic loads rejects as a model (:func:`weight_only_rejected`).
 
     A fit made without a weight-only fit of its own (the moving-mass fit, given the loaded fit's
     bridge response) carries ``loaded``'s (a fit whose answer stood) relative difference, half of it
@@ -130,10 +131,38 @@ def model_dependence(bf, unc: float, band, max_rel_uncertainty, loaded=None) -> 
     unc_w, reason_w = fit_verdict(bf_w, band, max_rel_uncertainty)
     if reason_w is not None:
         return Verdict(unc, None)
+    if weight_only_rejected(source, bf_w):
+        logger.info("the weight-only fit's %.2f Hz is no second reading of the %.2f Hz answer: the dynamic loads' "
+                    "fit rejects a bridge there and explains significantly more", bf_w.frequency_hz,
+                    source.frequency_hz)
+        return Verdict(unc, None)
     rel = abs(bf_w.frequency_hz - source.frequency_hz) / source.frequency_hz
     unc_0, unc = unc, float(np.hypot(unc, rel * f_hat / 2.0))
     return Verdict(unc, refusals.depends_on_load_model(f_hat, unc, unc_0, source is bf, source, bf_w, unc_w, rel,
                                                        max_rel_uncertainty))
+
+
+def weight_only_rejected(bf, bf_w) -> bool:
+    """Whether the fit with the axles' dynamic loads ``bf`` rejects its weight-only fit ``bf_w`` as a model.
+
+    Both must hold: ``bf_w``'s estimate lies among the rivals that ``bf``'s distinctness test
+    (:func:`~ishm.identification.refusals.not_distinct`) sets aside, more than
+    :data:`~ishm.bridgefit.RIVAL_RATIO` from ``bf``'s estimate, where every bridge explains
+    significantly less; and the dynamic loads' term explains significantly more than the weight alone
+    explains at any frequency (the two fits are nested: F test at :data:`DISTINCT_LEVEL`, the term's
+    parameters in the numerator).  A model the data reject is biased by what it leaves out, so its
+    estimate is no second reading of the answer.  Nearer than that ratio, the two estimates' difference
+    stays the models' doubt.
+    """
+    from ishm.bridgefit import RIVAL_RATIO, better_fit_p_value
+
+    if not abs(np.log(bf_w.frequency_hz / bf.frequency_hz)) > np.log(RIVAL_RATIO):
+        return False
+    p = bf.n_parameters + 2                              # T's knots, the dynamic loads' gain, f and ζ
+    if refusals.not_distinct(bf, p) is not None:
+        return False
+    p_value = better_fit_p_value(bf_w.unexplained, bf.unexplained, bf.n_parameters - bf_w.n_parameters, p, bf.dof)
+    return p_value <= DISTINCT_LEVEL
 
 
 def judge_fit(bf, band, max_rel_uncertainty, loaded=None) -> Verdict:
