@@ -70,46 +70,57 @@ def test_with_one_bogie_instrumented_the_two_models_of_the_axles_loads_agree():
     assert abs(r.frequency_hz / spec["n1_hz"] - 1) < 0.01 and abs(r.frequency_hz - spec["n1_hz"]) < 2 * r.uncertainty_hz
 
 
+def _fits(f_hz: float, f_weight_only_hz: float | None, at_weight_only: float = 0.30):
+    # a fit with the dynamic loads leaving 28.8 % of the residual (14 parameters, 286 samples) and its weight-only
+    # fit; a bridge at the weight-only fit's frequency leaves ``at_weight_only`` in the first's model (its profile
+    # flat at that value, the weight-only fit's own bridge not computed)
+    from types import SimpleNamespace
+
+    weight_only = None if f_weight_only_hz is None else SimpleNamespace(frequency_hz=f_weight_only_hz)
+    return SimpleNamespace(frequency_hz=f_hz, weight_only=weight_only, unexplained=0.288, n_parameters=14, dof=286.0,
+                           frequencies_hz=np.array([1.0, 100.0]), profile=np.full(2, at_weight_only),
+                           unexplained_at_weight_only=float("nan"))
+
+
 def test_half_the_load_models_difference_joins_the_uncertainty(monkeypatch):
     # the weight-only fit and the fit with the dynamic loads fit the same residuals: their difference,
     # however small against their own uncertainties, is the models' and half of it joins the answer's
-    # uncertainty; a refused weight-only fit changes nothing
-    from types import SimpleNamespace
-
+    # uncertainty (here where the dynamic loads' model does not reject the weight-only fit's frequency: a bridge
+    # there leaves 30.0 % of the residual against 28.8 %, p = 0.79); a refused weight-only fit changes nothing
     import ishm.identification.judge as ident
 
-    bf = SimpleNamespace(frequency_hz=7.00, weight_only=SimpleNamespace(frequency_hz=7.02))
+    bf = _fits(7.00, 7.02)
     monkeypatch.setattr(ident, "fit_verdict", lambda b, band, limit: (0.05, None))
     unc, reason = ident.model_dependence(bf, 0.03, (3.0, 15.0), 0.025)
     assert reason is None and unc == pytest.approx(np.hypot(0.03, 0.01), rel=1e-12)
     monkeypatch.setattr(ident, "fit_verdict", lambda b, band, limit: (0.05, "no distinct bridge frequency"))
     assert ident.model_dependence(bf, 0.03, (3.0, 15.0), 0.025) == (0.03, None)
     # a difference that makes the answer too uncertain refuses it, saying why
-    bf = SimpleNamespace(frequency_hz=7.00, weight_only=SimpleNamespace(frequency_hz=7.50))
+    bf = _fits(7.00, 7.50)
     monkeypatch.setattr(ident, "fit_verdict", lambda b, band, limit: (0.05, None))
     unc, reason = ident.model_dependence(bf, 0.03, (3.0, 15.0), 0.025)
     assert unc == pytest.approx(np.hypot(0.03, 0.25), rel=1e-12) and "depends on the model of the axles' loads" in reason
     # no second model fitted: nothing to add
-    assert ident.model_dependence(SimpleNamespace(frequency_hz=7.0, weight_only=None), 0.03, (3.0, 15.0), 0.025) == (0.03, None)
+    assert ident.model_dependence(_fits(7.0, None), 0.03, (3.0, 15.0), 0.025) == (0.03, None)
     # a fit without a weight-only fit of its own (the moving-mass fit given the loaded fit's response) carries
     # the loaded fit's relative difference: 7.00 against 7.14 Hz is 2 %, half of it 1 % of the 7.20 Hz answer
-    loaded = SimpleNamespace(frequency_hz=7.00, weight_only=SimpleNamespace(frequency_hz=7.14))
-    unloaded = SimpleNamespace(frequency_hz=7.20, weight_only=None)
+    loaded = _fits(7.00, 7.14)
+    unloaded = _fits(7.20, None)
     unc, reason = ident.model_dependence(unloaded, 0.03, (3.0, 15.0), 0.025, loaded=loaded)
     assert reason is None and unc == pytest.approx(np.hypot(0.03, 0.072), rel=1e-12)
     # its own weight-only fit, where it made one, comes first
-    unloaded = SimpleNamespace(frequency_hz=7.20, weight_only=SimpleNamespace(frequency_hz=7.20))
+    unloaded = _fits(7.20, 7.20)
     assert ident.model_dependence(unloaded, 0.03, (3.0, 15.0), 0.025, loaded=loaded) == (0.03, None)
     # a loaded fit without a weight-only fit, or with it refused, adds nothing
-    bare = SimpleNamespace(frequency_hz=7.20, weight_only=None)
+    bare = _fits(7.20, None)
     assert ident.model_dependence(bare, 0.03, (3.0, 15.0), 0.025,
-                                   loaded=SimpleNamespace(frequency_hz=7.0, weight_only=None)) == (0.03, None)
+                                   loaded=_fits(7.0, None)) == (0.03, None)
     monkeypatch.setattr(ident, "fit_verdict", lambda b, band, limit: (0.05, "no distinct bridge frequency"))
     assert ident.model_dependence(bare, 0.03, (3.0, 15.0), 0.025, loaded=loaded) == (0.03, None)
     monkeypatch.setattr(ident, "fit_verdict", lambda b, band, limit: (0.05, None))
     # a loaded answer that stands with the term (7.00 ± 0.03 against 7.28 Hz: 0.143 Hz, within 2.5 %) can still
     # leave the moving-mass estimate too uncertain (7.20 ± 0.12 Hz: 0.187 Hz > 0.18 Hz), and the reason says so
-    loaded = SimpleNamespace(frequency_hz=7.00, weight_only=SimpleNamespace(frequency_hz=7.28))
+    loaded = _fits(7.00, 7.28)
     assert ident.model_dependence(loaded, 0.03, (3.0, 15.0), 0.025)[1] is None
     unc, reason = ident.model_dependence(bare, 0.12, (3.0, 15.0), 0.025, loaded=loaded)
     assert unc == pytest.approx(np.hypot(0.12, 0.144), rel=1e-12)
@@ -119,36 +130,35 @@ def test_half_the_load_models_difference_joins_the_uncertainty(monkeypatch):
 
 def test_a_weight_only_fit_the_dynamic_loads_reject_is_no_second_reading(monkeypatch):
     # off-grid field tier, 12.4 m (n1 13.30 Hz), 4 runs on FRA class 6 track: with the dynamic loads the bridge is
-    # at 13.32 Hz leaving 28.8 % of the residual (the best rival more than 10 % away 38.2 %), with the weight alone
-    # at 11.45 Hz leaving 34.3 %.  The fits are nested (the gain's 2 parameters between them): with 286 samples
-    # and 16 parameters F = (0.055/2)/(0.288/270) = 25.8, p = 6e-11, so the weight-only model is rejected and its
-    # estimate, among the rivals the distinctness test set aside, adds nothing to the uncertainty
-    from types import SimpleNamespace
-
+    # at 13.32 Hz leaving 28.8 % of the residual, with the weight alone at 11.45 Hz.  In the dynamic loads' model
+    # a bridge at 11.45 Hz leaves 32.8 % with the weight-only fit's damping and place (59.9 % with the estimate's):
+    # with 16 parameters and 286 samples F = (0.040/16)/(0.288/270) = 2.34, p = 0.003.  That frequency, 14 % away,
+    # is a rival the data reject, and half the difference (7.1 %) does not join the uncertainty
     import ishm.identification.judge as ident
 
-    def fits(f_w, u_w, second=0.382):
-        weight_only = SimpleNamespace(frequency_hz=f_w, unexplained=u_w, n_parameters=12)
-        return SimpleNamespace(frequency_hz=13.32, unexplained=0.288, second_unexplained=second, n_parameters=14,
-                               dof=286.0, weight_only=weight_only, jackknife_hz=np.zeros(4),
-                               second_frequency_hz=10.99, second_shift_m=0.0, shift_m=0.0)
-
     monkeypatch.setattr(ident, "fit_verdict", lambda b, band, limit: (0.05, None))
-    bf = fits(11.45, 0.343)
+    bf = _fits(13.32, 11.45, at_weight_only=0.599)
+    bf.unexplained_at_weight_only = 0.328
     assert ident.weight_only_rejected(bf, bf.weight_only)
     assert ident.model_dependence(bf, 0.075, (5.0, 25.0), 0.025) == (0.075, None)
-    # the same weight-only fit barely worse (F = (0.002/2)/(0.288/270) = 0.94, p = 0.39): the models' doubt
-    bf = fits(11.45, 0.290)
+    # the better of the two bridges counts: the estimate's damping and place leaving 30.0 % (p = 0.79), half the
+    # difference joins and the answer is refused
+    bf.profile = np.full(2, 0.300)
     assert not ident.weight_only_rejected(bf, bf.weight_only)
     unc, reason = ident.model_dependence(bf, 0.075, (5.0, 25.0), 0.025)
     assert unc == pytest.approx(np.hypot(0.075, 0.935), rel=1e-12) and "depends on the model" in reason
-    # within 10 % of the estimate the distinctness test says nothing of the weight-only fit's estimate: the
-    # difference joins, however much better the dynamic loads fit
-    bf = fits(12.20, 0.343)
+    # without the weight-only fit's own bridge computed, the profile alone decides
+    bf = _fits(13.32, 11.45, at_weight_only=0.599)
+    assert ident.weight_only_rejected(bf, bf.weight_only)
+    # within 10 % of the estimate (where the distinctness test looks for no rival) the difference is the models'
+    # doubt however clearly the dynamic loads' model tells the two apart: 12.20 Hz (8.4 % away) joins
+    bf = _fits(13.32, 12.20, at_weight_only=0.599)
     assert not ident.weight_only_rejected(bf, bf.weight_only)
-    # nor where the fit with the dynamic loads is not distinct itself (its rival leaves 29.0 %: p = 1.00)
-    bf = fits(11.45, 0.343, second=0.290)
-    assert not ident.weight_only_rejected(bf, bf.weight_only)
+    unc, reason = ident.model_dependence(bf, 0.075, (5.0, 25.0), 0.025)
+    assert unc == pytest.approx(np.hypot(0.075, 0.56), rel=1e-12) and "depends on the model" in reason
+    # a moving-mass fit carrying the loaded fit's difference carries nothing when the loaded fit rejects it
+    loaded = _fits(13.32, 11.45, at_weight_only=0.599)
+    assert ident.model_dependence(_fits(13.50, None), 0.10, (5.0, 25.0), 0.025, loaded=loaded) == (0.10, None)
 
 
 def test_an_estimate_the_axles_weight_does_not_explain_is_refused():

@@ -8,6 +8,7 @@ import numpy as np
 
 from ishm.bridgefit.model import BridgeModel
 from ishm.bridgefit.options import BridgeFitOptions
+from ishm.bridgefit.place_doubt import RIVAL_RATIO
 from ishm.bridgefit.result import BridgeFit
 from ishm.bridgefit.search import search
 from ishm.bridgefit.state import ModelState
@@ -87,9 +88,12 @@ def fit_bridge(cancelled, crossings, span_m: float, band_hz: tuple,
         response = weight_only.bridge_response_m_s2
     cleaned = model.cleaned(model.on_xs(response))
     bf = search(cleaned, state, band_hz, options)
-    weight_unexplained = float("nan")
-    if weight_only is not None:                # the estimate's bridge driven by the weight alone
+    weight_unexplained = at_weight_only = float("nan")
+    if weight_only is not None:                # each fit's bridge in the other's model
         weight_unexplained = float(model.misfits(ModelState(bf.shift_m, False), bf.frequency_hz, bf.damping_ratio,
                                                  leave_out=False)[0][0])
+        if abs(np.log(weight_only.frequency_hz / bf.frequency_hz)) > np.log(RIVAL_RATIO):
+            at_weight_only = float(cleaned.misfits(state.at(weight_only.shift_m), weight_only.frequency_hz,
+                                                   weight_only.damping_ratio, leave_out=False)[0][0])
     return dataclasses.replace(bf, weight_only=weight_only, weight_unexplained=weight_unexplained,
-                               floor_weighed=weighed)
+                               unexplained_at_weight_only=at_weight_only, floor_weighed=weighed)

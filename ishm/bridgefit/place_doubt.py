@@ -14,11 +14,14 @@ import numpy as np
 
 from ishm.distributions import f_isf
 
-__all__ = ["PLACE_LEVEL", "MisfitPoint", "NO_POINT", "PlaceDoubt", "place_doubt"]
+__all__ = ["PLACE_LEVEL", "RIVAL_RATIO", "MisfitPoint", "NO_POINT", "PlaceDoubt", "place_doubt"]
 
 #: Level of the F test by which a bridge elsewhere within the place search, at another frequency within
 #: 10 %, fits as well as the estimate (:attr:`BridgeFit.place_rel_std`): the distinctness test's.
 PLACE_LEVEL = 0.05
+#: The distinctness test's rivals lie more than this factor from the estimate (10 %); a bridge within
+#: it, here or elsewhere within the place search, is the estimate's doubt instead.
+RIVAL_RATIO = 1.1
 
 
 class MisfitPoint(NamedTuple):
@@ -135,10 +138,10 @@ def place_doubt(model, state, band_hz, f_hat: float, zeta: float, best: float, s
     if shifts.size < 2 or dof <= n_par + 1:
         return PlaceDoubt(0.0, (float(f_hat), float(f_hat)), NO_POINT)
     # the fine grid's steps from f_hat, within 10 % and the band
-    k = int(np.ceil(3 * np.log(1.1) / h))
+    k = int(np.ceil(3 * np.log(RIVAL_RATIO) / h))
     steps = np.arange(-k, k + 1)
     f = f_hat * np.exp(steps * h / 3)
-    steps = steps[(np.abs(steps * h / 3) <= np.log(1.1)) & (f >= band_hz[0]) & (f <= band_hz[1])]
+    steps = steps[(np.abs(steps * h / 3) <= np.log(RIVAL_RATIO)) & (f >= band_hz[0]) & (f <= band_hz[1])]
     here = state.shift_m
     step = 0.5 * float(shifts[1] - shifts[0])
     places = np.append(np.arange(shifts[0], shifts[-1] + 1e-9, step), here)

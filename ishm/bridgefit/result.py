@@ -84,6 +84,11 @@ class BridgeFit:
         With :attr:`weight_only`: the share of the residual power (0-1, weighed as :attr:`unexplained`)
         that the estimate's bridge (its frequency, damping and place) driven by the axles' weight
         alone leaves unexplained; NaN without.
+    unexplained_at_weight_only : float
+        With :attr:`weight_only`: the share of the residual power (0-1, weighed as :attr:`unexplained`)
+        that this fit's model, the dynamic loads' term with it, leaves unexplained with the bridge at
+        the weight-only fit's frequency, damping and place, where the two estimates are more than
+        :data:`~ishm.bridgefit.RIVAL_RATIO` apart; NaN nearer or without.
     transmissibility : ndarray
         The fitted vehicle transmissibility at the estimate, complex, fitted to all runs and with each
         run left out in turn (shape (1 + run,)), times the axles' load over the loaded modal mass
@@ -130,5 +135,6 @@ class BridgeFit:
     floor_weighed: bool = False
     weight_only: "BridgeFit | None" = field(repr=False, default=None)
     weight_unexplained: float = float("nan")
+    unexplained_at_weight_only: float = float("nan")
     bridge_response_m_s2: np.ndarray = field(repr=False, default=None)
     transmissibility: np.ndarray = field(repr=False, default=None)

@@ -32,21 +32,18 @@ import numpy as np
 
 from ishm.bridgefit.model import BridgeModel
 from ishm.bridgefit.options import BridgeFitOptions
-from ishm.bridgefit.place_doubt import NO_POINT, MisfitPoint, place_doubt
+from ishm.bridgefit.place_doubt import NO_POINT, RIVAL_RATIO, MisfitPoint, place_doubt
 from ishm.bridgefit.result import BridgeFit
 from ishm.bridgefit.state import ModelState
 from ishm.numerics import bounded_min, effective_samples, jackknife_pick, parabolic_min
 
-__all__ = ["JACKKNIFE_LEVEL", "RIVAL_EVERY", "RIVAL_RATIO", "PLACE_RESTARTS", "RESTART_GAIN", "search"]
+__all__ = ["JACKKNIFE_LEVEL", "RIVAL_EVERY", "PLACE_RESTARTS", "RESTART_GAIN", "search"]
 
 #: Level of the F test by which a run left out moves the jackknife's estimate to another minimum.
 JACKKNIFE_LEVEL = 0.05
 #: The rivals of the distinctness test are scanned at every place on every RIVAL_EVERY-th frequency of the
 #: grid (the best one's valley then refined): valleys are wider than two grid steps.
 RIVAL_EVERY = 2
-#: A rival of the distinctness test lies more than this factor from the estimate (10 %): nearer, the
-#: place search's restarts and the estimate's valley decide between the two.
-RIVAL_RATIO = 1.1
 #: The fit's place-and-frequency search starts again (at most PLACE_RESTARTS times) from a misfit,
 #: found within 10 % of the estimate at another place by the scans that follow it, lower than the
 #: estimate's by more than the share RESTART_GAIN of it.

@@ -116,13 +116,13 @@ def model_dependence(bf, unc: float, band, max_rel_uncertainty, loaded=None) -> 
     how much the answer depends on how the axles' loads are modelled, and half of it joins the
     uncertainty ``unc`` (Hz).  It is not tested against the two fits' own uncertainties first:
     both fit the same residuals, so the noise moves them together and their difference is mostly
-    the models'.  A refused weight-only fit is no evidence either way, nor is one the fit with the
-    dynamic loads rejects as a model (:func:`weight_only_rejected`).
+    the models'.  A refused weight-only fit is no evidence either way, nor is one whose estimate the
+    fit with the dynamic loads rejects (:func:`weight_only_rejected`).
 
     A fit made without a weight-only fit of its own (the moving-mass fit, given the loaded fit's
     bridge response) carries ``loaded``'s (a fit whose answer stood) relative difference, half of it
-    joining ``bf``'s uncertainty likewise.  Without a weight-only fit, or with it refused, nothing
-    is added.  Returns the uncertainty (Hz) and the reason to refuse (or None).
+    joining ``bf``'s uncertainty likewise.  Without a weight-only fit, or with it refused or
+    rejected, nothing is added.  Returns the uncertainty (Hz) and the reason to refuse (or None).
     """
     f_hat = bf.frequency_hz
     source = bf if bf.weight_only is not None else loaded
@@ -133,9 +133,10 @@ def model_dependence(bf, unc: float, band, max_rel_uncertainty, loaded=None) -> 
     if reason_w is not None:
         return Verdict(unc, None)
     if weight_only_rejected(source, bf_w):
-        logger.info("the weight-only fit's %.2f Hz is no second reading of the %.2f Hz answer: the dynamic loads' "
-                    "fit rejects a bridge there and explains significantly more", bf_w.frequency_hz,
-                    source.frequency_hz)
+        logger.info("the weight-only fit's %.2f Hz is no second reading of the %s %.2f Hz: with the dynamic loads a "
+                    "bridge there leaves %.1f %% of the residual unexplained, at the estimate %.1f %%",
+                    bf_w.frequency_hz, "estimate's" if source is bf else "loaded fit's", source.frequency_hz,
+                    100 * _unexplained_at(source, bf_w), 100 * source.unexplained)
         return Verdict(unc, None)
     rel = abs(bf_w.frequency_hz - source.frequency_hz) / source.frequency_hz
     unc_0, unc = unc, float(np.hypot(unc, rel * f_hat / 2.0))
@@ -144,26 +145,33 @@ def model_dependence(bf, unc: float, band, max_rel_uncertainty, loaded=None) -> 
 
 
 def weight_only_rejected(bf, bf_w) -> bool:
-    """Whether the fit with the axles' dynamic loads ``bf`` rejects its weight-only fit ``bf_w`` as a model.
+    """Whether the fit with the axles' dynamic loads ``bf`` rejects its weight-only fit ``bf_w``'s estimate as a rival.
 
-    Both must hold: ``bf_w``'s estimate lies among the rivals that ``bf``'s distinctness test
-    (:func:`~ishm.identification.refusals.not_distinct`) sets aside, more than
-    :data:`~ishm.bridgefit.RIVAL_RATIO` from ``bf``'s estimate, where every bridge explains
-    significantly less; and the dynamic loads' term explains significantly more than the weight alone
-    explains at any frequency (the two fits are nested: F test at :data:`DISTINCT_LEVEL`, the term's
-    parameters in the numerator).  A model the data reject is biased by what it leaves out, so its
-    estimate is no second reading of the answer.  Nearer than that ratio, the two estimates' difference
-    stays the models' doubt.
+    Both hold: the estimate lies among the distinctness test's rivals, more than
+    :data:`~ishm.bridgefit.RIVAL_RATIO` from ``bf``'s (nearer, the two estimates' difference is the
+    models' doubt, however well the noise tells them apart); and ``bf``'s model, the dynamic loads'
+    term with it, explains the residual with a bridge at that frequency significantly less than at
+    its own estimate, by the distinctness test's F test (:func:`~ishm.identification.refusals.not_distinct`,
+    at :data:`DISTINCT_LEVEL`, all the fit's parameters in the numerator), for the better of two such
+    bridges: ``bf_w``'s own (its damping and place,
+    :attr:`~ishm.bridgefit.BridgeFit.unexplained_at_weight_only`) and ``bf``'s at that frequency (its
+    profile, at its damping and place).  The weight-only model is nested in ``bf``'s, so it then
+    explains significantly less than ``bf`` too: a model that leaves out a term the data need is
+    biased by it, and its estimate is no second reading of the answer.
     """
     from ishm.bridgefit import RIVAL_RATIO, better_fit_p_value
 
     if not abs(np.log(bf_w.frequency_hz / bf.frequency_hz)) > np.log(RIVAL_RATIO):
         return False
     p = bf.n_parameters + 2                              # T's knots, the dynamic loads' gain, f and ζ
-    if refusals.not_distinct(bf, p) is not None:
-        return False
-    p_value = better_fit_p_value(bf_w.unexplained, bf.unexplained, bf.n_parameters - bf_w.n_parameters, p, bf.dof)
-    return p_value <= DISTINCT_LEVEL
+    return better_fit_p_value(_unexplained_at(bf, bf_w), bf.unexplained, p, p, bf.dof) <= DISTINCT_LEVEL
+
+
+def _unexplained_at(bf, bf_w) -> float:
+    """The share of the residual (0-1) ``bf``'s model leaves with a bridge at ``bf_w``'s frequency: the
+    better of ``bf_w``'s own bridge and ``bf``'s at that frequency (:func:`weight_only_rejected`)."""
+    on_profile = float(np.interp(np.log(bf_w.frequency_hz), np.log(bf.frequencies_hz), bf.profile))
+    return float(np.fmin(bf.unexplained_at_weight_only, on_profile))       # (fmin passes over a NaN)
 
 
 def judge_fit(bf, band, max_rel_uncertainty, loaded=None) -> Verdict:
