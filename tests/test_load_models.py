@@ -2,6 +2,7 @@
 the bogies measure), how much an answer depends on them and where only the dynamic loads explain it."""
 
 import dataclasses
+import logging
 from unittest import mock
 
 import numpy as np
@@ -85,8 +86,8 @@ def _fits(f_hz: float, f_weight_only_hz: float | None, at_weight_only: float = 0
 def test_half_the_load_models_difference_joins_the_uncertainty(monkeypatch):
     # the weight-only fit and the fit with the dynamic loads fit the same residuals: their difference,
     # however small against their own uncertainties, is the models' and half of it joins the answer's
-    # uncertainty (here where the dynamic loads' model does not reject the weight-only fit's frequency: a bridge
-    # there leaves 30.0 % of the residual against 28.8 %, p = 0.79); a refused weight-only fit changes nothing
+    # uncertainty (every pair here lies within the rivals' 10 %, where no test of the weight-only fit's frequency
+    # is made); a refused weight-only fit changes nothing
     import ishm.identification.judge as ident
 
     bf = _fits(7.00, 7.02)
@@ -128,7 +129,7 @@ def test_half_the_load_models_difference_joins_the_uncertainty(monkeypatch):
                              "axles' loads (7.00 Hz with their dynamic loads, 7.28 ± 0.05 Hz"), reason
 
 
-def test_a_weight_only_fit_the_dynamic_loads_reject_is_no_second_reading(monkeypatch):
+def test_a_weight_only_fit_the_dynamic_loads_reject_is_no_second_reading(monkeypatch, caplog):
     # off-grid field tier, 12.4 m (n1 13.30 Hz), 4 runs on FRA class 6 track: with the dynamic loads the bridge is
     # at 13.32 Hz leaving 28.8 % of the residual, with the weight alone at 11.45 Hz.  In the dynamic loads' model
     # a bridge at 11.45 Hz leaves 32.8 % with the weight-only fit's damping and place (59.9 % with the estimate's):
@@ -139,8 +140,15 @@ def test_a_weight_only_fit_the_dynamic_loads_reject_is_no_second_reading(monkeyp
     monkeypatch.setattr(ident, "fit_verdict", lambda b, band, limit: (0.05, None))
     bf = _fits(13.32, 11.45, at_weight_only=0.599)
     bf.unexplained_at_weight_only = 0.328
+    assert ident.rival_p_value(bf, bf.weight_only) == pytest.approx(0.00288, rel=1e-2)
     assert ident.weight_only_rejected(bf, bf.weight_only)
-    assert ident.model_dependence(bf, 0.075, (5.0, 25.0), 0.025) == (0.075, None)
+    with caplog.at_level(logging.INFO, logger="ishm.identification.judge"):
+        assert ident.model_dependence(bf, 0.075, (5.0, 25.0), 0.025) == (0.075, None)
+    assert ("the weight-only fit's 11.45 Hz is no second reading of the estimate's 13.32 Hz: with the dynamic loads "
+            "a bridge there explains the residual significantly less (p = 0.0029)") in caplog.text
+    # above the estimate as below it
+    bf = _fits(11.45, 13.32, at_weight_only=0.599)
+    assert ident.weight_only_rejected(bf, bf.weight_only)
     # the better of the two bridges counts: the estimate's damping and place leaving 30.0 % (p = 0.79), half the
     # difference joins and the answer is refused
     bf.profile = np.full(2, 0.300)
@@ -159,6 +167,22 @@ def test_a_weight_only_fit_the_dynamic_loads_reject_is_no_second_reading(monkeyp
     # a moving-mass fit carrying the loaded fit's difference carries nothing when the loaded fit rejects it
     loaded = _fits(13.32, 11.45, at_weight_only=0.599)
     assert ident.model_dependence(_fits(13.50, None), 0.10, (5.0, 25.0), 0.025, loaded=loaded) == (0.10, None)
+
+
+@pytest.mark.slow
+def test_a_field_campaign_the_weight_alone_put_14_percent_low_is_answered():
+    # the field tier's campaign #4 of benchmarks/identify_offgrid.py --n 12 --tier field: 12.4 m, n1 13.30 Hz, the
+    # Shinkansen on FRA class 6 track, 4 runs at 250 Hz with out-of-round wheels, payload, per-run trainsets and a
+    # wheel roughness new in every run.  The weight alone puts the bridge at 11.45 Hz (-14 %), which the dynamic
+    # loads' model rejects (p = 0.003): the default answers +1.1 % +- 1.2 % of n1 (measured), within 2 % and
+    # inside its 2-sigma interval; refused before, for the load models' difference
+    offgrid = benchmark_module("identify_offgrid")
+    spec = offgrid.draw(1, 4)
+    assert abs(spec["span_m"] - 12.41) < 0.01 and spec["train"] == "shinkansen-8"
+    r = identify(offgrid.crossings_of(spec, offgrid.FIELD), train_model=offgrid.train_source(spec["train"]))
+    assert r.frequency_hz is not None, r.reason
+    n1 = spec["n1_hz"]
+    assert abs(r.frequency_hz / n1 - 1) < 0.02 and abs(r.frequency_hz - n1) <= 2 * r.uncertainty_hz
 
 
 def test_an_estimate_the_axles_weight_does_not_explain_is_refused():

@@ -104,10 +104,10 @@ Frequencies in Hz, lengths in m, speeds in m/s, times in s.
 from ishm.bridgefit.fit import fit_bridge
 from ishm.bridgefit.geometry import GEOMETRY_FLOOR
 from ishm.bridgefit.options import DAMPING_GRID, BridgeFitOptions
-from ishm.bridgefit.place_doubt import PLACE_LEVEL, RIVAL_RATIO
+from ishm.bridgefit.place_doubt import PLACE_LEVEL, RIVAL_RATIO, is_rival
 from ishm.bridgefit.result import BridgeFit
 from ishm.bridgefit.search import JACKKNIFE_LEVEL, PLACE_RESTARTS, RESTART_GAIN, RIVAL_EVERY
 from ishm.numerics import better_fit_p_value
 
-__all__ = ["BridgeFit", "BridgeFitOptions", "fit_bridge", "better_fit_p_value", "DAMPING_GRID", "GEOMETRY_FLOOR",
+__all__ = ["BridgeFit", "BridgeFitOptions", "fit_bridge", "better_fit_p_value", "is_rival", "DAMPING_GRID", "GEOMETRY_FLOOR",
            "JACKKNIFE_LEVEL", "PLACE_LEVEL", "PLACE_RESTARTS", "RESTART_GAIN", "RIVAL_EVERY", "RIVAL_RATIO"]

@@ -8,7 +8,7 @@ import numpy as np
 
 from ishm.bridgefit.model import BridgeModel
 from ishm.bridgefit.options import BridgeFitOptions
-from ishm.bridgefit.place_doubt import RIVAL_RATIO
+from ishm.bridgefit.place_doubt import is_rival
 from ishm.bridgefit.result import BridgeFit
 from ishm.bridgefit.search import search
 from ishm.bridgefit.state import ModelState
@@ -92,7 +92,7 @@ def fit_bridge(cancelled, crossings, span_m: float, band_hz: tuple,
     if weight_only is not None:                # each fit's bridge in the other's model
         weight_unexplained = float(model.misfits(ModelState(bf.shift_m, False), bf.frequency_hz, bf.damping_ratio,
                                                  leave_out=False)[0][0])
-        if abs(np.log(weight_only.frequency_hz / bf.frequency_hz)) > np.log(RIVAL_RATIO):
+        if is_rival(weight_only.frequency_hz, bf.frequency_hz):
             at_weight_only = float(cleaned.misfits(state.at(weight_only.shift_m), weight_only.frequency_hz,
                                                    weight_only.damping_ratio, leave_out=False)[0][0])
     return dataclasses.replace(bf, weight_only=weight_only, weight_unexplained=weight_unexplained,

@@ -14,7 +14,7 @@ import numpy as np
 
 from ishm.distributions import f_isf
 
-__all__ = ["PLACE_LEVEL", "RIVAL_RATIO", "MisfitPoint", "NO_POINT", "PlaceDoubt", "place_doubt"]
+__all__ = ["PLACE_LEVEL", "RIVAL_RATIO", "is_rival", "MisfitPoint", "NO_POINT", "PlaceDoubt", "place_doubt"]
 
 #: Level of the F test by which a bridge elsewhere within the place search, at another frequency within
 #: 10 %, fits as well as the estimate (:attr:`BridgeFit.place_rel_std`): the distinctness test's.
@@ -22,6 +22,12 @@ PLACE_LEVEL = 0.05
 #: The distinctness test's rivals lie more than this factor from the estimate (10 %); a bridge within
 #: it, here or elsewhere within the place search, is the estimate's doubt instead.
 RIVAL_RATIO = 1.1
+
+
+def is_rival(f_hz, f_hat_hz):
+    """Whether the frequency ``f_hz`` (Hz, or an array of them) lies among the distinctness test's rivals of
+    the estimate ``f_hat_hz`` (Hz): more than a factor :data:`RIVAL_RATIO` from it either way."""
+    return np.abs(np.log(np.asarray(f_hz) / f_hat_hz)) > np.log(RIVAL_RATIO)
 
 
 class MisfitPoint(NamedTuple):

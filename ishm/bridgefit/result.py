@@ -87,8 +87,9 @@ class BridgeFit:
     unexplained_at_weight_only : float
         With :attr:`weight_only`: the share of the residual power (0-1, weighed as :attr:`unexplained`)
         that this fit's model, the dynamic loads' term with it, leaves unexplained with the bridge at
-        the weight-only fit's frequency, damping and place, where the two estimates are more than
-        :data:`~ishm.bridgefit.RIVAL_RATIO` apart; NaN nearer or without.
+        the weight-only fit's frequency, damping and place, where the two estimates are more than a
+        factor :data:`~ishm.bridgefit.RIVAL_RATIO` apart (:func:`~ishm.bridgefit.is_rival`); NaN nearer
+        or without.
     transmissibility : ndarray
         The fitted vehicle transmissibility at the estimate, complex, fitted to all runs and with each
         run left out in turn (shape (1 + run,)), times the axles' load over the loaded modal mass

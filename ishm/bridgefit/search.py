@@ -32,7 +32,7 @@ import numpy as np
 
 from ishm.bridgefit.model import BridgeModel
 from ishm.bridgefit.options import BridgeFitOptions
-from ishm.bridgefit.place_doubt import NO_POINT, RIVAL_RATIO, MisfitPoint, place_doubt
+from ishm.bridgefit.place_doubt import NO_POINT, MisfitPoint, is_rival, place_doubt
 from ishm.bridgefit.result import BridgeFit
 from ishm.bridgefit.state import ModelState
 from ishm.numerics import bounded_min, effective_samples, jackknife_pick, parabolic_min
@@ -173,8 +173,7 @@ def _rival(space: _Space, state: ModelState, prof: np.ndarray, rivals, f_hat: fl
     grid, step = space.grid, space.options.step
     second = MisfitPoint(misfit=float("nan"), frequency_hz=float("nan"), shift_m=float("nan"))
     places, there, rival_grid = rivals
-    far_fine = np.abs(np.log(grid / f_hat)) > np.log(RIVAL_RATIO)
-    far = np.abs(np.log(rival_grid / f_hat)) > np.log(RIVAL_RATIO)
+    far_fine, far = is_rival(grid, f_hat), is_rival(rival_grid, f_hat)
     if far.any():
         j, k = np.unravel_index(int(np.argmin(there[:, far])), there[:, far].shape)
         second = MisfitPoint(misfit=float(there[j, far][k]), frequency_hz=float(rival_grid[far][k]),
@@ -211,7 +210,7 @@ def _lower_point(space: _Space, state: ModelState, rivals, f_hat: float, zeta: f
     damping (the round tuned it at the start's), one step of the search either side."""
     shifts = space.shifts
     places, there, rival_grid = rivals
-    near = np.abs(np.log(rival_grid / f_hat)) <= np.log(RIVAL_RATIO)
+    near = ~is_rival(rival_grid, f_hat)
     if shifts.size > 1 and near.any():
         j, k = np.unravel_index(int(np.argmin(there[:, near])), there[:, near].shape)
         if there[:, near][j, k] < lowest.misfit:

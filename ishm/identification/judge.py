@@ -25,7 +25,7 @@ from ishm.identification.result import Candidate, LoadedEvidence, loaded_estimat
 from ishm.identification.spectra import jackknife_std, speed_flags
 
 __all__ = ["FitUncertainty", "Verdict", "fit_uncertainty", "fit_verdict", "model_dependence", "judge_fit",
-           "judge_loaded", "weight_only_rejected"]
+           "judge_loaded", "rival_p_value", "weight_only_rejected"]
 
 logger = logging.getLogger(__name__)
 
@@ -134,9 +134,8 @@ def model_dependence(bf, unc: float, band, max_rel_uncertainty, loaded=None) -> 
         return Verdict(unc, None)
     if weight_only_rejected(source, bf_w):
         logger.info("the weight-only fit's %.2f Hz is no second reading of the %s %.2f Hz: with the dynamic loads a "
-                    "bridge there leaves %.1f %% of the residual unexplained, at the estimate %.1f %%",
-                    bf_w.frequency_hz, "estimate's" if source is bf else "loaded fit's", source.frequency_hz,
-                    100 * _unexplained_at(source, bf_w), 100 * source.unexplained)
+                    "bridge there explains the residual significantly less (p = %.2g)", bf_w.frequency_hz,
+                    "estimate's" if source is bf else "loaded fit's", source.frequency_hz, rival_p_value(source, bf_w))
         return Verdict(unc, None)
     rel = abs(bf_w.frequency_hz - source.frequency_hz) / source.frequency_hz
     unc_0, unc = unc, float(np.hypot(unc, rel * f_hat / 2.0))
@@ -147,31 +146,31 @@ def model_dependence(bf, unc: float, band, max_rel_uncertainty, loaded=None) -> 
 def weight_only_rejected(bf, bf_w) -> bool:
     """Whether the fit with the axles' dynamic loads ``bf`` rejects its weight-only fit ``bf_w``'s estimate as a rival.
 
-    Both hold: the estimate lies among the distinctness test's rivals, more than
+    Both hold: the estimate lies among the distinctness test's rivals, more than a factor
     :data:`~ishm.bridgefit.RIVAL_RATIO` from ``bf``'s (nearer, the two estimates' difference is the
-    models' doubt, however well the noise tells them apart); and ``bf``'s model, the dynamic loads'
-    term with it, explains the residual with a bridge at that frequency significantly less than at
-    its own estimate, by the distinctness test's F test (:func:`~ishm.identification.refusals.not_distinct`,
-    at :data:`DISTINCT_LEVEL`, all the fit's parameters in the numerator), for the better of two such
-    bridges: ``bf_w``'s own (its damping and place,
-    :attr:`~ishm.bridgefit.BridgeFit.unexplained_at_weight_only`) and ``bf``'s at that frequency (its
-    profile, at its damping and place).  The weight-only model is nested in ``bf``'s, so it then
-    explains significantly less than ``bf`` too: a model that leaves out a term the data need is
-    biased by it, and its estimate is no second reading of the answer.
+    models' doubt, however well the noise tells them apart); and :func:`rival_p_value` is at most
+    :data:`DISTINCT_LEVEL`.  The weight-only model is nested in ``bf``'s, and its own bridge is one of
+    those the test weighs: the weight-only fit then explains significantly less than ``bf`` too.  A
+    model that leaves out a term the data need is biased by it, and its estimate is no second reading
+    of the answer.
     """
-    from ishm.bridgefit import RIVAL_RATIO, better_fit_p_value
+    from ishm.bridgefit import is_rival
 
-    if not abs(np.log(bf_w.frequency_hz / bf.frequency_hz)) > np.log(RIVAL_RATIO):
-        return False
-    p = bf.n_parameters + 2                              # T's knots, the dynamic loads' gain, f and ζ
-    return better_fit_p_value(_unexplained_at(bf, bf_w), bf.unexplained, p, p, bf.dof) <= DISTINCT_LEVEL
+    return bool(is_rival(bf_w.frequency_hz, bf.frequency_hz)) and rival_p_value(bf, bf_w) <= DISTINCT_LEVEL
 
 
-def _unexplained_at(bf, bf_w) -> float:
-    """The share of the residual (0-1) ``bf``'s model leaves with a bridge at ``bf_w``'s frequency: the
-    better of ``bf_w``'s own bridge and ``bf``'s at that frequency (:func:`weight_only_rejected`)."""
+def rival_p_value(bf, bf_w) -> float:
+    """The distinctness test's F test (:func:`~ishm.identification.refusals.not_distinct`: all the fit's
+    parameters in the numerator) of ``bf``'s estimate against the better of two bridges at ``bf_w``'s
+    frequency in ``bf``'s model, the dynamic loads' term with it: ``bf_w``'s own (its damping and place,
+    :attr:`~ishm.bridgefit.BridgeFit.unexplained_at_weight_only`) and ``bf``'s (its profile, at its
+    damping and place)."""
+    from ishm.bridgefit import better_fit_p_value
+
     on_profile = float(np.interp(np.log(bf_w.frequency_hz), np.log(bf.frequencies_hz), bf.profile))
-    return float(np.fmin(bf.unexplained_at_weight_only, on_profile))       # (fmin passes over a NaN)
+    unexplained = float(np.fmin(bf.unexplained_at_weight_only, on_profile))      # (fmin passes over a NaN)
+    p = bf.n_parameters + 2                              # T's knots, the dynamic loads' gain, f and ζ
+    return better_fit_p_value(unexplained, bf.unexplained, p, p, bf.dof)
 
 
 def judge_fit(bf, band, max_rel_uncertainty, loaded=None) -> Verdict:
