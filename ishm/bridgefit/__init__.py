@@ -109,5 +109,6 @@ from ishm.bridgefit.result import BridgeFit
 from ishm.bridgefit.search import JACKKNIFE_LEVEL, PLACE_RESTARTS, RESTART_GAIN, RIVAL_EVERY
 from ishm.numerics import better_fit_p_value
 
-__all__ = ["BridgeFit", "BridgeFitOptions", "fit_bridge", "better_fit_p_value", "is_rival", "DAMPING_GRID", "GEOMETRY_FLOOR",
-           "JACKKNIFE_LEVEL", "PLACE_LEVEL", "PLACE_RESTARTS", "RESTART_GAIN", "RIVAL_EVERY", "RIVAL_RATIO"]
+__all__ = ["BridgeFit", "BridgeFitOptions", "fit_bridge", "better_fit_p_value", "is_rival", "DAMPING_GRID",
+           "GEOMETRY_FLOOR", "JACKKNIFE_LEVEL", "PLACE_LEVEL", "PLACE_RESTARTS", "RESTART_GAIN", "RIVAL_EVERY",
+           "RIVAL_RATIO"]

@@ -5,7 +5,7 @@ half the difference to the power-weighted estimate where the two weightings tell
 stories, the precision of the misfit's curvature (the noise all runs share, which the jackknife
 cannot see), the doubt of the bridge's place (:attr:`ishm.bridgefit.BridgeFit.place_rel_std`,
 common to all runs too) and, with the axles' dynamic loads in the model, half the difference to
-the fit with their weight alone (unless the data reject that fit as a model).  The rules of
+the fit with their weight alone (unless the data reject its estimate as a rival).  The rules of
 :mod:`ishm.identification.refusals` then decide.
 """
 
