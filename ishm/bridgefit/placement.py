@@ -11,7 +11,7 @@ of the modal mass.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
@@ -58,6 +58,15 @@ class AxleTiming:
     xb: np.ndarray
     bogie_weight: np.ndarray
     sampler_steps: np.ndarray
+    _phases: dict = field(default_factory=dict, repr=False)
+
+    def xb_phases(self, span_m: float) -> tuple:
+        """sin and cos of π·xb/span (xb's shape; ``span_m`` in m), kept for the next place."""
+        if span_m not in self._phases:
+            self._phases.clear()
+            angle = np.pi / span_m * self.xb
+            self._phases[span_m] = (np.sin(angle), np.cos(angle))
+        return self._phases[span_m]
 
 
 def _run_axles(c, v: float, entry: float, xs: np.ndarray, dx: float, span_m: float) -> tuple:
@@ -299,15 +308,18 @@ def placement(timing: AxleTiming, shift_m: float, *, span_m: float, dx: float, n
     """
     s = float(shift_m)
     L, n_run, nt = span_m, timing.steps_s.shape[0], timing.nt
-
-    def shape(x):
-        return np.where((x >= 0) & (x <= L), np.sin(np.pi / L * x), 0.0)
-
+    # the mode shape sin(π·x/L) on the span: sines of sums and differences of small sets of angles,
+    # not a sine per element (the arrays are large and a place is made at every step of a search)
     # modal load of unit forces: each axle is on the bridge for about L/dx steps (it advances dx a step)
-    step = np.ceil((s - timing.x_first) / dx)[..., None] + np.arange(int(L / dx) + 2)        # (run, axle, k)
+    first = np.ceil((s - timing.x_first) / dx)                                                # (run, axle)
+    k = np.arange(int(L / dx) + 2)
+    step = first[..., None] + k                                                              # (run, axle, k)
     on = (step >= 0) & (step < timing.n_steps[:, None, None])
     where = (step + (np.arange(n_run) * nt)[:, None, None])[on].astype(int)
-    value = shape((timing.x_first[..., None] + step * dx - s)[on])
+    x = timing.x_first[..., None] + step * dx - s
+    a, b = np.pi / L * (timing.x_first + first * dx - s), np.pi / L * dx * k                 # x = a + b, angles
+    sine = np.sin(a)[..., None] * np.cos(b) + np.cos(a)[..., None] * np.sin(b)
+    value = np.where((x >= 0) & (x <= L), sine, 0.0)[on]
     loads = np.bincount(where, value, minlength=n_run * nt).reshape(n_run, nt)
     # for the dynamic loads: where a bogie's first axle is when its sensors are over the axle at those
     # steps (fractional index into the campaign grid)
@@ -329,7 +341,10 @@ def placement(timing: AxleTiming, shift_m: float, *, span_m: float, dx: float, n
         first = at0[:, :, pad - k:pad - k + nt]
         added_nodes = (1.0 - w) * first + w * at0[:, :, pad - k - 1:pad - k - 1 + nt]
     # the mode shape under each bogie's axles, averaged over its axles and weighted by its channels
-    phi = shape(timing.xb - s).sum(axis=2) * timing.bogie_weight[..., None]                # (run, bogie, x)
+    xb_sin, xb_cos = timing.xb_phases(L)
+    sine = xb_sin * np.cos(np.pi / L * s) - xb_cos * np.sin(np.pi / L * s)                  # sin(π·(xb − s)/L)
+    x = timing.xb - s
+    phi = np.where((x >= 0) & (x <= L), sine, 0.0).sum(axis=2) * timing.bogie_weight[..., None]   # (run, bogie, x)
     w1 = timing.frac[..., None] * phi                 # linear interpolation between the two steps
     weights = np.stack([phi - w1, w1], axis=2).reshape(n_run, -1, n_x)                  # (run, 2·bogie, x)
     sampler = ContactSampler(steps=timing.sampler_steps.reshape(n_run, -1), weights=weights)
