@@ -32,7 +32,7 @@ def testeffective_samples():
     assert effective_samples(x) == pytest.approx(4000 * (1 - a * a) / (1 + a * a), rel=0.25)
 
 
-def test_modal_recursion_matches_the_ode():
+def test_modal_response_matches_the_ode():
     # the model's impulse-invariant solution of q'' + 2ζωq' + ω²q = p(t) against an accurate ODE solution
     f, zeta, dt = 7.0, 0.02, 1.0e-3
     t = np.arange(0.0, 3.0, dt)
@@ -47,8 +47,8 @@ def test_modal_recursion_matches_the_ode():
     assert np.max(np.abs(q - ref)) < 0.01 * np.max(np.abs(ref))
 
 
-def test_stacked_loads_and_kept_powers_give_the_same_response_to_the_last_bit():
-    # loads of several places stacked on the runs' steps, and the poles' powers kept between calls:
+def test_stacked_loads_and_kept_transfers_give_the_same_response_to_the_last_bit():
+    # loads of several places stacked on the runs' steps, and the transfer functions kept between calls:
     # the very numbers of one load at a time, computed afresh
     rng = np.random.default_rng(5)
     steps = np.array([2e-3, 5e-3, 1.1e-2])
@@ -62,8 +62,8 @@ def test_stacked_loads_and_kept_powers_give_the_same_response_to_the_last_bit():
 
 
 @pytest.mark.parametrize("zeta", [0.005, 0.04])
-def test_recursion_equals_the_convolution_with_the_impulse_response(zeta):
-    # the blockwise complex recursion against its definition, q[n] = Σ_{m<n} dt·h((n−m)·dt)·p[m] with
+def test_fft_response_equals_the_convolution_with_the_impulse_response(zeta):
+    # the FFT with the closed-form transfer function against its definition, q[n] = Σ_{m<n} dt·h((n−m)·dt)·p[m] with
     # h(t) = exp(−ζωt)·sin(ω_d t)/ω_d, summed directly
     rng = np.random.default_rng(3)
     loads = rng.standard_normal((4, 1500))
@@ -79,6 +79,20 @@ def test_recursion_equals_the_convolution_with_the_impulse_response(zeta):
             h = dt * np.exp(-zeta * w * t) * np.sin(wd * t) / wd
             ref = np.convolve(loads[k], h)[:loads.shape[1]]
             assert np.max(np.abs(q[a, k] - ref)) < 1e-11 * np.max(np.abs(ref))
+
+
+def test_fft_length_is_the_least_with_no_prime_factor_above_five():
+    from ishm.bridgefit.response import _fft_length
+
+    def smooth(n):
+        for prime in (2, 3, 5):
+            while n % prime == 0:
+                n //= prime
+        return n == 1
+
+    for n in (1, 2, 7, 1701, 2127, 4097, 100003):
+        length = _fft_length(n)
+        assert length >= n and smooth(length) and not any(smooth(m) for m in range(n, length))
 
 
 def test_jackknife_keeps_the_estimates_minimum_unless_another_is_significantly_better():
@@ -266,6 +280,9 @@ def test_options_refuse_the_axles_mass_given_twice_or_negative():
         with pytest.raises(ParameterError, match="axle_mass_ratio"):
             BridgeFitOptions(axle_mass_ratio=bad)
     assert BridgeFitOptions(damping=[0.01, 0.02]).damping == (0.01, 0.02)      # held as a tuple
+    for bad in ((), (0.0, 0.02), (0.01, 1.0), (float("nan"),)):
+        with pytest.raises(ParameterError, match="damping"):
+            BridgeFitOptions(damping=bad)
 
 
 def test_the_contact_sampler_is_each_bogies_weighted_read_of_two_neighbouring_steps():

@@ -157,7 +157,7 @@ class BridgeModel:
         self._static = {}              # the weight's contact response by (place, damping, frequency)
         self._placements = OrderedDict()
         self._dynamic = {}             # the dynamic loads' modal loads by place and read-ahead
-        self._powers = {}              # the powers of the mode's poles by frequency (modal_response)
+        self._transfers = {}           # the mode's transfer functions by frequency (modal_response)
 
     def _transfer(self, cancelled, runs, band_hz, n_knots) -> np.ndarray:
         """The knots' columns through the cancellation (:attr:`G_t`); returns the cancellation's
@@ -358,7 +358,7 @@ class BridgeModel:
             added = np.tile(self._added_at(p, log_f - 0.5 * np.log1p(first)), (1, n_load, 1))
             q = moving_mass_response(flat, added, steps, freqs, zeta)
         elif p.added is None:
-            q = modal_response(flat, self.steps, freqs, zeta, self._powers)   # (f, load·run, t)
+            q = modal_response(flat, self.steps, freqs, zeta, self._transfers)   # (f, load·run, t)
         else:
             q = moving_mass_response(flat, np.tile(p.added, (n_load, 1)), steps, freqs, zeta)
         out = p.sampler(q.reshape(freqs.size, n_load, n_run, -1))                   # (f, load, run, x)

@@ -105,6 +105,9 @@ class BridgeFitOptions:
 
     def __post_init__(self):
         object.__setattr__(self, "damping", tuple(self.damping))
+        if not self.damping or not all(0 < z < 1 for z in self.damping):
+            raise ParameterError(f"damping={self.damping!r}: give one or more damping ratios between 0 and 1, "
+                                 "exclusive (the modal response is that of a damped, underdamped mode)")
         if self.axle_mass_matrices is not None:
             object.__setattr__(self, "axle_mass_matrices", tuple(self.axle_mass_matrices))
         max_shift_m, shift_step_m = self.max_shift_m, self.shift_step_m

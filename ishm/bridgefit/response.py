@@ -7,17 +7,19 @@ modal mass (m·kg per N of load).
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 __all__ = ["modal_response", "moving_mass_response"]
 
-#: The most memory, bytes, the powers of z kept for :func:`modal_response` take.
-_POWERS_BYTES = 64 * 2 ** 20
+#: The most memory, bytes, the transfer functions kept for :func:`modal_response` take.
+_TRANSFERS_BYTES = 32 * 2 ** 20
 
 
 def modal_response(loads: np.ndarray, steps_s: np.ndarray, freqs_hz: np.ndarray, zeta: float,
-                   powers: dict | None = None) -> np.ndarray:
-    """Response of q'' + 2ζωq' + ω²q = p(t) from rest, for every run and frequency.
+                   transfers: dict | None = None) -> np.ndarray:
+    """Response of q'' + 2ζωq' + ω²q = p(t) from rest, for every run and frequency (0 < ζ < 1).
 
     ``loads`` (run, t) is p sampled at each run's step ``steps_s`` (s); the
     result is (frequency, run, t).  ``loads`` may also stack several loads of
@@ -29,67 +31,86 @@ def modal_response(loads: np.ndarray, steps_s: np.ndarray, freqs_hz: np.ndarray,
     the exact impulse response (poles exp(s·dt), so the frequency and damping
     are exact; the bridge fit's grid gives at least nine steps per period at
     the band's top, and the discretisation's small input delay is a smooth
-    phase that the fitted T(f) absorbs).  The convolution is the complex
-    first-order recursion s[n] = z·s[n−1] + p[n], z = exp((−ζω + iω_d)·dt),
-    q = dt·Im(s)/ω_d, evaluated blockwise: a cumulative sum of p·z^(−i)
-    within each block (short enough that |z|^(−i) stays below e²) and the
-    carries between blocks by the recursion itself.  ``powers``, a dict the
-    caller keeps, holds each frequency's powers of z for the next call with
-    the same steps and damping (they do not depend on the loads).
+    phase that the fitted T(f) absorbs).  The convolution is evaluated exactly
+    by FFT: the loads padded to N ≥ 2·n_t − 1 samples, times the closed-form DFT
+    of h cut at n_t samples (a geometric sum in the pole z = exp((−ζω + iω_d)·dt)),
+    so no sample wraps round.  ``transfers``, a dict the caller keeps, holds each
+    frequency's DFT for the next call with the same steps, damping and length
+    (they do not depend on the loads).
     """
     freqs_hz = np.asarray(freqs_hz, dtype=float)
-    w = 2 * np.pi * freqs_hz[:, None]
     steps_s = np.asarray(steps_s, dtype=float)
     if steps_s.ndim == 2:                       # steps that change along each run's grid
         n_load = loads.shape[0] // steps_s.shape[0]
         return moving_mass_response(loads, np.zeros(loads.shape), np.tile(steps_s, (n_load, 1)), freqs_hz, zeta)
-    dt = steps_s[None, :]
-    n_f, n_run = w.shape[0], steps_s.size
+    n_run = steps_s.size
     n_load, n_t = loads.shape[0] // n_run, loads.shape[1]
-    block = int(np.clip(2.0 / max(float(np.max(zeta * w * dt)), 1e-12), 1, 256))
-    n_blocks = -(-n_t // block)
-    zi, zi_inv, z = _powers(freqs_hz, steps_s, zeta, block, powers)
-    zi1 = (zi * z[..., None])[:, None, :, None, :]                             # z^(i+1)
-    zi, zi_inv = zi[:, None, :, None, :], zi_inv[:, None, :, None, :]
-    p = np.zeros((loads.shape[0], n_blocks * block))
-    p[:, :n_t] = loads
-    p = p.reshape(n_load, n_run, n_blocks, block)
-    # p·z^(−i) (f, load, run, block, i): p is real, its products with z^(−i)'s real and imaginary parts
-    local = np.empty((n_f, n_load, n_run, n_blocks, block), dtype=complex)
-    np.multiply(p[None], zi_inv.real, out=local.real)
-    np.multiply(p[None], zi_inv.imag, out=local.imag)
-    np.cumsum(local, axis=4, out=local)
-    local *= zi
-    carry = np.zeros((n_f, n_load, n_run, 1), dtype=complex)
-    for j in range(n_blocks):                   # s in block j = local + z^(i+1)·(s at the end of block j−1)
-        local[:, :, :, j] += zi1[:, :, :, 0] * carry
-        carry = local[:, :, :, j, -1:]
-    s = local.reshape(n_f, n_load, n_run, n_blocks * block)[..., :n_t]
-    wd = w * np.sqrt(1.0 - zeta * zeta)
-    return (s.imag * (dt / wd)[:, None, :, None]).reshape(n_f, n_load * n_run, n_t)
+    n_fft = _fft_length(max(2 * n_t - 1, 1))
+    transfer = _transfers(freqs_hz, steps_s, zeta, n_t, n_fft, transfers)            # (f, run, bin)
+    spectra = np.fft.rfft(loads, n_fft).reshape(n_load, n_run, -1)
+    q = np.fft.irfft(transfer[:, None] * spectra[None], n_fft)[..., :n_t]           # (f, load, run, t)
+    return q.reshape(freqs_hz.size, n_load * n_run, n_t)
 
 
-def _powers(freqs_hz: np.ndarray, steps_s: np.ndarray, zeta: float, block: int, kept: dict | None) -> tuple:
-    """z^i and z^(−i) for i < ``block`` (shape (frequency, step, i) each) and z (frequency, step) of
-    each frequency (Hz) and step (s), z = exp((−ζω + iω_d)·dt); ``kept`` (or None) holds them by
-    frequency for the same steps, damping and block."""
+@functools.lru_cache(maxsize=64)
+def _fft_length(n: int) -> int:
+    """The least length ≥ ``n`` (n ≥ 1) with no prime factor above 5 (the FFT's fast sizes)."""
+    while True:
+        rest = n
+        for prime in (2, 3, 5):
+            while rest % prime == 0:
+                rest //= prime
+        if rest == 1:
+            return n
+        n += 1
+
+
+def _transfers(freqs_hz: np.ndarray, steps_s: np.ndarray, zeta: float, n_t: int, n_fft: int,
+               kept: dict | None) -> np.ndarray:
+    """The real FFT (bins 0 … n_fft/2) of each frequency's (Hz) and run's sampled impulse response
+    dt·h(k·dt), k < ``n_t``, zero up to ``n_fft``: (frequency, run, bin), s² per unit modal mass.
+
+    dt·h(k·dt) = dt·Im(z^k)/ω_d with z = exp((−ζω + iω_d)·dt); with w = exp(−2πi·bin/n_fft), the
+    geometric sums of z^k and z̄^k give its DFT, n = ``n_t``:
+    dt/ω_d · (Im z·w − Im z^n·w^n + |z|²·Im z^(n−1)·w^(n+1)) / (1 − 2·Re z·w + |z|²·w²),
+    real coefficients of the powers of w (one matrix product each for the numerator and the
+    denominator).  ``kept`` (or None) holds them by frequency for the same steps, damping and lengths.
+    """
     if kept is None:
         kept = {}
-    key = (steps_s.tobytes(), float(zeta), block)
+    key = (steps_s.tobytes(), float(zeta), n_t, n_fft)
     found = {f: kept.get((key, f)) for f in freqs_hz.tolist()}     # (threads may share ``kept``: read once)
-    missing = [f for f, powers in found.items() if powers is None]
+    missing = [f for f, transfer in found.items() if transfer is None]
     if missing:
         w = 2 * np.pi * np.asarray(missing)[:, None]
         wd = w * np.sqrt(1.0 - zeta * zeta)
-        log_z = (-zeta * w + 1j * wd) * steps_s[None, :]                               # (f, step)
-        zi = np.exp(log_z[..., None] * np.arange(block))                                # z^i, (f, step, i)
-        zi_inv, z = 1.0 / zi, np.exp(log_z)
-        if len(kept) + len(missing) > _POWERS_BYTES // (32 * steps_s.size * block):
+        log_z = (-zeta * w + 1j * wd) * steps_s[None, :]                              # (f, run)
+        z, z_n1 = np.exp(log_z), np.exp((n_t - 1) * log_z)
+        z_abs2 = z.real ** 2 + z.imag ** 2
+        numerator = np.stack([z.imag, -(z_n1 * z).imag, z_abs2 * z_n1.imag], axis=-1) * (steps_s / wd)[..., None]
+        denominator = np.stack([-2.0 * z.real, z_abs2], axis=-1)
+        of_numerator, of_denominator = _rotations(n_t, n_fft)
+        transfer = (numerator @ of_numerator).view(complex)                           # (f, run, bin)
+        below = (denominator @ of_denominator).view(complex)
+        below += 1.0
+        transfer /= below
+        if len(kept) + len(missing) > _TRANSFERS_BYTES // (16 * steps_s.size * transfer.shape[-1]):
             kept.clear()                            # bounded: start afresh
         for j, f in enumerate(missing):
-            found[f] = kept[(key, f)] = (zi[j], zi_inv[j], z[j])
-    rows = [found[f] for f in freqs_hz.tolist()]
-    return tuple(np.array([r[m] for r in rows]) for m in range(3))
+            found[f] = kept[(key, f)] = transfer[j]
+    return np.array([found[f] for f in freqs_hz.tolist()])
+
+
+@functools.lru_cache(maxsize=16)
+def _rotations(n_t: int, n_fft: int) -> tuple:
+    """The powers of w = exp(−2πi·bin/n_fft) at the real FFT's bins, n = ``n_t``, as real rows (real
+    and imaginary parts interleaved): (w, w^n, w^(n+1)) for the numerator, (w, w²) for the denominator."""
+    bins = np.arange(n_fft // 2 + 1)
+
+    def rows(powers):
+        return np.exp(-2j * np.pi * (bins * np.array(powers)[:, None] % n_fft) / n_fft).view(float)
+
+    return rows([1, n_t, n_t + 1]), rows([1, 2])
 
 
 def moving_mass_response(loads: np.ndarray, added: np.ndarray, steps_s: np.ndarray, freqs_hz: np.ndarray,
