@@ -81,6 +81,21 @@ def test_fft_response_equals_the_convolution_with_the_impulse_response(zeta):
             assert np.max(np.abs(q[a, k] - ref)) < 1e-11 * np.max(np.abs(ref))
 
 
+def test_the_fft_response_keeps_its_accuracy_on_a_fine_grid():
+    # a grid much finer than the mode's period puts the pole z and the low bins' w near 1: the
+    # transfer function's denominator must not come from a difference of nearly equal numbers
+    rng = np.random.default_rng(8)
+    loads = rng.standard_normal((1, 3000))
+    dt, zeta = 1e-3, 0.005
+    for f in (0.1, 0.3, 1.0):                        # ω·dt from 6e-4 to 6e-3
+        q = modal_response(loads, np.array([dt]), np.array([f]), zeta)[0, 0]
+        w = 2 * np.pi * f
+        wd = w * np.sqrt(1 - zeta ** 2)
+        t = dt * np.arange(loads.shape[1])
+        ref = np.convolve(loads[0], dt * np.exp(-zeta * w * t) * np.sin(wd * t) / wd)[:loads.shape[1]]
+        assert np.max(np.abs(q - ref)) < 1e-11 * np.max(np.abs(ref))
+
+
 def test_fft_length_is_the_least_with_no_prime_factor_above_five():
     from ishm.bridgefit.response import _fft_length
 
@@ -280,7 +295,7 @@ def test_options_refuse_the_axles_mass_given_twice_or_negative():
         with pytest.raises(ParameterError, match="axle_mass_ratio"):
             BridgeFitOptions(axle_mass_ratio=bad)
     assert BridgeFitOptions(damping=[0.01, 0.02]).damping == (0.01, 0.02)      # held as a tuple
-    for bad in ((), (0.0, 0.02), (0.01, 1.0), (float("nan"),)):
+    for bad in ((), (0.0, 0.02), (0.01, 1.0), (float("nan"),), ("low",)):
         with pytest.raises(ParameterError, match="damping"):
             BridgeFitOptions(damping=bad)
 

@@ -27,7 +27,8 @@ class BridgeFitOptions:
     step : float
         Relative step of the coarse frequency grid (0.015 = 1.5 %).
     damping : sequence of float
-        Damping ratios tried at the coarse optimum (the search starts at their median).
+        Damping ratios tried at the coarse optimum, each between 0 and 1 exclusive (the search
+        starts at their median).
     rel_tol : float
         Relative tolerance of the refined frequency.
     max_shift_m, shift_step_m : float
@@ -85,8 +86,9 @@ class BridgeFitOptions:
     Raises
     ------
     ParameterError
-        For a place search whose step is not within its range, a negative or non-finite
-        ``axle_mass_ratio``, or both ways of giving the axles' mass at once.
+        For a place search whose step is not within its range, no damping ratio or one not
+        between 0 and 1, a negative or non-finite ``axle_mass_ratio``, or both ways of giving the
+        axles' mass at once.
     """
 
     n_knots: int = 6
@@ -104,10 +106,14 @@ class BridgeFitOptions:
     whiten: bool = True
 
     def __post_init__(self):
-        object.__setattr__(self, "damping", tuple(self.damping))
-        if not self.damping or not all(0 < z < 1 for z in self.damping):
+        try:
+            damping = tuple(float(z) for z in self.damping)
+        except (TypeError, ValueError):
+            damping = ()
+        if not damping or not all(0 < z < 1 for z in damping):
             raise ParameterError(f"damping={self.damping!r}: give one or more damping ratios between 0 and 1, "
                                  "exclusive (the modal response is that of a damped, underdamped mode)")
+        object.__setattr__(self, "damping", damping)
         if self.axle_mass_matrices is not None:
             object.__setattr__(self, "axle_mass_matrices", tuple(self.axle_mass_matrices))
         max_shift_m, shift_step_m = self.max_shift_m, self.shift_step_m

@@ -58,15 +58,17 @@ class AxleTiming:
     xb: np.ndarray
     bogie_weight: np.ndarray
     sampler_steps: np.ndarray
-    _phases: dict = field(default_factory=dict, repr=False)
+    _phases: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def xb_phases(self, span_m: float) -> tuple:
         """sin and cos of π·xb/span (xb's shape; ``span_m`` in m), kept for the next place."""
-        if span_m not in self._phases:
-            self._phases.clear()
+        phases = self._phases.get(span_m)
+        if phases is None:
             angle = np.pi / span_m * self.xb
-            self._phases[span_m] = (np.sin(angle), np.cos(angle))
-        return self._phases[span_m]
+            phases = (np.sin(angle), np.cos(angle))
+            self._phases.clear()
+            self._phases[span_m] = phases
+        return phases
 
 
 def _run_axles(c, v: float, entry: float, xs: np.ndarray, dx: float, span_m: float) -> tuple:

@@ -70,11 +70,13 @@ def _transfers(freqs_hz: np.ndarray, steps_s: np.ndarray, zeta: float, n_t: int,
     """The real FFT (bins 0 … n_fft/2) of each frequency's (Hz) and run's sampled impulse response
     dt·h(k·dt), k < ``n_t``, zero up to ``n_fft``: (frequency, run, bin), s² per unit modal mass.
 
-    dt·h(k·dt) = dt·Im(z^k)/ω_d with z = exp((−ζω + iω_d)·dt); with w = exp(−2πi·bin/n_fft), the
-    geometric sums of z^k and z̄^k give its DFT, n = ``n_t``:
-    dt/ω_d · (Im z·w − Im z^n·w^n + |z|²·Im z^(n−1)·w^(n+1)) / (1 − 2·Re z·w + |z|²·w²),
-    real coefficients of the powers of w (one matrix product each for the numerator and the
-    denominator).  ``kept`` (or None) holds them by frequency for the same steps, damping and lengths.
+    dt·h(k·dt) = dt·Im(z^k)/ω_d with z = exp(−σ + iθ), σ = ζω·dt, θ = ω_d·dt; with
+    w = exp(−2πi·bin/n_fft) the geometric sums of z^k and z̄^k give its DFT, n = ``n_t``:
+    dt/ω_d · (Im z − Im z^n·w^(n−1) + |z|²·Im z^(n−1)·w^n) / (2·(1 − Re z) − 4·sin²(π·bin/n_fft)
+    + (|z|² − 1)·w), the denominator (1 − zw)(1 − z̄w)/w written with no difference of nearly
+    equal numbers where z and w are near 1 (a fine grid); real coefficients of the powers of w,
+    one matrix product each.  ``kept`` (or None) holds them by frequency for the same steps,
+    damping and lengths.
     """
     if kept is None:
         kept = {}
@@ -84,15 +86,17 @@ def _transfers(freqs_hz: np.ndarray, steps_s: np.ndarray, zeta: float, n_t: int,
     if missing:
         w = 2 * np.pi * np.asarray(missing)[:, None]
         wd = w * np.sqrt(1.0 - zeta * zeta)
-        log_z = (-zeta * w + 1j * wd) * steps_s[None, :]                              # (f, run)
-        z, z_n1 = np.exp(log_z), np.exp((n_t - 1) * log_z)
-        z_abs2 = z.real ** 2 + z.imag ** 2
+        sigma, theta = zeta * w * steps_s, wd * steps_s                              # (f, run)
+        z = np.exp(-sigma + 1j * theta)
+        z_n1 = np.exp((n_t - 1) * (-sigma + 1j * theta))
+        z_abs2 = np.exp(-2.0 * sigma)
         numerator = np.stack([z.imag, -(z_n1 * z).imag, z_abs2 * z_n1.imag], axis=-1) * (steps_s / wd)[..., None]
-        denominator = np.stack([-2.0 * z.real, z_abs2], axis=-1)
-        of_numerator, of_denominator = _rotations(n_t, n_fft)
+        one_less_re_z = -np.expm1(-sigma) + 2.0 * np.exp(-sigma) * np.sin(0.5 * theta) ** 2   # 1 − Re z
+        denominator = np.stack([2.0 * one_less_re_z, np.expm1(-2.0 * sigma)], axis=-1)
+        of_numerator, of_denominator, sine2 = _rotations(n_t, n_fft)
         transfer = (numerator @ of_numerator).view(complex)                           # (f, run, bin)
         below = (denominator @ of_denominator).view(complex)
-        below += 1.0
+        below.real -= sine2
         transfer /= below
         if len(kept) + len(missing) > _TRANSFERS_BYTES // (16 * steps_s.size * transfer.shape[-1]):
             kept.clear()                            # bounded: start afresh
@@ -103,14 +107,18 @@ def _transfers(freqs_hz: np.ndarray, steps_s: np.ndarray, zeta: float, n_t: int,
 
 @functools.lru_cache(maxsize=16)
 def _rotations(n_t: int, n_fft: int) -> tuple:
-    """The powers of w = exp(−2πi·bin/n_fft) at the real FFT's bins, n = ``n_t``, as real rows (real
-    and imaginary parts interleaved): (w, w^n, w^(n+1)) for the numerator, (w, w²) for the denominator."""
+    """At the real FFT's bins, the powers of w = exp(−2πi·bin/n_fft) as real rows (real and imaginary
+    parts interleaved; read-only): (1, w^(n−1), w^n) for the numerator, (1, w) for the denominator,
+    n = ``n_t``; and 4·sin²(π·bin/n_fft)."""
     bins = np.arange(n_fft // 2 + 1)
 
     def rows(powers):
         return np.exp(-2j * np.pi * (bins * np.array(powers)[:, None] % n_fft) / n_fft).view(float)
 
-    return rows([1, n_t, n_t + 1]), rows([1, 2])
+    out = rows([0, n_t - 1, n_t]), rows([0, 1]), 4.0 * np.sin(np.pi * bins / n_fft) ** 2
+    for array in out:
+        array.setflags(write=False)
+    return out
 
 
 def moving_mass_response(loads: np.ndarray, added: np.ndarray, steps_s: np.ndarray, freqs_hz: np.ndarray,
