@@ -16,8 +16,6 @@ watches the parent's process id).
 from __future__ import annotations
 
 import contextlib
-import ctypes
-import ctypes.util
 import logging
 import os
 import signal
@@ -132,9 +130,10 @@ def init_worker(parent_pid: int | None = None) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     if sys.platform.startswith("linux"):
-        libc_name = ctypes.util.find_library("c")
+        import ctypes                            # (here: only workers need it)
+
         try:
-            libc = ctypes.CDLL(libc_name, use_errno=True)
+            libc = ctypes.CDLL(None, use_errno=True)         # the process's own C library
             libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
         except (OSError, AttributeError):       # pragma: no cover - no usable libc
             log.debug("PR_SET_PDEATHSIG not available; relying on the parent watch")
