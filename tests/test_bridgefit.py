@@ -96,20 +96,6 @@ def test_the_fft_response_keeps_its_accuracy_on_a_fine_grid():
         assert np.max(np.abs(q - ref)) < 1e-11 * np.max(np.abs(ref))
 
 
-def test_fft_length_is_the_least_with_no_prime_factor_above_five():
-    from ishm.bridgefit.response import _fft_length
-
-    def smooth(n):
-        for prime in (2, 3, 5):
-            while n % prime == 0:
-                n //= prime
-        return n == 1
-
-    for n in (1, 2, 7, 1701, 2127, 4097, 100003):
-        length = _fft_length(n)
-        assert length >= n and smooth(length) and not any(smooth(m) for m in range(n, length))
-
-
 def test_jackknife_keeps_the_estimates_minimum_unless_another_is_significantly_better():
     # a leave-one-out misfit with two minima: the estimate's at index 30, another at 10
     x = np.arange(60)

@@ -11,6 +11,8 @@ import functools
 
 import numpy as np
 
+from ishm.numerics import fast_length
+
 __all__ = ["modal_response", "moving_mass_response"]
 
 #: The most memory, bytes, the transfer functions kept for :func:`modal_response` take.
@@ -45,24 +47,11 @@ def modal_response(loads: np.ndarray, steps_s: np.ndarray, freqs_hz: np.ndarray,
         return moving_mass_response(loads, np.zeros(loads.shape), np.tile(steps_s, (n_load, 1)), freqs_hz, zeta)
     n_run = steps_s.size
     n_load, n_t = loads.shape[0] // n_run, loads.shape[1]
-    n_fft = _fft_length(max(2 * n_t - 1, 1))
+    n_fft = fast_length(max(2 * n_t - 1, 1))
     transfer = _transfers(freqs_hz, steps_s, zeta, n_t, n_fft, transfers)            # (f, run, bin)
     spectra = np.fft.rfft(loads, n_fft).reshape(n_load, n_run, -1)
     q = np.fft.irfft(transfer[:, None] * spectra[None], n_fft)[..., :n_t]           # (f, load, run, t)
     return q.reshape(freqs_hz.size, n_load * n_run, n_t)
-
-
-@functools.lru_cache(maxsize=64)
-def _fft_length(n: int) -> int:
-    """The least length ≥ ``n`` (n ≥ 1) with no prime factor above 5 (the FFT's fast sizes)."""
-    while True:
-        rest = n
-        for prime in (2, 3, 5):
-            while rest % prime == 0:
-                rest //= prime
-        if rest == 1:
-            return n
-        n += 1
 
 
 def _transfers(freqs_hz: np.ndarray, steps_s: np.ndarray, zeta: float, n_t: int, n_fft: int,
