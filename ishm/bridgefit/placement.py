@@ -310,17 +310,17 @@ def placement(timing: AxleTiming, shift_m: float, *, span_m: float, dx: float, n
     """
     s = float(shift_m)
     L, n_run, nt = span_m, timing.steps_s.shape[0], timing.nt
-    # the mode shape sin(π·x/L) on the span: sines of sums and differences of small sets of angles,
-    # not a sine per element (the arrays are large and a place is made at every step of a search)
-    # modal load of unit forces: each axle is on the bridge for about L/dx steps (it advances dx a step)
+    # the mode shape sin(π·x/L) comes from sines and cosines of small sets of angles (their sums and
+    # differences), not a sine per element: the arrays are large and a search makes many places.
+    # Modal load of unit forces: each axle is on the bridge for about L/dx steps (it advances dx a step)
     first = np.ceil((s - timing.x_first) / dx)                                                # (run, axle)
     k = np.arange(int(L / dx) + 2)
     step = first[..., None] + k                                                              # (run, axle, k)
     on = (step >= 0) & (step < timing.n_steps[:, None, None])
     where = (step + (np.arange(n_run) * nt)[:, None, None])[on].astype(int)
     x = timing.x_first[..., None] + step * dx - s
-    a, b = np.pi / L * (timing.x_first + first * dx - s), np.pi / L * dx * k                 # x = a + b, angles
-    sine = np.sin(a)[..., None] * np.cos(b) + np.cos(a)[..., None] * np.sin(b)
+    at_first, per_step = np.pi / L * (timing.x_first + first * dx - s), np.pi / L * dx * k     # π·x/L = their sum
+    sine = np.sin(at_first)[..., None] * np.cos(per_step) + np.cos(at_first)[..., None] * np.sin(per_step)
     value = np.where((x >= 0) & (x <= L), sine, 0.0)[on]
     loads = np.bincount(where, value, minlength=n_run * nt).reshape(n_run, nt)
     # for the dynamic loads: where a bogie's first axle is when its sensors are over the axle at those
