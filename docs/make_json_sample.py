@@ -1,9 +1,9 @@
-"""Regenerate the README's ``ishm identify --json`` sample from a real run.
+"""Regenerate the ``ishm identify --json`` sample in docs/json.md from a real run.
 
 Simulates a small campaign (the reference bridge ``steel-33`` crossed by the
 articulated train at six speeds, 100-200 km/h, 500 Hz, bogie channels, compact
 format), identifies it with ``ishm identify --json`` and rewrites the part of
-README.md between the markers ``<!-- json-sample:begin -->`` and
+docs/json.md between the markers ``<!-- json-sample:begin -->`` and
 ``<!-- json-sample:end -->``: the output abridged to its first run and that
 run's first bogie, numbers rounded to 4 significant digits.  The sample still
 follows ``ishm/data/identification.schema.json`` (``tests/test_json_schema.py``
@@ -24,7 +24,7 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-README = ROOT / "README.md"
+PAGE = ROOT / "docs" / "json.md"
 BEGIN, END = "<!-- json-sample:begin -->", "<!-- json-sample:end -->"
 SIMULATE = ["simulate", "--speeds", "100:200:20", "--fs", "500", "--channels", "bogies", "--format", "npz",
             "--out", "runs", "-q"]
@@ -97,13 +97,13 @@ def sample_block() -> str:
 
 
 def main() -> int:
-    text = README.read_text(encoding="utf-8")
+    text = PAGE.read_text(encoding="utf-8")
     if BEGIN not in text or END not in text:
-        raise SystemExit(f"README.md has no {BEGIN} ... {END} markers")
+        raise SystemExit(f"docs/json.md has no {BEGIN} ... {END} markers")
     head, rest = text.split(BEGIN, 1)
     _, tail = rest.split(END, 1)
-    README.write_text(f"{head}{BEGIN}\n{sample_block()}\n{END}{tail}", encoding="utf-8")
-    print(f"rewrote the JSON sample in {README.name}")
+    PAGE.write_text(f"{head}{BEGIN}\n{sample_block()}\n{END}{tail}", encoding="utf-8")
+    print("rewrote the JSON sample in docs/json.md")
     return 0
 
 

@@ -43,10 +43,10 @@ def test_schemas_are_draft_2020_12(name):
     jsonschema.Draft202012Validator.check_schema(schema)
 
 
-def test_readme_sample_follows_the_schema():
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
+def test_the_documented_sample_follows_the_schema():
+    text = (ROOT / "docs" / "json.md").read_text(encoding="utf-8")
     m = re.search(r"<!-- json-sample:begin -->.*?```json\n(.*?)```.*?<!-- json-sample:end -->", text, re.S)
-    assert m, "README.md has no JSON sample between the json-sample markers"
+    assert m, "docs/json.md has no JSON sample between the json-sample markers"
     sample = json.loads(m.group(1))
     assert _errors(IDENTIFICATION, sample) == []
     assert sample["frequency_hz"] is not None and sample["runs"], "the sample should be an answer with its runs"
